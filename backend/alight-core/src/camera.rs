@@ -1,0 +1,243 @@
+//! The camera sensors and their pinhole models (SPEC §2).
+//!
+//! Field of view (paper eq. 5): `FOV_u = 2 atan(w / 2f)`, `FOV_v = 2 atan(h / 2f)`, with
+//! `f = Z * F_b` for the zoom sensor and the fixed focal length otherwise. Each sensor uses its
+//! own sensor size (the flight-tested code used the zoom sensor's width for IR: a defect).
+
+use serde::{Deserialize, Serialize};
+
+/// Which of the gimbal camera's sensors is streaming.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
+#[serde(rename_all = "snake_case")]
+pub enum Sensor {
+    Wide,
+    Zoom,
+    Ir,
+}
+
+impl Sensor {
+    pub const ALL: [Sensor; 3] = [Sensor::Wide, Sensor::Zoom, Sensor::Ir];
+
+    /// The wire name (`wide`, `zoom`, `ir`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Sensor::Wide => "wide",
+            Sensor::Zoom => "zoom",
+            Sensor::Ir => "ir",
+        }
+    }
+}
+
+impl std::fmt::Display for Sensor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// A sensor's focal length: fixed, or a base focal length times a reported zoom factor.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FocalLength {
+    /// Fixed focal length in millimetres.
+    Fixed { focal_mm: f64 },
+    /// `f = Z * base_focal_mm` for `Z` in `[min_zoom, max_zoom]`.
+    Zoom {
+        base_focal_mm: f64,
+        min_zoom: f64,
+        max_zoom: f64,
+    },
+}
+
+/// Pinhole intrinsics and radial-tangential (OpenCV `k1 k2 p1 p2 k3`) distortion, in pixels of
+/// the streamed frame. When present, it replaces the field-of-view model for that sensor.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    pub fx_px: f64,
+    pub fy_px: f64,
+    pub cx_px: f64,
+    pub cy_px: f64,
+    /// `[k1, k2, p1, p2, k3]`.
+    pub distortion: [f64; 5],
+}
+
+/// One sensor of the gimbal camera, validated (all lengths positive, zoom range ordered).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SensorModel {
+    pub sensor: Sensor,
+    /// Streamed frame width in pixels.
+    pub width_px: u32,
+    /// Streamed frame height in pixels.
+    pub height_px: u32,
+    pub focal: FocalLength,
+    /// Sensor width in millimetres.
+    pub sensor_width_mm: f64,
+    /// Sensor height in millimetres.
+    pub sensor_height_mm: f64,
+    pub calibration: Option<Calibration>,
+}
+
+impl SensorModel {
+    /// The zoom factor this sensor counts as for policy purposes: wide and IR count as 1.
+    pub fn clamp_zoom(&self, zoom: f64) -> f64 {
+        match self.focal {
+            FocalLength::Fixed { .. } => 1.0,
+            FocalLength::Zoom {
+                min_zoom, max_zoom, ..
+            } => zoom.clamp(min_zoom, max_zoom),
+        }
+    }
+
+    /// The lowest and highest zoom factor (1, 1 for a fixed lens).
+    pub fn zoom_range(&self) -> (f64, f64) {
+        match self.focal {
+            FocalLength::Fixed { .. } => (1.0, 1.0),
+            FocalLength::Zoom {
+                min_zoom, max_zoom, ..
+            } => (min_zoom, max_zoom),
+        }
+    }
+
+    /// Focal length in millimetres at zoom factor `zoom` (ignored for a fixed lens).
+    pub fn focal_mm(&self, zoom: f64) -> f64 {
+        match self.focal {
+            FocalLength::Fixed { focal_mm } => focal_mm,
+            FocalLength::Zoom { base_focal_mm, .. } => base_focal_mm * self.clamp_zoom(zoom),
+        }
+    }
+
+    /// Horizontal and vertical field of view in degrees at zoom `zoom` (paper eq. 5).
+    pub fn fov_deg(&self, zoom: f64) -> (f64, f64) {
+        let f = self.focal_mm(zoom);
+        (
+            2.0 * (self.sensor_width_mm / (2.0 * f)).atan().to_degrees(),
+            2.0 * (self.sensor_height_mm / (2.0 * f)).atan().to_degrees(),
+        )
+    }
+
+    /// Pinhole intrinsics `(fx, fy, cx, cy)` in pixels at zoom `zoom`. From the calibration when
+    /// one is configured (zoom sensors scale fx, fy by `zoom / min_zoom`); otherwise from the
+    /// field of view with the principal point at the image centre.
+    pub fn intrinsics_px(&self, zoom: f64) -> (f64, f64, f64, f64) {
+        if let Some(c) = self.calibration {
+            let scale = match self.focal {
+                FocalLength::Fixed { .. } => 1.0,
+                FocalLength::Zoom { min_zoom, .. } => self.clamp_zoom(zoom) / min_zoom,
+            };
+            return (c.fx_px * scale, c.fy_px * scale, c.cx_px, c.cy_px);
+        }
+        let f = self.focal_mm(zoom);
+        let (w, h) = (f64::from(self.width_px), f64::from(self.height_px));
+        (
+            f * w / self.sensor_width_mm,
+            f * h / self.sensor_height_mm,
+            w / 2.0,
+            h / 2.0,
+        )
+    }
+
+    /// Frame area in pixels.
+    pub fn frame_area_px(&self) -> f64 {
+        f64::from(self.width_px) * f64::from(self.height_px)
+    }
+}
+
+/// The three sensors of the gimbal camera.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CameraRig {
+    pub name: String,
+    pub wide: SensorModel,
+    pub zoom: SensorModel,
+    pub ir: SensorModel,
+}
+
+impl CameraRig {
+    pub fn sensor(&self, sensor: Sensor) -> &SensorModel {
+        match sensor {
+            Sensor::Wide => &self.wide,
+            Sensor::Zoom => &self.zoom,
+            Sensor::Ir => &self.ir,
+        }
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// The H20T of SPEC §2.
+    pub fn h20t() -> CameraRig {
+        CameraRig {
+            name: "h20t".into(),
+            wide: SensorModel {
+                sensor: Sensor::Wide,
+                width_px: 1920,
+                height_px: 1080,
+                focal: FocalLength::Fixed { focal_mm: 4.5 },
+                sensor_width_mm: 6.29,
+                sensor_height_mm: 4.71,
+                calibration: None,
+            },
+            zoom: SensorModel {
+                sensor: Sensor::Zoom,
+                width_px: 1920,
+                height_px: 1080,
+                focal: FocalLength::Zoom {
+                    base_focal_mm: 6.83,
+                    min_zoom: 2.0,
+                    max_zoom: 23.0,
+                },
+                sensor_width_mm: 7.41,
+                sensor_height_mm: 5.56,
+                calibration: None,
+            },
+            ir: SensorModel {
+                sensor: Sensor::Ir,
+                width_px: 640,
+                height_px: 512,
+                focal: FocalLength::Fixed { focal_mm: 13.5 },
+                sensor_width_mm: 7.68,
+                sensor_height_mm: 6.144,
+                calibration: None,
+            },
+        }
+    }
+
+    #[test]
+    fn wide_fov_matches_hand_computation() {
+        // 2 atan(6.29 / 9) = 69.90 deg, 2 atan(4.71 / 9) = 55.25 deg.
+        let (u, v) = h20t().wide.fov_deg(1.0);
+        assert!((u - 69.90).abs() < 0.01, "{u}");
+        assert!((v - 55.25).abs() < 0.01, "{v}");
+    }
+
+    #[test]
+    fn zoom_fov_shrinks_with_zoom_and_clamps_to_range() {
+        let rig = h20t();
+        // Z = 2: f = 13.66 mm, 2 atan(7.41 / 27.32) = 30.36 deg.
+        let (u2, _) = rig.zoom.fov_deg(2.0);
+        assert!((u2 - 30.36).abs() < 0.01, "{u2}");
+        let (u23, _) = rig.zoom.fov_deg(23.0);
+        assert!((u23 - 2.0 * (7.41f64 / (2.0 * 6.83 * 23.0)).atan().to_degrees()).abs() < 1e-9);
+        assert_eq!(rig.zoom.fov_deg(50.0), rig.zoom.fov_deg(23.0));
+        assert_eq!(rig.zoom.fov_deg(1.0), rig.zoom.fov_deg(2.0));
+    }
+
+    #[test]
+    fn ir_uses_its_own_sensor_width() {
+        // 2 atan(7.68 / 27) = 31.76 deg, 2 atan(6.144 / 27) = 25.64 deg: not the zoom sensor's 7.41 mm (flight-tested defect).
+        let (u, v) = h20t().ir.fov_deg(1.0);
+        assert!((u - 31.76).abs() < 0.01, "{u}");
+        assert!((v - 25.64).abs() < 0.01, "{v}");
+        assert_eq!(h20t().ir.clamp_zoom(7.0), 1.0);
+    }
+
+    #[test]
+    fn intrinsics_follow_fov() {
+        let rig = h20t();
+        let (fx, fy, cx, cy) = rig.wide.intrinsics_px(1.0);
+        let (fov_u, fov_v) = rig.wide.fov_deg(1.0);
+        assert!((fx - 960.0 / (fov_u.to_radians() / 2.0).tan()).abs() < 1e-9);
+        assert!((fy - 540.0 / (fov_v.to_radians() / 2.0).tan()).abs() < 1e-9);
+        assert_eq!((cx, cy), (960.0, 540.0));
+    }
+}

@@ -1,0 +1,55 @@
+//! What the policy sees each control tick.
+
+use crate::camera::Sensor;
+use crate::geometry::{GimbalAngles, OffsetAngles};
+use serde::{Deserialize, Serialize};
+use std::time::Duration;
+
+/// The selected pad as seen in one frame, with every angle the policy needs already computed
+/// (with the gimbal angles and zoom at the frame's capture time).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PadDetection {
+    /// When the frame was captured, on the loop's clock.
+    pub captured_at: Duration,
+    pub sensor: Sensor,
+    /// Zoom factor at capture (1 for wide and IR).
+    pub zoom: f64,
+    /// Pad centre in pixels (OpenCV convention: pixel centres at integers).
+    pub center_px: [f64; 2],
+    /// Pad corners in pixels, in the layout's order (top-left, top-right, bottom-right,
+    /// bottom-left as drawn).
+    pub corners_px: [[f64; 2]; 4],
+    /// `S_p`: the whole pad's area as a fraction of the frame's area.
+    pub area_fraction: f64,
+    /// `psi`: pad heading minus drone heading, degrees, clockwise positive (meaningful with the
+    /// gimbal down and centred).
+    pub psi_deg: f64,
+    /// Offset of the pad centre from the optical axis.
+    pub offset: OffsetAngles,
+    /// Direction to the pad: pan, degrees clockwise from the heading.
+    pub phi_deg: f64,
+    /// Direction to the pad: degrees from straight down.
+    pub theta_deg: f64,
+}
+
+/// Everything the policy reads in one tick. Built by the loop from the vehicle's telemetry, the
+/// detector's output and the operator's requests.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Observation {
+    /// The latest detection of the selected pad (however old), or none.
+    pub detection: Option<PadDetection>,
+    /// Current gimbal angles.
+    pub gimbal: GimbalAngles,
+    /// Current zoom factor of the streaming sensor (1 for wide and IR).
+    pub zoom: f64,
+    /// The streaming sensor.
+    pub sensor: Option<Sensor>,
+    /// The flight controller reports the aircraft on the ground.
+    pub on_ground: bool,
+    /// The operator asked to start a landing.
+    pub arm_requested: bool,
+    /// The operator (or a safety monitor) asked to abort.
+    pub abort_requested: bool,
+    /// Telemetry or frames are stale or a fault is active: hold position, command no motion.
+    pub inputs_stale: bool,
+}
