@@ -12,12 +12,14 @@
 //! - [`pad`]: pad layouts (tags with id, family, scale and offset in pad units) and inversion.
 //! - [`observation`]: what the policy sees each tick ([`Observation`], [`PadDetection`]).
 //! - [`command`]: what the policy asks for each tick ([`Command`]).
+//! - [`detector`]: AprilTag detector settings.
 //! - [`mode`]: the state names and their wire names (SPEC §5).
 //! - [`policy`]: the search / aim / approach / align / descend / commit state machine.
 
 pub mod angle;
 pub mod camera;
 pub mod command;
+pub mod detector;
 pub mod geometry;
 pub mod mode;
 pub mod observation;
@@ -25,7 +27,8 @@ pub mod pad;
 pub mod policy;
 
 pub use camera::{CameraRig, FocalLength, Sensor, SensorModel};
-pub use command::{Command, GimbalCommand, StreamSwitch, ZoomAction};
+pub use command::{Command, GimbalCommand, StreamSwitch, Velocity, ZoomAction};
+pub use detector::DetectorSettings;
 pub use geometry::{GimbalAngles, OffsetAngles};
 pub use mode::Mode;
 pub use observation::{Observation, PadDetection};

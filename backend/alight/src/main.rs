@@ -1,1 +1,31 @@
-fn main() {}
+//! The `alight` binary: glue only. Parses arguments, sets up logging and calls library code.
+//! Each subcommand lives in its own module under `cmd/`.
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+mod cmd;
+
+#[derive(Parser)]
+#[command(
+    name = "alight",
+    version,
+    about = "Onboard precision landing on fiducial pads"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Validate the configuration and print a summary.
+    CheckConfig(cmd::check_config::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::CheckConfig(args) => cmd::check_config::run(args),
+    }
+}
