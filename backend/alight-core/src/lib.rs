@@ -15,6 +15,8 @@
 //! - [`detector`]: AprilTag detector settings.
 //! - [`mode`]: the state names and their wire names (SPEC §5).
 //! - [`policy`]: the search / aim / approach / align / descend / commit state machine.
+//! - [`pointmass`]: a closed-loop demo world without images (point-mass drone, ideal gimbal,
+//!   zoom and direction sensor) that flies the policy.
 
 pub mod angle;
 pub mod camera;
@@ -24,6 +26,7 @@ pub mod geometry;
 pub mod mode;
 pub mod observation;
 pub mod pad;
+
 pub mod policy;
 
 pub use camera::{CameraRig, FocalLength, Sensor, SensorModel};
@@ -33,4 +36,4 @@ pub use geometry::{GimbalAngles, OffsetAngles};
 pub use mode::Mode;
 pub use observation::{Observation, PadDetection};
 pub use pad::{Inversion, PadLayout, PadTag, TagFamily};
-pub use policy::PolicyParams;
+pub use policy::{Policy, PolicyParams};

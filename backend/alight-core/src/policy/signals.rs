@@ -1,0 +1,197 @@
+//! The control-signal table (SPEC §5): per state, the velocity, gimbal and zoom policy, with the
+//! gains from [`Gains`]; then the clamps of [`Clamps`], applied to every velocity the table
+//! produces.
+
+use crate::command::{GimbalCommand, Velocity};
+use crate::observation::{Observation, PadDetection};
+use crate::policy::machine::{captured_after_move, psi_measured, State};
+use crate::policy::params::{Clamps, Gains, PolicyParams};
+use crate::policy::zoom::ZoomPolicy;
+
+/// One row of the table, before clamping and zoom control.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Signals {
+    pub velocity: Velocity,
+    pub gimbal: GimbalCommand,
+    pub zoom: ZoomPolicy,
+}
+
+impl Signals {
+    fn still(gimbal: GimbalCommand, zoom: ZoomPolicy) -> Signals {
+        Signals {
+            velocity: Velocity::ZERO,
+            gimbal,
+            zoom,
+        }
+    }
+}
+
+/// The table row of `state`. `det` is the present detection (every tracked state has one: the
+/// table moves a state without it to Zoom Out before this runs; should one be missing anyway the
+/// row degrades to zero motion with the gimbal held).
+pub(crate) fn signals(
+    state: &State,
+    obs: &Observation,
+    det: Option<&PadDetection>,
+    p: &PolicyParams,
+) -> Signals {
+    let g = &p.gains;
+    let zero = Velocity::ZERO;
+    let hold_if_lost = |s: Signals| match det {
+        Some(_) => s,
+        None => Signals::still(GimbalCommand::Hold, s.zoom),
+    };
+    match *state {
+        State::Idle | State::Landed | State::Aborted => {
+            Signals::still(GimbalCommand::Hold, ZoomPolicy::None)
+        }
+        State::StaticSearch { .. } => Signals::still(GimbalCommand::Hold, ZoomPolicy::None),
+        State::SearchDown { .. } => Signals {
+            velocity: Velocity {
+                yaw_rate_dps: g.search_yaw_dps,
+                ..zero
+            },
+            gimbal: search_tilt(obs, p, -1.0),
+            zoom: ZoomPolicy::None,
+        },
+        State::SearchUp { .. } => Signals {
+            velocity: Velocity {
+                yaw_rate_dps: g.search_yaw_dps,
+                ..zero
+            },
+            gimbal: search_tilt(obs, p, 1.0),
+            zoom: ZoomPolicy::None,
+        },
+        State::AimCamera { moved_at, .. } => {
+            let gimbal = match det.filter(|d| captured_after_move(moved_at, d)) {
+                Some(d) => finite_gimbal(GimbalCommand::RelativeAngle {
+                    pan_deg: g.aim_camera * d.offset.phi_u_deg,
+                    tilt_deg: g.aim_camera * d.offset.theta_v_deg,
+                }),
+                None => GimbalCommand::Hold,
+            };
+            Signals::still(gimbal, ZoomPolicy::Auto)
+        }
+        State::AimDrone { .. } => hold_if_lost(Signals {
+            velocity: Velocity {
+                yaw_rate_dps: det.map_or(0.0, |d| g.aim_drone_yaw_dps_per_deg * d.phi_deg),
+                ..zero
+            },
+            gimbal: track(det, g),
+            zoom: ZoomPolicy::Auto,
+        }),
+        State::Approach { .. } => hold_if_lost(Signals {
+            velocity: det.map_or(zero, |d| Velocity {
+                forward_mps: g.approach_forward_mps * d.theta_deg.to_radians().sin(),
+                right_mps: g.approach_right_mps * d.phi_deg.to_radians().sin(),
+                ..zero
+            }),
+            gimbal: track(det, g),
+            zoom: ZoomPolicy::Auto,
+        }),
+        State::YawAlignment { gimbal_down_at, .. } => Signals {
+            velocity: Velocity {
+                yaw_rate_dps: det
+                    .filter(|d| psi_measured(gimbal_down_at, d))
+                    .map_or(0.0, |d| g.yaw_alignment_dps_per_deg * d.psi_deg),
+                ..zero
+            },
+            gimbal: GimbalCommand::Down,
+            zoom: ZoomPolicy::Auto,
+        },
+        State::HorizontalAlignment { .. } => Signals {
+            velocity: det.map_or(zero, |d| Velocity {
+                forward_mps: g.horizontal_mps_per_deg * d.offset.theta_v_deg,
+                right_mps: g.horizontal_mps_per_deg * d.offset.phi_u_deg,
+                ..zero
+            }),
+            gimbal: GimbalCommand::Down,
+            zoom: ZoomPolicy::Auto,
+        },
+        State::Descent { .. } => Signals {
+            velocity: det.map_or(zero, |d| Velocity {
+                forward_mps: g.descent_horizontal_mps_per_deg * d.offset.theta_v_deg,
+                right_mps: g.descent_horizontal_mps_per_deg * d.offset.phi_u_deg,
+                up_mps: -g.descent_mps,
+                ..zero
+            }),
+            gimbal: GimbalCommand::Down,
+            zoom: ZoomPolicy::Auto,
+        },
+        State::Commit { .. } => Signals {
+            velocity: Velocity {
+                up_mps: -g.commit_descent_mps,
+                ..zero
+            },
+            gimbal: GimbalCommand::Down,
+            zoom: ZoomPolicy::None,
+        },
+        State::ZoomOut1 { .. } | State::ZoomOut2 { .. } => {
+            Signals::still(GimbalCommand::Hold, ZoomPolicy::Out)
+        }
+        State::Ascent { .. } => Signals {
+            velocity: Velocity {
+                up_mps: g.ascent_mps,
+                ..zero
+            },
+            gimbal: GimbalCommand::Down,
+            zoom: ZoomPolicy::None,
+        },
+    }
+}
+
+/// Search sweep: tilt at the search rate in `direction` (-1 toward nadir, +1 toward the
+/// horizon) and hold once the axis reaches the sweep limit on that side.
+fn search_tilt(obs: &Observation, p: &PolicyParams, direction: f64) -> GimbalCommand {
+    let theta_g = obs.gimbal.theta_g_deg;
+    let at_limit = if direction < 0.0 {
+        theta_g <= p.search.min_theta_g_deg
+    } else {
+        theta_g >= p.search.max_theta_g_deg
+    };
+    if at_limit {
+        GimbalCommand::Hold
+    } else {
+        GimbalCommand::Speed {
+            pan_dps: 0.0,
+            tilt_dps: direction * p.gains.search_tilt_dps,
+        }
+    }
+}
+
+/// Tracking gimbal (Aim Drone, Approach): speed mode proportional to the pad's offset.
+fn track(det: Option<&PadDetection>, g: &Gains) -> GimbalCommand {
+    match det {
+        Some(d) => finite_gimbal(GimbalCommand::Speed {
+            pan_dps: g.track_dps_per_deg * d.offset.phi_u_deg,
+            tilt_dps: g.track_dps_per_deg * d.offset.theta_v_deg,
+        }),
+        None => GimbalCommand::Hold,
+    }
+}
+
+/// A gimbal command computed from a non-finite measurement becomes Hold.
+fn finite_gimbal(cmd: GimbalCommand) -> GimbalCommand {
+    let finite = match cmd {
+        GimbalCommand::Speed { pan_dps, tilt_dps } => pan_dps.is_finite() && tilt_dps.is_finite(),
+        GimbalCommand::RelativeAngle { pan_deg, tilt_deg } => {
+            pan_deg.is_finite() && tilt_deg.is_finite()
+        }
+        GimbalCommand::Hold | GimbalCommand::Down => true,
+    };
+    if finite {
+        cmd
+    } else {
+        GimbalCommand::Hold
+    }
+}
+
+/// Clamp every axis into its limits (NaN becomes 0 first).
+pub(crate) fn clamp(v: Velocity, c: &Clamps) -> Velocity {
+    Velocity {
+        forward_mps: c.forward_mps.clamp(v.forward_mps),
+        right_mps: c.right_mps.clamp(v.right_mps),
+        up_mps: c.up_mps.clamp(v.up_mps),
+        yaw_rate_dps: c.yaw_rate_dps.clamp(v.yaw_rate_dps),
+    }
+}

@@ -1,0 +1,1310 @@
+//! Table-driven tests of the policy: (state, observation, time) -> (state, command).
+
+use super::machine::{Resume, State};
+use super::*;
+use crate::camera::tests::h20t;
+use crate::camera::Sensor;
+use crate::command::{StreamSwitch, Velocity, ZoomAction};
+use crate::geometry::{GimbalAngles, OffsetAngles};
+use crate::observation::PadDetection;
+
+fn s(secs: f64) -> Duration {
+    Duration::from_secs_f64(secs)
+}
+
+/// A detection captured at `at` with the given angles; zoom sensor at Z = 5, small pad.
+#[derive(Clone, Copy)]
+struct Det {
+    at: f64,
+    phi_u: f64,
+    theta_v: f64,
+    phi: f64,
+    theta: f64,
+    psi: f64,
+    area: f64,
+    sensor: Sensor,
+    zoom: f64,
+}
+
+impl Det {
+    fn at(at: f64) -> Det {
+        Det {
+            at,
+            phi_u: 10.0,
+            theta_v: 10.0,
+            phi: 20.0,
+            theta: 40.0,
+            psi: 20.0,
+            area: 0.01,
+            sensor: Sensor::Zoom,
+            zoom: 5.0,
+        }
+    }
+    fn offset(self, phi_u: f64, theta_v: f64) -> Det {
+        Det {
+            phi_u,
+            theta_v,
+            ..self
+        }
+    }
+    fn dir(self, phi: f64, theta: f64) -> Det {
+        Det { phi, theta, ..self }
+    }
+    fn psi(self, psi: f64) -> Det {
+        Det { psi, ..self }
+    }
+    fn area(self, area: f64) -> Det {
+        Det { area, ..self }
+    }
+    fn on(self, sensor: Sensor, zoom: f64) -> Det {
+        Det {
+            sensor,
+            zoom,
+            ..self
+        }
+    }
+    fn build(self) -> PadDetection {
+        PadDetection {
+            captured_at: s(self.at),
+            sensor: self.sensor,
+            zoom: self.zoom,
+            center_px: [960.0, 540.0],
+            corners_px: [[0.0; 2]; 4],
+            area_fraction: self.area,
+            psi_deg: self.psi,
+            offset: OffsetAngles {
+                phi_u_deg: self.phi_u,
+                theta_v_deg: self.theta_v,
+            },
+            phi_deg: self.phi,
+            theta_deg: self.theta,
+        }
+    }
+}
+
+const TILTED: GimbalAngles = GimbalAngles {
+    phi_g_deg: 0.0,
+    theta_g_deg: 45.0,
+};
+
+/// Observation on the zoom sensor at Z = 5, gimbal tilted, optionally with a detection.
+fn obs(det: Option<Det>) -> Observation {
+    Observation {
+        detection: det.map(Det::build),
+        gimbal: TILTED,
+        zoom: 5.0,
+        sensor: Some(Sensor::Zoom),
+        ..Observation::default()
+    }
+}
+
+fn down(mut o: Observation) -> Observation {
+    o.gimbal = GimbalAngles::DOWN;
+    o
+}
+
+fn policy_in(state: State) -> Policy {
+    policy_with(PolicyParams::default(), state)
+}
+
+fn policy_with(params: PolicyParams, state: State) -> Policy {
+    let mut p = Policy::new(params, &h20t());
+    p.state = state;
+    p
+}
+
+/// One of every state, entered at t = 100 s.
+fn every_state() -> Vec<State> {
+    let t = s(100.0);
+    vec![
+        State::Idle,
+        State::StaticSearch { since: t },
+        State::SearchDown { since: t },
+        State::SearchUp { since: t },
+        State::AimCamera {
+            since: t,
+            moved_at: None,
+        },
+        State::AimDrone { since: t },
+        State::Approach { since: t },
+        State::YawAlignment {
+            since: t,
+            gimbal_down_at: None,
+        },
+        State::HorizontalAlignment { since: t },
+        State::Descent { since: t },
+        State::Commit { since: t },
+        State::Landed,
+        State::ZoomOut1 {
+            since: t,
+            resume: Resume::Approach,
+        },
+        State::ZoomOut2 { since: t },
+        State::Ascent { since: t },
+        State::Aborted,
+    ]
+}
+
+#[test]
+fn every_transition_in_rule_order() {
+    let t0 = 100.0;
+    let since = s(t0);
+    let aim = State::AimCamera {
+        since,
+        moved_at: None,
+    };
+    let yaw_down = State::YawAlignment {
+        since,
+        gimbal_down_at: Some(since),
+    };
+    let centred = Det::at(t0 + 1.0).offset(0.5, -0.5).dir(1.0, 1.0).psi(0.5);
+    let aligned = down(obs(Some(centred)));
+    let committable = down(obs(Some(centred.area(0.05).on(Sensor::Wide, 1.0))));
+    let mut on_ground_lost = obs(None);
+    on_ground_lost.on_ground = true;
+    let mut arm = obs(None);
+    arm.arm_requested = true;
+    let pad = |at: f64| obs(Some(Det::at(at)));
+    // (name, state, observation, now, expected mode)
+    let cases: Vec<(&str, State, Observation, f64, Mode)> = vec![
+        ("idle stays idle", State::Idle, pad(t0), t0, Mode::Idle),
+        (
+            "arm from idle",
+            State::Idle,
+            arm.clone(),
+            t0,
+            Mode::StaticSearch,
+        ),
+        (
+            "arm from landed",
+            State::Landed,
+            arm.clone(),
+            t0,
+            Mode::StaticSearch,
+        ),
+        (
+            "arm from aborted",
+            State::Aborted,
+            arm.clone(),
+            t0,
+            Mode::StaticSearch,
+        ),
+        (
+            "arm while active is ignored",
+            State::Approach { since },
+            arm.clone(),
+            t0,
+            Mode::ZoomOut1,
+        ),
+        (
+            "static search waits",
+            State::StaticSearch { since },
+            obs(None),
+            t0 + 1.99,
+            Mode::StaticSearch,
+        ),
+        (
+            "static search timeout",
+            State::StaticSearch { since },
+            obs(None),
+            t0 + 2.0,
+            Mode::SearchDown,
+        ),
+        (
+            "static search sees pad",
+            State::StaticSearch { since },
+            pad(t0 + 1.5),
+            t0 + 1.9,
+            Mode::AimCamera,
+        ),
+        (
+            "static search timeout beats pad",
+            State::StaticSearch { since },
+            pad(t0 + 2.0),
+            t0 + 2.0,
+            Mode::SearchDown,
+        ),
+        (
+            "search down waits",
+            State::SearchDown { since },
+            obs(None),
+            t0 + 9.99,
+            Mode::SearchDown,
+        ),
+        (
+            "search down timeout",
+            State::SearchDown { since },
+            obs(None),
+            t0 + 10.0,
+            Mode::SearchUp,
+        ),
+        (
+            "search down sees pad",
+            State::SearchDown { since },
+            pad(t0 + 5.0),
+            t0 + 5.0,
+            Mode::AimCamera,
+        ),
+        (
+            "search down timeout beats pad",
+            State::SearchDown { since },
+            pad(t0 + 10.0),
+            t0 + 10.0,
+            Mode::SearchUp,
+        ),
+        (
+            "search up waits",
+            State::SearchUp { since },
+            obs(None),
+            t0 + 9.49,
+            Mode::SearchUp,
+        ),
+        (
+            "search up timeout",
+            State::SearchUp { since },
+            obs(None),
+            t0 + 9.5,
+            Mode::SearchDown,
+        ),
+        (
+            "search up sees pad",
+            State::SearchUp { since },
+            pad(t0 + 3.0),
+            t0 + 3.5,
+            Mode::AimCamera,
+        ),
+        (
+            "stale detection is not present",
+            State::SearchUp { since },
+            pad(t0 + 1.0),
+            t0 + 2.01,
+            Mode::SearchUp,
+        ),
+        (
+            "aim camera lost",
+            aim,
+            pad(t0 - 1.5),
+            t0 + 0.5,
+            Mode::ZoomOut1,
+        ),
+        (
+            "aim camera aimed before dwell",
+            aim,
+            aligned.clone(),
+            t0 + 1.99,
+            Mode::AimCamera,
+        ),
+        (
+            "aim camera aimed after dwell",
+            aim,
+            aligned.clone(),
+            t0 + 2.0,
+            Mode::AimDrone,
+        ),
+        (
+            "aim camera not aimed",
+            aim,
+            pad(t0 + 2.5),
+            t0 + 3.0,
+            Mode::AimCamera,
+        ),
+        (
+            "aim drone lost",
+            State::AimDrone { since },
+            obs(None),
+            t0,
+            Mode::ZoomOut1,
+        ),
+        (
+            "aim drone not aimed",
+            State::AimDrone { since },
+            pad(t0),
+            t0,
+            Mode::AimDrone,
+        ),
+        (
+            "aim drone aimed",
+            State::AimDrone { since },
+            aligned.clone(),
+            t0 + 1.0,
+            Mode::Approach,
+        ),
+        (
+            "approach lost",
+            State::Approach { since },
+            obs(None),
+            t0,
+            Mode::ZoomOut1,
+        ),
+        (
+            "approach far",
+            State::Approach { since },
+            pad(t0),
+            t0,
+            Mode::Approach,
+        ),
+        (
+            "approach above pad",
+            State::Approach { since },
+            obs(Some(centred)),
+            t0 + 1.0,
+            Mode::YawAlignment,
+        ),
+        ("yaw lost", yaw_down, obs(None), t0, Mode::ZoomOut1),
+        (
+            "yaw not aligned",
+            yaw_down,
+            down(obs(Some(centred.psi(5.0)))),
+            t0 + 1.0,
+            Mode::YawAlignment,
+        ),
+        (
+            "yaw aligned",
+            yaw_down,
+            aligned.clone(),
+            t0 + 1.0,
+            Mode::HorizontalAlignment,
+        ),
+        (
+            "yaw aligned in a frame from before the gimbal was down",
+            State::YawAlignment {
+                since,
+                gimbal_down_at: Some(s(t0 + 1.5)),
+            },
+            aligned.clone(),
+            t0 + 1.6,
+            Mode::YawAlignment,
+        ),
+        (
+            "horizontal lost",
+            State::HorizontalAlignment { since },
+            obs(None),
+            t0,
+            Mode::ZoomOut1,
+        ),
+        (
+            "horizontal aligned",
+            State::HorizontalAlignment { since },
+            aligned.clone(),
+            t0 + 1.0,
+            Mode::Descent,
+        ),
+        (
+            "horizontal needs the gimbal down",
+            State::HorizontalAlignment { since },
+            obs(Some(centred)),
+            t0 + 1.0,
+            Mode::HorizontalAlignment,
+        ),
+        (
+            "descent lost",
+            State::Descent { since },
+            obs(None),
+            t0,
+            Mode::ZoomOut2,
+        ),
+        (
+            "descent objective lost",
+            State::Descent { since },
+            down(pad(t0)),
+            t0,
+            Mode::HorizontalAlignment,
+        ),
+        (
+            "descent keeps going",
+            State::Descent { since },
+            aligned.clone(),
+            t0 + 1.0,
+            Mode::Descent,
+        ),
+        (
+            "descent commits",
+            State::Descent { since },
+            committable.clone(),
+            t0 + 1.0,
+            Mode::Commit,
+        ),
+        (
+            "descent objective lost beats commit",
+            State::Descent { since },
+            down(obs(Some(Det::at(t0).area(0.05).on(Sensor::Wide, 1.0)))),
+            t0,
+            Mode::HorizontalAlignment,
+        ),
+        (
+            "descent at zoom 2 does not commit",
+            State::Descent { since },
+            down(obs(Some(centred.area(0.05).on(Sensor::Zoom, 2.0)))),
+            t0 + 1.0,
+            Mode::Descent,
+        ),
+        (
+            "commit never leaves on loss",
+            State::Commit { since },
+            obs(None),
+            t0 + 30.0,
+            Mode::Commit,
+        ),
+        (
+            "commit on ground",
+            State::Commit { since },
+            on_ground_lost.clone(),
+            t0 + 30.0,
+            Mode::Landed,
+        ),
+        (
+            "on ground outside commit is not landed",
+            State::Descent { since },
+            on_ground_lost.clone(),
+            t0,
+            Mode::ZoomOut2,
+        ),
+        (
+            "zoom out 1 waits",
+            State::ZoomOut1 {
+                since,
+                resume: Resume::Approach,
+            },
+            obs(None),
+            t0 + 4.99,
+            Mode::ZoomOut1,
+        ),
+        (
+            "zoom out 1 timeout",
+            State::ZoomOut1 {
+                since,
+                resume: Resume::Approach,
+            },
+            obs(None),
+            t0 + 5.0,
+            Mode::StaticSearch,
+        ),
+        (
+            "zoom out 1 timeout beats pad",
+            State::ZoomOut1 {
+                since,
+                resume: Resume::Approach,
+            },
+            pad(t0 + 5.0),
+            t0 + 5.0,
+            Mode::StaticSearch,
+        ),
+        (
+            "zoom out 2 timeout",
+            State::ZoomOut2 { since },
+            obs(None),
+            t0 + 5.0,
+            Mode::Ascent,
+        ),
+        (
+            "zoom out 2 timeout beats pad",
+            State::ZoomOut2 { since },
+            pad(t0 + 5.0),
+            t0 + 5.0,
+            Mode::Ascent,
+        ),
+        (
+            "zoom out 2 sees pad",
+            State::ZoomOut2 { since },
+            pad(t0 + 1.0),
+            t0 + 1.0,
+            Mode::HorizontalAlignment,
+        ),
+        (
+            "ascent waits",
+            State::Ascent { since },
+            obs(None),
+            t0 + 4.99,
+            Mode::Ascent,
+        ),
+        (
+            "ascent timeout",
+            State::Ascent { since },
+            obs(None),
+            t0 + 5.0,
+            Mode::StaticSearch,
+        ),
+        (
+            "ascent timeout beats pad",
+            State::Ascent { since },
+            pad(t0 + 5.0),
+            t0 + 5.0,
+            Mode::StaticSearch,
+        ),
+        (
+            "ascent sees pad",
+            State::Ascent { since },
+            pad(t0 + 2.0),
+            t0 + 2.0,
+            Mode::HorizontalAlignment,
+        ),
+    ];
+    for (name, state, o, now, want) in cases {
+        let mut p = policy_in(state);
+        let cmd = p.step(&o, s(now));
+        assert_eq!(p.mode(), want, "{name}");
+        assert_eq!(cmd.mode, want, "{name}: command mode");
+    }
+}
+
+#[test]
+fn zoom_out_1_resumes_the_state_the_pad_was_lost_in() {
+    let lost_in = [
+        (
+            State::AimCamera {
+                since: s(10.0),
+                moved_at: None,
+            },
+            Resume::AimCamera,
+            Mode::AimCamera,
+        ),
+        (
+            State::AimDrone { since: s(10.0) },
+            Resume::AimDrone,
+            Mode::AimDrone,
+        ),
+        (
+            State::Approach { since: s(10.0) },
+            Resume::Approach,
+            Mode::Approach,
+        ),
+        (
+            State::YawAlignment {
+                since: s(10.0),
+                gimbal_down_at: None,
+            },
+            Resume::YawAlignment,
+            Mode::YawAlignment,
+        ),
+        (
+            State::HorizontalAlignment { since: s(10.0) },
+            Resume::HorizontalAlignment,
+            Mode::HorizontalAlignment,
+        ),
+    ];
+    for (state, resume, mode) in lost_in {
+        let mut p = policy_in(state);
+        p.step(&obs(None), s(11.0));
+        assert_eq!(
+            p.state,
+            State::ZoomOut1 {
+                since: s(11.0),
+                resume
+            },
+            "{mode}"
+        );
+        p.step(&obs(Some(Det::at(12.0))), s(12.0));
+        assert_eq!(p.mode(), mode);
+        assert_eq!(p.mode_since(), Some(s(12.0)), "{mode}: entered afresh");
+    }
+}
+
+#[test]
+fn aim_camera_dwell_restarts_after_zoom_out() {
+    let mut p = policy_in(State::ZoomOut1 {
+        since: s(10.0),
+        resume: Resume::AimCamera,
+    });
+    let centred = Det::at(11.0).offset(0.1, 0.1);
+    p.step(&obs(Some(centred)), s(11.0));
+    assert_eq!(p.mode(), Mode::AimCamera);
+    p.step(
+        &obs(Some(Det {
+            at: 12.9,
+            ..centred
+        })),
+        s(12.9),
+    );
+    assert_eq!(p.mode(), Mode::AimCamera, "1.9 s after re-entry");
+    p.step(
+        &obs(Some(Det {
+            at: 13.0,
+            ..centred
+        })),
+        s(13.0),
+    );
+    assert_eq!(p.mode(), Mode::AimDrone);
+}
+
+fn vel(forward_mps: f64, right_mps: f64, up_mps: f64, yaw_rate_dps: f64) -> Velocity {
+    Velocity {
+        forward_mps,
+        right_mps,
+        up_mps,
+        yaw_rate_dps,
+    }
+}
+
+fn close_velocity(a: &Velocity, b: &Velocity) -> bool {
+    (a.forward_mps - b.forward_mps).abs() < 1e-9
+        && (a.right_mps - b.right_mps).abs() < 1e-9
+        && (a.up_mps - b.up_mps).abs() < 1e-9
+        && (a.yaw_rate_dps - b.yaw_rate_dps).abs() < 1e-9
+}
+
+#[test]
+fn each_state_sends_its_row_of_the_signal_table() {
+    let t0 = 100.0;
+    let since = s(t0);
+    let now = t0 + 0.5;
+    let sin = |deg: f64| deg.to_radians().sin();
+    // Far from every threshold, so no transition happens this tick.
+    let far = Det::at(now)
+        .offset(2.0, -1.5)
+        .dir(6.0, 30.0)
+        .psi(5.0)
+        .area(0.01);
+    let below = Det::at(now)
+        .offset(-1.5, 2.0)
+        .dir(90.0, 2.5)
+        .psi(5.0)
+        .area(0.01);
+    let aligned = Det::at(now).offset(-1.0, 0.8).dir(90.0, 1.2).area(0.01);
+    let speed = |pan_dps: f64, tilt_dps: f64| GimbalCommand::Speed { pan_dps, tilt_dps };
+    // (name, state, observation, velocity, gimbal, zoom)
+    let cases: Vec<(
+        &str,
+        State,
+        Observation,
+        Velocity,
+        GimbalCommand,
+        ZoomAction,
+    )> = vec![
+        (
+            "static search",
+            State::StaticSearch { since },
+            obs(None),
+            vel(0.0, 0.0, 0.0, 0.0),
+            GimbalCommand::Hold,
+            ZoomAction::None,
+        ),
+        (
+            "search down",
+            State::SearchDown { since },
+            obs(None),
+            vel(0.0, 0.0, 0.0, 5.0),
+            speed(0.0, -10.0),
+            ZoomAction::None,
+        ),
+        (
+            "search up",
+            State::SearchUp { since },
+            obs(None),
+            vel(0.0, 0.0, 0.0, 5.0),
+            speed(0.0, 10.0),
+            ZoomAction::None,
+        ),
+        (
+            "aim camera",
+            State::AimCamera {
+                since,
+                moved_at: None,
+            },
+            obs(Some(far)),
+            vel(0.0, 0.0, 0.0, 0.0),
+            GimbalCommand::RelativeAngle {
+                pan_deg: 1.2 * 2.0,
+                tilt_deg: 1.2 * -1.5,
+            },
+            ZoomAction::None,
+        ),
+        (
+            "aim drone",
+            State::AimDrone { since },
+            obs(Some(far)),
+            vel(0.0, 0.0, 0.0, 6.0),
+            speed(10.0, -7.5),
+            ZoomAction::None,
+        ),
+        (
+            "approach",
+            State::Approach { since },
+            obs(Some(far)),
+            vel(2.82 * sin(30.0), 1.41 * sin(6.0), 0.0, 0.0),
+            speed(10.0, -7.5),
+            ZoomAction::None,
+        ),
+        (
+            "yaw alignment",
+            State::YawAlignment {
+                since,
+                gimbal_down_at: Some(since),
+            },
+            down(obs(Some(below))),
+            vel(0.0, 0.0, 0.0, 5.0),
+            GimbalCommand::Down,
+            ZoomAction::None,
+        ),
+        (
+            "horizontal alignment",
+            State::HorizontalAlignment { since },
+            down(obs(Some(below))),
+            vel(0.10 * 2.0, 0.10 * -1.5, 0.0, 0.0),
+            GimbalCommand::Down,
+            ZoomAction::None,
+        ),
+        (
+            "descent",
+            State::Descent { since },
+            down(obs(Some(aligned))),
+            vel(0.05 * 0.8, -0.05, -0.5, 0.0),
+            GimbalCommand::Down,
+            ZoomAction::None,
+        ),
+        (
+            "commit",
+            State::Commit { since },
+            down(obs(None)),
+            vel(0.0, 0.0, -0.5, 0.0),
+            GimbalCommand::Down,
+            ZoomAction::None,
+        ),
+        (
+            "zoom out 1",
+            State::ZoomOut1 {
+                since,
+                resume: Resume::Approach,
+            },
+            obs(None),
+            vel(0.0, 0.0, 0.0, 0.0),
+            GimbalCommand::Hold,
+            ZoomAction::Out,
+        ),
+        (
+            "zoom out 2",
+            State::ZoomOut2 { since },
+            obs(None),
+            vel(0.0, 0.0, 0.0, 0.0),
+            GimbalCommand::Hold,
+            ZoomAction::Out,
+        ),
+        (
+            "ascent",
+            State::Ascent { since },
+            obs(None),
+            vel(0.0, 0.0, 0.5, 0.0),
+            GimbalCommand::Down,
+            ZoomAction::None,
+        ),
+    ];
+    for (name, state, o, v, gimbal, zoom) in cases {
+        let mut p = policy_in(state);
+        let mode = state.mode();
+        let cmd = p.step(&o, s(now));
+        assert_eq!(cmd.mode, mode, "{name}: no transition expected");
+        assert!(
+            close_velocity(&cmd.velocity, &v),
+            "{name}: {:?} != {v:?}",
+            cmd.velocity
+        );
+        match (cmd.gimbal, gimbal) {
+            (
+                GimbalCommand::RelativeAngle {
+                    pan_deg: a,
+                    tilt_deg: b,
+                },
+                GimbalCommand::RelativeAngle {
+                    pan_deg: c,
+                    tilt_deg: d,
+                },
+            )
+            | (
+                GimbalCommand::Speed {
+                    pan_dps: a,
+                    tilt_dps: b,
+                },
+                GimbalCommand::Speed {
+                    pan_dps: c,
+                    tilt_dps: d,
+                },
+            ) => assert!(
+                (a - c).abs() < 1e-9 && (b - d).abs() < 1e-9,
+                "{name}: {:?}",
+                cmd.gimbal
+            ),
+            (got, want) => assert_eq!(got, want, "{name}"),
+        }
+        assert_eq!(cmd.zoom, zoom, "{name}");
+        assert_eq!(cmd.stream, None, "{name}");
+        assert!(!cmd.land, "{name}");
+        assert!(cmd.authority, "{name}");
+    }
+}
+
+#[test]
+fn idle_landed_and_aborted_hover_without_authority() {
+    for state in [State::Idle, State::Landed, State::Aborted] {
+        let mut p = policy_in(state);
+        let cmd = p.step(&obs(Some(Det::at(1.0))), s(1.0));
+        assert_eq!(cmd, Command::hover(state.mode()));
+        assert!(!cmd.authority);
+    }
+}
+
+#[test]
+fn search_sweep_stops_at_its_limits() {
+    let mut o = obs(None);
+    // (state, theta_g, expected gimbal)
+    let cases = [
+        (
+            State::SearchDown { since: s(0.0) },
+            0.5,
+            GimbalCommand::Speed {
+                pan_dps: 0.0,
+                tilt_dps: -10.0,
+            },
+        ),
+        (
+            State::SearchDown { since: s(0.0) },
+            0.0,
+            GimbalCommand::Hold,
+        ),
+        (
+            State::SearchDown { since: s(0.0) },
+            -3.0,
+            GimbalCommand::Hold,
+        ),
+        (
+            State::SearchUp { since: s(0.0) },
+            89.5,
+            GimbalCommand::Speed {
+                pan_dps: 0.0,
+                tilt_dps: 10.0,
+            },
+        ),
+        (State::SearchUp { since: s(0.0) }, 90.0, GimbalCommand::Hold),
+        (
+            State::SearchUp { since: s(0.0) },
+            100.0,
+            GimbalCommand::Hold,
+        ),
+    ];
+    for (state, theta_g, want) in cases {
+        o.gimbal.theta_g_deg = theta_g;
+        let cmd = policy_in(state).step(&o, s(1.0));
+        assert_eq!(cmd.gimbal, want, "{:?} at {theta_g}", state.mode());
+        assert_eq!(cmd.velocity.yaw_rate_dps, 5.0, "the drone keeps yawing");
+    }
+}
+
+#[test]
+fn each_clamp_limits_its_axis() {
+    let since = s(10.0);
+    let now = 10.5;
+    let mut fast = PolicyParams::default();
+    fast.gains.descent_mps = 3.0;
+    fast.gains.ascent_mps = 3.0;
+    let normal = PolicyParams::default();
+    let far = |phi: f64, theta: f64| obs(Some(Det::at(now).offset(0.0, 0.0).dir(phi, theta)));
+    let offset = |phi_u: f64, theta_v: f64| {
+        down(obs(Some(
+            Det::at(now).offset(phi_u, theta_v).dir(0.0, 30.0),
+        )))
+    };
+    let aligned = down(obs(Some(Det::at(now).offset(0.0, 0.0).dir(0.0, 1.0))));
+    // (name, params, state, observation, axis picker, expected)
+    type Axis = fn(&Velocity) -> f64;
+    let forward: Axis = |v| v.forward_mps;
+    let right: Axis = |v| v.right_mps;
+    let up: Axis = |v| v.up_mps;
+    let yaw: Axis = |v| v.yaw_rate_dps;
+    let cases: Vec<(&str, PolicyParams, State, Observation, Axis, f64)> = vec![
+        (
+            "forward max (2.82 at theta 90)",
+            normal,
+            State::Approach { since },
+            far(0.0, 90.0),
+            forward,
+            2.0,
+        ),
+        (
+            "forward min",
+            normal,
+            State::HorizontalAlignment { since },
+            offset(0.0, -20.0),
+            forward,
+            -0.5,
+        ),
+        (
+            "right max",
+            normal,
+            State::Approach { since },
+            far(90.0, 30.0),
+            right,
+            1.0,
+        ),
+        (
+            "right min",
+            normal,
+            State::HorizontalAlignment { since },
+            offset(-20.0, 0.0),
+            right,
+            -1.0,
+        ),
+        (
+            "up min",
+            fast,
+            State::Descent { since },
+            aligned.clone(),
+            up,
+            -0.5,
+        ),
+        ("up max", fast, State::Ascent { since }, obs(None), up, 1.0),
+        (
+            "yaw max",
+            normal,
+            State::AimDrone { since },
+            far(45.0, 30.0),
+            yaw,
+            10.0,
+        ),
+        (
+            "yaw min",
+            normal,
+            State::AimDrone { since },
+            far(-170.0, 30.0),
+            yaw,
+            -10.0,
+        ),
+        (
+            "NaN becomes zero",
+            normal,
+            State::AimDrone { since },
+            far(f64::NAN, 30.0),
+            yaw,
+            0.0,
+        ),
+    ];
+    for (name, params, state, o, axis, want) in cases {
+        let cmd = policy_with(params, state).step(&o, s(now));
+        assert_eq!(cmd.mode, state.mode(), "{name}: no transition expected");
+        assert_eq!(axis(&cmd.velocity), want, "{name}: {:?}", cmd.velocity);
+    }
+}
+
+#[test]
+fn aim_camera_moves_once_per_frame_captured_after_its_last_move() {
+    let mut p = policy_in(State::AimCamera {
+        since: s(10.0),
+        moved_at: None,
+    });
+    let first = Det::at(10.0).offset(5.0, -4.0);
+    let relative = |d: Det| GimbalCommand::RelativeAngle {
+        pan_deg: 1.2 * d.phi_u,
+        tilt_deg: 1.2 * d.theta_v,
+    };
+    assert_eq!(p.step(&obs(Some(first)), s(10.10)).gimbal, relative(first));
+    // The same frame on the next ticks: hold, the move is under way.
+    assert_eq!(
+        p.step(&obs(Some(first)), s(10.15)).gimbal,
+        GimbalCommand::Hold
+    );
+    assert_eq!(
+        p.step(&obs(Some(first)), s(10.20)).gimbal,
+        GimbalCommand::Hold
+    );
+    // A new frame, but captured before the move was issued (detector latency): hold.
+    let late = Det::at(10.05).offset(4.5, -3.5);
+    assert_eq!(
+        p.step(&obs(Some(late)), s(10.25)).gimbal,
+        GimbalCommand::Hold
+    );
+    // A frame captured after the move: the next correction.
+    let next = Det::at(10.3).offset(-0.8, 0.6);
+    assert_eq!(p.step(&obs(Some(next)), s(10.35)).gimbal, relative(next));
+    assert_eq!(
+        p.step(&obs(Some(next)), s(10.40)).gimbal,
+        GimbalCommand::Hold
+    );
+}
+
+#[test]
+fn yaw_alignment_ignores_psi_until_the_gimbal_is_down() {
+    let mut p = policy_in(State::YawAlignment {
+        since: s(10.0),
+        gimbal_down_at: None,
+    });
+    let d = Det::at(10.1).offset(0.2, 0.2).dir(0.0, 1.0).psi(0.3);
+    // Gimbal still tilted: psi 0.3 would count as aligned, but it is not a measurement yet.
+    let cmd = p.step(&obs(Some(Det { psi: 8.0, ..d })), s(10.2));
+    assert_eq!(
+        (cmd.mode, cmd.velocity.yaw_rate_dps),
+        (Mode::YawAlignment, 0.0)
+    );
+    let cmd = p.step(&obs(Some(d)), s(10.3));
+    assert_eq!(cmd.mode, Mode::YawAlignment);
+    // Gimbal reported down at 10.4; the frame from 10.1 still does not count.
+    let cmd = p.step(&down(obs(Some(d))), s(10.4));
+    assert_eq!(
+        (cmd.mode, cmd.velocity.yaw_rate_dps),
+        (Mode::YawAlignment, 0.0)
+    );
+    let cmd = p.step(
+        &down(obs(Some(Det {
+            at: 10.45,
+            psi: 8.0,
+            ..d
+        }))),
+        s(10.5),
+    );
+    assert_eq!(
+        (cmd.mode, cmd.velocity.yaw_rate_dps),
+        (Mode::YawAlignment, 8.0)
+    );
+    let cmd = p.step(&down(obs(Some(Det { at: 10.55, ..d }))), s(10.6));
+    assert_eq!(cmd.mode, Mode::HorizontalAlignment);
+}
+
+#[test]
+fn land_is_sent_on_the_tick_commit_is_entered_only() {
+    let mut p = policy_in(State::Descent { since: s(10.0) });
+    let d = Det::at(11.0)
+        .offset(0.1, 0.1)
+        .dir(0.0, 0.5)
+        .area(0.05)
+        .on(Sensor::Wide, 1.0);
+    let cmd = p.step(&down(obs(Some(d))), s(11.0));
+    assert_eq!((cmd.mode, cmd.land), (Mode::Commit, true));
+    for k in 1..10 {
+        let cmd = p.step(&down(obs(Some(d))), s(11.0 + 0.05 * f64::from(k)));
+        assert_eq!((cmd.mode, cmd.land), (Mode::Commit, false));
+    }
+}
+
+#[test]
+fn abort_from_every_state_hovers_and_releases_authority() {
+    for state in every_state() {
+        for arm_too in [false, true] {
+            let mut p = policy_in(state);
+            let mut o = obs(Some(Det::at(100.5)));
+            o.abort_requested = true;
+            o.arm_requested = arm_too;
+            let cmd = p.step(&o, s(100.5));
+            assert_eq!(p.mode(), Mode::Aborted, "{:?}", state.mode());
+            assert_eq!(cmd.velocity, Velocity::ZERO);
+            assert_eq!(cmd.gimbal, GimbalCommand::Hold);
+            assert_eq!(cmd.zoom, ZoomAction::Stop);
+            assert!(!cmd.authority && !cmd.land && cmd.stream.is_none());
+        }
+    }
+    // Aborted is terminal until a new arm, which starts again at Static Search.
+    let mut p = policy_in(State::Aborted);
+    p.step(&obs(Some(Det::at(1.0))), s(1.0));
+    assert_eq!(p.mode(), Mode::Aborted);
+    let mut arm = obs(None);
+    arm.arm_requested = true;
+    p.step(&arm, s(2.0));
+    assert_eq!(
+        (p.mode(), p.mode_since()),
+        (Mode::StaticSearch, Some(s(2.0)))
+    );
+}
+
+#[test]
+fn stale_inputs_hover_without_transition_in_every_state() {
+    for state in every_state() {
+        let mut p = policy_in(state);
+        // Everything that would move the policy: timeouts long past, pad present and centred,
+        // arm requested, on the ground.
+        let mut o = down(obs(Some(
+            Det::at(200.0).offset(0.0, 0.0).dir(0.0, 0.5).area(0.05),
+        )));
+        o.inputs_stale = true;
+        o.arm_requested = true;
+        o.on_ground = true;
+        let cmd = p.step(&o, s(200.0));
+        assert_eq!(p.state, state, "{:?}", state.mode());
+        assert_eq!(cmd, Command::hover(state.mode()));
+        // Abort still wins over stale inputs.
+        o.abort_requested = true;
+        p.step(&o, s(200.05));
+        assert_eq!(p.mode(), Mode::Aborted);
+    }
+}
+
+#[test]
+fn auto_zoom_keeps_the_pad_in_the_band_preferring_no_change() {
+    // Horizontal Alignment with the gimbal tilted never transitions, so the zoom is all we see.
+    let mut p = policy_in(State::HorizontalAlignment { since: s(0.0) });
+    let step = |p: &mut Policy, t: f64, area: f64, zoom: f64, sensor: Sensor| {
+        let mut o = obs(Some(Det::at(t).area(area).on(sensor, zoom)));
+        o.zoom = zoom;
+        o.sensor = Some(sensor);
+        let cmd = p.step(&o, s(t));
+        assert_eq!(cmd.mode, Mode::HorizontalAlignment);
+        (cmd.zoom, cmd.stream)
+    };
+    type Zoom = (ZoomAction, Option<StreamSwitch>);
+    let none: Zoom = (ZoomAction::None, None);
+    // (t, area, zoom, sensor, expected)
+    let script: [(f64, f64, f64, Sensor, Zoom); 14] = [
+        (1.0, 0.01, 5.0, Sensor::Zoom, none),
+        (1.1, 0.001, 5.0, Sensor::Zoom, (ZoomAction::In, None)),
+        (1.2, 0.0015, 6.0, Sensor::Zoom, (ZoomAction::In, None)),
+        (1.3, 0.0025, 7.0, Sensor::Zoom, (ZoomAction::Stop, None)),
+        (1.4, 0.0025, 7.0, Sensor::Zoom, none),
+        (1.5, 0.001, 23.0, Sensor::Zoom, none), // at the longest focal length already
+        (1.6, 0.03, 6.0, Sensor::Zoom, none),
+        (1.7, 0.04, 6.0, Sensor::Zoom, (ZoomAction::Out, None)),
+        (1.8, 0.04, 2.5, Sensor::Zoom, (ZoomAction::Out, None)),
+        (1.9, 0.031, 2.2, Sensor::Zoom, (ZoomAction::Stop, None)),
+        (
+            2.0,
+            0.04,
+            2.0,
+            Sensor::Zoom,
+            (ZoomAction::None, Some(StreamSwitch { to: Sensor::Wide })),
+        ),
+        (2.1, 0.006, 1.0, Sensor::Wide, none),
+        (
+            2.2,
+            0.002,
+            1.0,
+            Sensor::Wide,
+            (ZoomAction::None, Some(StreamSwitch { to: Sensor::Zoom })),
+        ),
+        (2.3, 0.001, 1.0, Sensor::Ir, none),
+    ];
+    for (t, area, zoom, sensor, want) in script {
+        assert_eq!(
+            step(&mut p, t, area, zoom, sensor),
+            want,
+            "t={t} S={area} Z={zoom} {sensor}"
+        );
+    }
+}
+
+#[test]
+fn zoom_decisions_ignore_frames_from_another_sensor_or_before_a_switch() {
+    let mut p = policy_in(State::HorizontalAlignment { since: s(0.0) });
+    let mut o = obs(Some(Det::at(1.0).area(0.04).on(Sensor::Zoom, 2.0)));
+    o.zoom = 2.0;
+    assert_eq!(
+        p.step(&o, s(1.0)).stream,
+        Some(StreamSwitch { to: Sensor::Wide })
+    );
+    // Still the old frame, and the stream has not switched yet: no second request.
+    assert_eq!(p.step(&o, s(1.05)).stream, None);
+    // Now streaming wide but the latest detection is the zoom frame: nothing to act on.
+    o.sensor = Some(Sensor::Wide);
+    o.zoom = 1.0;
+    let cmd = p.step(&o, s(1.1));
+    assert_eq!((cmd.zoom, cmd.stream), (ZoomAction::None, None));
+}
+
+#[test]
+fn zoom_out_states_zoom_to_the_lowest_factor_then_stop() {
+    let mut p = policy_in(State::ZoomOut1 {
+        since: s(0.0),
+        resume: Resume::AimDrone,
+    });
+    let mut o = obs(None);
+    for (zoom, want) in [
+        (9.0, ZoomAction::Out),
+        (4.0, ZoomAction::Out),
+        (2.0, ZoomAction::Stop),
+        (2.0, ZoomAction::None),
+    ] {
+        o.zoom = zoom;
+        assert_eq!(p.step(&o, s(1.0)).zoom, want, "Z={zoom}");
+    }
+    o.sensor = Some(Sensor::Wide);
+    o.zoom = 1.0;
+    assert_eq!(
+        p.step(&o, s(1.0)).zoom,
+        ZoomAction::None,
+        "wide has no zoom"
+    );
+}
+
+#[test]
+fn a_running_zoom_is_stopped_when_commit_is_entered() {
+    let mut p = policy_in(State::Descent { since: s(0.0) });
+    let aligned = Det::at(1.0).offset(0.1, 0.1).dir(0.0, 0.5);
+    let mut o = down(obs(Some(aligned.area(0.0005))));
+    assert_eq!(p.step(&o, s(1.0)).zoom, ZoomAction::In);
+    o.detection = Some(aligned.area(0.05).on(Sensor::Zoom, 1.9).build());
+    let cmd = p.step(&o, s(1.05));
+    assert_eq!((cmd.mode, cmd.zoom), (Mode::Commit, ZoomAction::Stop));
+    assert_eq!(p.step(&o, s(1.1)).zoom, ZoomAction::None);
+}
+
+#[test]
+fn switch_points_follow_the_h20t_fields_of_view() {
+    let p = Policy::new(PolicyParams::default(), &h20t());
+    let sp = p.switch_points();
+    // tan(15.18) tan(11.51) / (tan(34.95) tan(27.63)) = (7.41/27.32)(5.56/27.32)/((6.29/9)(4.71/9))
+    let r = (7.41 / 27.32) * (5.56 / 27.32) / ((6.29 / 9.0) * (4.71 / 9.0));
+    assert!(
+        (sp.frame_area_ratio - r).abs() < 1e-12 && (r - 0.151).abs() < 0.001,
+        "{r}"
+    );
+    assert_eq!(sp.zoom_to_wide_above, 0.0325);
+    assert!((sp.wide_to_zoom_below - 0.0325 * r * 0.5).abs() < 1e-15);
+    // After zoom -> wide the pad is above the way back, by the factor 1 / switch_margin.
+    assert!(sp.zoom_to_wide_above * r > sp.wide_to_zoom_below * 1.99);
+}
+
+/// A tiny deterministic generator for noise in the flip-flop test.
+struct Lcg(u64);
+
+impl Lcg {
+    fn unit(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// Simulate auto zoom and stream switches with the pad's zoom-at-Zmin area fraction following
+/// `k(t)`, with 5 % multiplicative noise; returns the number of stream switches.
+fn stream_switches(start: Sensor, k: impl Fn(f64) -> f64) -> usize {
+    let rig = h20t();
+    let mut p = policy_in(State::HorizontalAlignment { since: s(0.0) });
+    let r = p.switch_points().frame_area_ratio;
+    let mut rng = Lcg(7);
+    let (mut sensor, mut zoom, mut zoom_dir) = (start, 2.0_f64, 0.0_f64);
+    let mut switches = 0;
+    for tick in 0..4000 {
+        let t = f64::from(tick) * 0.05;
+        let noise = 1.0 + 0.1 * (rng.unit() - 0.5);
+        let area = match sensor {
+            Sensor::Zoom => k(t) * (zoom / 2.0).powi(2),
+            Sensor::Wide | Sensor::Ir => k(t) * r,
+        } * noise;
+        let shown_zoom = if sensor == Sensor::Zoom { zoom } else { 1.0 };
+        let mut o = obs(Some(Det::at(t).area(area).on(sensor, shown_zoom)));
+        o.sensor = Some(sensor);
+        o.zoom = shown_zoom;
+        let cmd = p.step(&o, s(t));
+        assert_eq!(cmd.mode, Mode::HorizontalAlignment);
+        zoom_dir = match cmd.zoom {
+            ZoomAction::In => 1.0,
+            ZoomAction::Out => -1.0,
+            ZoomAction::Stop => 0.0,
+            ZoomAction::None => zoom_dir,
+        };
+        zoom = rig.zoom.clamp_zoom(zoom + zoom_dir * 2.0 * 0.05);
+        if let Some(StreamSwitch { to }) = cmd.stream {
+            sensor = to;
+            switches += 1;
+        }
+    }
+    switches
+}
+
+#[test]
+fn stream_does_not_flip_flop_near_the_switch_points() {
+    let high = PolicyParams::default().zoom.area_high;
+    // Around the zoom -> wide point (k = S_hi at Zmin), down to 0.6 S_hi: one switch at most.
+    let around_out = stream_switches(Sensor::Zoom, |t| high * (1.0 + 0.4 * (t * 0.3).sin()));
+    assert_eq!(around_out, 1);
+    // Around the wide -> zoom point (k = S_hi m = 0.5 S_hi), up to 0.9 S_hi: one switch.
+    let around_in = stream_switches(Sensor::Wide, |t| high * (0.5 + 0.4 * (t * 0.3).cos()));
+    assert_eq!(around_in, 1);
+    // Hovering exactly at either point with noise only.
+    assert!(stream_switches(Sensor::Zoom, |_| high) <= 1);
+    assert!(stream_switches(Sensor::Wide, |_| high * 0.5) <= 1);
+}
