@@ -1,0 +1,118 @@
+// Reading the control loop's tick records (the body of /api/status, the 10 Hz messages of
+// /api/live and the lines of a flight log) into what the pages draw. Every field is read
+// defensively: a missing field shows as a dash, never as an exception.
+
+/** A finite number or null. */
+export function num(v) {
+  return typeof v === 'number' && Number.isFinite(v) ? v : null;
+}
+
+/** `v` formatted with `digits` decimals, or an em dash when it is not a number. */
+export function fmt(v, digits = 1) {
+  const n = num(v);
+  return n === null ? '\u2014' : n.toFixed(digits);
+}
+
+/**
+ * One chart sample from a tick record: time and the four velocity commands.
+ * @returns {{t: number, mode: string, forward: number|null, right: number|null,
+ *            up: number|null, yaw: number|null} | null}
+ */
+export function sampleOf(rec) {
+  if (!rec || typeof rec !== 'object') return null;
+  const t = num(rec.time_s);
+  if (t === null || typeof rec.mode !== 'string') return null;
+  const c = rec.command && typeof rec.command === 'object' ? rec.command : {};
+  return {
+    t,
+    mode: rec.mode,
+    forward: num(c.forward),
+    right: num(c.right),
+    up: num(c.up),
+    yaw: num(c.yaw),
+  };
+}
+
+/** The record's events as a list (a tick may carry none, one or several). */
+export function eventsOf(rec) {
+  if (!rec || !Array.isArray(rec.events)) return [];
+  return rec.events;
+}
+
+function words(s) {
+  return String(s).replace(/_/g, ' ');
+}
+
+function fields(obj, skip) {
+  const parts = [];
+  for (const [k, v] of Object.entries(obj)) {
+    if (skip.includes(k)) continue;
+    parts.push(`${words(k)} ${v !== null && typeof v === 'object' ? JSON.stringify(v) : v}`);
+  }
+  return parts.join(', ');
+}
+
+/** A fault (`{"kind": ..., ...}`) in words. */
+export function formatFault(f) {
+  if (f == null) return '';
+  if (typeof f !== 'object') return words(f);
+  const rest = fields(f, ['kind']);
+  return `${words(f.kind ?? 'fault')}${rest ? ' (' + rest + ')' : ''}`;
+}
+
+/** One line of text for a loop event (`{"kind": ..., ...}`, see alight-autopilot's LoopEvent). */
+export function formatEvent(ev) {
+  if (ev == null) return '';
+  if (typeof ev !== 'object') return words(ev);
+  const kind = ev.kind ?? 'event';
+  if (kind === 'mode_changed') return `mode ${ev.from} \u2192 ${ev.to}`;
+  if (kind === 'fault_raised' || kind === 'fault_cleared') {
+    return `${words(kind)}: ${formatFault(ev.fault)}`;
+  }
+  const rest = fields(ev, ['kind', 'time_s']);
+  return rest ? `${words(kind)}: ${rest}` : words(kind);
+}
+
+/** The event's time on the loop clock if it has one. */
+export function eventTime(ev, fallback) {
+  return ev && typeof ev === 'object' && num(ev.time_s) !== null ? ev.time_s : fallback;
+}
+
+/**
+ * Parses a flight log (JSON lines). Lines that are not JSON objects are counted, not fatal.
+ * @returns {{records: object[], bad: number}}
+ */
+export function parseJsonLines(text) {
+  const records = [];
+  let bad = 0;
+  for (const line of String(text).split('\n')) {
+    const s = line.trim();
+    if (!s) continue;
+    try {
+      const v = JSON.parse(s);
+      if (v && typeof v === 'object') records.push(v);
+      else bad += 1;
+    } catch {
+      bad += 1;
+    }
+  }
+  return { records, bad };
+}
+
+/**
+ * The runs of one mode in a sequence of samples: [{mode, from, to}], `to` being the time of the
+ * first sample of the next run (or of the last sample).
+ */
+export function modeRuns(samples) {
+  const runs = [];
+  for (const s of samples) {
+    const last = runs[runs.length - 1];
+    if (last && last.mode === s.mode) {
+      last.to = s.t;
+    } else {
+      if (last) last.to = s.t;
+      runs.push({ mode: s.mode, from: s.t, to: s.t });
+    }
+  }
+  return runs;
+}
