@@ -26,7 +26,7 @@ pub mod geometry;
 pub mod mode;
 pub mod observation;
 pub mod pad;
-
+pub mod pointmass;
 pub mod policy;
 
 pub use camera::{CameraRig, FocalLength, Sensor, SensorModel};

@@ -1,0 +1,174 @@
+//! Closed-loop scenarios: the policy flies the point-mass world (no images) from SPEC §7's
+//! longest start and from nearby starts, and lands on the pad.
+
+use alight_core::pointmass::{self, PointMassOutcome, PointMassStart};
+use alight_core::{CameraRig, FocalLength, GimbalAngles, Mode, PolicyParams, Sensor, SensorModel};
+use std::time::Duration;
+
+/// The Zenmuse H20T of SPEC §2.
+fn h20t() -> CameraRig {
+    CameraRig {
+        name: "h20t".into(),
+        wide: SensorModel {
+            sensor: Sensor::Wide,
+            width_px: 1920,
+            height_px: 1080,
+            focal: FocalLength::Fixed { focal_mm: 4.5 },
+            sensor_width_mm: 6.29,
+            sensor_height_mm: 4.71,
+            calibration: None,
+        },
+        zoom: SensorModel {
+            sensor: Sensor::Zoom,
+            width_px: 1920,
+            height_px: 1080,
+            focal: FocalLength::Zoom {
+                base_focal_mm: 6.83,
+                min_zoom: 2.0,
+                max_zoom: 23.0,
+            },
+            sensor_width_mm: 7.41,
+            sensor_height_mm: 5.56,
+            calibration: None,
+        },
+        ir: SensorModel {
+            sensor: Sensor::Ir,
+            width_px: 640,
+            height_px: 512,
+            focal: FocalLength::Fixed { focal_mm: 13.5 },
+            sensor_width_mm: 7.68,
+            sensor_height_mm: 6.144,
+            calibration: None,
+        },
+    }
+}
+
+fn fly(start: PointMassStart) -> PointMassOutcome {
+    let outcome = pointmass::run(
+        &start,
+        PolicyParams::default(),
+        &h20t(),
+        Duration::from_millis(50),
+        Duration::from_secs(1200),
+    )
+    .expect("valid start");
+    for (t, mode) in &outcome.modes {
+        eprintln!("t={:.1}s  {mode}", t.as_secs_f64());
+    }
+    eprintln!("error {:.4} m, landed {}", outcome.error_m, outcome.landed);
+    outcome
+}
+
+fn tilted(theta_g_deg: f64) -> GimbalAngles {
+    GimbalAngles {
+        phi_g_deg: 0.0,
+        theta_g_deg,
+    }
+}
+
+/// Modes in the order first entered, to check the landing went through the whole method.
+fn first_entries(o: &PointMassOutcome) -> Vec<Mode> {
+    let mut seen = Vec::new();
+    for &(_, m) in &o.modes {
+        if !seen.contains(&m) {
+            seen.push(m);
+        }
+    }
+    seen
+}
+
+#[test]
+fn lands_from_168_m_and_102_m_altitude_with_the_pad_behind() {
+    let o = fly(PointMassStart {
+        distance_m: 168.0,
+        altitude_m: 102.0,
+        pad_bearing_deg: 180.0,
+        pad_yaw_deg: 40.0,
+        pad_side_m: 1.2,
+        sensor: Sensor::Zoom,
+        zoom: 4.0,
+        gimbal: tilted(45.0),
+        wind_mps: [0.0, 0.0],
+    });
+    assert!(o.landed, "{:?}", o.modes);
+    assert!(o.error_m < 0.2, "landing error {} m", o.error_m);
+    let order = first_entries(&o);
+    let method = [
+        Mode::StaticSearch,
+        Mode::SearchDown,
+        Mode::AimCamera,
+        Mode::AimDrone,
+        Mode::Approach,
+        Mode::YawAlignment,
+        Mode::HorizontalAlignment,
+        Mode::Descent,
+        Mode::Commit,
+        Mode::Landed,
+    ];
+    let positions: Vec<usize> = method
+        .iter()
+        .map(|m| {
+            order
+                .iter()
+                .position(|x| x == m)
+                .expect("every stage visited")
+        })
+        .collect();
+    assert!(positions.windows(2).all(|w| w[0] < w[1]), "{order:?}");
+    // From 102 m the pad outgrows the zoom sensor at its lowest factor: one switch to wide.
+    assert_eq!(
+        o.streams.iter().map(|&(_, s)| s).collect::<Vec<_>>(),
+        [Sensor::Wide]
+    );
+}
+
+#[test]
+fn lands_from_almost_straight_above() {
+    let o = fly(PointMassStart {
+        distance_m: 3.0,
+        altitude_m: 30.0,
+        pad_bearing_deg: 20.0,
+        pad_yaw_deg: -25.0,
+        pad_side_m: 1.2,
+        sensor: Sensor::Zoom,
+        zoom: 2.0,
+        gimbal: tilted(10.0),
+        wind_mps: [0.0, 0.0],
+    });
+    assert!(o.landed, "{:?}", o.modes);
+    assert!(o.error_m < 0.2, "landing error {} m", o.error_m);
+}
+
+#[test]
+fn lands_with_the_pad_to_the_side() {
+    let o = fly(PointMassStart {
+        distance_m: 40.0,
+        altitude_m: 25.0,
+        pad_bearing_deg: 90.0,
+        pad_yaw_deg: 170.0,
+        pad_side_m: 1.5,
+        sensor: Sensor::Zoom,
+        zoom: 3.0,
+        gimbal: tilted(50.0),
+        wind_mps: [0.0, 0.0],
+    });
+    assert!(o.landed, "{:?}", o.modes);
+    assert!(o.error_m < 0.2, "landing error {} m", o.error_m);
+}
+
+#[test]
+fn lands_in_a_light_steady_drift() {
+    let o = fly(PointMassStart {
+        distance_m: 30.0,
+        altitude_m: 20.0,
+        pad_bearing_deg: -30.0,
+        pad_yaw_deg: 10.0,
+        pad_side_m: 1.2,
+        sensor: Sensor::Zoom,
+        zoom: 2.0,
+        gimbal: tilted(55.0),
+        wind_mps: [0.05, -0.03],
+    });
+    assert!(o.landed, "{:?}", o.modes);
+    assert!(o.error_m < 0.2, "landing error {} m", o.error_m);
+}
