@@ -21,11 +21,14 @@ struct Cli {
 enum Command {
     /// Validate the configuration and print a summary.
     CheckConfig(cmd::check_config::Args),
+    /// Fly the landing policy in the point-mass world and print each mode change.
+    Demo(cmd::demo::Args),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::CheckConfig(args) => cmd::check_config::run(args),
+        Command::Demo(args) => cmd::demo::run(args),
     }
 }

@@ -1,3 +1,4 @@
 //! One module per subcommand; each exposes `Args` (clap) and `run(Args) -> ExitCode`.
 
 pub mod check_config;
+pub mod demo;

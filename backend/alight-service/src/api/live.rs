@@ -1,0 +1,140 @@
+//! `GET /api/live`: a WebSocket with the status at 10 Hz (`{"type":"status","data":...}`) and
+//! events as they happen (`{"type":"event","time_s":...,"event":{...}}`).
+//!
+//! Each client has its own task: the status comes from a `watch` (a slow client only ever sees
+//! the newest), events from a `broadcast` (a slow client skips what it missed). A client that
+//! does not take a message within [`SEND_TIMEOUT`] is disconnected. Nothing here can make the
+//! loop wait.
+
+use super::auth::Access;
+use super::AppState;
+use crate::pilot::AbortReason;
+use crate::runner::{OperatorRequest, Status};
+use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
+use axum::extract::{FromRequestParts, Request, State};
+use axum::response::{IntoResponse, Response};
+use futures_util::{SinkExt, StreamExt};
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+use std::time::Duration;
+use tokio::sync::broadcast::error::RecvError;
+
+/// A client that cannot take one message in this long is dropped.
+const SEND_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// The serialized status message.
+pub fn status_message(status: &Status) -> Arc<str> {
+    let msg = serde_json::json!({ "type": "status", "data": status.record.as_ref() });
+    Arc::from(msg.to_string())
+}
+
+#[utoipa::path(get, path = "/api/live", tag = "status",
+    params(("token" = Option<String>, Query, description = "The token, if not sent as a header")),
+    responses(
+        (status = 101, description = "WebSocket: status at 10 Hz and events"),
+        (status = 401, body = super::ApiError), (status = 403, body = super::ApiError)))]
+pub async fn upgrade(State(state): State<AppState>, req: Request) -> Response {
+    if let Err(e) = state
+        .auth
+        .check(Access::Live, req.method(), req.headers(), req.uri().query())
+    {
+        return super::unauthorized(e);
+    }
+    let (mut parts, _) = req.into_parts();
+    let ws = match WebSocketUpgrade::from_request_parts(&mut parts, &state).await {
+        Ok(ws) => ws,
+        Err(rejection) => return rejection.into_response(),
+    };
+    ws.max_message_size(super::MAX_BODY_BYTES)
+        .on_upgrade(move |socket| client(state, socket))
+}
+
+/// Counts the client while it is connected; on the last disconnect during a landing, aborts if
+/// the configuration says to hover on client loss.
+struct ClientGuard {
+    state: AppState,
+}
+
+impl ClientGuard {
+    fn new(state: AppState) -> Self {
+        state.metrics.live_clients.fetch_add(1, Ordering::SeqCst);
+        ClientGuard { state }
+    }
+}
+
+impl Drop for ClientGuard {
+    fn drop(&mut self) {
+        let left = self
+            .state
+            .metrics
+            .live_clients
+            .fetch_sub(1, Ordering::SeqCst)
+            - 1;
+        let shutting_down = *self.state.shutting_down.borrow();
+        if left == 0
+            && self.state.hover_on_client_loss
+            && !shutting_down
+            && self.state.handles.status.borrow().armed
+        {
+            tracing::warn!("last dashboard connection lost during a landing: aborting");
+            let req = OperatorRequest::Abort {
+                reason: AbortReason::ClientLost,
+            };
+            if self.state.handles.operator.try_send(req).is_err() {
+                tracing::error!("could not queue the client-loss abort");
+            }
+        }
+    }
+}
+
+async fn client(state: AppState, socket: WebSocket) {
+    let _guard = ClientGuard::new(state.clone());
+    let (mut tx, mut rx) = socket.split();
+    let mut status = state.live_status.subscribe();
+    let mut events = state.handles.events.subscribe();
+    let mut shutting_down = state.shutting_down.clone();
+    // The first message is the status as it is now.
+    let first = status_message(&state.handles.status.borrow().clone());
+    if !send(&mut tx, &first).await {
+        return;
+    }
+    loop {
+        let msg: Arc<str> = tokio::select! {
+            changed = status.changed() => {
+                if changed.is_err() {
+                    break;
+                }
+                status.borrow_and_update().clone()
+            }
+            ev = events.recv() => match ev {
+                Ok(m) => m,
+                Err(RecvError::Lagged(n)) => {
+                    state.metrics.live_lagged.fetch_add(n, Ordering::Relaxed);
+                    continue;
+                }
+                Err(RecvError::Closed) => break,
+            },
+            incoming = rx.next() => match incoming {
+                // Clients have nothing to say; pings are answered by the library.
+                Some(Ok(Message::Close(_))) | Some(Err(_)) | None => break,
+                Some(Ok(_)) => continue,
+            },
+            _ = shutting_down.changed() => break,
+        };
+        if !send(&mut tx, &msg).await {
+            break;
+        }
+    }
+    let _ = tx.send(Message::Close(None)).await;
+}
+
+async fn send<S>(tx: &mut S, msg: &str) -> bool
+where
+    S: futures_util::Sink<Message> + Unpin,
+{
+    let m = Message::Text(msg.into());
+    matches!(
+        tokio::time::timeout(SEND_TIMEOUT, tx.send(m)).await,
+        Ok(Ok(()))
+    )
+}

@@ -1,0 +1,45 @@
+//! Typed errors at the service's boundary.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+
+/// Why the service could not start or stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum ServiceError {
+    /// The listen address is reachable from other machines and no strong token is set.
+    #[error(
+        "refusing to listen on {addr}: a non-loopback address needs a token of at least \
+         {min_len} characters (config `service.token` or ALIGHT_TOKEN); {reason}"
+    )]
+    InsecureListen {
+        addr: SocketAddr,
+        min_len: usize,
+        reason: String,
+    },
+    #[error("cannot listen on {addr}: {source}")]
+    Bind {
+        addr: SocketAddr,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("data directory {path}: {source}")]
+    DataDir {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("cannot start the {what} thread: {source}")]
+    Thread {
+        what: &'static str,
+        #[source]
+        source: std::io::Error,
+    },
+    /// The control loop thread ended before it published its first tick, or panicked.
+    #[error("the control loop stopped: {0}")]
+    LoopStopped(String),
+    #[error("HTTP server: {0}")]
+    Http(#[source] std::io::Error),
+    /// Setting up the vehicle, the simulator or the loop failed.
+    #[error("{0}")]
+    Setup(String),
+}

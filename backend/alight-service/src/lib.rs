@@ -1,0 +1,30 @@
+//! alight's onboard service (`alight serve`): the landing loop on its own thread at 20 Hz, an
+//! HTTP/WebSocket API for the operator, a flight recorder, and flight plots.
+//!
+//! The loop thread owns the vehicle; the HTTP side only reads snapshots (`watch`), sends
+//! operator requests (`mpsc`) and fans events out (`broadcast`), so no client can slow it.
+//!
+//! # Layout
+//! - [`settings`]: [`ServiceSettings`], [`LoopOptions`], the token rules.
+//! - [`pilot`]: the [`Pilot`] seam between the runner and the landing loop; operator actions,
+//!   video frames, tick output.
+//! - [`runner`]: the loop thread: pacing, operator requests, publishing.
+//! - [`recorder`]: one JSON-lines flight log per armed flight, written off the loop thread.
+//! - [`metrics`]: lock-free Prometheus metrics.
+//! - [`api`]: the axum router: handlers, auth, errors, WebSocket, MJPEG, OpenAPI.
+//! - [`server`]: start / run / stop the whole service.
+//! - [`error`]: [`ServiceError`], the typed start-up and run errors.
+
+pub mod api;
+pub mod error;
+pub mod metrics;
+pub mod pilot;
+pub mod recorder;
+pub mod runner;
+pub mod server;
+pub mod settings;
+
+pub use error::ServiceError;
+pub use pilot::{OperatorActions, Pilot, TickOutput};
+pub use server::{serve, start, Running, StartOptions};
+pub use settings::{LoopOptions, ServiceSettings};

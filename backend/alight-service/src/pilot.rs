@@ -1,0 +1,95 @@
+//! The control loop as the runner drives it.
+//!
+//! [`Pilot`] is the seam between the service and the landing loop: the runner calls
+//! [`Pilot::tick`] once per control period on its own thread, with the operator's requests
+//! gathered since the last tick, and publishes what comes back. The implementation for the real
+//! loop (`alight-autopilot`'s `ControlLoop` over a `Vehicle`) lives in [`crate::flight`].
+
+use alight_core::{Mode, Sensor};
+use alight_vehicle::Frame;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+use std::time::Duration;
+
+/// A pad as the API lists it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct PadSummary {
+    /// Identifier used by `PUT /api/pad`.
+    pub id: String,
+    pub name: String,
+    /// The sensor the pad is landed with.
+    #[schema(value_type = String, example = "zoom")]
+    pub sensor: Sensor,
+    /// The pad's tags as `family:id`.
+    pub tags: Vec<String>,
+    /// Currently selected.
+    pub selected: bool,
+}
+
+/// Why autonomy was ended from the service side.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AbortReason {
+    /// `POST /api/abort`.
+    Operator,
+    /// The last dashboard connection closed and `hover_on_client_loss` is set.
+    ClientLost,
+    /// The service is shutting down.
+    Shutdown,
+}
+
+/// The operator's requests gathered for one tick.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct OperatorActions {
+    pub arm: bool,
+    pub abort: Option<AbortReason>,
+    /// A pad id already checked against [`Pilot::pads`].
+    pub select_pad: Option<String>,
+}
+
+/// The newest frame and what to draw on it, handed to the video stream.
+#[derive(Debug, Clone)]
+pub struct VideoFrame {
+    pub frame: Frame,
+    pub mode: Mode,
+    /// The selected pad's centre and corners in this frame's pixels, if it was seen in it.
+    pub pad: Option<PadOverlay>,
+}
+
+/// The pad as seen in a frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PadOverlay {
+    pub center_px: [f64; 2],
+    pub corners_px: [[f64; 2]; 4],
+}
+
+/// What one tick produced.
+#[derive(Debug, Clone)]
+pub struct TickOutput {
+    /// The loop's clock, seconds.
+    pub time_s: f64,
+    pub mode: Mode,
+    pub armed: bool,
+    /// The tick's record: the body of `/api/status` and of each flight log line.
+    pub record: serde_json::Value,
+    /// What happened this tick, each a JSON object with a `kind` (mode changes, faults, safety
+    /// and operator actions as the loop saw them).
+    pub events: Vec<serde_json::Value>,
+    /// A frame that arrived this tick, for the video view.
+    pub frame: Option<Arc<VideoFrame>>,
+    /// Time the detector spent on a result that arrived this tick.
+    pub detection_time: Option<Duration>,
+}
+
+/// The landing loop behind the runner. One owner (the runner's thread) calls it.
+pub trait Pilot: Send + 'static {
+    /// Every pad the operator can select.
+    fn pads(&self) -> Vec<PadSummary>;
+    /// `Ok` when arming now would start a landing; otherwise the reason (HTTP 409).
+    fn can_arm(&self) -> Result<(), String>;
+    /// One control tick at `now` on the loop's clock.
+    fn tick(&mut self, now: Duration, operator: OperatorActions) -> TickOutput;
+    /// Leave the aircraft safe before the service stops: zero velocity, zoom stopped, gimbal
+    /// reset, authority released.
+    fn shutdown(&mut self, now: Duration) -> TickOutput;
+}

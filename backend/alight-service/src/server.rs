@@ -1,0 +1,197 @@
+//! Starting and stopping the whole service: loop thread, recorder, HTTP server.
+
+use crate::api::auth::Auth;
+use crate::api::{self, video::JpegEncoder, AppState};
+use crate::error::ServiceError;
+use crate::metrics::Metrics;
+use crate::pilot::Pilot;
+use crate::recorder::Recorder;
+use crate::runner::{self, LoopHandles, LoopThread, Status};
+use crate::settings::{resolve_token, LoopOptions, ResolvedToken, ServiceSettings};
+use std::future::Future;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+use tokio::sync::watch;
+
+/// How long the HTTP server may take to close its connections on shutdown.
+const HTTP_DRAIN: Duration = Duration::from_secs(5);
+
+/// Extra start-up choices that are not configuration.
+#[derive(Clone, Default)]
+pub struct StartOptions {
+    pub loop_options: LoopOptions,
+    /// Serve the dashboard's files from here at `/`.
+    pub static_dir: Option<PathBuf>,
+    /// Encodes the video view; without one `/api/video.mjpeg` answers 503.
+    pub video_encoder: Option<JpegEncoder>,
+    /// The `ALIGHT_TOKEN` value (passed in so tests need not touch the environment).
+    pub env_token: Option<String>,
+}
+
+/// A running service.
+pub struct Running {
+    addr: SocketAddr,
+    token: ResolvedToken,
+    handles: LoopHandles,
+    loop_thread: Option<LoopThread>,
+    shutdown_tx: watch::Sender<bool>,
+    server: tokio::task::JoinHandle<std::io::Result<()>>,
+}
+
+/// Start the loop thread and the HTTP server; returns once both run and the address is bound.
+pub async fn start<P: Pilot>(
+    pilot: P,
+    settings: &ServiceSettings,
+    options: StartOptions,
+) -> Result<Running, ServiceError> {
+    let token = resolve_token(
+        settings.listen,
+        settings.token.as_deref(),
+        options.env_token.as_deref(),
+    )?;
+    let listener = tokio::net::TcpListener::bind(settings.listen)
+        .await
+        .map_err(|source| ServiceError::Bind {
+            addr: settings.listen,
+            source,
+        })?;
+    let addr = listener.local_addr().map_err(ServiceError::Http)?;
+    let flights_dir = settings.data_dir.clone();
+    let metrics = Arc::new(Metrics::default());
+    let recorder = Recorder::start(flights_dir.clone(), metrics.clone()).map_err(|source| {
+        ServiceError::DataDir {
+            path: flights_dir.clone(),
+            source,
+        }
+    })?;
+    let pads = Arc::new(pilot.pads());
+    let (loop_thread, handles) =
+        runner::spawn(pilot, options.loop_options, recorder, metrics.clone()).map_err(
+            |source| ServiceError::Thread {
+                what: "control loop",
+                source,
+            },
+        )?;
+    let (shutdown_tx, shutting_down) = watch::channel(false);
+    let first = runner_status(&handles);
+    let (live_status, _) = watch::channel(api::live::status_message(&first));
+    let state = AppState {
+        handles: handles.clone(),
+        auth: Auth::new(token.token.clone(), settings.reads_need_token),
+        pads,
+        flights_dir,
+        metrics,
+        hover_on_client_loss: settings.hover_on_client_loss,
+        live_status,
+        shutting_down: shutting_down.clone(),
+        video_encoder: options.video_encoder,
+    };
+    tokio::spawn(api::live_sampler(state.clone()));
+    let app = api::router(state, options.static_dir);
+    let mut stop = shutting_down;
+    let server = tokio::spawn(async move {
+        axum::serve(listener, app)
+            .with_graceful_shutdown(async move {
+                let _ = stop.wait_for(|s| *s).await;
+            })
+            .await
+    });
+    Ok(Running {
+        addr,
+        token,
+        handles,
+        loop_thread: Some(loop_thread),
+        shutdown_tx,
+        server,
+    })
+}
+
+fn runner_status(handles: &LoopHandles) -> Arc<Status> {
+    handles.status.borrow().clone()
+}
+
+impl Running {
+    /// The bound address (useful with port 0).
+    pub fn addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// The token operators must send.
+    pub fn token(&self) -> &ResolvedToken {
+        &self.token
+    }
+
+    /// The loop's channels (the newest status, metrics), as the HTTP side sees them.
+    pub fn handles(&self) -> &LoopHandles {
+        &self.handles
+    }
+
+    /// Run until `shutdown` completes (or the loop thread dies), then stop.
+    pub async fn run_until(self, shutdown: impl Future<Output = ()>) -> Result<(), ServiceError> {
+        let mut closed = self.handles.status.clone();
+        tokio::select! {
+            () = shutdown => {}
+            // The sender lives in the loop thread: closed means the thread is gone.
+            _ = async { while closed.changed().await.is_ok() {} } => {}
+        }
+        self.stop().await
+    }
+
+    /// Abort safely (the loop's last tick), then close the HTTP server.
+    pub async fn stop(mut self) -> Result<(), ServiceError> {
+        let mut result = Ok(());
+        if let Some(thread) = self.loop_thread.take() {
+            let joined = tokio::task::spawn_blocking(move || thread.stop_and_join()).await;
+            result = match joined {
+                Ok(Ok(())) => Ok(()),
+                Ok(Err(e)) => Err(ServiceError::LoopStopped(e)),
+                Err(e) => Err(ServiceError::LoopStopped(e.to_string())),
+            };
+        }
+        self.shutdown_tx.send_replace(true);
+        match tokio::time::timeout(HTTP_DRAIN, &mut self.server).await {
+            Ok(Ok(Ok(()))) => {}
+            Ok(Ok(Err(e))) => result = result.and(Err(ServiceError::Http(e))),
+            Ok(Err(e)) => result = result.and(Err(ServiceError::LoopStopped(e.to_string()))),
+            Err(_) => {
+                tracing::warn!("HTTP connections did not close in time; dropping them");
+                self.server.abort();
+            }
+        }
+        result
+    }
+}
+
+/// Start, print where to connect, run until `shutdown`, stop.
+pub async fn serve<P: Pilot>(
+    pilot: P,
+    settings: &ServiceSettings,
+    options: StartOptions,
+    shutdown: impl Future<Output = ()>,
+) -> Result<(), ServiceError> {
+    let running = start(pilot, settings, options).await?;
+    println!("{}", login_banner(running.addr(), running.token()));
+    running.run_until(shutdown).await
+}
+
+/// What `alight serve` prints: the URL and how to log in.
+pub fn login_banner(addr: SocketAddr, token: &ResolvedToken) -> String {
+    use crate::settings::TokenSource;
+    let url = format!("http://{addr}");
+    let source = match token.source {
+        TokenSource::Config => "from the configuration",
+        TokenSource::Environment => "from ALIGHT_TOKEN",
+        TokenSource::Generated => "generated for this run; set ALIGHT_TOKEN to choose one",
+    };
+    format!(
+        "alight serving on {url}\n\
+         dashboard: {url}/?token={t}\n\
+         token ({source}): {t}\n\
+         try: curl -s {url}/api/status\n\
+         \x20    curl -s -X POST -H 'Authorization: Bearer {t}' {url}/api/arm\n\
+         \x20    curl -s -X POST -H 'Authorization: Bearer {t}' {url}/api/abort",
+        t = token.token
+    )
+}

@@ -1,0 +1,175 @@
+//! The service's own settings and the token rules of issue 5 item 3.
+
+use crate::error::ServiceError;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// A token shorter than this is refused on a non-loopback address.
+pub const MIN_TOKEN_LEN: usize = 16;
+
+/// What the HTTP side and the runner need from the configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ServiceSettings {
+    /// Address to listen on (`127.0.0.1:8080` by default; port 0 picks a free port).
+    pub listen: SocketAddr,
+    /// The operator token from the configuration; `ALIGHT_TOKEN` overrides it.
+    pub token: Option<String>,
+    /// Read-only endpoints (status, pads, flights, video, metrics, OpenAPI) need the token too.
+    /// `/healthz` is always open.
+    pub reads_need_token: bool,
+    /// Flight logs (one `<id>.jsonl` per armed flight) are written here.
+    pub data_dir: PathBuf,
+    /// When the last dashboard WebSocket disconnects during a landing, abort (hover, authority
+    /// released) instead of landing on.
+    pub hover_on_client_loss: bool,
+}
+
+/// Options of the loop runner.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoopOptions {
+    /// Control period on the loop's clock (SPEC §6: 50 ms, 20 Hz).
+    pub period: Duration,
+    /// How many loop-clock seconds pass per wall-clock second (1 for a real aircraft; tests run
+    /// the simulator faster). The loop ticks every `period / time_scale` of wall time, so the
+    /// control rate on the loop's clock stays 20 Hz.
+    pub time_scale: f64,
+}
+
+impl Default for LoopOptions {
+    fn default() -> Self {
+        LoopOptions {
+            period: Duration::from_millis(50),
+            time_scale: 1.0,
+        }
+    }
+}
+
+/// Where the effective token came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TokenSource {
+    Config,
+    Environment,
+    /// None configured on a loopback address: a random one was made for this run.
+    Generated,
+}
+
+/// The token in force and where it came from.
+#[derive(Clone, PartialEq, Eq)]
+pub struct ResolvedToken {
+    pub token: String,
+    pub source: TokenSource,
+}
+
+impl std::fmt::Debug for ResolvedToken {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // Never log the token itself.
+        f.debug_struct("ResolvedToken")
+            .field("len", &self.token.len())
+            .field("source", &self.source)
+            .finish()
+    }
+}
+
+/// Pick the token (environment over config), and refuse a non-loopback address without a token
+/// of at least [`MIN_TOKEN_LEN`] characters. On loopback without any token a random one is made,
+/// so state-changing requests always need one.
+pub fn resolve_token(
+    listen: SocketAddr,
+    config_token: Option<&str>,
+    env_token: Option<&str>,
+) -> Result<ResolvedToken, ServiceError> {
+    let chosen = match (env_token.filter(|t| !t.is_empty()), config_token) {
+        (Some(t), _) => Some((t, TokenSource::Environment)),
+        (None, Some(t)) if !t.is_empty() => Some((t, TokenSource::Config)),
+        _ => None,
+    };
+    let loopback = listen.ip().is_loopback();
+    match chosen {
+        Some((t, source)) => {
+            if !loopback && t.chars().count() < MIN_TOKEN_LEN {
+                return Err(ServiceError::InsecureListen {
+                    addr: listen,
+                    min_len: MIN_TOKEN_LEN,
+                    reason: format!("the token has {} characters", t.chars().count()),
+                });
+            }
+            if t.chars().any(|c| c.is_whitespace() || c.is_control()) {
+                return Err(ServiceError::Setup(
+                    "the token must not contain whitespace or control characters".into(),
+                ));
+            }
+            Ok(ResolvedToken {
+                token: t.to_string(),
+                source,
+            })
+        }
+        None if loopback => Ok(ResolvedToken {
+            token: random_token()?,
+            source: TokenSource::Generated,
+        }),
+        None => Err(ServiceError::InsecureListen {
+            addr: listen,
+            min_len: MIN_TOKEN_LEN,
+            reason: "no token is set".into(),
+        }),
+    }
+}
+
+/// 32 hex characters from the kernel's random source.
+fn random_token() -> Result<String, ServiceError> {
+    use std::io::Read;
+    let mut bytes = [0u8; 16];
+    std::fs::File::open("/dev/urandom")
+        .and_then(|mut f| f.read_exact(&mut bytes))
+        .map_err(|e| ServiceError::Setup(format!("cannot read /dev/urandom for a token: {e}")))?;
+    Ok(bytes.iter().map(|b| format!("{b:02x}")).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn addr(s: &str) -> SocketAddr {
+        s.parse().expect("test address")
+    }
+
+    #[test]
+    fn environment_token_overrides_config() {
+        let r = resolve_token(
+            addr("127.0.0.1:8080"),
+            Some("from-config"),
+            Some("from-env"),
+        )
+        .expect("loopback");
+        assert_eq!(r.token, "from-env");
+        assert_eq!(r.source, TokenSource::Environment);
+        let r = resolve_token(addr("127.0.0.1:8080"), Some("from-config"), Some("")).unwrap();
+        assert_eq!(r.source, TokenSource::Config);
+    }
+
+    #[test]
+    fn non_loopback_without_strong_token_is_refused() {
+        for token in [None, Some("short")] {
+            let err = resolve_token(addr("0.0.0.0:8080"), token, None).unwrap_err();
+            assert!(matches!(err, ServiceError::InsecureListen { .. }), "{err}");
+        }
+        let ok = resolve_token(addr("0.0.0.0:8080"), Some("0123456789abcdef"), None).unwrap();
+        assert_eq!(ok.token.len(), 16);
+    }
+
+    #[test]
+    fn loopback_without_token_generates_one() {
+        let a = resolve_token(addr("127.0.0.1:0"), None, None).unwrap();
+        let b = resolve_token(addr("[::1]:0"), None, None).unwrap();
+        assert_eq!(a.source, TokenSource::Generated);
+        assert_eq!(a.token.len(), 32);
+        assert_ne!(a.token, b.token);
+    }
+
+    #[test]
+    fn debug_never_shows_the_token() {
+        let r = resolve_token(addr("127.0.0.1:0"), Some("secret-secret-secret"), None).unwrap();
+        assert!(!format!("{r:?}").contains("secret"));
+    }
+}
