@@ -1,1 +1,187 @@
-//! Placeholder replaced by the config work.
+//! alight's configuration, in two stages (STYLE.md): raw serde structs that mirror the TOML
+//! files (`deny_unknown_fields`, so a typo is an error), then one validated [`Config`] built once
+//! at start-up that checks every range and cross-reference and fails fast with a
+//! [`ConfigError`] naming the file, the key and the reason.
+//!
+//! # Files
+//! - `config/alight.toml`: the service (selected pad, control rate, staleness limit, pilot
+//!   override, detector settings, API, flight-log directory) and the paths of the others.
+//! - `config/cameras/<name>.toml`: the camera's sensors, timing and `[gimbal]` limits.
+//! - `config/pads/<id>.toml`: one pad each; the pad's id is the file stem.
+//! - `config/policy.toml`: every parameter of the landing policy (SPEC §5).
+//!
+//! # Relative paths
+//! Relative paths in `alight.toml` (`camera`, `pads_dir`, `policy`, `data_dir`) resolve against
+//! one root: the parent of the directory holding `alight.toml`, so `config/alight.toml` names
+//! `config/policy.toml` and `data/flights` from the repository root wherever alight is started.
+//! A config kept elsewhere (say `/etc/alight/alight.toml` with its files beside it) sets
+//! `root = "."`; `root` itself is relative to the directory holding `alight.toml`.
+//!
+//! # Layout
+//! - [`error`]: [`ConfigError`], [`ErrorKind`] and [`load_toml`], the reader every file goes
+//!   through (also for other crates' TOML files).
+//! - [`service`]: `alight.toml` -> [`ServiceConfig`], [`DetectorSettings`], file references.
+//! - [`camera`]: a camera file -> [`CameraRig`], [`CameraTiming`], [`GimbalLimits`].
+//! - [`gimbal`]: the gimbal limits type, [`GimbalLimits`].
+//! - [`pad`]: a pad file -> [`PadLayout`]; a directory of them.
+//! - [`policy`]: `policy.toml` -> [`PolicyParams`].
+//! - `check`: the range checks and their wording.
+
+pub mod camera;
+mod check;
+pub mod error;
+pub mod gimbal;
+pub mod pad;
+pub mod policy;
+pub mod service;
+
+pub use camera::CameraTiming;
+pub use error::{load_toml, parse_toml, ConfigError, ErrorKind};
+pub use gimbal::GimbalLimits;
+pub use service::{ApiConfig, ServiceConfig, TOKEN_ENV};
+
+use alight_core::{CameraRig, DetectorSettings, PadLayout, PolicyParams};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Where each part of the configuration was read from.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Sources {
+    pub service: PathBuf,
+    pub camera: PathBuf,
+    pub pads_dir: PathBuf,
+    pub policy: PathBuf,
+}
+
+/// The whole validated configuration, built once at start-up by [`Config::load`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Config {
+    /// The directory relative paths resolved against.
+    pub root: PathBuf,
+    pub sources: Sources,
+    pub service: ServiceConfig,
+    pub camera: CameraRig,
+    pub camera_timing: CameraTiming,
+    pub gimbal: GimbalLimits,
+    /// Every pad of the pads directory, by id (file stem).
+    pub pads: BTreeMap<String, PadLayout>,
+    /// The id of the pad to land on; a key of `pads`.
+    pub selected_pad: String,
+    pub policy: PolicyParams,
+    pub detector: DetectorSettings,
+}
+
+impl Config {
+    /// Loads and validates `alight.toml` and every file it names. Reads no environment: see
+    /// [`Config::load_with_env`].
+    pub fn load(path: &Path) -> Result<Config, ConfigError> {
+        Config::load_with_token(path, None)
+    }
+
+    /// [`Config::load`], then the token from the `ALIGHT_TOKEN` environment variable, when set,
+    /// replaces `api.token`.
+    pub fn load_with_env(path: &Path) -> Result<Config, ConfigError> {
+        Config::load_with_token(path, std::env::var(TOKEN_ENV).ok())
+    }
+
+    /// [`Config::load`] with `token_override` (when `Some`) replacing `api.token`.
+    pub fn load_with_token(
+        path: &Path,
+        token_override: Option<String>,
+    ) -> Result<Config, ConfigError> {
+        let raw: service::RawService = load_toml(path)?;
+        let mut sf = raw.validate(path)?;
+
+        if let Some(token) = token_override {
+            service::check_token(&token, Path::new(TOKEN_ENV), "")?;
+            sf.service.api.token = Some(token);
+        }
+        if sf.service.api.read_only_needs_auth && sf.service.api.token.is_none() {
+            return Err(ConfigError::new(
+                ErrorKind::OutOfRange,
+                path,
+                "api.read_only_needs_auth",
+                format!("is true but there is no token (set api.token or {TOKEN_ENV})"),
+            ));
+        }
+
+        let camera_file = referenced_file(&sf.camera, path, "camera", "camera file")?;
+        let raw_camera: camera::RawCamera = load_toml(&camera_file)?;
+        let cam = raw_camera.validate(&camera_file)?;
+
+        if !sf.pads_dir.is_dir() {
+            return Err(ConfigError::new(
+                ErrorKind::MissingReference,
+                path,
+                "pads_dir",
+                format!("no pads directory {}", sf.pads_dir.display()),
+            ));
+        }
+        let pads = pad::load_pads_dir(&sf.pads_dir, path, "pads_dir")?;
+        if !pads.contains_key(&sf.pad) {
+            let have: Vec<&str> = pads.keys().map(String::as_str).collect();
+            return Err(ConfigError::new(
+                ErrorKind::MissingReference,
+                path,
+                "pad",
+                format!(
+                    "no pad `{}` in {} (pads there: {})",
+                    sf.pad,
+                    sf.pads_dir.display(),
+                    if have.is_empty() {
+                        "none".to_string()
+                    } else {
+                        have.join(", ")
+                    }
+                ),
+            ));
+        }
+
+        let policy_file = referenced_file(&sf.policy, path, "policy", "policy file")?;
+        let raw_policy: policy::RawPolicy = load_toml(&policy_file)?;
+        let policy = raw_policy.validate(&policy_file, &cam.gimbal)?;
+
+        Ok(Config {
+            root: sf.root,
+            sources: Sources {
+                service: path.to_path_buf(),
+                camera: camera_file,
+                pads_dir: sf.pads_dir,
+                policy: policy_file,
+            },
+            service: sf.service,
+            camera: cam.rig,
+            camera_timing: cam.timing,
+            gimbal: cam.gimbal,
+            pads,
+            selected_pad: sf.pad,
+            policy,
+            detector: sf.detector,
+        })
+    }
+
+    /// The pad to land on. `Some` for every `Config` built by [`Config::load`].
+    pub fn selected(&self) -> Option<&PadLayout> {
+        self.pads.get(&self.selected_pad)
+    }
+}
+
+/// A file named by `key` of `referenced_by`; a missing one is a reference error there.
+fn referenced_file(
+    file: &Path,
+    referenced_by: &Path,
+    key: &str,
+    what: &str,
+) -> Result<PathBuf, ConfigError> {
+    if file.is_file() {
+        Ok(file.to_path_buf())
+    } else {
+        Err(ConfigError::new(
+            ErrorKind::MissingReference,
+            referenced_by,
+            key,
+            format!("no {what} {}", file.display()),
+        ))
+    }
+}
