@@ -391,13 +391,36 @@ setInterval(checkStale, 200);
 
 // ---- live feed --------------------------------------------------------------------------
 
+// While the live feed is down, poll /api/status (open to read unless configured otherwise) so
+// the operator still sees the aircraft; the staleness marking tells how fresh it is.
+const POLL_MS = 500;
+let liveUp = false;
+let polling = false;
+setInterval(async () => {
+  if (liveUp || polling) return;
+  polling = true;
+  try {
+    const s = await request('GET', '/api/status');
+    const last = state.status?.time_s;
+    if (!liveUp && (num(last) === null || num(s?.time_s) === null || s.time_s !== last)) {
+      onStatus(s);
+    }
+  } catch {
+    // The badge already says the service is unreachable.
+  } finally {
+    polling = false;
+  }
+}, POLL_MS);
+
 const live = new LiveConnection({
   onStatus,
   onEvent: (ev, t) => addEvent(ev, num(t) ?? state.status?.time_s),
   onState: (st, detail) => {
+    liveUp = st === ConnState.LIVE;
     const b = $('conn-badge');
     b.dataset.state = st;
-    b.textContent = st === ConnState.LIVE ? 'live' : st;
+    const hint = getToken() ? '' : ' (enter the token)';
+    b.textContent = st === ConnState.LIVE ? 'live' : `${st}${st === ConnState.RETRYING ? hint : ''}`;
     b.title = detail || 'connection to the service';
     b.classList.toggle('ok', st === ConnState.LIVE);
     b.classList.toggle('bad', st !== ConnState.LIVE);

@@ -23,6 +23,9 @@ use std::time::{Duration, Instant};
 pub const CHROMIUM: &str = "/usr/bin/chromium";
 pub const CHROMEDRIVER: &str = "/usr/bin/chromedriver";
 
+/// The WebDriver code point of the Escape key, for [`Browser::press`].
+pub const ESCAPE: char = '\u{E00C}';
+
 /// How long chromedriver may take to listen after it is started.
 const DRIVER_START: Duration = Duration::from_secs(30);
 /// How often waits re-check their condition.
@@ -247,13 +250,18 @@ impl Browser {
             .map_err(cmd(format!("selecting {value} in {css}")))
     }
 
-    /// Send keys to whatever has the focus (WebDriver key code points such as `\u{E00C}`,
-    /// Escape, are allowed).
-    pub async fn press(&self, keys: &str) -> Result<(), HarnessError> {
-        let body = self.find("body").await?;
-        body.send_keys(keys)
+    /// Press and release one key on the keyboard, delivered to whatever has the focus (as a
+    /// person's key press is). `key` may be a WebDriver code point such as `'\u{E00C}'`
+    /// (Escape) or a character such as `' '`.
+    pub async fn press(&self, key: char) -> Result<(), HarnessError> {
+        use fantoccini::actions::{InputSource, KeyAction, KeyActions};
+        let actions = KeyActions::new("keyboard".into())
+            .then(KeyAction::Down { value: key })
+            .then(KeyAction::Up { value: key });
+        self.client
+            .perform_actions(actions)
             .await
-            .map_err(cmd(format!("pressing {keys:?}")))
+            .map_err(cmd(format!("pressing {key:?}")))
     }
 
     /// The element's visible text.
