@@ -1,0 +1,189 @@
+//! The simulated aircraft's hardware facts: camera rig, gimbal, flight controller limits.
+//!
+//! These come from `config/cameras/h20t.toml` through the config crate; the simulator takes
+//! them as a value so it does not depend on how they are stored. [`Hardware::h20t`] gives the
+//! SPEC §2 reference values for tests and for runs without a camera file.
+
+use crate::error::SimError;
+use alight_core::{CameraRig, FocalLength, Sensor, SensorModel};
+use std::time::Duration;
+
+/// Gimbal limits and response (DJI convention for pitch: -90 = straight down).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GimbalSpec {
+    /// Lowest pitch, degrees (H20T: -120).
+    pub pitch_min_deg: f64,
+    /// Highest pitch, degrees (H20T: +30).
+    pub pitch_max_deg: f64,
+    /// Yaw limit either side of the aircraft's heading, degrees (H20T: 320).
+    pub yaw_limit_deg: f64,
+    /// Largest rotation rate on each axis, deg/s.
+    pub max_rate_dps: f64,
+    /// Time constant of the angle loop (relative-angle mode and reset), s.
+    pub angle_time_constant: Duration,
+    /// Time constant with which the rotation follows a speed command, s.
+    pub speed_time_constant: Duration,
+}
+
+/// Zoom lens and stream facts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraTiming {
+    /// Continuous zoom speed, zoom factor per second.
+    pub zoom_speed_per_s: f64,
+    /// Time without frames after a stream-source switch.
+    pub stream_switch_delay: Duration,
+    /// Frame rate of each sensor's stream, Hz.
+    pub frame_rate_hz: [f64; 3],
+}
+
+impl CameraTiming {
+    pub fn frame_rate(&self, sensor: Sensor) -> f64 {
+        self.frame_rate_hz[sensor as usize]
+    }
+}
+
+/// Flight-controller limits and landing behaviour.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlightSpec {
+    /// Largest horizontal speed accepted in joystick mode, m/s.
+    pub max_horizontal_mps: f64,
+    /// Largest climb rate, m/s.
+    pub max_up_mps: f64,
+    /// Largest descent rate, m/s.
+    pub max_down_mps: f64,
+    /// Largest yaw rate, deg/s.
+    pub max_yaw_rate_dps: f64,
+    /// A velocity command older than this is dropped and the aircraft hovers.
+    pub command_timeout: Duration,
+    /// Descent rate of the flight controller's own landing, m/s.
+    pub landing_speed_mps: f64,
+    /// Height above ground where the landing stops and asks for confirmation, m.
+    pub landing_confirm_height_m: f64,
+    /// Fraction of the wind that still drifts the aircraft while the flight controller holds
+    /// position during its landing, [0, 1].
+    pub landing_drift_fraction: f64,
+    /// Delay from touchdown to motors stopped.
+    pub motor_stop_delay: Duration,
+}
+
+/// Everything hardware-shaped the simulator needs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Hardware {
+    pub rig: CameraRig,
+    pub gimbal: GimbalSpec,
+    pub camera: CameraTiming,
+    pub flight: FlightSpec,
+}
+
+impl Hardware {
+    /// DJI Matrice 350 + Zenmuse H20T reference values (SPEC §2; rates and delays are typical
+    /// figures, not published ones).
+    pub fn h20t() -> Hardware {
+        let rig = CameraRig {
+            name: "h20t".into(),
+            wide: SensorModel {
+                sensor: Sensor::Wide,
+                width_px: 1920,
+                height_px: 1080,
+                focal: FocalLength::Fixed { focal_mm: 4.5 },
+                sensor_width_mm: 6.29,
+                sensor_height_mm: 4.71,
+                calibration: None,
+            },
+            zoom: SensorModel {
+                sensor: Sensor::Zoom,
+                width_px: 1920,
+                height_px: 1080,
+                focal: FocalLength::Zoom {
+                    base_focal_mm: 6.83,
+                    min_zoom: 2.0,
+                    max_zoom: 23.0,
+                },
+                sensor_width_mm: 7.41,
+                sensor_height_mm: 5.56,
+                calibration: None,
+            },
+            ir: SensorModel {
+                sensor: Sensor::Ir,
+                width_px: 640,
+                height_px: 512,
+                focal: FocalLength::Fixed { focal_mm: 13.5 },
+                sensor_width_mm: 7.68,
+                sensor_height_mm: 6.144,
+                calibration: None,
+            },
+        };
+        Hardware {
+            rig,
+            gimbal: GimbalSpec {
+                pitch_min_deg: -120.0,
+                pitch_max_deg: 30.0,
+                yaw_limit_deg: 320.0,
+                max_rate_dps: 120.0,
+                angle_time_constant: Duration::from_millis(150),
+                speed_time_constant: Duration::from_millis(80),
+            },
+            camera: CameraTiming {
+                zoom_speed_per_s: 4.0,
+                stream_switch_delay: Duration::from_millis(500),
+                frame_rate_hz: [30.0, 30.0, 30.0],
+            },
+            flight: FlightSpec {
+                max_horizontal_mps: 15.0,
+                max_up_mps: 6.0,
+                max_down_mps: 5.0,
+                max_yaw_rate_dps: 100.0,
+                command_timeout: Duration::from_millis(500),
+                landing_speed_mps: 0.7,
+                landing_confirm_height_m: 0.5,
+                landing_drift_fraction: 0.02,
+                motor_stop_delay: Duration::from_secs(1),
+            },
+        }
+    }
+
+    /// Check what the physics divides by or clamps with.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let bad = |key, reason: String| Err(SimError::Hardware { key, reason });
+        let g = &self.gimbal;
+        if !(g.pitch_min_deg <= -90.0 && g.pitch_max_deg >= 0.0 && g.pitch_max_deg <= 90.0) {
+            return bad(
+                "gimbal.pitch",
+                format!(
+                    "[{}, {}] must include [-90, 0] and stay below 90",
+                    g.pitch_min_deg, g.pitch_max_deg
+                ),
+            );
+        }
+        if !(g.yaw_limit_deg >= 0.0 && g.max_rate_dps > 0.0) {
+            return bad(
+                "gimbal.max_rate_dps",
+                "yaw limit and rate must be positive".into(),
+            );
+        }
+        for (i, hz) in self.camera.frame_rate_hz.iter().enumerate() {
+            if !(hz.is_finite() && *hz > 0.0 && *hz <= 240.0) {
+                return bad(
+                    "camera.frame_rate_hz",
+                    format!("sensor {i}: {hz} Hz outside (0, 240]"),
+                );
+            }
+        }
+        if self.camera.zoom_speed_per_s.is_nan() || self.camera.zoom_speed_per_s <= 0.0 {
+            return bad("camera.zoom_speed_per_s", "must be positive".into());
+        }
+        let f = &self.flight;
+        if !(f.max_horizontal_mps > 0.0
+            && f.max_up_mps > 0.0
+            && f.max_down_mps > 0.0
+            && f.max_yaw_rate_dps > 0.0
+            && f.landing_speed_mps > 0.0)
+        {
+            return bad(
+                "flight",
+                "speed limits and landing speed must be positive".into(),
+            );
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,657 @@
+//! alight's simulator: a mock drone behind [`alight_vehicle::Vehicle`] that renders real camera
+//! frames, so whole landings run headless through the real detector and policy.
+//!
+//! Lock-step: the runner calls [`Sim::advance`] with a time step, then uses the `Vehicle` trait
+//! exactly as it would on the aircraft. Frames are rendered on demand: `latest_frame` renders
+//! only when the streaming sensor's frame clock says a frame is due, so frames nobody consumes
+//! cost nothing. Nothing above the trait sees ground truth; [`Sim::truth`] and
+//! [`Sim::touchdown`] are for scoring and logs.
+//!
+//! Choices the trait leaves open, documented here:
+//! - telemetry dropout: `telemetry()` returns `Err(LinkLost)` (and commands fail the same way)
+//!   for the scripted interval, with `LinkLost` / `LinkRestored` events at its ends; no frames
+//!   arrive during it; the last velocity command expires and the aircraft hovers.
+//! - pilot override: a stick deflection over 10 % takes authority away at once
+//!   (`AuthorityLost`), cancels a flight-controller landing, and the pilot's sticks fly the
+//!   aircraft (`pitch` positive = forward, `roll` = right, `throttle` = up, `yaw` = clockwise).
+//! - the camera sits at the drone's centre; the touchdown error is measured from that point.
+//!
+//! # Layout
+//! - [`scenario`]: scenario TOML (raw, validated), errors with file, key and reason.
+//! - [`hardware`]: camera rig, gimbal, flight-controller facts ([`Hardware::h20t`]).
+//! - [`world`]: terrain height field, pad pose, wind with gusts, seeded value noise.
+//! - [`drone`]: velocity loop with lag, limits and wind leak; ground contact; FC landing.
+//! - [`payload`]: gimbal modes and limits; camera zoom, stream switch, frame clock.
+//! - [`faults`]: the scripted faults by time.
+//! - [`pose`]: camera pose, projections, the true direction to a point.
+//! - [`render`]: OpenCV frame rendering (ground, sky, pad, heat reflection, blur, noise).
+//! - [`Sim`] (this file): the whole aircraft, the `Vehicle` implementation, truth, touchdown.
+
+pub mod drone;
+pub mod error;
+pub mod faults;
+pub mod hardware;
+pub mod payload;
+pub mod pose;
+pub mod render;
+pub mod scenario;
+pub mod world;
+
+pub use error::{ScenarioError, SimError};
+pub use hardware::Hardware;
+pub use render::PadTextureFn;
+pub use scenario::{PadIr, Scenario};
+
+use alight_core::angle::wrap_deg;
+use alight_core::{
+    GimbalAngles, GimbalCommand, OffsetAngles, PadLayout, Sensor, Velocity, ZoomAction,
+};
+use alight_vehicle::{
+    FlightStatus, Frame, PixelFormat, Sticks, Telemetry, Vehicle, VehicleError, VehicleEvent,
+};
+use drone::Drone;
+use faults::FaultSchedule;
+use nalgebra::Vector3;
+use opencv::core::Mat;
+use opencv::prelude::*;
+use payload::{Camera, Gimbal};
+use pose::CameraPose;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use render::{HeatReflection, PadView, Renderer, Scene};
+use serde::Serialize;
+use std::collections::VecDeque;
+use std::sync::Arc;
+use std::time::Duration;
+use world::{PadPose, Terrain, Wind};
+
+/// A stick deflection over this fraction of the range takes autonomy away (SPEC §6).
+const PILOT_OVERRIDE_DEFLECTION: f64 = 0.1;
+
+/// Ground truth at the current time, for scoring and logs (never for the landing loop).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Truth {
+    pub time_s: f64,
+    /// Drone (and camera) position, NED m from the take-off point.
+    pub position_ned_m: [f64; 3],
+    pub velocity_ned_mps: [f64; 3],
+    pub heading_deg: f64,
+    /// Height above the ground directly below, m.
+    pub altitude_above_ground_m: f64,
+    /// Height above the pad's surface, m.
+    pub height_above_pad_m: f64,
+    pub pad_north_m: f64,
+    pub pad_east_m: f64,
+    pub pad_height_m: f64,
+    pub pad_yaw_deg: f64,
+    /// Horizontal distance from the point under the camera to the pad centre, m.
+    pub pad_distance_m: f64,
+    /// True direction from the camera to the pad centre (SPEC §3): pan from the heading.
+    pub phi_deg: f64,
+    /// True direction: angle from straight down.
+    pub theta_deg: f64,
+    /// The pad centre's offset from the optical axis; `None` when behind the camera.
+    pub offset: Option<OffsetAngles>,
+    /// Pad heading minus drone heading, wrapped.
+    pub psi_deg: f64,
+    pub gimbal: GimbalAngles,
+    pub sensor: Sensor,
+    /// Zoom of the streaming sensor (1 for wide and IR).
+    pub zoom: f64,
+    /// Whether the pad is in the scene (not covered by a fault).
+    pub pad_visible: bool,
+    pub on_ground: bool,
+    pub motors_stopped: bool,
+    pub authority: bool,
+}
+
+/// The first ground contact after flight.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Touchdown {
+    /// Horizontal distance from the pad centre to the point under the camera, m (SPEC §7).
+    pub error_m: f64,
+    /// Whether the landing-skid footprint touches the pad.
+    pub on_pad: bool,
+    /// Simulated time of contact.
+    #[serde(rename = "time_s", serialize_with = "secs")]
+    pub time: Duration,
+    /// Vertical speed at contact, m/s downward.
+    pub vertical_speed_mps: f64,
+    pub horizontal_speed_mps: f64,
+}
+
+fn secs<S: serde::Serializer>(d: &Duration, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_f64(d.as_secs_f64())
+}
+
+/// The simulated aircraft.
+pub struct Sim {
+    scenario: Scenario,
+    hw: Hardware,
+    layout: PadLayout,
+    now: Duration,
+    drone: Drone,
+    gimbal: Gimbal,
+    camera: Camera,
+    wind: Wind,
+    terrain: Terrain,
+    faults: FaultSchedule,
+    pad: PadPose,
+    renderer: Renderer,
+    frame: Mat,
+    rng: ChaCha8Rng,
+    authority: bool,
+    last_velocity: Option<(Velocity, Duration)>,
+    events: VecDeque<VehicleEvent>,
+    link_down: bool,
+    frames_rendered: u64,
+    render_error: Option<SimError>,
+}
+
+impl Sim {
+    /// A simulation of `scenario` on `hardware` with the pad `layout` (the pad the scenario
+    /// names), its texture produced by `pad_texture`.
+    pub fn with_pad_texture(
+        scenario: &Scenario,
+        hardware: Hardware,
+        layout: PadLayout,
+        pad_texture: PadTextureFn,
+    ) -> Result<Sim, SimError> {
+        hardware.validate()?;
+        if layout.id != scenario.pad.id {
+            return Err(ScenarioError {
+                file: "<scenario>".into(),
+                key: "pad.id".into(),
+                reason: format!(
+                    "scenario names pad `{}` but layout `{}` was given",
+                    scenario.pad.id, layout.id
+                ),
+            }
+            .into());
+        }
+        let s = &scenario.start;
+        let (sb, cb) = s.bearing_deg.to_radians().sin_cos();
+        let pad = PadPose {
+            north_m: s.distance_m * cb,
+            east_m: s.distance_m * sb,
+            height_m: scenario.pad.height_m,
+            yaw_deg: wrap_deg(scenario.pad.yaw_deg),
+            side_m: scenario.pad.side_m,
+        };
+        let terrain = Terrain::new(scenario.terrain, scenario.seed);
+        let start_up = scenario.pad.height_m + s.altitude_m;
+        let ground = terrain.height(0.0, 0.0, &pad);
+        if start_up - ground < 0.5 {
+            return Err(ScenarioError {
+                file: "<scenario>".into(),
+                key: "start.altitude_m".into(),
+                reason: format!(
+                    "the drone would start {:.1} m above the ground below it (at least 0.5 m)",
+                    start_up - ground
+                ),
+            }
+            .into());
+        }
+        let drone = Drone::new(
+            scenario.drone,
+            hardware.flight,
+            Vector3::new(0.0, 0.0, -start_up),
+            s.heading_deg,
+        );
+        let gimbal = Gimbal::new(hardware.gimbal, s.gimbal_pitch_deg, s.gimbal_yaw_deg);
+        let camera = Camera::new(
+            hardware.camera,
+            &hardware.rig.zoom,
+            scenario.sensor,
+            scenario.zoom,
+        );
+        Ok(Sim {
+            wind: Wind::new(scenario.wind, scenario.seed),
+            faults: FaultSchedule::new(scenario.faults.clone()),
+            renderer: Renderer::new(pad_texture, scenario.seed)?,
+            rng: ChaCha8Rng::seed_from_u64(scenario.seed ^ 0x6672_616d_6573),
+            scenario: scenario.clone(),
+            hw: hardware,
+            layout,
+            now: Duration::ZERO,
+            drone,
+            gimbal,
+            camera,
+            terrain,
+            pad,
+            frame: Mat::default(),
+            authority: false,
+            last_velocity: None,
+            events: VecDeque::new(),
+            link_down: false,
+            frames_rendered: 0,
+            render_error: None,
+        })
+    }
+
+    /// Simulated time since the start.
+    pub fn now(&self) -> Duration {
+        self.now
+    }
+
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    pub fn hardware(&self) -> &Hardware {
+        &self.hw
+    }
+
+    /// The pad layout being landed on.
+    pub fn layout(&self) -> &PadLayout {
+        &self.layout
+    }
+
+    /// The detection latency the scenario asks the runner to apply.
+    pub fn detection_latency(&self) -> Duration {
+        self.scenario.detection_latency
+    }
+
+    /// How many frames have been rendered (the simulator's main cost).
+    pub fn frames_rendered(&self) -> u64 {
+        self.frames_rendered
+    }
+
+    /// The last rendering failure, if any (then `latest_frame` returned `None`). Taken.
+    pub fn take_render_error(&mut self) -> Option<SimError> {
+        self.render_error.take()
+    }
+
+    /// Ground height at `(north, east)`, m up from the take-off ground.
+    pub fn ground_height(&self, north_m: f64, east_m: f64) -> f64 {
+        self.terrain.height(north_m, east_m, &self.pad)
+    }
+
+    fn pilot_velocity(sticks: &Sticks) -> Velocity {
+        Velocity {
+            forward_mps: sticks.pitch * 10.0,
+            right_mps: sticks.roll * 10.0,
+            up_mps: sticks.throttle * 4.0,
+            yaw_rate_dps: sticks.yaw * 90.0,
+        }
+    }
+
+    /// Advance the world by `dt`: faults, wind, the airframe, the gimbal, the camera.
+    pub fn advance(&mut self, dt: Duration) {
+        let (t0, t1) = (self.now, self.now + dt);
+        for (dn, de, dyaw) in self.faults.pad_moves(t0, t1) {
+            self.pad.north_m += dn;
+            self.pad.east_m += de;
+            self.pad.yaw_deg = wrap_deg(self.pad.yaw_deg + dyaw);
+        }
+        let down = self.faults.link_down(t0);
+        if down != self.link_down {
+            self.link_down = down;
+            self.events.push_back(if down {
+                VehicleEvent::LinkLost
+            } else {
+                VehicleEvent::LinkRestored
+            });
+        }
+        let sticks = self.faults.sticks(t0);
+        let pilot = sticks.max_deflection() > PILOT_OVERRIDE_DEFLECTION;
+        if pilot {
+            if self.authority {
+                self.authority = false;
+                self.last_velocity = None;
+                self.events.push_back(VehicleEvent::AuthorityLost {
+                    reason: "pilot stick override".into(),
+                });
+            }
+            self.drone.cancel_landing();
+        }
+        let command = if pilot {
+            Self::pilot_velocity(&sticks)
+        } else {
+            match self.last_velocity {
+                Some((v, at))
+                    if self.authority
+                        && t0.saturating_sub(at) <= self.hw.flight.command_timeout =>
+                {
+                    v
+                }
+                _ => Velocity::ZERO,
+            }
+        };
+        self.wind.advance(dt);
+        let p = self.drone.position_ned;
+        let ground = self.terrain.height(p.x, p.y, &self.pad);
+        self.drone
+            .advance(t0, dt, command, self.wind.velocity_ne(), ground);
+        self.gimbal.advance(dt, self.faults.gimbal_stuck(t0));
+        self.camera.advance(t0, dt);
+        if self.drone.confirmation_requested {
+            self.drone.confirmation_requested = false;
+            self.events
+                .push_back(VehicleEvent::LandingConfirmationNeeded);
+        }
+        self.now = t1;
+    }
+
+    fn camera_pose(&self) -> CameraPose {
+        CameraPose::new(
+            self.drone.position_ned,
+            self.drone.heading_deg,
+            self.gimbal.angles(),
+        )
+    }
+
+    fn pad_centre_ned(&self) -> Vector3<f64> {
+        Vector3::new(self.pad.north_m, self.pad.east_m, -self.pad.height_m)
+    }
+
+    /// Ground truth now.
+    pub fn truth(&self) -> Truth {
+        let p = self.drone.position_ned;
+        let pose = self.camera_pose();
+        let centre = self.pad_centre_ned();
+        let (phi, theta) = pose.direction_to(&centre);
+        let ground = self.terrain.height(p.x, p.y, &self.pad);
+        Truth {
+            time_s: self.now.as_secs_f64(),
+            position_ned_m: [p.x, p.y, p.z],
+            velocity_ned_mps: [
+                self.drone.velocity_ned.x,
+                self.drone.velocity_ned.y,
+                self.drone.velocity_ned.z,
+            ],
+            heading_deg: self.drone.heading_deg,
+            altitude_above_ground_m: -p.z - ground,
+            height_above_pad_m: -p.z - self.pad.height_m,
+            pad_north_m: self.pad.north_m,
+            pad_east_m: self.pad.east_m,
+            pad_height_m: self.pad.height_m,
+            pad_yaw_deg: self.pad.yaw_deg,
+            pad_distance_m: (p.x - self.pad.north_m).hypot(p.y - self.pad.east_m),
+            phi_deg: phi,
+            theta_deg: theta,
+            offset: pose.offset_of(&centre),
+            psi_deg: wrap_deg(self.pad.yaw_deg - self.drone.heading_deg),
+            gimbal: self.gimbal.angles(),
+            sensor: self.camera.sensor(),
+            zoom: self.camera.stream_zoom(),
+            pad_visible: !self.faults.pad_hidden(self.now),
+            on_ground: self.drone.status.on_ground(),
+            motors_stopped: self.drone.motors_stopped(),
+            authority: self.authority,
+        }
+    }
+
+    /// The first ground contact, scored against the pad (where it is at that time).
+    pub fn touchdown(&self) -> Option<Touchdown> {
+        let c = self.drone.first_contact?;
+        let error_m = (c.north_m - self.pad.north_m).hypot(c.east_m - self.pad.east_m);
+        let d = &self.scenario.drone;
+        Some(Touchdown {
+            error_m,
+            on_pad: footprint_touches_pad(
+                [c.north_m, c.east_m],
+                c.heading_deg,
+                d.skid_length_m,
+                d.skid_width_m,
+                &self.pad,
+            ),
+            time: c.time,
+            vertical_speed_mps: c.vertical_speed_mps,
+            horizontal_speed_mps: c.horizontal_speed_mps,
+        })
+    }
+
+    /// Render the frame the streaming sensor sees now (whether or not one is due).
+    pub fn render_now(&mut self) -> Result<Frame, SimError> {
+        let sensor = self.camera.sensor();
+        let model = self.hw.rig.sensor(sensor).clone();
+        let zoom = self.camera.stream_zoom();
+        let pose = self.camera_pose();
+        let p = self.drone.position_ned;
+        let max_range = self.scenario.render.max_range_m;
+        // The look point: the optical axis meets the ground at the height below the drone.
+        let below = self.terrain.height(p.x, p.y, &self.pad);
+        let axis = pose.rotation.column(2).into_owned();
+        let height = (-p.z - below).max(0.05);
+        let range = if axis.z > height / max_range {
+            height / axis.z
+        } else {
+            max_range
+        };
+        let look = p + axis * range;
+        let ground_height_m = self.terrain.height(look.x, look.y, &self.pad);
+        let heat = (self.scenario.pad.ir == PadIr::Passive).then(|| HeatReflection {
+            under_drone_ne: [p.x, p.y],
+            height_m: -p.z - self.pad.height_m,
+            heat_radius_m: self.scenario.drone.heat_radius_m,
+            spread_deg: self.scenario.drone.reflection_spread_deg,
+        });
+        let scene = Scene {
+            pose,
+            model: &model,
+            zoom,
+            ground_height_m,
+            pad: PadView {
+                pose: self.pad,
+                ir: self.scenario.pad.ir,
+                visible: !self.faults.pad_hidden(self.now),
+            },
+            heat,
+            max_range_m: max_range,
+            blur_sigma_px: self.scenario.render.blur_sigma_px,
+            noise_sigma: self.scenario.render.noise_sigma,
+        };
+        self.renderer.render(&scene, &mut self.frame)?;
+        self.frames_rendered += 1;
+        let data = if self.frame.is_continuous() {
+            self.frame.data_bytes()?.to_vec()
+        } else {
+            self.frame.try_clone()?.data_bytes()?.to_vec()
+        };
+        Ok(Frame {
+            captured_at: self.now,
+            sensor,
+            zoom,
+            gimbal: self.gimbal.angles(),
+            width: model.width_px,
+            height: model.height_px,
+            stride: model.width_px as usize,
+            format: PixelFormat::Gray8,
+            data: Arc::new(data),
+        })
+    }
+
+    fn check_link(&self) -> Result<(), VehicleError> {
+        if self.faults.link_down(self.now) {
+            Err(VehicleError::LinkLost)
+        } else {
+            Ok(())
+        }
+    }
+}
+
+/// Whether the skid footprint (a `length` x `width` rectangle centred at `centre_ne`, its
+/// length along `heading_deg`) overlaps the pad square (separating-axis test).
+pub fn footprint_touches_pad(
+    centre_ne: [f64; 2],
+    heading_deg: f64,
+    length_m: f64,
+    width_m: f64,
+    pad: &PadPose,
+) -> bool {
+    let rect = |c: [f64; 2], heading: f64, along: f64, across: f64| {
+        let (s, co) = heading.to_radians().sin_cos();
+        let f = [co * along / 2.0, s * along / 2.0];
+        let r = [-s * across / 2.0, co * across / 2.0];
+        [
+            [c[0] + f[0] + r[0], c[1] + f[1] + r[1]],
+            [c[0] + f[0] - r[0], c[1] + f[1] - r[1]],
+            [c[0] - f[0] - r[0], c[1] - f[1] - r[1]],
+            [c[0] - f[0] + r[0], c[1] - f[1] + r[1]],
+        ]
+    };
+    let a = rect(centre_ne, heading_deg, length_m, width_m);
+    let b = pad.corners();
+    let axes = |q: &[[f64; 2]; 4]| {
+        [
+            [q[1][0] - q[0][0], q[1][1] - q[0][1]],
+            [q[3][0] - q[0][0], q[3][1] - q[0][1]],
+        ]
+    };
+    for axis in axes(&a).into_iter().chain(axes(&b)) {
+        let proj = |q: &[[f64; 2]; 4]| {
+            q.iter()
+                .map(|p| p[0] * axis[0] + p[1] * axis[1])
+                .fold((f64::MAX, f64::MIN), |(lo, hi), x| (lo.min(x), hi.max(x)))
+        };
+        let (a0, a1) = proj(&a);
+        let (b0, b1) = proj(&b);
+        if a1 < b0 || b1 < a0 {
+            return false;
+        }
+    }
+    true
+}
+
+impl Vehicle for Sim {
+    fn telemetry(&mut self) -> Result<Telemetry, VehicleError> {
+        self.check_link()?;
+        let half = self.drone.heading_deg.to_radians() / 2.0;
+        let v = self.drone.velocity_ned;
+        Ok(Telemetry {
+            time: self.now,
+            attitude_wxyz: [half.cos(), 0.0, 0.0, half.sin()],
+            gimbal: self.gimbal.angles(),
+            flight_status: self.drone.status,
+            velocity_ned_mps: [v.x, v.y, v.z],
+            sticks: self.faults.sticks(self.now),
+            sensor: self.camera.sensor(),
+            zoom: self.camera.stream_zoom(),
+            authority: self.authority,
+        })
+    }
+
+    fn latest_frame(&mut self) -> Option<Frame> {
+        if self.faults.link_down(self.now) || !self.camera.take_frame_due(self.now) {
+            return None;
+        }
+        let drop = self.faults.frame_drop_probability(self.now);
+        if drop > 0.0 && self.rng.random::<f64>() < drop {
+            return None;
+        }
+        match self.render_now() {
+            Ok(f) => Some(f),
+            Err(e) => {
+                self.render_error = Some(e);
+                None
+            }
+        }
+    }
+
+    fn poll_event(&mut self) -> Option<VehicleEvent> {
+        self.events.pop_front()
+    }
+
+    fn obtain_authority(&mut self) -> Result<(), VehicleError> {
+        self.check_link()?;
+        if self.faults.sticks(self.now).max_deflection() > PILOT_OVERRIDE_DEFLECTION {
+            return Err(VehicleError::Rejected {
+                what: "joystick authority",
+                reason: "the pilot is flying (sticks deflected)".into(),
+            });
+        }
+        self.authority = true;
+        Ok(())
+    }
+
+    fn release_authority(&mut self) -> Result<(), VehicleError> {
+        self.check_link()?;
+        self.authority = false;
+        self.last_velocity = None;
+        Ok(())
+    }
+
+    fn send_velocity(&mut self, velocity: Velocity) -> Result<(), VehicleError> {
+        self.check_link()?;
+        if !self.authority {
+            return Err(VehicleError::NoAuthority);
+        }
+        let finite = [
+            velocity.forward_mps,
+            velocity.right_mps,
+            velocity.up_mps,
+            velocity.yaw_rate_dps,
+        ]
+        .iter()
+        .all(|x| x.is_finite());
+        if !finite {
+            return Err(VehicleError::Rejected {
+                what: "velocity command",
+                reason: format!("non-finite value in {velocity:?}"),
+            });
+        }
+        self.last_velocity = Some((velocity, self.now));
+        Ok(())
+    }
+
+    fn gimbal(&mut self, command: GimbalCommand) -> Result<(), VehicleError> {
+        self.check_link()?;
+        let finite = match command {
+            GimbalCommand::Speed { pan_dps, tilt_dps } => {
+                pan_dps.is_finite() && tilt_dps.is_finite()
+            }
+            GimbalCommand::RelativeAngle { pan_deg, tilt_deg } => {
+                pan_deg.is_finite() && tilt_deg.is_finite()
+            }
+            GimbalCommand::Hold | GimbalCommand::Down => true,
+        };
+        if !finite {
+            return Err(VehicleError::Rejected {
+                what: "gimbal command",
+                reason: format!("non-finite value in {command:?}"),
+            });
+        }
+        self.gimbal.command(command);
+        Ok(())
+    }
+
+    fn set_stream(&mut self, sensor: Sensor) -> Result<(), VehicleError> {
+        self.check_link()?;
+        self.camera.set_stream(self.now, sensor);
+        Ok(())
+    }
+
+    fn zoom(&mut self, action: ZoomAction) -> Result<(), VehicleError> {
+        self.check_link()?;
+        self.camera.zoom(action);
+        Ok(())
+    }
+
+    fn start_landing(&mut self) -> Result<(), VehicleError> {
+        self.check_link()?;
+        if !self.authority {
+            return Err(VehicleError::NoAuthority);
+        }
+        if self.drone.status != FlightStatus::InAir {
+            return Err(VehicleError::Rejected {
+                what: "start landing",
+                reason: "already on the ground".into(),
+            });
+        }
+        self.drone.start_landing();
+        Ok(())
+    }
+
+    fn confirm_landing(&mut self) -> Result<(), VehicleError> {
+        self.check_link()?;
+        if self.drone.confirm_landing() {
+            Ok(())
+        } else {
+            Err(VehicleError::Rejected {
+                what: "confirm landing",
+                reason: "no landing in progress".into(),
+            })
+        }
+    }
+}

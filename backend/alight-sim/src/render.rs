@@ -1,0 +1,579 @@
+//! Camera frames with OpenCV: perspective warps of the ground and pad textures through the
+//! streaming sensor's pinhole model.
+//!
+//! Per frame, in this order:
+//! 1. the ground: one `warpPerspective` of a periodic ground tile (`BORDER_WRAP` tiles it) through
+//!    the homography of the ground plane at the look point's terrain height, at the mip level
+//!    whose metres per texel match the metres per pixel at the look point;
+//! 2. the sky and the haze: the image half-plane whose rays do not meet the ground within
+//!    `max_range_m` is filled flat (views toward the horizon);
+//! 3. the pad: `warpPerspective` of the pad texture (from `alight_vision::render_pad`, cached
+//!    per power-of-two side and chosen to match the pad's size on screen) through the homography
+//!    of the pad's own plane, into the pad's bounding box only, `BORDER_TRANSPARENT` so the
+//!    ground stays around it;
+//! 4. optional Gaussian blur and noise.
+//!
+//! Frames are 8-bit gray (the luma a decoder gives the detector). Lens distortion from a
+//! calibration is not rendered: the simulator's sensors are ideal pinholes.
+
+use crate::error::SimError;
+use crate::pose::CameraPose;
+use crate::scenario::PadIr;
+use crate::world::{PadPose, ValueNoise};
+use alight_core::{Sensor, SensorModel};
+use nalgebra::{Matrix3, Vector3};
+use opencv::core::{
+    Mat, Point, Rect, Scalar, Size, Vector, BORDER_TRANSPARENT, BORDER_WRAP, CV_64F, CV_8UC1,
+};
+use opencv::imgproc;
+use opencv::prelude::*;
+use std::sync::OnceLock;
+
+/// Side of the finest ground tile, texels.
+const TILE_PX: usize = 512;
+/// Metres per texel of the finest ground tile.
+const TILE_BASE_M: f64 = 0.02;
+/// Smallest and largest pad texture sides, px (powers of two).
+const PAD_MIN_SIDE: u32 = 16;
+const PAD_MAX_SIDE: u32 = 2048;
+
+/// Gray levels of the scene.
+mod level {
+    pub const SKY_VISIBLE: f64 = 205.0;
+    /// The clear sky is cold in IR.
+    pub const SKY_IR: f64 = 25.0;
+    /// Ground at ambient temperature.
+    pub const AMBIENT_IR: f64 = 105.0;
+    /// Pad print, visible light.
+    pub const PAD_BLACK: f64 = 30.0;
+    pub const PAD_WHITE: f64 = 225.0;
+    /// Heated tag metal.
+    pub const HOT_IR: f64 = 230.0;
+    /// Polished aluminium mirroring the cold sky.
+    pub const MIRROR_IR: f64 = 70.0;
+    /// The drone's warm body as a mirror shows it.
+    pub const DRONE_HEAT_IR: f64 = 250.0;
+}
+
+/// The pad's appearance in one frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PadView {
+    pub pose: PadPose,
+    pub ir: PadIr,
+    /// Whether the pad is in the scene (false while a `pad_hidden` fault covers it).
+    pub visible: bool,
+}
+
+/// The drone's heat as mirrored by a passive pad (SPEC §4).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeatReflection {
+    /// The point under the drone, world NE m.
+    pub under_drone_ne: [f64; 2],
+    /// Drone height above the pad, m.
+    pub height_m: f64,
+    pub heat_radius_m: f64,
+    pub spread_deg: f64,
+}
+
+impl HeatReflection {
+    /// Radius (m, on the pad) and peak contrast in [0, 1] of the blob. A perfect mirror would
+    /// show the drone's body at half its radius where the pad meets the line to its mirror
+    /// image; the pad's roughness spreads that by `height * spread`, which dims the peak at
+    /// altitude and lets it sharpen and brighten as the drone comes down.
+    pub fn blob(&self) -> (f64, f64) {
+        let sharp = self.heat_radius_m / 2.0;
+        let spread = self.height_m.max(0.0) * self.spread_deg.to_radians();
+        let radius = sharp.hypot(spread);
+        let contrast = (sharp / radius).powi(2);
+        (radius, contrast)
+    }
+}
+
+/// Everything a frame depends on.
+#[derive(Debug, Clone, Copy)]
+pub struct Scene<'a> {
+    pub pose: CameraPose,
+    pub model: &'a SensorModel,
+    pub zoom: f64,
+    /// Terrain height at the camera's look point, m up (the ground plane drawn).
+    pub ground_height_m: f64,
+    pub pad: PadView,
+    pub heat: Option<HeatReflection>,
+    pub max_range_m: f64,
+    pub blur_sigma_px: f64,
+    pub noise_sigma: f64,
+}
+
+/// Produces the pad's texture (`CV_8UC1`, black tags on white) at a side in pixels.
+pub type PadTextureFn = Box<dyn FnMut(u32) -> Result<Mat, String> + Send>;
+
+/// Renders frames, keeping its textures and buffers between frames.
+pub struct Renderer {
+    ground_visible: Vec<Mat>,
+    ground_ir: Vec<Mat>,
+    pad_source: PadTextureFn,
+    /// `pad_cache[k]`: the raw texture of side `PAD_MIN_SIDE << k`.
+    pad_cache: Vec<Option<Mat>>,
+    /// Appearance-mapped textures: `[visible, heated, passive][k]`.
+    pad_look: [Vec<Option<Mat>>; 3],
+    scratch: Mat,
+    noise: Mat,
+    rng: opencv::core::RNG,
+}
+
+/// Gray tiles of the finest level and its mips, built once per process (deterministic).
+fn ground_tiles() -> &'static Vec<Vec<u8>> {
+    static TILES: OnceLock<Vec<Vec<u8>>> = OnceLock::new();
+    TILES.get_or_init(|| {
+        let noise = ValueNoise::new(0x0067_7261_7373);
+        let n = TILE_PX;
+        let mut base = vec![0u8; n * n];
+        // Periods in lattice cells must divide the tile: grass at several scales, snow patches.
+        let octave = |x: f64, y: f64, cells: i64, salt: f64| {
+            let s = cells as f64 / n as f64;
+            noise.at_periodic(x * s + salt, y * s + salt, Some(cells))
+        };
+        for j in 0..n {
+            for i in 0..n {
+                let (x, y) = (i as f64, j as f64);
+                let grass = 0.45 * octave(x, y, 128, 0.0)
+                    + 0.3 * octave(x, y, 32, 0.0)
+                    + 0.25 * octave(x, y, 256, 0.0);
+                let field = octave(x, y, 4, 0.0) * 0.6 + octave(x, y, 8, 0.0) * 0.4;
+                let snow = ((field - 0.25) / 0.15).clamp(0.0, 1.0);
+                let g = 105.0 + 35.0 * grass + 15.0 * octave(x, y, 16, 0.0);
+                let v = g + snow * (232.0 + 8.0 * grass - g);
+                base[j * n + i] = v.round().clamp(0.0, 255.0) as u8;
+            }
+        }
+        let mut levels = vec![base];
+        let mut side = n;
+        while side > 4 {
+            let prev = &levels[levels.len() - 1];
+            let half = side / 2;
+            let mut next = vec![0u8; half * half];
+            for j in 0..half {
+                for i in 0..half {
+                    let at =
+                        |di: usize, dj: usize| u32::from(prev[(2 * j + dj) * side + 2 * i + di]);
+                    next[j * half + i] =
+                        ((at(0, 0) + at(1, 0) + at(0, 1) + at(1, 1) + 2) / 4) as u8;
+                }
+            }
+            levels.push(next);
+            side = half;
+        }
+        levels
+    })
+}
+
+fn mat_from_gray(data: &[u8], side: usize) -> Result<Mat, SimError> {
+    let rows = side as i32;
+    let mut m = Mat::new_rows_cols_with_default(rows, rows, CV_8UC1, Scalar::all(0.0))?;
+    m.data_bytes_mut()?.copy_from_slice(data);
+    Ok(m)
+}
+
+fn mat3(h: &Matrix3<f64>) -> Result<Mat, SimError> {
+    let mut m = Mat::new_rows_cols_with_default(3, 3, CV_64F, Scalar::all(0.0))?;
+    for r in 0..3 {
+        for c in 0..3 {
+            *m.at_2d_mut::<f64>(r as i32, c as i32)? = h[(r, c)];
+        }
+    }
+    Ok(m)
+}
+
+impl Renderer {
+    pub fn new(pad_source: PadTextureFn, seed: u64) -> Result<Renderer, SimError> {
+        let tiles = ground_tiles();
+        let mut ground_visible = Vec::with_capacity(tiles.len());
+        let mut ground_ir = Vec::with_capacity(tiles.len());
+        for (k, t) in tiles.iter().enumerate() {
+            let side = TILE_PX >> k;
+            ground_visible.push(mat_from_gray(t, side)?);
+            // IR: ambient with a faint trace of the ground's structure (moisture, shade).
+            let ir: Vec<u8> = t
+                .iter()
+                .map(|&v| (level::AMBIENT_IR + (f64::from(v) - 128.0) * 0.08).round() as u8)
+                .collect();
+            ground_ir.push(mat_from_gray(&ir, side)?);
+        }
+        let levels = (PAD_MAX_SIDE / PAD_MIN_SIDE).trailing_zeros() as usize + 1;
+        Ok(Renderer {
+            ground_visible,
+            ground_ir,
+            pad_source,
+            pad_cache: vec![None; levels],
+            pad_look: [vec![None; levels], vec![None; levels], vec![None; levels]],
+            scratch: Mat::default(),
+            noise: Mat::default(),
+            rng: opencv::core::RNG::new((seed ^ 0x006e_6f69_7365) | 1)?,
+        })
+    }
+
+    /// Render one frame into `out` (reallocated only when the sensor's size changes).
+    pub fn render(&mut self, scene: &Scene<'_>, out: &mut Mat) -> Result<(), SimError> {
+        let (w, h) = (scene.model.width_px as i32, scene.model.height_px as i32);
+        let ir = scene.model.sensor == Sensor::Ir;
+        let size = Size::new(w, h);
+        if out.rows() != h || out.cols() != w || out.typ() != CV_8UC1 {
+            *out = Mat::new_rows_cols_with_default(h, w, CV_8UC1, Scalar::all(0.0))?;
+        }
+        let sky = if ir {
+            level::SKY_IR
+        } else {
+            level::SKY_VISIBLE
+        };
+        self.draw_ground(scene, out, size, sky, ir)?;
+        if scene.pad.visible {
+            self.draw_pad(scene, out, ir)?;
+        }
+        if scene.blur_sigma_px > 0.0 {
+            imgproc::gaussian_blur(
+                &*out,
+                &mut self.scratch,
+                Size::new(0, 0),
+                scene.blur_sigma_px,
+                scene.blur_sigma_px,
+                opencv::core::BORDER_REPLICATE,
+            )?;
+            std::mem::swap(out, &mut self.scratch);
+        }
+        if scene.noise_sigma > 0.0 {
+            if self.noise.rows() != h || self.noise.cols() != w {
+                self.noise = Mat::new_rows_cols_with_default(h, w, CV_8UC1, Scalar::all(0.0))?;
+            }
+            use opencv::core::RNGTrait;
+            self.rng.fill(
+                &mut self.noise,
+                opencv::core::RNG_NORMAL,
+                &Scalar::all(128.0),
+                &Scalar::all(scene.noise_sigma),
+                false,
+            )?;
+            opencv::core::add_weighted(
+                &*out,
+                1.0,
+                &self.noise,
+                1.0,
+                -128.0,
+                &mut self.scratch,
+                -1,
+            )?;
+            std::mem::swap(out, &mut self.scratch);
+        }
+        Ok(())
+    }
+
+    fn draw_ground(
+        &mut self,
+        scene: &Scene<'_>,
+        out: &mut Mat,
+        size: Size,
+        sky: f64,
+        ir: bool,
+    ) -> Result<(), SimError> {
+        let pose = &scene.pose;
+        let (fx, fy, cx, cy) = scene.model.intrinsics_px(scene.zoom);
+        // Camera height above the ground plane; keep the plane below the camera.
+        let cam_up = -pose.position_ned.z;
+        let plane = scene.ground_height_m.min(cam_up - 0.05);
+        let height = cam_up - plane;
+        // Rays (x, y, 1) in camera coordinates go down by a . d; they meet the ground within the
+        // range where a . d > height / max_range.
+        let down_cam = pose.rotation.transpose() * Vector3::new(0.0, 0.0, 1.0);
+        let visible = |u: f64, v: f64| {
+            down_cam.x * (u - cx) / fx + down_cam.y * (v - cy) / fy + down_cam.z
+                - height / scene.max_range_m
+        };
+        let corners = [
+            (0.0, 0.0),
+            (f64::from(size.width), 0.0),
+            (f64::from(size.width), f64::from(size.height)),
+            (0.0, f64::from(size.height)),
+        ];
+        let sky_poly = clip_half_plane(&corners, |u, v| -visible(u, v));
+        if sky_poly.len() >= 3 && corners.iter().all(|&(u, v)| visible(u, v) <= 0.0) {
+            out.set_to(&Scalar::all(sky), &opencv::core::no_array())?;
+            return Ok(());
+        }
+        // The look point: where the optical axis meets the plane, or the farthest drawn ground.
+        let axis = pose.rotation.column(2).into_owned();
+        let range = if axis.z > height / scene.max_range_m {
+            height / axis.z
+        } else {
+            scene.max_range_m
+        };
+        let look = pose.position_ned + axis * range;
+        let m_per_px = range / fx.min(fy);
+        let level = ((m_per_px / TILE_BASE_M).log2().floor().max(0.0) as usize)
+            .min(self.ground_visible.len() - 1);
+        let texel_m = TILE_BASE_M * f64::from(1u32 << level);
+        let tile_m = TILE_BASE_M * TILE_PX as f64;
+        // Tile-aligned origin near the look point keeps texel coordinates small (OpenCV's warp
+        // uses 16-bit fixed point).
+        let n0 = (look.x / tile_m).floor() * tile_m;
+        let e0 = (look.y / tile_m).floor() * tile_m;
+        // Texel (i, j): east = e0 + i * texel, north = n0 - j * texel.
+        let tex_to_ground = Matrix3::new(0.0, -texel_m, n0, texel_m, 0.0, e0, 0.0, 0.0, 1.0);
+        let hmat = pose.plane_homography(scene.model, scene.zoom, plane) * tex_to_ground;
+        let tile = if ir {
+            &self.ground_ir[level]
+        } else {
+            &self.ground_visible[level]
+        };
+        imgproc::warp_perspective(
+            tile,
+            out,
+            &mat3(&hmat)?,
+            size,
+            imgproc::INTER_LINEAR,
+            BORDER_WRAP,
+            Scalar::all(0.0),
+        )?;
+        if sky_poly.len() >= 3 {
+            let pts: Vector<Point> = sky_poly
+                .iter()
+                .map(|&(u, v)| Point::new(u.round() as i32, v.round() as i32))
+                .collect();
+            let polys: Vector<Vector<Point>> = std::iter::once(pts).collect();
+            imgproc::fill_poly(
+                out,
+                &polys,
+                Scalar::all(sky),
+                imgproc::LINE_8,
+                0,
+                Point::new(0, 0),
+            )?;
+        }
+        Ok(())
+    }
+
+    fn pad_texture(&mut self, k: usize, look: usize) -> Result<&Mat, SimError> {
+        if self.pad_look[look][k].is_none() {
+            if self.pad_cache[k].is_none() {
+                let side = PAD_MIN_SIDE << k;
+                let tex = (self.pad_source)(side).map_err(SimError::PadTexture)?;
+                if tex.typ() != CV_8UC1 || tex.rows() != side as i32 || tex.cols() != side as i32 {
+                    return Err(SimError::PadTexture(format!(
+                        "expected a {side}x{side} CV_8UC1 texture, got {}x{} type {}",
+                        tex.cols(),
+                        tex.rows(),
+                        tex.typ()
+                    )));
+                }
+                self.pad_cache[k] = Some(tex);
+            }
+            let raw = self.pad_cache[k]
+                .as_ref()
+                .ok_or_else(|| SimError::PadTexture("cache".into()))?;
+            // value = alpha * texel + beta maps black (0) and white (255) to the scene's levels.
+            let (black, white) = match look {
+                0 => (level::PAD_BLACK, level::PAD_WHITE),
+                // Heated: the tag's black cells are the hot metal.
+                1 => (level::HOT_IR, level::AMBIENT_IR),
+                // Passive: the metal mirrors the cold sky, the rest is at ambient.
+                _ => (level::MIRROR_IR, level::AMBIENT_IR),
+            };
+            let mut mapped = Mat::default();
+            raw.convert_to(&mut mapped, CV_8UC1, (white - black) / 255.0, black)?;
+            self.pad_look[look][k] = Some(mapped);
+        }
+        self.pad_look[look][k]
+            .as_ref()
+            .ok_or_else(|| SimError::PadTexture("cache".into()))
+    }
+
+    fn draw_pad(&mut self, scene: &Scene<'_>, out: &mut Mat, ir: bool) -> Result<(), SimError> {
+        let look = match (ir, scene.pad.ir) {
+            (false, _) => 0,
+            (true, PadIr::Heated) => 1,
+            (true, PadIr::Passive) => 2,
+            // A printed pad is at ambient temperature: invisible in IR.
+            (true, PadIr::None) => return Ok(()),
+        };
+        let pad = &scene.pad.pose;
+        let pose = &scene.pose;
+        let (fx, fy, cx, cy) = scene.model.intrinsics_px(scene.zoom);
+        let mut px = [[0.0; 2]; 4];
+        for (i, c) in pad.corners().iter().enumerate() {
+            let cam = pose.to_camera(&Vector3::new(c[0], c[1], -pad.height_m));
+            if cam.z < 0.05 {
+                return Ok(());
+            }
+            if cam.z > scene.max_range_m {
+                return Ok(());
+            }
+            px[i] = [cx + fx * cam.x / cam.z, cy + fy * cam.y / cam.z];
+        }
+        let (w, h) = (out.cols(), out.rows());
+        let x0 = px.iter().map(|p| p[0]).fold(f64::MAX, f64::min).floor() as i64 - 1;
+        let y0 = px.iter().map(|p| p[1]).fold(f64::MAX, f64::min).floor() as i64 - 1;
+        let x1 = px.iter().map(|p| p[0]).fold(f64::MIN, f64::max).ceil() as i64 + 2;
+        let y1 = px.iter().map(|p| p[1]).fold(f64::MIN, f64::max).ceil() as i64 + 2;
+        let (x0, y0) = (x0.max(0), y0.max(0));
+        let (x1, y1) = (x1.min(i64::from(w)), y1.min(i64::from(h)));
+        if x1 <= x0 || y1 <= y0 {
+            return Ok(());
+        }
+        let on_screen = (0..4)
+            .map(|i| {
+                let (a, b) = (px[i], px[(i + 1) % 4]);
+                (a[0] - b[0]).hypot(a[1] - b[1])
+            })
+            .fold(0.0, f64::max);
+        let mut k = 0usize;
+        while (PAD_MIN_SIDE << k) < PAD_MAX_SIDE && f64::from(PAD_MIN_SIDE << k) < on_screen {
+            k += 1;
+        }
+        let side = f64::from(PAD_MIN_SIDE << k);
+        // Texel (i, j) centre is pad units ((i + 0.5) / side - 0.5, (j + 0.5) / side - 0.5).
+        let tex_to_pad = Matrix3::new(
+            1.0 / side,
+            0.0,
+            0.5 / side - 0.5,
+            0.0,
+            1.0 / side,
+            0.5 / side - 0.5,
+            0.0,
+            0.0,
+            1.0,
+        );
+        let o = pad.pad_to_world([0.0, 0.0]);
+        let ex = pad.pad_to_world([1.0, 0.0]);
+        let ey = pad.pad_to_world([0.0, 1.0]);
+        let pad_to_ground = Matrix3::new(
+            ex[0] - o[0],
+            ey[0] - o[0],
+            o[0],
+            ex[1] - o[1],
+            ey[1] - o[1],
+            o[1],
+            0.0,
+            0.0,
+            1.0,
+        );
+        let shift = Matrix3::new(
+            1.0,
+            0.0,
+            -(x0 as f64),
+            0.0,
+            1.0,
+            -(y0 as f64),
+            0.0,
+            0.0,
+            1.0,
+        );
+        let hmat = shift
+            * pose.plane_homography(scene.model, scene.zoom, pad.height_m)
+            * pad_to_ground
+            * tex_to_pad;
+        let heat = if look == 2 { scene.heat } else { None };
+        let roi_rect = Rect::new(x0 as i32, y0 as i32, (x1 - x0) as i32, (y1 - y0) as i32);
+        let tex = self.pad_texture(k, look)?;
+        let texture = match heat {
+            Some(reflection) => {
+                let mut warm = tex.try_clone()?;
+                paint_heat(&mut warm, pad, &reflection)?;
+                warm
+            }
+            None => tex.try_clone()?,
+        };
+        let mut roi = Mat::roi_mut(out, roi_rect)?;
+        let roi_size = roi_rect.size();
+        imgproc::warp_perspective(
+            &texture,
+            &mut roi,
+            &mat3(&hmat)?,
+            roi_size,
+            imgproc::INTER_LINEAR,
+            BORDER_TRANSPARENT,
+            Scalar::all(0.0),
+        )?;
+        Ok(())
+    }
+}
+
+/// Add the mirrored drone heat to a passive pad's texture (pad space, so it stays on the pad).
+fn paint_heat(tex: &mut Mat, pad: &PadPose, heat: &HeatReflection) -> Result<(), SimError> {
+    let (radius_m, contrast) = heat.blob();
+    if contrast <= 0.0 {
+        return Ok(());
+    }
+    let side = tex.cols() as usize;
+    let s = side as f64;
+    let c = pad.world_to_pad(heat.under_drone_ne);
+    let (ci, cj) = ((c[0] + 0.5) * s - 0.5, (c[1] + 0.5) * s - 0.5);
+    let sigma = (radius_m / pad.side_m * s).max(0.5);
+    let reach = 3.0 * sigma;
+    let i0 = (ci - reach).floor().max(0.0) as usize;
+    let j0 = (cj - reach).floor().max(0.0) as usize;
+    let i1 = ((ci + reach).ceil().max(0.0) as usize).min(side);
+    let j1 = ((cj + reach).ceil().max(0.0) as usize).min(side);
+    if i0 >= i1 || j0 >= j1 {
+        return Ok(());
+    }
+    let data = tex.data_bytes_mut()?;
+    for j in j0..j1 {
+        for i in i0..i1 {
+            let d2 = (i as f64 - ci).powi(2) + (j as f64 - cj).powi(2);
+            let wgt = contrast * (-d2 / (2.0 * sigma * sigma)).exp();
+            let p = &mut data[j * side + i];
+            let v = f64::from(*p);
+            *p = (v + wgt * (level::DRONE_HEAT_IR - v))
+                .round()
+                .clamp(0.0, 255.0) as u8;
+        }
+    }
+    Ok(())
+}
+
+/// Sutherland-Hodgman: the part of a convex polygon where `f(u, v) >= 0` (f affine).
+fn clip_half_plane(poly: &[(f64, f64)], f: impl Fn(f64, f64) -> f64) -> Vec<(f64, f64)> {
+    let mut out = Vec::with_capacity(poly.len() + 1);
+    for i in 0..poly.len() {
+        let a = poly[i];
+        let b = poly[(i + 1) % poly.len()];
+        let (fa, fb) = (f(a.0, a.1), f(b.0, b.1));
+        if fa >= 0.0 {
+            out.push(a);
+        }
+        if (fa >= 0.0) != (fb >= 0.0) {
+            let t = fa / (fa - fb);
+            out.push((a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1)));
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn half_plane_clip_of_a_rectangle() {
+        let rect = [(0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)];
+        // Keep v <= 4 (the top part).
+        let top = clip_half_plane(&rect, |_, v| 4.0 - v);
+        assert_eq!(top.len(), 4);
+        assert!(top.iter().all(|&(_, v)| v <= 4.0 + 1e-12));
+        assert!(clip_half_plane(&rect, |_, _| -1.0).is_empty());
+        assert_eq!(clip_half_plane(&rect, |_, _| 1.0).len(), 4);
+    }
+
+    #[test]
+    fn heat_blob_brightens_and_sharpens_as_the_drone_descends() {
+        let at = |h| HeatReflection {
+            under_drone_ne: [0.0; 2],
+            height_m: h,
+            heat_radius_m: 0.3,
+            spread_deg: 2.0,
+        };
+        let (r20, c20) = at(20.0).blob();
+        let (r7, c7) = at(7.0).blob();
+        let (r1, c1) = at(1.0).blob();
+        assert!(c20 < c7 && c7 < c1 && c1 <= 1.0, "{c20} {c7} {c1}");
+        assert!(r20 > r7 && r7 > r1 && r1 >= 0.15, "{r20} {r7} {r1}");
+    }
+}

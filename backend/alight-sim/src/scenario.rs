@@ -1,0 +1,767 @@
+//! Scenarios: what a simulated landing starts from and what goes wrong during it.
+//!
+//! Two stages (STYLE "Configuration in two stages"): [`RawScenario`] is the TOML as written,
+//! parsed with `deny_unknown_fields`; [`Scenario`] is the validated form with units in the
+//! types (`Duration`) and every range checked. Errors name the file, the dotted key and the
+//! reason. The format is documented in `config/scenarios/README.md`.
+
+use crate::error::ScenarioError;
+use alight_core::Sensor;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// Raw `[start]`: where the drone is relative to the pad.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawStart {
+    /// Horizontal distance from the drone to the pad centre, m, >= 0.
+    pub distance_m: f64,
+    /// Altitude of the drone above the pad, m, > 0.
+    pub altitude_m: f64,
+    /// Bearing from the drone to the pad, degrees clockwise from north.
+    pub bearing_deg: f64,
+    /// Drone heading, degrees clockwise from north.
+    pub heading_deg: f64,
+    /// Initial gimbal pitch in DJI's convention (-90 = down, 0 = forward). Default -90.
+    #[serde(default = "default_pitch")]
+    pub gimbal_pitch_deg: f64,
+    /// Initial gimbal yaw relative to the aircraft, degrees clockwise. Default 0.
+    #[serde(default)]
+    pub gimbal_yaw_deg: f64,
+}
+
+fn default_pitch() -> f64 {
+    -90.0
+}
+
+/// Raw `[pad]`: which pad and how it lies.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawPad {
+    /// Pad id from `config/pads` (`visual`, `active-ir`, `passive-ir`, ...).
+    pub id: String,
+    /// Physical side of the square pad, m, (0, 100].
+    pub side_m: f64,
+    /// Pad heading: the direction the top of the pad's drawing points, degrees clockwise from
+    /// north. Default 0.
+    #[serde(default)]
+    pub yaw_deg: f64,
+    /// Height of the pad above the take-off ground (the terrain under the drone's start), m.
+    #[serde(default)]
+    pub height_m: f64,
+    /// How the pad looks in IR: `none` (printed, ambient), `heated` (active IR: tag metal hot,
+    /// bright), `passive` (polished aluminium reflecting the cold sky: dark, and mirrors the
+    /// drone's own heat). Default `none`.
+    #[serde(default)]
+    pub ir: PadIr,
+}
+
+/// The pad's infrared appearance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PadIr {
+    /// At ambient temperature with the ground: invisible in IR.
+    #[default]
+    None,
+    /// Heated steel tag: the tag's black cells are hot (bright).
+    Heated,
+    /// Polished aluminium: dark (reflects the cold sky), low contrast, reflects the drone's heat.
+    Passive,
+}
+
+/// Raw `[camera]`: the stream at the start.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawCamera {
+    /// Streaming sensor at the start.
+    pub sensor: Sensor,
+    /// Zoom factor of the zoom sensor at the start (within its range). Default 2.
+    #[serde(default = "default_zoom")]
+    pub zoom: f64,
+}
+
+fn default_zoom() -> f64 {
+    2.0
+}
+
+/// Raw `[wind]`.
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RawWind {
+    /// Mean wind speed, m/s, [0, 15].
+    #[serde(default)]
+    pub mean_mps: f64,
+    /// Direction the wind blows FROM, degrees clockwise from north (meteorological).
+    #[serde(default)]
+    pub direction_deg: f64,
+    /// Largest gust on top of the mean, m/s, [0, 5].
+    #[serde(default)]
+    pub gust_max_mps: f64,
+}
+
+/// Raw `[terrain]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
+pub enum RawTerrain {
+    Flat,
+    /// Seeded value noise.
+    Rough {
+        /// Peak-to-mean height of the noise, m, [0, 200].
+        amplitude_m: f64,
+        /// Horizontal scale of the hills, m, [5, 5000].
+        wavelength_m: f64,
+    },
+}
+
+/// Raw `[drone]`: the airframe's footprint and response. All optional.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawDrone {
+    /// Landing-skid footprint across the heading, m. Default 0.60 (Matrice 350 class).
+    pub skid_width_m: f64,
+    /// Landing-skid footprint along the heading, m. Default 0.45.
+    pub skid_length_m: f64,
+    /// First-order lag of the velocity loop, s, (0, 5]. Default 0.4.
+    pub velocity_time_constant_s: f64,
+    /// Fraction of the wind the velocity loop rejects in steady state, [0, 1]. Default 0.98.
+    pub wind_rejection: f64,
+    /// Radius of the drone's warm body as mirrored by a passive pad, m. Default 0.35.
+    pub heat_radius_m: f64,
+    /// Angular spread of the passive pad's imperfect mirror, degrees, (0, 30]. Default 1.5.
+    pub reflection_spread_deg: f64,
+}
+
+impl Default for RawDrone {
+    fn default() -> Self {
+        RawDrone {
+            skid_width_m: 0.60,
+            skid_length_m: 0.45,
+            velocity_time_constant_s: 0.4,
+            wind_rejection: 0.98,
+            heat_radius_m: 0.35,
+            reflection_spread_deg: 1.5,
+        }
+    }
+}
+
+/// Raw `[render]`: image degradations. All optional.
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawRender {
+    /// Gaussian blur sigma, px, [0, 10]. Default 0 (none).
+    pub blur_sigma_px: f64,
+    /// Additive Gaussian noise sigma, gray levels, [0, 50]. Default 0 (none).
+    pub noise_sigma: f64,
+    /// Ground farther than this from the camera is not drawn (haze), m, [50, 20000].
+    /// Default 2000.
+    pub max_range_m: Option<f64>,
+}
+
+/// Raw `[detection]`: what the runner should apply to detection.
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct RawDetection {
+    /// Delay between a frame's capture and its detection reaching the policy, s, [0, 2].
+    pub latency_s: f64,
+}
+
+/// Raw `[[faults]]` entry.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
+pub enum RawFault {
+    /// The pad is covered (not rendered) from `from_s` to `to_s`.
+    PadHidden { from_s: f64, to_s: f64 },
+    /// At `at_s` the pad is thrown aside by (`north_m`, `east_m`), optionally turned.
+    PadMoved {
+        at_s: f64,
+        north_m: f64,
+        east_m: f64,
+        #[serde(default)]
+        yaw_deg: f64,
+    },
+    /// Frames due between `from_s` and `to_s` are dropped with `probability` (default 1).
+    FrameDrop {
+        from_s: f64,
+        to_s: f64,
+        #[serde(default = "one")]
+        probability: f64,
+    },
+    /// The gimbal ignores commands and stays where it is.
+    GimbalStuck { from_s: f64, to_s: f64 },
+    /// The link drops: telemetry and commands fail with `LinkLost`, no frames.
+    TelemetryDropout { from_s: f64, to_s: f64 },
+    /// The pilot deflects the sticks (each in [-1, 1]) from `from_s` to `to_s`.
+    StickOverride {
+        from_s: f64,
+        to_s: f64,
+        #[serde(default)]
+        pitch: f64,
+        #[serde(default)]
+        roll: f64,
+        #[serde(default)]
+        yaw: f64,
+        #[serde(default)]
+        throttle: f64,
+    },
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// A scenario file as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawScenario {
+    /// Short name printed in results.
+    pub name: String,
+    /// Seed of every random process (wind gusts, terrain, frame drops, noise).
+    #[serde(default)]
+    pub seed: u64,
+    /// Simulated time after which the run is a timeout, s, (0, 7200].
+    pub time_limit_s: f64,
+    pub start: RawStart,
+    pub pad: RawPad,
+    pub camera: RawCamera,
+    #[serde(default)]
+    pub wind: RawWind,
+    #[serde(default = "flat")]
+    pub terrain: RawTerrain,
+    #[serde(default)]
+    pub drone: RawDrone,
+    #[serde(default)]
+    pub render: RawRender,
+    #[serde(default)]
+    pub detection: RawDetection,
+    #[serde(default)]
+    pub faults: Vec<RawFault>,
+}
+
+fn flat() -> RawTerrain {
+    RawTerrain::Flat
+}
+
+/// Validated start.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Start {
+    pub distance_m: f64,
+    pub altitude_m: f64,
+    pub bearing_deg: f64,
+    pub heading_deg: f64,
+    pub gimbal_pitch_deg: f64,
+    pub gimbal_yaw_deg: f64,
+}
+
+/// Validated pad placement.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PadPlacement {
+    pub id: String,
+    pub side_m: f64,
+    pub yaw_deg: f64,
+    pub height_m: f64,
+    pub ir: PadIr,
+}
+
+/// Validated terrain.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TerrainSpec {
+    Flat,
+    Rough { amplitude_m: f64, wavelength_m: f64 },
+}
+
+/// Validated wind.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WindSpec {
+    pub mean_mps: f64,
+    pub direction_deg: f64,
+    pub gust_max_mps: f64,
+}
+
+/// Validated airframe parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DroneSpec {
+    pub skid_width_m: f64,
+    pub skid_length_m: f64,
+    pub velocity_time_constant: Duration,
+    pub wind_rejection: f64,
+    pub heat_radius_m: f64,
+    pub reflection_spread_deg: f64,
+}
+
+/// Validated image degradations.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RenderSpec {
+    pub blur_sigma_px: f64,
+    pub noise_sigma: f64,
+    pub max_range_m: f64,
+}
+
+/// A validated fault with its times.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Fault {
+    PadHidden {
+        from: Duration,
+        to: Duration,
+    },
+    PadMoved {
+        at: Duration,
+        north_m: f64,
+        east_m: f64,
+        yaw_deg: f64,
+    },
+    FrameDrop {
+        from: Duration,
+        to: Duration,
+        probability: f64,
+    },
+    GimbalStuck {
+        from: Duration,
+        to: Duration,
+    },
+    TelemetryDropout {
+        from: Duration,
+        to: Duration,
+    },
+    StickOverride {
+        from: Duration,
+        to: Duration,
+        sticks: alight_vehicle::Sticks,
+    },
+}
+
+/// A validated scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    pub name: String,
+    pub seed: u64,
+    pub time_limit: Duration,
+    pub start: Start,
+    pub pad: PadPlacement,
+    pub sensor: Sensor,
+    pub zoom: f64,
+    pub wind: WindSpec,
+    pub terrain: TerrainSpec,
+    pub drone: DroneSpec,
+    pub render: RenderSpec,
+    /// Detection latency the runner applies (the simulator only carries it).
+    pub detection_latency: Duration,
+    pub faults: Vec<Fault>,
+}
+
+impl Scenario {
+    /// Read and validate a scenario file.
+    pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
+            file: path.to_path_buf(),
+            key: String::new(),
+            reason: format!("cannot read: {e}"),
+        })?;
+        Scenario::parse(&text, path)
+    }
+
+    /// Parse and validate scenario text; `file` names it in errors.
+    pub fn parse(text: &str, file: &Path) -> Result<Scenario, ScenarioError> {
+        let de = toml::Deserializer::new(text);
+        let raw: RawScenario = serde_path_to_error::deserialize(de).map_err(|e| {
+            let key = e.path().to_string();
+            ScenarioError {
+                file: file.to_path_buf(),
+                key: if key == "." { String::new() } else { key },
+                reason: e.into_inner().message().to_string(),
+            }
+        })?;
+        raw.validate(file)
+    }
+
+    /// A copy with another seed (for repeated runs).
+    pub fn with_seed(&self, seed: u64) -> Scenario {
+        Scenario {
+            seed,
+            ..self.clone()
+        }
+    }
+}
+
+struct Check<'a> {
+    file: &'a Path,
+}
+
+impl Check<'_> {
+    fn err(&self, key: impl Into<String>, reason: impl Into<String>) -> ScenarioError {
+        ScenarioError {
+            file: PathBuf::from(self.file),
+            key: key.into(),
+            reason: reason.into(),
+        }
+    }
+
+    /// `value` finite and within `[lo, hi]`.
+    fn range(
+        &self,
+        key: &str,
+        value: f64,
+        lo: f64,
+        hi: f64,
+        unit: &str,
+    ) -> Result<f64, ScenarioError> {
+        if value.is_finite() && value >= lo && value <= hi {
+            Ok(value)
+        } else {
+            Err(self.err(key, format!("{value} {unit} is outside [{lo}, {hi}]")))
+        }
+    }
+
+    /// `value` finite and within `(lo, hi]`.
+    fn above(
+        &self,
+        key: &str,
+        value: f64,
+        lo: f64,
+        hi: f64,
+        unit: &str,
+    ) -> Result<f64, ScenarioError> {
+        if value.is_finite() && value > lo && value <= hi {
+            Ok(value)
+        } else {
+            Err(self.err(key, format!("{value} {unit} is outside ({lo}, {hi}]")))
+        }
+    }
+
+    fn seconds(&self, key: &str, value: f64) -> Result<Duration, ScenarioError> {
+        self.range(key, value, 0.0, 86_400.0, "s")
+            .map(Duration::from_secs_f64)
+    }
+
+    fn interval(
+        &self,
+        at: &str,
+        from_s: f64,
+        to_s: f64,
+    ) -> Result<(Duration, Duration), ScenarioError> {
+        let from = self.seconds(&format!("{at}.from_s"), from_s)?;
+        let to = self.seconds(&format!("{at}.to_s"), to_s)?;
+        if to <= from {
+            return Err(self.err(
+                format!("{at}.to_s"),
+                format!("{to_s} s is not after from_s {from_s} s"),
+            ));
+        }
+        Ok((from, to))
+    }
+}
+
+impl RawScenario {
+    /// Check ranges and build the validated scenario.
+    pub fn validate(self, file: &Path) -> Result<Scenario, ScenarioError> {
+        let c = Check { file };
+        if self.name.trim().is_empty() {
+            return Err(c.err("name", "must not be empty"));
+        }
+        let time_limit = Duration::from_secs_f64(c.above(
+            "time_limit_s",
+            self.time_limit_s,
+            0.0,
+            7200.0,
+            "s",
+        )?);
+        let s = &self.start;
+        let start = Start {
+            distance_m: c.range("start.distance_m", s.distance_m, 0.0, 5000.0, "m")?,
+            altitude_m: c.above("start.altitude_m", s.altitude_m, 0.0, 500.0, "m")?,
+            bearing_deg: c.range("start.bearing_deg", s.bearing_deg, -360.0, 360.0, "deg")?,
+            heading_deg: c.range("start.heading_deg", s.heading_deg, -360.0, 360.0, "deg")?,
+            gimbal_pitch_deg: c.range(
+                "start.gimbal_pitch_deg",
+                s.gimbal_pitch_deg,
+                -120.0,
+                30.0,
+                "deg",
+            )?,
+            gimbal_yaw_deg: c.range(
+                "start.gimbal_yaw_deg",
+                s.gimbal_yaw_deg,
+                -320.0,
+                320.0,
+                "deg",
+            )?,
+        };
+        let p = &self.pad;
+        if p.id.trim().is_empty() {
+            return Err(c.err("pad.id", "must name a pad from config/pads"));
+        }
+        let pad = PadPlacement {
+            id: p.id.clone(),
+            side_m: c.above("pad.side_m", p.side_m, 0.0, 100.0, "m")?,
+            yaw_deg: c.range("pad.yaw_deg", p.yaw_deg, -360.0, 360.0, "deg")?,
+            height_m: c.range("pad.height_m", p.height_m, -200.0, 200.0, "m")?,
+            ir: p.ir,
+        };
+        let zoom = c.range("camera.zoom", self.camera.zoom, 1.0, 200.0, "")?;
+        let w = &self.wind;
+        let wind = WindSpec {
+            mean_mps: c.range("wind.mean_mps", w.mean_mps, 0.0, 15.0, "m/s")?,
+            direction_deg: c.range("wind.direction_deg", w.direction_deg, -360.0, 360.0, "deg")?,
+            gust_max_mps: c.range("wind.gust_max_mps", w.gust_max_mps, 0.0, 5.0, "m/s")?,
+        };
+        let terrain = match self.terrain {
+            RawTerrain::Flat => TerrainSpec::Flat,
+            RawTerrain::Rough {
+                amplitude_m,
+                wavelength_m,
+            } => TerrainSpec::Rough {
+                amplitude_m: c.range("terrain.amplitude_m", amplitude_m, 0.0, 200.0, "m")?,
+                wavelength_m: c.range("terrain.wavelength_m", wavelength_m, 5.0, 5000.0, "m")?,
+            },
+        };
+        let d = &self.drone;
+        let drone = DroneSpec {
+            skid_width_m: c.above("drone.skid_width_m", d.skid_width_m, 0.0, 5.0, "m")?,
+            skid_length_m: c.above("drone.skid_length_m", d.skid_length_m, 0.0, 5.0, "m")?,
+            velocity_time_constant: Duration::from_secs_f64(c.above(
+                "drone.velocity_time_constant_s",
+                d.velocity_time_constant_s,
+                0.0,
+                5.0,
+                "s",
+            )?),
+            wind_rejection: c.range("drone.wind_rejection", d.wind_rejection, 0.0, 1.0, "")?,
+            heat_radius_m: c.range("drone.heat_radius_m", d.heat_radius_m, 0.0, 3.0, "m")?,
+            reflection_spread_deg: c.above(
+                "drone.reflection_spread_deg",
+                d.reflection_spread_deg,
+                0.0,
+                30.0,
+                "deg",
+            )?,
+        };
+        let r = &self.render;
+        let render = RenderSpec {
+            blur_sigma_px: c.range("render.blur_sigma_px", r.blur_sigma_px, 0.0, 10.0, "px")?,
+            noise_sigma: c.range(
+                "render.noise_sigma",
+                r.noise_sigma,
+                0.0,
+                50.0,
+                "gray levels",
+            )?,
+            max_range_m: c.range(
+                "render.max_range_m",
+                r.max_range_m.unwrap_or(2000.0),
+                50.0,
+                20_000.0,
+                "m",
+            )?,
+        };
+        let detection_latency = Duration::from_secs_f64(c.range(
+            "detection.latency_s",
+            self.detection.latency_s,
+            0.0,
+            2.0,
+            "s",
+        )?);
+        let mut faults = Vec::with_capacity(self.faults.len());
+        for (i, f) in self.faults.iter().enumerate() {
+            let at = format!("faults[{i}]");
+            let fault = match *f {
+                RawFault::PadHidden { from_s, to_s } => {
+                    let (from, to) = c.interval(&at, from_s, to_s)?;
+                    Fault::PadHidden { from, to }
+                }
+                RawFault::PadMoved {
+                    at_s,
+                    north_m,
+                    east_m,
+                    yaw_deg,
+                } => Fault::PadMoved {
+                    at: c.seconds(&format!("{at}.at_s"), at_s)?,
+                    north_m: c.range(&format!("{at}.north_m"), north_m, -1000.0, 1000.0, "m")?,
+                    east_m: c.range(&format!("{at}.east_m"), east_m, -1000.0, 1000.0, "m")?,
+                    yaw_deg: c.range(&format!("{at}.yaw_deg"), yaw_deg, -360.0, 360.0, "deg")?,
+                },
+                RawFault::FrameDrop {
+                    from_s,
+                    to_s,
+                    probability,
+                } => {
+                    let (from, to) = c.interval(&at, from_s, to_s)?;
+                    Fault::FrameDrop {
+                        from,
+                        to,
+                        probability: c.range(
+                            &format!("{at}.probability"),
+                            probability,
+                            0.0,
+                            1.0,
+                            "",
+                        )?,
+                    }
+                }
+                RawFault::GimbalStuck { from_s, to_s } => {
+                    let (from, to) = c.interval(&at, from_s, to_s)?;
+                    Fault::GimbalStuck { from, to }
+                }
+                RawFault::TelemetryDropout { from_s, to_s } => {
+                    let (from, to) = c.interval(&at, from_s, to_s)?;
+                    Fault::TelemetryDropout { from, to }
+                }
+                RawFault::StickOverride {
+                    from_s,
+                    to_s,
+                    pitch,
+                    roll,
+                    yaw,
+                    throttle,
+                } => {
+                    let (from, to) = c.interval(&at, from_s, to_s)?;
+                    let stick = |k: &str, v: f64| c.range(&format!("{at}.{k}"), v, -1.0, 1.0, "");
+                    Fault::StickOverride {
+                        from,
+                        to,
+                        sticks: alight_vehicle::Sticks {
+                            pitch: stick("pitch", pitch)?,
+                            roll: stick("roll", roll)?,
+                            yaw: stick("yaw", yaw)?,
+                            throttle: stick("throttle", throttle)?,
+                        },
+                    }
+                }
+            };
+            faults.push(fault);
+        }
+        Ok(Scenario {
+            name: self.name,
+            seed: self.seed,
+            time_limit,
+            start,
+            pad,
+            sensor: self.camera.sensor,
+            zoom,
+            wind,
+            terrain,
+            drone,
+            render,
+            detection_latency,
+            faults,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"
+name = "t"
+time_limit_s = 60
+[start]
+distance_m = 10
+altitude_m = 10
+bearing_deg = 0
+heading_deg = 0
+[pad]
+id = "visual"
+side_m = 1.0
+[camera]
+sensor = "zoom"
+"#;
+
+    fn parse(text: &str) -> Result<Scenario, ScenarioError> {
+        Scenario::parse(text, Path::new("t.toml"))
+    }
+
+    #[test]
+    fn minimal_scenario_gets_documented_defaults() {
+        let s = parse(MINIMAL).unwrap();
+        assert_eq!(s.terrain, TerrainSpec::Flat);
+        assert_eq!(s.zoom, 2.0);
+        assert_eq!(s.start.gimbal_pitch_deg, -90.0);
+        assert_eq!(s.drone.skid_width_m, 0.60);
+        assert_eq!(s.render.max_range_m, 2000.0);
+        assert!(s.faults.is_empty());
+        assert_eq!(s.time_limit, Duration::from_secs(60));
+    }
+
+    #[test]
+    fn unknown_key_is_rejected_with_its_path() {
+        let text = MINIMAL.replace("side_m = 1.0", "side_m = 1.0\ncolour = \"red\"");
+        let e = parse(&text).unwrap_err();
+        assert_eq!(e.file, PathBuf::from("t.toml"));
+        assert!(e.reason.contains("unknown field `colour`"), "{e}");
+        assert!(e.key.starts_with("pad"), "{e:?}");
+    }
+
+    #[test]
+    fn out_of_range_value_names_key_and_reason() {
+        let e = parse(&MINIMAL.replace("altitude_m = 10", "altitude_m = -3")).unwrap_err();
+        assert_eq!(e.key, "start.altitude_m");
+        assert!(e.reason.contains("-3"), "{e}");
+        let e = parse(&format!("{MINIMAL}[wind]\ngust_max_mps = 7\n")).unwrap_err();
+        assert_eq!(e.key, "wind.gust_max_mps");
+    }
+
+    #[test]
+    fn wrong_type_and_missing_key_are_reported() {
+        let e = parse(&MINIMAL.replace("distance_m = 10", "distance_m = \"far\"")).unwrap_err();
+        assert_eq!(e.key, "start.distance_m", "{e:?}");
+        let e = parse(&MINIMAL.replace("time_limit_s = 60", "")).unwrap_err();
+        assert!(e.reason.contains("time_limit_s"), "{e}");
+        let e = parse(&MINIMAL.replace("\"zoom\"", "\"thermal\"")).unwrap_err();
+        assert_eq!(e.key, "camera.sensor", "{e:?}");
+    }
+
+    #[test]
+    fn faults_parse_and_intervals_must_be_ordered() {
+        let text = format!(
+            "{MINIMAL}
+[[faults]]
+kind = \"pad_hidden\"
+from_s = 40
+to_s = 44
+[[faults]]
+kind = \"pad_moved\"
+at_s = 40
+north_m = 3
+east_m = -2
+[[faults]]
+kind = \"stick_override\"
+from_s = 5
+to_s = 6
+roll = 0.5
+"
+        );
+        let s = parse(&text).unwrap();
+        assert_eq!(s.faults.len(), 3);
+        assert_eq!(
+            s.faults[0],
+            Fault::PadHidden {
+                from: Duration::from_secs(40),
+                to: Duration::from_secs(44)
+            }
+        );
+        let bad = text.replace("to_s = 44", "to_s = 30");
+        let e = parse(&bad).unwrap_err();
+        assert_eq!(e.key, "faults[0].to_s");
+        let bad = text.replace("roll = 0.5", "roll = 1.5");
+        assert_eq!(parse(&bad).unwrap_err().key, "faults[2].roll");
+        let bad = text.replace("north_m = 3", "north_m = 3\nspeed = 2");
+        let e = parse(&bad).unwrap_err();
+        assert!(e.reason.contains("unknown field `speed`"), "{e}");
+    }
+
+    #[test]
+    fn rough_terrain_needs_its_parameters() {
+        let text = format!("{MINIMAL}[terrain]\nkind = \"rough\"\namplitude_m = 8\n");
+        let e = parse(&text).unwrap_err();
+        assert!(e.reason.contains("wavelength_m"), "{e}");
+        let ok =
+            format!("{MINIMAL}[terrain]\nkind = \"rough\"\namplitude_m = 8\nwavelength_m = 60\n");
+        assert_eq!(
+            parse(&ok).unwrap().terrain,
+            TerrainSpec::Rough {
+                amplitude_m: 8.0,
+                wavelength_m: 60.0
+            }
+        );
+    }
+}

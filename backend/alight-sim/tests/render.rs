@@ -1,0 +1,189 @@
+//! Rendering against geometry: the pad centre renders where `alight_core::geometry` says the
+//! true offset angles land, on every sensor and at several gimbal angles.
+
+use alight_core::geometry::pixel_of_offset;
+use alight_core::{GimbalAngles, Sensor};
+use alight_sim::pose::CameraPose;
+use alight_sim::render::{PadView, Renderer, Scene};
+use alight_sim::world::PadPose;
+use alight_sim::{Hardware, PadIr};
+use nalgebra::Vector3;
+use opencv::core::{Mat, Scalar, CV_8UC1};
+use opencv::prelude::*;
+
+/// White texture with a centred black disk of radius `frac` of the side: its centroid is the
+/// pad centre by symmetry.
+fn dot_texture(frac: f64) -> alight_sim::PadTextureFn {
+    Box::new(move |side: u32| {
+        let n = side as usize;
+        let mut m =
+            Mat::new_rows_cols_with_default(side as i32, side as i32, CV_8UC1, Scalar::all(255.0))
+                .map_err(|e| e.to_string())?;
+        let data = m.data_bytes_mut().map_err(|e| e.to_string())?;
+        let c = (n as f64 - 1.0) / 2.0;
+        let r = frac * n as f64;
+        for j in 0..n {
+            for i in 0..n {
+                if (i as f64 - c).hypot(j as f64 - c) <= r {
+                    data[j * n + i] = 0;
+                }
+            }
+        }
+        Ok(m)
+    })
+}
+
+/// Weighted centroid of the marker within `half` px of `(u, v)`.
+fn marker_centroid(frame: &Mat, u: f64, v: f64, half: i32, ir: bool) -> (f64, f64) {
+    let (w, h) = (frame.cols(), frame.rows());
+    let data = frame.data_bytes().unwrap();
+    let (mut sw, mut su, mut sv) = (0.0, 0.0, 0.0);
+    for y in (v.round() as i32 - half).max(0)..(v.round() as i32 + half).min(h) {
+        for x in (u.round() as i32 - half).max(0)..(u.round() as i32 + half).min(w) {
+            let g = f64::from(data[(y * w + x) as usize]);
+            // Visible: the dot is dark on the white pad (225). IR heated: hot on ambient (105).
+            let wgt = if ir {
+                (g - 105.0).max(0.0)
+            } else {
+                (225.0 - g).max(0.0)
+            };
+            sw += wgt;
+            su += wgt * f64::from(x);
+            sv += wgt * f64::from(y);
+        }
+    }
+    assert!(sw > 0.0, "no marker near ({u}, {v})");
+    (su / sw, sv / sw)
+}
+
+#[test]
+fn pad_centre_renders_at_the_geometric_pixel_on_every_sensor() {
+    let hw = Hardware::h20t();
+    let mut renderer = Renderer::new(dot_texture(0.02), 1).unwrap();
+    let mut frame = Mat::default();
+    // (sensor, zoom, gimbal phi_g, theta_g, heading, drone position, pad offset from the
+    // look point).
+    let cases = [
+        (Sensor::Wide, 1.0, 0.0, 0.0, 0.0, 12.0),
+        (Sensor::Wide, 1.0, 35.0, 30.0, 80.0, 20.0),
+        (Sensor::Zoom, 2.0, -20.0, 45.0, 200.0, 30.0),
+        (Sensor::Zoom, 6.5, 10.0, 60.0, -45.0, 25.0),
+        (Sensor::Zoom, 23.0, 0.0, 75.0, 10.0, 15.0),
+        (Sensor::Ir, 1.0, 0.0, 0.0, 33.0, 10.0),
+        (Sensor::Ir, 1.0, -60.0, 50.0, 120.0, 12.0),
+    ];
+    for (sensor, zoom, phi_g, theta_g, heading, altitude) in cases {
+        let model = hw.rig.sensor(sensor);
+        let gimbal = GimbalAngles {
+            phi_g_deg: phi_g,
+            theta_g_deg: theta_g,
+        };
+        let pose = CameraPose::new(Vector3::new(5.0, -3.0, -altitude), heading, gimbal);
+        // Put the pad a little off the optical axis, on the ground plane.
+        let axis = pose.rotation.column(2).into_owned();
+        let right = pose.rotation.column(0).into_owned();
+        let t = altitude / axis.z;
+        let hit = pose.position_ned + axis * t + right * (0.04 * t / zoom);
+        let range = t;
+        // Pad about 150 px across on screen.
+        let (fx, ..) = model.intrinsics_px(zoom);
+        let side_m = 150.0 * range / fx;
+        let pad = PadPose {
+            north_m: hit.x,
+            east_m: hit.y,
+            height_m: 0.0,
+            yaw_deg: 17.0,
+            side_m,
+        };
+        let scene = Scene {
+            pose,
+            model,
+            zoom,
+            ground_height_m: 0.0,
+            pad: PadView {
+                pose: pad,
+                ir: PadIr::Heated,
+                visible: true,
+            },
+            heat: None,
+            max_range_m: 2000.0,
+            blur_sigma_px: 0.0,
+            noise_sigma: 0.0,
+        };
+        renderer.render(&scene, &mut frame).unwrap();
+        assert_eq!(
+            (frame.cols() as u32, frame.rows() as u32),
+            (model.width_px, model.height_px)
+        );
+        let offset = pose.offset_of(&Vector3::new(hit.x, hit.y, 0.0)).unwrap();
+        let (u, v) = pixel_of_offset(model, zoom, offset);
+        let (cu, cv) = marker_centroid(&frame, u, v, 12, sensor == Sensor::Ir);
+        let err = (cu - u).hypot(cv - v);
+        assert!(
+            err < 0.5,
+            "{sensor} Z={zoom} gimbal=({phi_g},{theta_g}) heading={heading}: expected ({u:.2},{v:.2}) got ({cu:.2},{cv:.2}), {err:.2} px"
+        );
+    }
+}
+
+#[test]
+fn horizon_view_shows_sky_above_and_ground_below() {
+    let hw = Hardware::h20t();
+    let mut renderer = Renderer::new(dot_texture(0.02), 1).unwrap();
+    let mut frame = Mat::default();
+    let model = &hw.rig.wide;
+    // Camera level with the horizon: the upper half is sky (flat 205), the lower ground.
+    let pose = CameraPose::new(
+        Vector3::new(0.0, 0.0, -30.0),
+        0.0,
+        GimbalAngles {
+            phi_g_deg: 0.0,
+            theta_g_deg: 90.0,
+        },
+    );
+    let scene = Scene {
+        pose,
+        model,
+        zoom: 1.0,
+        ground_height_m: 0.0,
+        pad: PadView {
+            pose: PadPose {
+                north_m: -50.0,
+                east_m: 0.0,
+                height_m: 0.0,
+                yaw_deg: 0.0,
+                side_m: 1.0,
+            },
+            ir: PadIr::None,
+            visible: true,
+        },
+        heat: None,
+        max_range_m: 2000.0,
+        blur_sigma_px: 0.0,
+        noise_sigma: 0.0,
+    };
+    renderer.render(&scene, &mut frame).unwrap();
+    let data = frame.data_bytes().unwrap();
+    let row = |v: usize| &data[v * 1920..(v + 1) * 1920];
+    assert!(row(100).iter().all(|&g| g == 205), "sky above the horizon");
+    let low = row(1000);
+    let distinct = low.iter().collect::<std::collections::BTreeSet<_>>().len();
+    assert!(
+        distinct > 5,
+        "textured ground below: {distinct} gray levels"
+    );
+    // Straight up: all sky.
+    let up = Scene {
+        pose: CameraPose::new(
+            Vector3::new(0.0, 0.0, -30.0),
+            0.0,
+            GimbalAngles {
+                phi_g_deg: 0.0,
+                theta_g_deg: 150.0,
+            },
+        ),
+        ..scene
+    };
+    renderer.render(&up, &mut frame).unwrap();
+    assert!(frame.data_bytes().unwrap().iter().all(|&g| g == 205));
+}
