@@ -12,6 +12,7 @@ import {
   fmt,
   formatEvent,
   formatFault,
+  isModeChange,
   num,
   sampleOf,
 } from './records.js';
@@ -336,7 +337,8 @@ function addEvent(ev, tFallback) {
   const list = $('events');
   list.prepend(li);
   while (list.children.length > MAX_EVENTS) list.lastElementChild?.remove();
-  if (num(t) !== null) state.chartEvents.push({ t, label: text });
+  // Mode changes already show as the chart's background; lines mark everything else.
+  if (num(t) !== null && !isModeChange(ev)) state.chartEvents.push({ t, label: text });
 }
 
 function onStatus(s) {
@@ -457,7 +459,10 @@ video.addEventListener('error', () => {
 // ---- start ------------------------------------------------------------------------------
 
 checkStale();
-startVideo();
+// The MJPEG stream never finishes loading: start it after the page's load event, so the page
+// counts as loaded (no endless spinner, and automation sees a loaded page).
+if (document.readyState === 'complete') startVideo();
+else window.addEventListener('load', startVideo, { once: true });
 live.start();
 loadPads();
 request('GET', '/api/status')

@@ -8,6 +8,7 @@ import {
   eventTime,
   eventsOf,
   formatEvent,
+  isModeChange,
   modeRuns,
   num,
   parseJsonLines,
@@ -125,7 +126,7 @@ async function openFlight(id) {
   for (const r of records) {
     for (const ev of eventsOf(r)) {
       const t = eventTime(ev, r.time_s);
-      if (num(t) !== null) events.push({ t, label: formatEvent(ev) });
+      if (num(t) !== null) events.push({ t, label: formatEvent(ev), line: !isModeChange(ev) });
     }
   }
 
@@ -149,7 +150,7 @@ async function openFlight(id) {
   const modes = drawCommandChart(canvas, samples, {
     t0,
     t1: Math.max(t1, t0 + 1),
-    events,
+    events: events.filter((e) => e.line),
   });
   renderLegend($('flight-legend'), modes);
 

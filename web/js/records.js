@@ -73,6 +73,11 @@ export function formatEvent(ev) {
   return rest ? `${words(kind)}: ${rest}` : words(kind);
 }
 
+/** True for the loop's `mode_changed` event. */
+export function isModeChange(ev) {
+  return !!ev && typeof ev === 'object' && ev.kind === 'mode_changed';
+}
+
 /** The event's time on the loop clock if it has one. */
 export function eventTime(ev, fallback) {
   return ev && typeof ev === 'object' && num(ev.time_s) !== null ? ev.time_s : fallback;
