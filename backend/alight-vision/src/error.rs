@@ -1,0 +1,36 @@
+//! Typed errors of the vision crate.
+
+use alight_core::TagFamily;
+
+#[derive(Debug, thiserror::Error)]
+pub enum VisionError {
+    #[error("libapriltag could not create the {0} family table (out of memory?)")]
+    FamilyCreate(TagFamily),
+    #[error("{family} has no tag id {id} (ids 0..{ncodes})")]
+    UnknownId {
+        family: TagFamily,
+        id: u32,
+        ncodes: u32,
+    },
+    #[error("libapriltag's {0} family table is inconsistent")]
+    BadFamilyTable(TagFamily),
+    #[error("render size {0} px is outside 1..=32768")]
+    BadRenderSize(u32),
+    #[error("pad {0:?} has no tags")]
+    EmptyPad(String),
+    #[error("detector setting {field}: {reason}")]
+    BadSettings { field: &'static str, reason: String },
+    #[error("libapriltag could not create a detector (out of memory?)")]
+    DetectorCreate,
+    #[error(
+        "libapriltag could not allocate the {family} decode table for max_hamming \
+         {max_hamming} (out of memory: lower max_hamming)"
+    )]
+    DecodeTable { family: TagFamily, max_hamming: u32 },
+    #[error("libapriltag's detect returned no result list")]
+    DetectFailed,
+    #[error("bad image: {0}")]
+    BadImage(String),
+    #[error("OpenCV: {0}")]
+    OpenCv(#[from] opencv::Error),
+}

@@ -1,0 +1,23 @@
+//! alight's vision: finds the selected pad in camera frames with Debian's AprilTag library
+//! (libapriltag 3.3, bound directly) and OpenCV 4.6 (through the `opencv` crate), and renders
+//! tags and pads from the library's own code tables for tests and the simulator.
+//!
+//! # Layout
+//! - [`ffi`]: hand-written declarations for the parts of libapriltag alight uses, checked
+//!   against the library by layout tests.
+//! - [`detector`]: [`Detector`] (libapriltag on the frame's buffer) and what it returns:
+//!   [`FrameDetections`], [`PadObservation`], [`TagDetection`]; the +0.5 px convention.
+//! - [`render`]: [`tag_bitmap`] and [`render_pad`].
+//! - [`error`]: the crate's typed error, [`VisionError`].
+
+pub mod detector;
+pub mod error;
+pub mod ffi;
+pub mod render;
+
+pub use detector::{
+    library_to_opencv_px, mat_gray_view, opencv_to_library_px, Detector, FrameDetections, GrayView,
+    PadObservation, TagDetection,
+};
+pub use error::VisionError;
+pub use render::{render_pad, tag_bitmap};
