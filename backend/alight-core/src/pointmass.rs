@@ -57,6 +57,8 @@ pub struct PointMassStart {
     /// velocity mode the drift is the policy's to correct; the flight controller's own landing
     /// holds position).
     pub wind_mps: [f64; 2],
+    /// Time windows `[from, to)` in which the pad is hidden (obscured, or moved aside and back).
+    pub hidden: Vec<(Duration, Duration)>,
 }
 
 /// The world's dynamics. Defaults are plausible for an M350 with an H20T.
@@ -272,6 +274,7 @@ struct Sim<'a> {
     landing: bool,
     pad_heading_deg: f64,
     pad_side_m: f64,
+    hidden: Vec<(Duration, Duration)>,
     /// Gimbal yaw relative to the aircraft (unwrapped) and axis angle from nadir.
     gimbal_yaw_deg: f64,
     gimbal_theta_deg: f64,
@@ -328,6 +331,7 @@ impl<'a> Sim<'a> {
             landing: false,
             pad_heading_deg: start.pad_yaw_deg,
             pad_side_m: start.pad_side_m,
+            hidden: start.hidden.clone(),
             gimbal_yaw_deg: start
                 .gimbal
                 .phi_g_deg
@@ -508,7 +512,11 @@ impl<'a> Sim<'a> {
 
     /// The pad as the streaming sensor would see it now, if it is detectable.
     fn detect(&self, now: Duration) -> Option<PadDetection> {
-        if self.on_ground() {
+        let hidden = self
+            .hidden
+            .iter()
+            .any(|&(from, to)| (from..to).contains(&now));
+        if self.on_ground() || hidden {
             return None;
         }
         let model = self.camera.sensor(self.sensor);
@@ -627,6 +635,7 @@ mod tests {
             zoom: 2.0,
             gimbal: GimbalAngles::DOWN,
             wind_mps: [0.0, 0.0],
+            hidden: Vec::new(),
         }
     }
 

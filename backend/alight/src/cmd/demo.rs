@@ -36,6 +36,9 @@ pub struct Args {
     #[arg(long, num_args = 2, value_names = ["NORTH", "EAST"], default_values_t = [0.0, 0.0],
           allow_hyphen_values = true)]
     pub wind: Vec<f64>,
+    /// Hide the pad from FROM to TO seconds (repeatable), e.g. `--hide 60 62`.
+    #[arg(long, num_args = 2, value_names = ["FROM", "TO"], value_parser = parse_seconds)]
+    pub hide: Vec<f64>,
     /// Control tick, milliseconds (SPEC §6: 50 ms = 20 Hz).
     #[arg(long, default_value_t = 50)]
     pub dt_ms: u64,
@@ -49,6 +52,13 @@ fn parse_sensor(s: &str) -> Result<Sensor, String> {
         .into_iter()
         .find(|x| x.as_str() == s)
         .ok_or_else(|| format!("unknown sensor {s:?}: expected wide, zoom or ir"))
+}
+
+fn parse_seconds(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
+        _ => Err(format!("{s:?} is not a time in seconds >= 0")),
+    }
 }
 
 /// The Zenmuse H20T of SPEC §2 (the demo needs no configuration files).
@@ -99,6 +109,11 @@ pub fn run(args: Args) -> ExitCode {
             args.wind.first().copied().unwrap_or(0.0),
             args.wind.get(1).copied().unwrap_or(0.0),
         ],
+        hidden: args
+            .hide
+            .chunks_exact(2)
+            .map(|w| (Duration::from_secs_f64(w[0]), Duration::from_secs_f64(w[1])))
+            .collect(),
     };
     let outcome = match pointmass::run(
         &start,
