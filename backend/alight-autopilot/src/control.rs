@@ -1,0 +1,519 @@
+//! The control loop's tick: telemetry and events in, safety monitors, the policy, commands out.
+//!
+//! The loop is paced from outside: the simulator runner calls [`ControlLoop::tick`] once per
+//! simulated control period, the service once per wall-clock period. Time is passed in; the
+//! loop never reads a clock and never blocks beyond the vehicle's own (prompt) calls.
+//!
+//! Safety, in the order it is applied each tick:
+//! - a pilot stick deflection over the threshold while armed aborts at once (reason `pilot`);
+//! - the vehicle's `AuthorityLost` event aborts (reason `authority_lost`);
+//! - telemetry or frames older than the staleness limit while armed, a lost link, or a vehicle
+//!   call that failed on the previous tick make the observation `inputs_stale`: the loop sends
+//!   zero velocity and holds the gimbal whatever the policy asks, until the inputs return;
+//! - leaving autonomy (abort, landed, idle) sends zero velocity, stops the zoom, resets the
+//!   gimbal to nadir and releases authority, leaving the aircraft hovering.
+//!
+//! Vehicle errors never panic: each becomes a [`Fault`] in the tick's record.
+
+use crate::detection::{to_pad_detection, Detected};
+use crate::record::{
+    Angles, CommandRecord, DetectionRecord, Fault, LoopEvent, TagRecord, TickRecord, VehicleRecord,
+};
+use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
+use alight_core::policy::Policy;
+use alight_core::{CameraRig, GimbalAngles, Mode, Observation, PadDetection, PadLayout};
+use alight_core::{PolicyParams, Sensor};
+use alight_vehicle::{Telemetry, Vehicle, VehicleError, VehicleEvent};
+use std::time::Duration;
+
+/// Everything the loop needs, validated by the caller (`alight-config`).
+#[derive(Debug, Clone)]
+pub struct LoopConfig {
+    pub policy: PolicyParams,
+    pub camera: CameraRig,
+    /// The pad to land on; only its tags are followed.
+    pub pad: PadLayout,
+    /// Telemetry or frames older than this while armed: hold position and raise a fault
+    /// (issue 5: 500 ms).
+    pub staleness_limit: Duration,
+    /// A stick deflection above this fraction of full range, [0, 1], takes autonomy away at
+    /// once (SPEC §6: 0.10).
+    pub pilot_override_threshold: f64,
+}
+
+impl LoopConfig {
+    /// The defaults of SPEC §6 and issue 5 for staleness (500 ms) and pilot override (0.10).
+    pub fn new(policy: PolicyParams, camera: CameraRig, pad: PadLayout) -> Self {
+        LoopConfig {
+            policy,
+            camera,
+            pad,
+            staleness_limit: Duration::from_millis(500),
+            pilot_override_threshold: 0.10,
+        }
+    }
+}
+
+/// The operator's requests for one tick.
+#[derive(Debug, Clone, Default)]
+pub struct OperatorInput {
+    /// Start the landing (from Idle, Aborted or Landed).
+    pub arm: bool,
+    /// End autonomy: hover, authority released.
+    pub abort: bool,
+    /// Follow this pad from now on; during a landing, restart from Static Search.
+    pub select_pad: Option<PadLayout>,
+}
+
+/// The current detection of the selected pad.
+#[derive(Debug, Clone)]
+struct Current {
+    detection: PadDetection,
+    tags: Vec<TagRecord>,
+    gimbal: GimbalAngles,
+}
+
+/// One control loop: owns the policy, the camera rig, the selected pad, the safety monitors and
+/// the last detection. One owner calls [`ControlLoop::tick`].
+pub struct ControlLoop {
+    cfg: LoopConfig,
+    policy: Policy,
+    mode: Mode,
+    current: Option<Current>,
+    telemetry: Option<Telemetry>,
+    newest_frame_at: Option<Duration>,
+    armed_at: Option<Duration>,
+    authority: bool,
+    link: bool,
+    conditions: Vec<Fault>,
+    /// A vehicle call failed on the previous tick: hold position this tick.
+    hold_next: bool,
+    sent_gimbal: Option<GimbalCommand>,
+    sent_zoom: ZoomAction,
+    requested_stream: Option<Sensor>,
+    landing_started: bool,
+    confirmation_pending: bool,
+}
+
+/// The faults and events a tick collects as it goes.
+struct TickLog {
+    events: Vec<LoopEvent>,
+    faults: Vec<Fault>,
+}
+
+impl TickLog {
+    /// Record a failed vehicle call.
+    fn call(&mut self, call: &str, result: Result<(), VehicleError>) -> bool {
+        match result {
+            Ok(()) => true,
+            Err(e) => {
+                self.faults.push(Fault::Vehicle {
+                    call: call.to_string(),
+                    error: e.to_string(),
+                });
+                false
+            }
+        }
+    }
+}
+
+impl ControlLoop {
+    pub fn new(cfg: LoopConfig) -> Self {
+        let policy = Policy::new(cfg.policy, &cfg.camera);
+        ControlLoop {
+            cfg,
+            policy,
+            mode: Mode::Idle,
+            current: None,
+            telemetry: None,
+            newest_frame_at: None,
+            armed_at: None,
+            authority: false,
+            link: true,
+            conditions: Vec::new(),
+            hold_next: false,
+            sent_gimbal: None,
+            sent_zoom: ZoomAction::Stop,
+            requested_stream: None,
+            landing_started: false,
+            confirmation_pending: false,
+        }
+    }
+
+    /// The mode after the last tick.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// The selected pad.
+    pub fn pad(&self) -> &PadLayout {
+        &self.cfg.pad
+    }
+
+    pub fn config(&self) -> &LoopConfig {
+        &self.cfg
+    }
+
+    /// One control tick at `now` (the loop's clock, the same one frames and telemetry use).
+    ///
+    /// `detection` is a detector result that arrived since the last tick (results for another
+    /// pad than the selected one are ignored); `newest_frame_at` the capture time of the newest
+    /// frame the runner received from the vehicle, for the frame staleness monitor.
+    pub fn tick(
+        &mut self,
+        vehicle: &mut dyn Vehicle,
+        now: Duration,
+        detection: Option<&Detected>,
+        newest_frame_at: Option<Duration>,
+        operator: OperatorInput,
+    ) -> TickRecord {
+        let mut log = TickLog {
+            events: Vec::new(),
+            faults: Vec::new(),
+        };
+        let mut arm = operator.arm;
+        let mut abort_reason: Option<&str> = operator.abort.then_some("operator");
+
+        if let Some(pad) = operator.select_pad {
+            log.events
+                .push(LoopEvent::PadSelected { id: pad.id.clone() });
+            self.cfg.pad = pad;
+            self.current = None;
+            if self.mode.is_active() {
+                // Restart from Static Search: a fresh policy, armed again this tick.
+                self.policy = Policy::new(self.cfg.policy, &self.cfg.camera);
+                arm = true;
+            }
+        }
+
+        self.read_vehicle(vehicle, &mut log, &mut abort_reason);
+        self.take_detection(detection, &mut log);
+        if let Some(t) = newest_frame_at {
+            self.newest_frame_at = Some(self.newest_frame_at.map_or(t, |old| old.max(t)));
+        }
+
+        // Safety monitors, while armed.
+        let mut conditions = Vec::new();
+        if self.mode.is_active() {
+            let limit = self.cfg.staleness_limit;
+            let telemetry_fresh = self
+                .telemetry
+                .as_ref()
+                .is_some_and(|t| now.saturating_sub(t.time) <= limit);
+            if !telemetry_fresh {
+                conditions.push(Fault::TelemetryStale);
+            }
+            let frame_reference = match (self.newest_frame_at, self.armed_at) {
+                (Some(f), Some(a)) => Some(f.max(a)),
+                (f, a) => f.or(a),
+            };
+            if frame_reference.is_none_or(|t| now.saturating_sub(t) > limit) {
+                conditions.push(Fault::FramesStale);
+            }
+            if let Some(t) = &self.telemetry {
+                let deflection = t.sticks.max_deflection();
+                if deflection > self.cfg.pilot_override_threshold {
+                    log.events.push(LoopEvent::PilotOverride { deflection });
+                    abort_reason = Some("pilot");
+                }
+            }
+        }
+        if !self.link {
+            conditions.push(Fault::LinkLost);
+        }
+        for c in &conditions {
+            if !self.conditions.contains(c) {
+                log.events.push(LoopEvent::FaultRaised { fault: c.clone() });
+            }
+        }
+        for c in &self.conditions {
+            if !conditions.contains(c) {
+                log.events
+                    .push(LoopEvent::FaultCleared { fault: c.clone() });
+            }
+        }
+        self.conditions = conditions;
+        let hold = !self.conditions.is_empty() || self.hold_next;
+
+        let observation = self.observation(arm, abort_reason.is_some(), hold);
+        let command = self.policy.step(&observation, now);
+        if let Some(reason) = abort_reason {
+            log.events.push(LoopEvent::Abort {
+                reason: reason.to_string(),
+            });
+        }
+
+        let previous = self.mode;
+        if command.mode != previous {
+            log.events.push(LoopEvent::ModeChanged {
+                from: previous,
+                to: command.mode,
+            });
+            if !previous.is_active() && command.mode.is_active() {
+                if operator.arm {
+                    log.events.push(LoopEvent::Armed);
+                }
+                self.armed_at = Some(now);
+                self.landing_started = false;
+                self.confirmation_pending = false;
+            }
+        }
+        self.mode = command.mode;
+
+        let before = log.faults.len();
+        let mut sent = CommandRecord::idle();
+        if command.authority {
+            self.fly(vehicle, &command, hold, &mut sent, &mut log);
+        } else if self.authority || previous.is_active() {
+            self.exit_autonomy(vehicle, &mut sent, &mut log);
+        }
+        self.hold_next = log.faults.len() > before;
+
+        self.record(now, observation.zoom, sent, log)
+    }
+
+    /// Read telemetry and drain the vehicle's events.
+    fn read_vehicle(
+        &mut self,
+        vehicle: &mut dyn Vehicle,
+        log: &mut TickLog,
+        abort_reason: &mut Option<&str>,
+    ) {
+        match vehicle.telemetry() {
+            Ok(t) => self.telemetry = Some(t),
+            Err(e) => {
+                if e == VehicleError::LinkLost && self.link {
+                    self.link = false;
+                    log.events.push(LoopEvent::LinkLost);
+                }
+                log.faults.push(Fault::Vehicle {
+                    call: "telemetry".into(),
+                    error: e.to_string(),
+                });
+            }
+        }
+        while let Some(event) = vehicle.poll_event() {
+            match event {
+                VehicleEvent::AuthorityLost { reason } => {
+                    self.authority = false;
+                    log.events.push(LoopEvent::AuthorityLost { reason });
+                    if self.mode.is_active() {
+                        *abort_reason = Some("authority_lost");
+                    }
+                }
+                VehicleEvent::LinkLost => {
+                    if self.link {
+                        log.events.push(LoopEvent::LinkLost);
+                    }
+                    self.link = false;
+                }
+                VehicleEvent::LinkRestored => {
+                    if !self.link {
+                        log.events.push(LoopEvent::LinkRestored);
+                    }
+                    self.link = true;
+                }
+                VehicleEvent::LandingConfirmationNeeded => self.confirmation_pending = true,
+            }
+        }
+    }
+
+    /// Keep a new detection of the selected pad (never replace a newer one with an older one).
+    fn take_detection(&mut self, detection: Option<&Detected>, log: &mut TickLog) {
+        let Some(d) = detection else { return };
+        if d.pad_id != self.cfg.pad.id {
+            return;
+        }
+        if let Err(e) = &d.result {
+            log.faults.push(Fault::Detector { error: e.clone() });
+            return;
+        }
+        let Some((detection, tags)) = to_pad_detection(&self.cfg.camera, d) else {
+            return;
+        };
+        let newer = self
+            .current
+            .as_ref()
+            .is_none_or(|c| c.detection.captured_at <= detection.captured_at);
+        if newer {
+            self.current = Some(Current {
+                detection,
+                tags,
+                gimbal: d.meta.gimbal,
+            });
+        }
+    }
+
+    fn observation(&self, arm: bool, abort: bool, hold: bool) -> Observation {
+        let t = self.telemetry.as_ref();
+        Observation {
+            detection: self.current.as_ref().map(|c| c.detection.clone()),
+            gimbal: t.map(|t| t.gimbal).unwrap_or_default(),
+            zoom: t.map_or(1.0, |t| self.cfg.camera.sensor(t.sensor).clamp_zoom(t.zoom)),
+            sensor: t.map(|t| t.sensor),
+            on_ground: t.is_some_and(|t| t.flight_status.on_ground()),
+            arm_requested: arm,
+            abort_requested: abort,
+            inputs_stale: hold,
+        }
+    }
+
+    /// Send an active mode's command. While `hold`, velocity is zero and the gimbal holds.
+    fn fly(
+        &mut self,
+        vehicle: &mut dyn Vehicle,
+        command: &alight_core::Command,
+        hold: bool,
+        sent: &mut CommandRecord,
+        log: &mut TickLog,
+    ) {
+        if !self.authority {
+            if log.call("obtain_authority", vehicle.obtain_authority()) {
+                self.authority = true;
+                log.events.push(LoopEvent::AuthorityObtained);
+            } else {
+                return;
+            }
+        }
+        let velocity = if hold {
+            Velocity::ZERO
+        } else {
+            command.velocity
+        };
+        match vehicle.send_velocity(velocity) {
+            Ok(()) => *sent = CommandRecord::with_velocity(velocity),
+            Err(e) => {
+                if e == VehicleError::NoAuthority {
+                    self.authority = false;
+                }
+                log.call("send_velocity", Err(e));
+            }
+        }
+        let gimbal = if hold {
+            GimbalCommand::Hold
+        } else {
+            command.gimbal
+        };
+        self.send_gimbal(vehicle, gimbal, sent, log);
+        let zoom = if hold { ZoomAction::None } else { command.zoom };
+        self.send_zoom(vehicle, zoom, sent, log);
+
+        if let Some(switch) = command.stream.filter(|_| !hold) {
+            let streaming = self.telemetry.as_ref().map(|t| t.sensor);
+            if streaming == Some(switch.to) {
+                self.requested_stream = None;
+            } else if self.requested_stream != Some(switch.to)
+                && log.call("set_stream", vehicle.set_stream(switch.to))
+            {
+                self.requested_stream = Some(switch.to);
+                sent.stream = Some(switch.to);
+                log.events
+                    .push(LoopEvent::StreamRequested { sensor: switch.to });
+            }
+        }
+        if command.land
+            && !self.landing_started
+            && log.call("start_landing", vehicle.start_landing())
+        {
+            self.landing_started = true;
+            sent.land = true;
+            log.events.push(LoopEvent::LandingStarted);
+        }
+        if self.confirmation_pending && self.landing_started {
+            self.confirmation_pending = false;
+            if log.call("confirm_landing", vehicle.confirm_landing()) {
+                log.events.push(LoopEvent::LandingConfirmed);
+            }
+        }
+    }
+
+    /// Gimbal commands are sent when they change (a relative move is sent once per new value,
+    /// so a detection is not acted on twice).
+    fn send_gimbal(
+        &mut self,
+        vehicle: &mut dyn Vehicle,
+        gimbal: GimbalCommand,
+        sent: &mut CommandRecord,
+        log: &mut TickLog,
+    ) {
+        if self.sent_gimbal != Some(gimbal) && log.call("gimbal", vehicle.gimbal(gimbal)) {
+            self.sent_gimbal = Some(gimbal);
+            sent.gimbal = Some(gimbal);
+        }
+    }
+
+    /// Zoom actions are sent when they change. `None` means "the zoom factor does not change":
+    /// a continuous zoom still running is stopped.
+    fn send_zoom(
+        &mut self,
+        vehicle: &mut dyn Vehicle,
+        zoom: ZoomAction,
+        sent: &mut CommandRecord,
+        log: &mut TickLog,
+    ) {
+        let action = match zoom {
+            ZoomAction::None => ZoomAction::Stop,
+            other => other,
+        };
+        if action != self.sent_zoom && log.call("zoom", vehicle.zoom(action)) {
+            self.sent_zoom = action;
+            sent.zoom = Some(action);
+        }
+    }
+
+    /// Abort, landed or idle: zero velocity, zoom stopped, gimbal to nadir, authority released.
+    fn exit_autonomy(
+        &mut self,
+        vehicle: &mut dyn Vehicle,
+        sent: &mut CommandRecord,
+        log: &mut TickLog,
+    ) {
+        if self.authority && log.call("send_velocity", vehicle.send_velocity(Velocity::ZERO)) {
+            *sent = CommandRecord::idle();
+        }
+        if log.call("zoom", vehicle.zoom(ZoomAction::Stop)) {
+            self.sent_zoom = ZoomAction::Stop;
+            sent.zoom = Some(ZoomAction::Stop);
+        }
+        if log.call("gimbal", vehicle.gimbal(GimbalCommand::Down)) {
+            self.sent_gimbal = Some(GimbalCommand::Down);
+            sent.gimbal = Some(GimbalCommand::Down);
+        }
+        if self.authority && log.call("release_authority", vehicle.release_authority()) {
+            log.events.push(LoopEvent::AuthorityReleased);
+        }
+        // Released or not, alight no longer flies: never retry into a pilot's hands.
+        self.authority = false;
+        self.requested_stream = None;
+    }
+
+    fn record(&self, now: Duration, zoom: f64, command: CommandRecord, log: TickLog) -> TickRecord {
+        let present = self.current.as_ref().filter(|c| {
+            now.saturating_sub(c.detection.captured_at)
+                <= self.cfg.policy.timeouts.detection_present
+        });
+        let t = self.telemetry.as_ref();
+        let mut faults = self.conditions.clone();
+        faults.extend(log.faults);
+        TickRecord {
+            time_s: now.as_secs_f64(),
+            mode: self.mode,
+            armed: self.mode.is_active(),
+            pad: self.cfg.pad.id.clone(),
+            sensor: t.map(|t| t.sensor),
+            zoom,
+            angles: present.map(|c| {
+                Angles::from_detection(&c.detection, c.gimbal.phi_g_deg, c.gimbal.theta_g_deg)
+            }),
+            detection: present.map(|c| DetectionRecord::from_detection(&c.detection, &c.tags, now)),
+            command,
+            vehicle: VehicleRecord {
+                on_ground: t.is_some_and(|t| t.flight_status.on_ground()),
+                authority: self.authority,
+                link: self.link,
+            },
+            events: log.events,
+            faults,
+        }
+    }
+}

@@ -1,0 +1,87 @@
+//! From the detector's pixels to the policy's angles (SPEC §3).
+//!
+//! The vision crate reports where the pad is in a frame; the angles need the gimbal pointing
+//! and zoom at that frame's capture, which the detector does not know. [`Detected`] therefore
+//! keeps the frame's metadata ([`FrameMeta`]) beside the detector's result, and
+//! [`to_pad_detection`] turns the pair into an [`alight_core::PadDetection`].
+
+use crate::record::TagRecord;
+use alight_core::geometry::{direction_deg, offset_angles};
+use alight_core::{CameraRig, GimbalAngles, PadDetection, Sensor};
+use alight_vehicle::Frame;
+use alight_vision::FrameDetections;
+use std::time::Duration;
+
+/// What the angle computation needs to know about the frame a detection came from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameMeta {
+    pub captured_at: Duration,
+    pub sensor: Sensor,
+    /// Zoom factor at capture (1 for wide and IR).
+    pub zoom: f64,
+    /// Gimbal pointing at capture.
+    pub gimbal: GimbalAngles,
+    pub width: u32,
+    pub height: u32,
+}
+
+impl FrameMeta {
+    pub fn of(frame: &Frame) -> Self {
+        FrameMeta {
+            captured_at: frame.captured_at,
+            sensor: frame.sensor,
+            zoom: frame.zoom,
+            gimbal: frame.gimbal,
+            width: frame.width,
+            height: frame.height,
+        }
+    }
+}
+
+/// One detector run: the frame's metadata, the pad the detector was looking for, and what it
+/// found (or why it failed).
+#[derive(Debug, Clone)]
+pub struct Detected {
+    pub meta: FrameMeta,
+    /// The id of the pad the detector was built for.
+    pub pad_id: String,
+    pub result: Result<FrameDetections, String>,
+}
+
+/// The selected pad's detection with every angle the policy needs, and the tags it was seen by.
+/// `None` when the detector failed or did not see the pad.
+///
+/// The camera model is the frame's sensor at the frame's zoom; the pixel is rescaled to the
+/// model's resolution first when the frame was downscaled (the flight-tested Pi code detected
+/// on 800x600), so the pinhole intrinsics apply.
+pub fn to_pad_detection(rig: &CameraRig, d: &Detected) -> Option<(PadDetection, Vec<TagRecord>)> {
+    let found = d.result.as_ref().ok()?;
+    let pad = found.pad.as_ref()?;
+    let model = rig.sensor(d.meta.sensor);
+    let zoom = model.clamp_zoom(d.meta.zoom);
+    let sx = f64::from(model.width_px) / f64::from(d.meta.width.max(1));
+    let sy = f64::from(model.height_px) / f64::from(d.meta.height.max(1));
+    let offset = offset_angles(model, zoom, pad.center_px[0] * sx, pad.center_px[1] * sy);
+    let (phi_deg, theta_deg) = direction_deg(d.meta.gimbal, offset);
+    let tags = pad
+        .tags
+        .iter()
+        .map(|t| TagRecord {
+            family: t.family,
+            id: t.id,
+        })
+        .collect();
+    let detection = PadDetection {
+        captured_at: d.meta.captured_at,
+        sensor: d.meta.sensor,
+        zoom,
+        center_px: pad.center_px,
+        corners_px: pad.corners_px,
+        area_fraction: pad.area_fraction,
+        psi_deg: pad.psi_deg,
+        offset,
+        phi_deg,
+        theta_deg,
+    };
+    Some((detection, tags))
+}

@@ -1,0 +1,30 @@
+//! alight's landing loop, shared by the headless simulator runner (`alight-trials`) and the
+//! onboard service (`alight-service`).
+//!
+//! One [`ControlLoop::tick`] reads the vehicle's telemetry and events, turns a new detector
+//! result into the policy's angles (with the gimbal and zoom at the frame's capture), applies
+//! the safety monitors (staleness, pilot override, authority and link loss), steps the pure
+//! policy and sends its command to the [`alight_vehicle::Vehicle`]. It returns a
+//! [`TickRecord`]: one line of a flight log, the body of `/api/status`. The loop is paced from
+//! outside and never reads a clock.
+//!
+//! # Layout
+//! - [`control`]: [`ControlLoop`], [`LoopConfig`], [`OperatorInput`]: the tick and its safety.
+//! - [`detection`]: [`Detected`] (a detector result beside its frame's metadata) and the
+//!   conversion to [`alight_core::PadDetection`] (SPEC §3).
+//! - [`pacing`]: when the detector runs: [`DetectionPacer`] (lock-step, simulated latency) and
+//!   [`DetectionWorker`] (a thread with a single-slot mailbox, real time).
+//! - [`record`]: [`TickRecord`] and its parts, [`LoopEvent`], [`Fault`].
+
+pub mod control;
+pub mod detection;
+pub mod pacing;
+pub mod record;
+
+pub use control::{ControlLoop, LoopConfig, OperatorInput};
+pub use detection::{to_pad_detection, Detected, FrameMeta};
+pub use pacing::{DetectionPacer, DetectionWorker, PadDetector, WorkerError};
+pub use record::{Angles, CommandRecord, DetectionRecord, Fault, LoopEvent, TickRecord};
+
+#[cfg(test)]
+mod tests;

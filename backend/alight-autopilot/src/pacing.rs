@@ -1,0 +1,273 @@
+//! When the detector runs, and on which frame.
+//!
+//! Both runners follow the same rule: the detector takes the newest frame whenever it is free;
+//! older frames are dropped, never queued (a queued frame only adds latency).
+//! - [`DetectionPacer`] is the lock-step form (simulator runner): the detector runs
+//!   synchronously, but its result is delivered `latency` later in simulated time, and it starts
+//!   at most `rate_hz` times a second, so a landing sees the same delays as on the aircraft
+//!   however fast the host is.
+//! - [`DetectionWorker`] is the real-time form (onboard service): a thread owning the detector
+//!   takes frames from a single-slot mailbox and publishes results.
+
+use crate::detection::{Detected, FrameMeta};
+use alight_core::{DetectorSettings, PadLayout};
+use alight_vehicle::Frame;
+use alight_vision::{Detector, VisionError};
+use std::sync::{mpsc, Arc, Condvar, Mutex, MutexGuard};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+/// A detector built for one pad, producing [`Detected`] results that carry the frame's
+/// metadata and the pad's id.
+pub struct PadDetector {
+    pad_id: String,
+    settings: DetectorSettings,
+    detector: Detector,
+}
+
+impl PadDetector {
+    pub fn new(pad: &PadLayout, settings: &DetectorSettings) -> Result<Self, VisionError> {
+        Ok(PadDetector {
+            pad_id: pad.id.clone(),
+            settings: *settings,
+            detector: Detector::new(pad, settings)?,
+        })
+    }
+
+    /// Follow another pad (rebuilds the detector).
+    pub fn set_pad(&mut self, pad: &PadLayout) -> Result<(), VisionError> {
+        self.detector = Detector::new(pad, &self.settings)?;
+        self.pad_id = pad.id.clone();
+        Ok(())
+    }
+
+    pub fn pad_id(&self) -> &str {
+        &self.pad_id
+    }
+
+    /// Run the detector on `frame`.
+    pub fn run(&mut self, frame: &Frame) -> Detected {
+        Detected {
+            meta: FrameMeta::of(frame),
+            pad_id: self.pad_id.clone(),
+            result: self.detector.detect(frame).map_err(|e| e.to_string()),
+        }
+    }
+}
+
+/// Lock-step detection scheduling in simulated time.
+#[derive(Debug, Clone)]
+pub struct DetectionPacer {
+    period: Duration,
+    latency: Duration,
+    /// The detector is busy until then.
+    free_at: Duration,
+    newest: Option<Frame>,
+    in_flight: Option<(Duration, Detected)>,
+}
+
+impl DetectionPacer {
+    /// At most `rate_hz` detections a second (> 0), each result delivered `latency` after the
+    /// detector took its frame.
+    pub fn new(rate_hz: f64, latency: Duration) -> Self {
+        let period = if rate_hz.is_finite() && rate_hz > 0.0 {
+            Duration::from_secs_f64(1.0 / rate_hz)
+        } else {
+            Duration::ZERO
+        };
+        DetectionPacer {
+            period,
+            latency,
+            free_at: Duration::ZERO,
+            newest: None,
+            in_flight: None,
+        }
+    }
+
+    /// Offer the newest frame received since the last call (if any). When the detector is free
+    /// it runs `detect` on the newest frame now. Returns a result whose delivery time has come.
+    pub fn step(
+        &mut self,
+        now: Duration,
+        frame: Option<Frame>,
+        detect: impl FnOnce(&Frame) -> Detected,
+    ) -> Option<Detected> {
+        if let Some(f) = frame {
+            self.newest = Some(f);
+        }
+        let delivered = match &self.in_flight {
+            Some((ready_at, _)) if *ready_at <= now => self.in_flight.take().map(|(_, d)| d),
+            _ => None,
+        };
+        if self.in_flight.is_none() && now >= self.free_at {
+            if let Some(frame) = self.newest.take() {
+                let result = detect(&frame);
+                let ready_at = now + self.latency;
+                self.in_flight = Some((ready_at, result));
+                self.free_at = ready_at.max(now + self.period);
+            }
+        }
+        // A zero latency delivers in the same step.
+        match delivered {
+            Some(d) => Some(d),
+            None => match &self.in_flight {
+                Some((ready_at, _)) if *ready_at <= now => self.in_flight.take().map(|(_, d)| d),
+                _ => None,
+            },
+        }
+    }
+}
+
+/// Why the detection worker could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum WorkerError {
+    #[error("the detector for pad {pad}: {source}")]
+    Detector {
+        pad: String,
+        #[source]
+        source: VisionError,
+    },
+    #[error("the detection thread could not start: {0}")]
+    Spawn(String),
+}
+
+#[derive(Default)]
+struct Mailbox {
+    frame: Option<Frame>,
+    pad: Option<PadLayout>,
+    result: Option<Detected>,
+    stop: bool,
+}
+
+struct Shared {
+    mailbox: Mutex<Mailbox>,
+    wake: Condvar,
+}
+
+impl Shared {
+    fn lock(&self) -> MutexGuard<'_, Mailbox> {
+        // A poisoned lock only means the other side panicked mid-update; the mailbox holds
+        // plain values that are still consistent, so keep going.
+        self.mailbox.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+/// Real-time detection: a thread owns the detector and always works on the newest frame.
+pub struct DetectionWorker {
+    shared: Arc<Shared>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl DetectionWorker {
+    /// Start the thread with a detector for `pad`. Fails if the detector cannot be built.
+    pub fn spawn(pad: PadLayout, settings: DetectorSettings) -> Result<Self, WorkerError> {
+        let shared = Arc::new(Shared {
+            mailbox: Mutex::new(Mailbox::default()),
+            wake: Condvar::new(),
+        });
+        let (ready_tx, ready_rx) = mpsc::channel();
+        let thread_shared = Arc::clone(&shared);
+        let thread = std::thread::Builder::new()
+            .name("alight-detect".into())
+            .spawn(move || {
+                // The detector is built on its own thread: it never crosses threads.
+                let mut detector = match PadDetector::new(&pad, &settings) {
+                    Ok(d) => {
+                        let _ = ready_tx.send(Ok(()));
+                        d
+                    }
+                    Err(source) => {
+                        let _ = ready_tx.send(Err(WorkerError::Detector {
+                            pad: pad.id.clone(),
+                            source,
+                        }));
+                        return;
+                    }
+                };
+                worker_loop(&thread_shared, &mut detector);
+            })
+            .map_err(|e| WorkerError::Spawn(e.to_string()))?;
+        match ready_rx.recv() {
+            Ok(Ok(())) => Ok(DetectionWorker {
+                shared,
+                thread: Some(thread),
+            }),
+            Ok(Err(e)) => {
+                let _ = thread.join();
+                Err(e)
+            }
+            Err(_) => {
+                let _ = thread.join();
+                Err(WorkerError::Spawn(
+                    "the detection thread ended at start".into(),
+                ))
+            }
+        }
+    }
+
+    /// Hand the newest frame to the detector; a frame not yet taken is replaced (dropped).
+    pub fn submit(&self, frame: Frame) {
+        self.shared.lock().frame = Some(frame);
+        self.shared.wake.notify_one();
+    }
+
+    /// The newest result not returned before, if any.
+    pub fn latest(&self) -> Option<Detected> {
+        self.shared.lock().result.take()
+    }
+
+    /// Follow another pad from the next frame on. A pending frame is dropped: it would be
+    /// searched for the old pad's tags.
+    pub fn set_pad(&self, pad: PadLayout) {
+        let mut m = self.shared.lock();
+        m.pad = Some(pad);
+        m.frame = None;
+        drop(m);
+        self.shared.wake.notify_one();
+    }
+}
+
+impl Drop for DetectionWorker {
+    fn drop(&mut self) {
+        self.shared.lock().stop = true;
+        self.shared.wake.notify_one();
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+fn worker_loop(shared: &Shared, detector: &mut PadDetector) {
+    // Set when the detector for a newly selected pad could not be built: every frame then
+    // yields that error for the new pad, so the loop (which follows the new pad) shows a fault.
+    let mut broken: Option<(String, String)> = None;
+    loop {
+        let (frame, pad) = {
+            let mut m = shared.lock();
+            while !m.stop && m.frame.is_none() && m.pad.is_none() {
+                m = shared.wake.wait(m).unwrap_or_else(|e| e.into_inner());
+            }
+            if m.stop {
+                return;
+            }
+            (m.frame.take(), m.pad.take())
+        };
+        if let Some(pad) = pad {
+            broken = match detector.set_pad(&pad) {
+                Ok(()) => None,
+                Err(e) => Some((pad.id.clone(), format!("detector for pad {}: {e}", pad.id))),
+            };
+        }
+        if let Some(frame) = frame {
+            let detected = match &broken {
+                None => detector.run(&frame),
+                Some((pad_id, error)) => Detected {
+                    meta: FrameMeta::of(&frame),
+                    pad_id: pad_id.clone(),
+                    result: Err(error.clone()),
+                },
+            };
+            shared.lock().result = Some(detected);
+        }
+    }
+}

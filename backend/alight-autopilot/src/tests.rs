@@ -1,0 +1,714 @@
+//! The loop against a recording vehicle (the hardware boundary) and the real policy.
+
+use crate::control::{ControlLoop, LoopConfig, OperatorInput};
+use crate::detection::{Detected, FrameMeta};
+use crate::pacing::DetectionPacer;
+use crate::record::{Fault, LoopEvent, TickRecord};
+use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
+use alight_core::{
+    CameraRig, FocalLength, GimbalAngles, Inversion, Mode, PadLayout, PadTag, PolicyParams, Sensor,
+    SensorModel, TagFamily,
+};
+use alight_vehicle::{
+    FlightStatus, Frame, PixelFormat, Sticks, Telemetry, Vehicle, VehicleError, VehicleEvent,
+};
+use alight_vision::{FrameDetections, PadObservation, TagDetection};
+use std::collections::VecDeque;
+use std::sync::Arc;
+use std::time::Duration;
+
+#[derive(Debug, Clone, PartialEq)]
+enum Call {
+    Obtain,
+    Release,
+    Velocity(Velocity),
+    Gimbal(GimbalCommand),
+    Stream(Sensor),
+    Zoom(ZoomAction),
+    StartLanding,
+    ConfirmLanding,
+}
+
+/// Records every call; scripted telemetry, events and failures.
+struct RecordingVehicle {
+    telemetry: Telemetry,
+    telemetry_error: Option<VehicleError>,
+    events: VecDeque<VehicleEvent>,
+    /// Calls named here fail with `Io`.
+    failing: Vec<&'static str>,
+    calls: Vec<Call>,
+}
+
+impl RecordingVehicle {
+    fn new() -> Self {
+        RecordingVehicle {
+            telemetry: Telemetry {
+                time: Duration::ZERO,
+                attitude_wxyz: [1.0, 0.0, 0.0, 0.0],
+                gimbal: GimbalAngles::DOWN,
+                flight_status: FlightStatus::InAir,
+                velocity_ned_mps: [0.0; 3],
+                sticks: Sticks::default(),
+                sensor: Sensor::Wide,
+                zoom: 1.0,
+                authority: false,
+            },
+            telemetry_error: None,
+            events: VecDeque::new(),
+            failing: Vec::new(),
+            calls: Vec::new(),
+        }
+    }
+
+    fn call(&mut self, name: &'static str, call: Call) -> Result<(), VehicleError> {
+        self.calls.push(call);
+        if self.failing.contains(&name) {
+            return Err(VehicleError::Io(format!("{name} failed")));
+        }
+        Ok(())
+    }
+
+    fn count(&self, f: impl Fn(&Call) -> bool) -> usize {
+        self.calls.iter().filter(|c| f(c)).count()
+    }
+}
+
+impl Vehicle for RecordingVehicle {
+    fn telemetry(&mut self) -> Result<Telemetry, VehicleError> {
+        match &self.telemetry_error {
+            Some(e) => Err(e.clone()),
+            None => Ok(self.telemetry.clone()),
+        }
+    }
+    fn latest_frame(&mut self) -> Option<Frame> {
+        None
+    }
+    fn poll_event(&mut self) -> Option<VehicleEvent> {
+        self.events.pop_front()
+    }
+    fn obtain_authority(&mut self) -> Result<(), VehicleError> {
+        self.call("obtain_authority", Call::Obtain)?;
+        self.telemetry.authority = true;
+        Ok(())
+    }
+    fn release_authority(&mut self) -> Result<(), VehicleError> {
+        self.call("release_authority", Call::Release)?;
+        self.telemetry.authority = false;
+        Ok(())
+    }
+    fn send_velocity(&mut self, velocity: Velocity) -> Result<(), VehicleError> {
+        self.call("send_velocity", Call::Velocity(velocity))
+    }
+    fn gimbal(&mut self, command: GimbalCommand) -> Result<(), VehicleError> {
+        self.call("gimbal", Call::Gimbal(command))
+    }
+    fn set_stream(&mut self, sensor: Sensor) -> Result<(), VehicleError> {
+        self.call("set_stream", Call::Stream(sensor))
+    }
+    fn zoom(&mut self, action: ZoomAction) -> Result<(), VehicleError> {
+        self.call("zoom", Call::Zoom(action))
+    }
+    fn start_landing(&mut self) -> Result<(), VehicleError> {
+        self.call("start_landing", Call::StartLanding)
+    }
+    fn confirm_landing(&mut self) -> Result<(), VehicleError> {
+        self.call("confirm_landing", Call::ConfirmLanding)
+    }
+}
+
+fn h20t() -> CameraRig {
+    let sensor = |sensor, w, h, focal, sw, sh| SensorModel {
+        sensor,
+        width_px: w,
+        height_px: h,
+        focal,
+        sensor_width_mm: sw,
+        sensor_height_mm: sh,
+        calibration: None,
+    };
+    CameraRig {
+        name: "h20t".into(),
+        wide: sensor(
+            Sensor::Wide,
+            1920,
+            1080,
+            FocalLength::Fixed { focal_mm: 4.5 },
+            6.29,
+            4.71,
+        ),
+        zoom: sensor(
+            Sensor::Zoom,
+            1920,
+            1080,
+            FocalLength::Zoom {
+                base_focal_mm: 6.83,
+                min_zoom: 2.0,
+                max_zoom: 23.0,
+            },
+            7.41,
+            5.56,
+        ),
+        ir: sensor(
+            Sensor::Ir,
+            640,
+            512,
+            FocalLength::Fixed { focal_mm: 13.5 },
+            7.68,
+            6.144,
+        ),
+    }
+}
+
+fn pad(id: &str) -> PadLayout {
+    PadLayout {
+        id: id.into(),
+        name: id.into(),
+        tags: vec![PadTag {
+            id: 564,
+            family: TagFamily::Tag36h11,
+            scale: 1.0,
+            offset: [0.0, 0.0],
+        }],
+        invert: Inversion::default(),
+        sensor: Sensor::Wide,
+        yaw_offset_deg: 0.0,
+    }
+}
+
+fn control_loop() -> ControlLoop {
+    ControlLoop::new(LoopConfig::new(
+        PolicyParams::default(),
+        h20t(),
+        pad("visual"),
+    ))
+}
+
+fn ms(t: u64) -> Duration {
+    Duration::from_millis(t)
+}
+
+/// The pad centred in the wide frame, straight below, yaw aligned, big enough to commit.
+fn centred_detection(at: Duration, pad_id: &str) -> Detected {
+    let (w, h) = (1920.0_f64, 1080.0_f64);
+    let half = (0.05 * w * h).sqrt() / 2.0;
+    let (cx, cy) = (w / 2.0, h / 2.0);
+    let corners = [
+        [cx - half, cy - half],
+        [cx + half, cy - half],
+        [cx + half, cy + half],
+        [cx - half, cy + half],
+    ];
+    Detected {
+        meta: FrameMeta {
+            captured_at: at,
+            sensor: Sensor::Wide,
+            zoom: 1.0,
+            gimbal: GimbalAngles::DOWN,
+            width: 1920,
+            height: 1080,
+        },
+        pad_id: pad_id.into(),
+        result: Ok(FrameDetections {
+            captured_at: at,
+            sensor: Sensor::Wide,
+            width: 1920,
+            height: 1080,
+            pad: Some(PadObservation {
+                tags: vec![TagDetection {
+                    family: TagFamily::Tag36h11,
+                    id: 564,
+                    hamming: 0,
+                    margin: 100.0,
+                    center_px: [cx, cy],
+                    corners_px: corners,
+                    homography: [[half, 0.0, cx], [0.0, half, cy], [0.0, 0.0, 1.0]],
+                }],
+                center_px: [cx, cy],
+                corners_px: corners,
+                area_fraction: 0.05,
+                psi_deg: 0.0,
+            }),
+            foreign: Vec::new(),
+            elapsed: Duration::ZERO,
+        }),
+    }
+}
+
+/// One tick with fresh telemetry and a fresh frame.
+fn tick(
+    lp: &mut ControlLoop,
+    v: &mut RecordingVehicle,
+    now: Duration,
+    detection: Option<&Detected>,
+    operator: OperatorInput,
+) -> TickRecord {
+    v.telemetry.time = now;
+    lp.tick(v, now, detection, Some(now), operator)
+}
+
+fn arm() -> OperatorInput {
+    OperatorInput {
+        arm: true,
+        ..OperatorInput::default()
+    }
+}
+
+fn abort() -> OperatorInput {
+    OperatorInput {
+        abort: true,
+        ..OperatorInput::default()
+    }
+}
+
+#[test]
+fn authority_is_obtained_on_arm_and_released_on_abort() {
+    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    let r = tick(&mut lp, &mut v, ms(0), None, OperatorInput::default());
+    assert_eq!(r.mode, Mode::Idle);
+    assert!(
+        v.calls.is_empty(),
+        "an idle loop sends nothing: {:?}",
+        v.calls
+    );
+
+    let r = tick(&mut lp, &mut v, ms(50), None, arm());
+    assert_eq!(r.mode, Mode::StaticSearch);
+    assert!(r.armed && r.vehicle.authority);
+    assert_eq!(v.calls.first(), Some(&Call::Obtain));
+    assert!(r.events.contains(&LoopEvent::Armed));
+    assert_eq!(v.count(|c| matches!(c, Call::Velocity(_))), 1);
+
+    tick(&mut lp, &mut v, ms(100), None, OperatorInput::default());
+    let r = tick(&mut lp, &mut v, ms(150), None, abort());
+    assert_eq!(r.mode, Mode::Aborted);
+    assert!(!r.vehicle.authority);
+    assert_eq!(v.calls.last(), Some(&Call::Release));
+    assert_eq!(v.count(|c| *c == Call::Obtain), 1);
+    assert!(r.events.contains(&LoopEvent::Abort {
+        reason: "operator".into()
+    }));
+}
+
+#[test]
+fn abort_sends_zero_velocity_stops_zoom_and_resets_gimbal() {
+    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    tick(&mut lp, &mut v, ms(0), None, arm());
+    let before = v.calls.len();
+    let r = tick(&mut lp, &mut v, ms(50), None, abort());
+    let exit = &v.calls[before..];
+    assert_eq!(
+        exit,
+        &[
+            Call::Velocity(Velocity::ZERO),
+            Call::Zoom(ZoomAction::Stop),
+            Call::Gimbal(GimbalCommand::Down),
+            Call::Release,
+        ]
+    );
+    assert_eq!(
+        (r.command.forward, r.command.up, r.command.yaw),
+        (0.0, 0.0, 0.0)
+    );
+    // Aborted stays quiet: nothing more is sent.
+    let n = v.calls.len();
+    let r = tick(&mut lp, &mut v, ms(100), None, OperatorInput::default());
+    assert_eq!(r.mode, Mode::Aborted);
+    assert_eq!(v.calls.len(), n);
+}
+
+#[test]
+fn stale_telemetry_hovers_with_a_fault_until_it_returns() {
+    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    tick(&mut lp, &mut v, ms(0), None, arm());
+    // Telemetry frozen at t = 0 while frames keep coming; search would yaw at 5 deg/s.
+    let mut stale_seen = false;
+    for t in (50..=1000).step_by(50) {
+        let now = ms(t);
+        let r = lp.tick(&mut v, now, None, Some(now), OperatorInput::default());
+        if t > 500 {
+            assert!(r.faults.contains(&Fault::TelemetryStale), "t={t}: {r:?}");
+            assert_eq!(
+                (
+                    r.command.forward,
+                    r.command.right,
+                    r.command.up,
+                    r.command.yaw
+                ),
+                (0.0, 0.0, 0.0, 0.0)
+            );
+            assert!(
+                r.armed,
+                "stale inputs hold position, they do not end the landing"
+            );
+            if !stale_seen {
+                assert!(r.events.contains(&LoopEvent::FaultRaised {
+                    fault: Fault::TelemetryStale
+                }));
+            }
+            stale_seen = true;
+        } else {
+            assert!(r.faults.is_empty(), "t={t}: {:?}", r.faults);
+        }
+    }
+    let r = tick(&mut lp, &mut v, ms(1050), None, OperatorInput::default());
+    assert!(r.faults.is_empty(), "{:?}", r.faults);
+    assert!(r.events.contains(&LoopEvent::FaultCleared {
+        fault: Fault::TelemetryStale
+    }));
+}
+
+#[test]
+fn stale_frames_hover_with_a_fault() {
+    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    tick(&mut lp, &mut v, ms(0), None, arm());
+    v.telemetry.time = ms(600);
+    let r = lp.tick(&mut v, ms(600), None, Some(ms(0)), OperatorInput::default());
+    assert!(r.faults.contains(&Fault::FramesStale), "{:?}", r.faults);
+    assert_eq!(v.calls.last(), Some(&Call::Velocity(Velocity::ZERO)));
+    assert_eq!(r.command.yaw, 0.0);
+}
+
+#[test]
+fn pilot_override_aborts_with_reason_pilot() {
+    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    tick(&mut lp, &mut v, ms(0), None, arm());
+    v.telemetry.sticks.roll = 0.08;
+    let r = tick(&mut lp, &mut v, ms(50), None, OperatorInput::default());
+    assert!(r.armed, "8 % is under the 10 % threshold");
+    v.telemetry.sticks.roll = -0.15;
+    let r = tick(&mut lp, &mut v, ms(100), None, OperatorInput::default());
+    assert_eq!(r.mode, Mode::Aborted);
+    assert!(r.events.contains(&LoopEvent::Abort {
+        reason: "pilot".into()
+    }));
+    assert!(r
+        .events
+        .iter()
+        .any(|e| matches!(e, LoopEvent::PilotOverride { deflection } if *deflection == 0.15)));
+    assert_eq!(v.calls.last(), Some(&Call::Release));
+}
+
+#[test]
+fn authority_lost_event_aborts_without_releasing_again() {
+    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    tick(&mut lp, &mut v, ms(0), None, arm());
+    v.events.push_back(VehicleEvent::AuthorityLost {
+        reason: "remote controller".into(),
+    });
+    let before = v.calls.len();
+    let r = tick(&mut lp, &mut v, ms(50), None, OperatorInput::default());
+    assert_eq!(r.mode, Mode::Aborted);
+    assert!(r.events.contains(&LoopEvent::Abort {
+        reason: "authority_lost".into()
+    }));
+    let exit = &v.calls[before..];
+    assert!(!exit.contains(&Call::Release) && !exit.iter().any(|c| matches!(c, Call::Velocity(_))));
+    assert!(exit.contains(&Call::Gimbal(GimbalCommand::Down)));
+}
+
+#[test]
+fn link_lost_hovers_until_restored() {
+    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    tick(&mut lp, &mut v, ms(0), None, arm());
+    v.events.push_back(VehicleEvent::LinkLost);
+    let r = tick(&mut lp, &mut v, ms(50), None, OperatorInput::default());
+    assert!(r.faults.contains(&Fault::LinkLost) && !r.vehicle.link);
+    assert_eq!(r.command.yaw, 0.0);
+    v.events.push_back(VehicleEvent::LinkRestored);
+    let r = tick(&mut lp, &mut v, ms(100), None, OperatorInput::default());
+    assert!(r.faults.is_empty() && r.vehicle.link, "{r:?}");
+}
+
+#[test]
+fn vehicle_errors_become_faults_and_the_next_tick_hovers() {
+    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    v.failing.push("obtain_authority");
+    let r = tick(&mut lp, &mut v, ms(0), None, arm());
+    assert!(!r.vehicle.authority);
+    assert!(r
+        .faults
+        .iter()
+        .any(|f| matches!(f, Fault::Vehicle { call, .. } if call == "obtain_authority")));
+    assert!(!v.calls.iter().any(|c| matches!(c, Call::Velocity(_))));
+    // Retried on the next tick, which holds position after the failure.
+    v.failing.clear();
+    v.failing.push("gimbal");
+    let r = tick(&mut lp, &mut v, ms(50), None, OperatorInput::default());
+    assert!(r.vehicle.authority);
+    assert_eq!(v.calls.last(), Some(&Call::Gimbal(GimbalCommand::Hold)));
+    assert_eq!(r.command.yaw, 0.0);
+    // The telemetry call failing is a fault, not a panic; the loop keeps the last sample.
+    v.telemetry_error = Some(VehicleError::Timeout("telemetry"));
+    let r = lp.tick(
+        &mut v,
+        ms(100),
+        None,
+        Some(ms(100)),
+        OperatorInput::default(),
+    );
+    assert!(r
+        .faults
+        .iter()
+        .any(|f| matches!(f, Fault::Vehicle { call, .. } if call == "telemetry")));
+}
+
+/// Centred detections take the policy through every state to Commit in about 45 ticks.
+fn fly_to_commit(lp: &mut ControlLoop, v: &mut RecordingVehicle) -> Duration {
+    tick(lp, v, ms(0), None, arm());
+    for i in 1..400 {
+        let now = ms(50 * i);
+        let d = centred_detection(now, "visual");
+        let r = tick(lp, v, now, Some(&d), OperatorInput::default());
+        if r.mode == Mode::Commit {
+            return now;
+        }
+    }
+    panic!("no commit; modes: {:?}", lp.mode());
+}
+
+#[test]
+fn start_landing_is_sent_once_and_confirmed_when_asked() {
+    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    let t = fly_to_commit(&mut lp, &mut v);
+    assert_eq!(v.count(|c| *c == Call::StartLanding), 1);
+    let mut now = t;
+    for i in 1..20 {
+        now = t + ms(50 * i);
+        if i == 10 {
+            v.events.push_back(VehicleEvent::LandingConfirmationNeeded);
+        }
+        let d = centred_detection(now, "visual");
+        tick(&mut lp, &mut v, now, Some(&d), OperatorInput::default());
+    }
+    assert_eq!(v.count(|c| *c == Call::StartLanding), 1);
+    assert_eq!(v.count(|c| *c == Call::ConfirmLanding), 1);
+    v.telemetry.flight_status = FlightStatus::Stopped;
+    let r = tick(
+        &mut lp,
+        &mut v,
+        now + ms(50),
+        None,
+        OperatorInput::default(),
+    );
+    assert_eq!(r.mode, Mode::Landed);
+    assert!(!r.vehicle.authority && r.vehicle.on_ground);
+    assert_eq!(v.calls.last(), Some(&Call::Release));
+}
+
+#[test]
+fn detection_angles_and_record_use_spec_names() {
+    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    tick(&mut lp, &mut v, ms(0), None, arm());
+    let d = centred_detection(ms(40), "visual");
+    let r = tick(&mut lp, &mut v, ms(50), Some(&d), OperatorInput::default());
+    let a = r.angles.expect("a present detection has angles");
+    assert!(a.theta.abs() < 1e-9 && a.phi_u.abs() < 1e-9 && a.theta_v.abs() < 1e-9);
+    let det = r.detection.as_ref().expect("detection");
+    assert!((det.age_ms - 10.0).abs() < 1e-6 && det.area_fraction == 0.05);
+    let json = serde_json::to_value(&r).expect("serializable");
+    for key in [
+        "time_s",
+        "mode",
+        "armed",
+        "pad",
+        "sensor",
+        "zoom",
+        "angles",
+        "detection",
+        "command",
+        "vehicle",
+        "events",
+        "faults",
+    ] {
+        assert!(json.get(key).is_some(), "{key} missing in {json}");
+    }
+    for key in [
+        "phi", "theta", "psi", "phi_g", "theta_g", "phi_u", "theta_v",
+    ] {
+        assert!(json["angles"].get(key).is_some(), "angles.{key}");
+    }
+    assert_eq!(json["mode"], "aim_camera");
+    assert_eq!(json["detection"]["tags"][0]["family"], "tag36h11");
+    // Gone after the 1 s presence window.
+    let r = tick(&mut lp, &mut v, ms(1100), None, OperatorInput::default());
+    assert!(r.angles.is_none() && r.detection.is_none());
+}
+
+#[test]
+fn detections_for_another_pad_are_ignored_and_selection_restarts_search() {
+    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    tick(&mut lp, &mut v, ms(0), None, arm());
+    let foreign = centred_detection(ms(50), "active-ir");
+    let r = tick(
+        &mut lp,
+        &mut v,
+        ms(50),
+        Some(&foreign),
+        OperatorInput::default(),
+    );
+    assert!(r.detection.is_none() && r.mode == Mode::StaticSearch);
+    let d = centred_detection(ms(100), "visual");
+    let r = tick(&mut lp, &mut v, ms(100), Some(&d), OperatorInput::default());
+    assert_eq!(r.mode, Mode::AimCamera);
+    let r = tick(
+        &mut lp,
+        &mut v,
+        ms(150),
+        None,
+        OperatorInput {
+            select_pad: Some(pad("active-ir")),
+            ..OperatorInput::default()
+        },
+    );
+    assert_eq!((r.mode, r.pad.as_str()), (Mode::StaticSearch, "active-ir"));
+    assert!(r.detection.is_none() && r.armed);
+    assert_eq!(v.count(|c| *c == Call::Obtain), 1);
+}
+
+#[test]
+fn zoom_and_gimbal_are_sent_only_when_they_change() {
+    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    tick(&mut lp, &mut v, ms(0), None, arm());
+    for i in 1..10 {
+        tick(&mut lp, &mut v, ms(50 * i), None, OperatorInput::default());
+    }
+    assert_eq!(v.count(|c| matches!(c, Call::Gimbal(_))), 1);
+    assert!(v.count(|c| matches!(c, Call::Zoom(_))) <= 1);
+    assert_eq!(v.count(|c| matches!(c, Call::Velocity(_))), 10);
+}
+
+fn frame(at: Duration) -> Frame {
+    Frame {
+        captured_at: at,
+        sensor: Sensor::Wide,
+        zoom: 1.0,
+        gimbal: GimbalAngles::DOWN,
+        width: 4,
+        height: 4,
+        stride: 4,
+        format: PixelFormat::Gray8,
+        data: Arc::new(vec![0; 16]),
+    }
+}
+
+#[test]
+fn pacer_runs_on_the_newest_frame_and_delivers_after_the_latency() {
+    // 5 Hz, 150 ms latency, frames at 30 Hz, ticks at 20 Hz.
+    let mut pacer = DetectionPacer::new(5.0, ms(150));
+    let mut runs = Vec::new();
+    let mut delivered = Vec::new();
+    for i in 0..40u64 {
+        let now = ms(50 * i);
+        let f = frame(now);
+        let out = pacer.step(now, Some(f), |f| {
+            runs.push((now, f.captured_at));
+            centred_detection(f.captured_at, "visual")
+        });
+        if let Some(d) = out {
+            delivered.push((now, d.meta.captured_at));
+        }
+    }
+    // A run every 200 ms (rate-limited), on the frame of that instant.
+    let starts: Vec<u64> = runs.iter().map(|(t, _)| t.as_millis() as u64).collect();
+    assert_eq!(starts, (0..10).map(|k| 200 * k).collect::<Vec<_>>());
+    assert!(runs.iter().all(|(t, f)| t == f));
+    // Each delivered 150 ms after its frame, at the first tick at or after that.
+    for (at, captured) in &delivered {
+        assert_eq!(*at, *captured + ms(150));
+    }
+    assert_eq!(delivered.len(), 10);
+}
+
+#[test]
+fn pacer_with_latency_over_the_period_waits_for_the_result() {
+    let mut pacer = DetectionPacer::new(20.0, ms(300));
+    let mut starts = Vec::new();
+    for i in 0..20u64 {
+        let now = ms(50 * i);
+        pacer.step(now, Some(frame(now)), |f| {
+            starts.push(now);
+            centred_detection(f.captured_at, "visual")
+        });
+    }
+    assert_eq!(starts, vec![ms(0), ms(300), ms(600), ms(900)]);
+}
+
+/// A gray frame showing `pad`'s single tag, `cell_px` pixels per cell, on a white background.
+fn tag_frame(pad: &PadLayout, cell_px: usize, at: Duration) -> Frame {
+    let tag = &pad.tags[0];
+    let cells = alight_vision::tag_bitmap(tag.family, tag.id).expect("tag in the family");
+    let side = cells.len() * cell_px;
+    let (w, h) = (side * 2, side * 2);
+    let mut data = vec![255u8; w * h];
+    let (x0, y0) = (side / 2, side / 2);
+    for (r, row) in cells.iter().enumerate() {
+        for (c, v) in row.iter().enumerate() {
+            for dy in 0..cell_px {
+                let y = y0 + r * cell_px + dy;
+                let x = x0 + c * cell_px;
+                data[y * w + x..y * w + x + cell_px].fill(*v);
+            }
+        }
+    }
+    Frame {
+        captured_at: at,
+        sensor: Sensor::Wide,
+        zoom: 1.0,
+        gimbal: GimbalAngles::DOWN,
+        width: w as u32,
+        height: h as u32,
+        stride: w,
+        format: PixelFormat::Gray8,
+        data: Arc::new(data),
+    }
+}
+
+/// Wait for a result from the worker (bounded: a hung worker fails, a slow machine does not).
+fn wait_result(worker: &crate::DetectionWorker) -> Detected {
+    for _ in 0..3000 {
+        if let Some(d) = worker.latest() {
+            return d;
+        }
+        std::thread::sleep(ms(10));
+    }
+    panic!("the detection worker produced nothing in 30 s");
+}
+
+#[test]
+fn detection_worker_detects_the_selected_pad_and_follows_a_new_selection() {
+    let visual = pad("visual");
+    let settings = alight_core::DetectorSettings {
+        threads: 1,
+        ..alight_core::DetectorSettings::default()
+    };
+    let worker = crate::DetectionWorker::spawn(visual.clone(), settings).expect("detector");
+    worker.submit(tag_frame(&visual, 12, ms(100)));
+    let d = wait_result(&worker);
+    assert_eq!((d.pad_id.as_str(), d.meta.captured_at), ("visual", ms(100)));
+    let seen = d.result.expect("detection ran").pad.expect("pad seen");
+    assert_eq!(seen.tags[0].id, 564);
+    assert!(worker.latest().is_none(), "a result is returned once");
+
+    // Another pad with another tag id: the same image no longer shows the selected pad.
+    let mut other = pad("other");
+    other.tags[0].id = 7;
+    worker.set_pad(other);
+    worker.submit(tag_frame(&visual, 12, ms(200)));
+    let d = wait_result(&worker);
+    assert_eq!(d.pad_id, "other");
+    let found = d.result.expect("detection ran");
+    assert!(found.pad.is_none());
+    assert_eq!(
+        found.foreign.len(),
+        1,
+        "tag 564 is reported as foreign, not followed"
+    );
+}
+
+#[test]
+fn detection_worker_refuses_a_pad_it_cannot_build() {
+    let mut bad = pad("bad");
+    bad.tags[0].id = 100_000;
+    let err = crate::DetectionWorker::spawn(bad, alight_core::DetectorSettings::default());
+    assert!(matches!(err, Err(crate::WorkerError::Detector { .. })));
+}
