@@ -5,8 +5,8 @@
 //! 1. abort requested: Aborted (hover, zoom stopped, authority released), from any state;
 //! 2. inputs stale: hover, no transition (only an abort moves the policy);
 //! 3. arm requested while Idle, Landed or Aborted: start again at Static Search;
-//! 4. otherwise the transition table of [`machine`] (first match wins, SPEC rules 1-6);
-//! 5. the control-signal row of the (new) state from [`signals`], zoom and stream from [`zoom`],
+//! 4. otherwise the transition table of `machine` (first match wins, SPEC rules 1-6);
+//! 5. the control-signal row of the (new) state from `signals`, zoom and stream from [`zoom`],
 //!    velocity clamps. `land` is set on the tick Commit is entered, and only then.
 //!
 //! Refinements over the letter of SPEC §5, each documented where it lives: Aim Camera moves the
@@ -17,9 +17,9 @@
 //!
 //! # Layout
 //! - [`params`]: every threshold, gain, clamp, timeout and zoom band, with units and defaults.
-//! - [`machine`]: the states (an enum with per-state data) and the transition table.
+//! - `machine`: the states (an enum with per-state data) and the transition table.
 //! - [`guards`]: the predicates of the transitions (`aimed`, `above_pad`, ...).
-//! - [`signals`]: the control-signal table and the clamps.
+//! - `signals`: the control-signal table and the clamps.
 //! - [`zoom`]: the zoom policies, stream switching and its hysteresis derivation.
 
 pub mod guards;
