@@ -13,12 +13,14 @@
 //! - [`metrics`]: lock-free Prometheus metrics.
 //! - [`api`]: the axum router: handlers, auth, errors, WebSocket, MJPEG, OpenAPI.
 //! - [`server`]: start / run / stop the whole service.
+//! - [`plot`]: `alight plot`: a flight log drawn as the paper's figures.
 //! - [`error`]: [`ServiceError`], the typed start-up and run errors.
 
 pub mod api;
 pub mod error;
 pub mod metrics;
 pub mod pilot;
+pub mod plot;
 pub mod recorder;
 pub mod runner;
 pub mod server;

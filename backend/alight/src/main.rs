@@ -23,6 +23,10 @@ enum Command {
     CheckConfig(cmd::check_config::Args),
     /// Fly the landing policy in the point-mass world and print each mode change.
     Demo(cmd::demo::Args),
+    /// Draw a flight log: control signals over time, background by mode, lines at events.
+    Plot(cmd::plot::Args),
+    /// Fly simulated landings headless (lock-step) and print their results, or the paper's table.
+    Sim(cmd::sim::Args),
 }
 
 fn main() -> ExitCode {
@@ -30,5 +34,7 @@ fn main() -> ExitCode {
     match cli.command {
         Command::CheckConfig(args) => cmd::check_config::run(args),
         Command::Demo(args) => cmd::demo::run(args),
+        Command::Plot(args) => cmd::plot::run(args),
+        Command::Sim(args) => cmd::sim::run(args),
     }
 }

@@ -2,3 +2,5 @@
 
 pub mod check_config;
 pub mod demo;
+pub mod plot;
+pub mod sim;

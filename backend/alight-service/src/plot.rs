@@ -1,0 +1,401 @@
+//! `alight plot`: a flight log drawn in the paper's style: the control signals over time on a
+//! background coloured by mode, with vertical lines at events.
+//!
+//! Two panels share the time axis: forward / right / up velocity (m/s) above, yaw rate (deg/s)
+//! below. Mode colours are the dashboard's (`web/js/modes.js`). Text needs a TrueType font;
+//! plotters draws it with its pure-Rust `ab_glyph` backend from a font file (DejaVu Sans from
+//! Debian's `fonts-dejavu-core` by default). Without a font file the figure is drawn without
+//! text rather than failing.
+
+use alight_core::Mode;
+use plotters::prelude::*;
+use plotters::style::{register_font, FontStyle};
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+/// Where the font is looked for when none is given.
+pub const DEFAULT_FONTS: [&str; 3] = [
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+];
+
+/// Why a flight could not be plotted.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    #[error("cannot read {path}: {source}")]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}:{line}: {reason}")]
+    Parse {
+        path: PathBuf,
+        line: usize,
+        reason: String,
+    },
+    #[error("{path}: no control ticks in the log")]
+    Empty { path: PathBuf },
+    #[error("drawing {path}: {reason}")]
+    Draw { path: PathBuf, reason: String },
+}
+
+/// One tick as the figure needs it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sample {
+    pub time_s: f64,
+    pub mode: Mode,
+    /// forward, right, up (m/s), yaw (deg/s).
+    pub command: [f64; 4],
+    /// The `kind` of each event of the tick, mode changes left out (the background shows them).
+    pub events: Vec<String>,
+}
+
+/// Read a flight log (JSON lines of tick records).
+pub fn read_flight(path: &Path) -> Result<Vec<Sample>, PlotError> {
+    let text = std::fs::read_to_string(path).map_err(|source| PlotError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    parse_flight(&text).map_err(|(line, reason)| PlotError::Parse {
+        path: path.to_path_buf(),
+        line,
+        reason,
+    })
+}
+
+/// Parse JSON lines; errors carry the 1-based line number.
+pub fn parse_flight(text: &str) -> Result<Vec<Sample>, (usize, String)> {
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let err = |reason: String| (i + 1, reason);
+        let v: serde_json::Value =
+            serde_json::from_str(line).map_err(|e| err(format!("not JSON: {e}")))?;
+        let time_s = v["time_s"]
+            .as_f64()
+            .ok_or_else(|| err("no numeric `time_s`".into()))?;
+        let mode: Mode = serde_json::from_value(v["mode"].clone())
+            .map_err(|e| err(format!("bad `mode`: {e}")))?;
+        let c = &v["command"];
+        let mut command = [0.0; 4];
+        for (slot, key) in command.iter_mut().zip(["forward", "right", "up", "yaw"]) {
+            *slot = c[key]
+                .as_f64()
+                .ok_or_else(|| err(format!("no numeric `command.{key}`")))?;
+        }
+        let events = v["events"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .filter_map(|e| {
+                        let kind = e["kind"].as_str()?;
+                        let name = match (kind, e["action"].as_str()) {
+                            ("operator", Some(action)) => format!("operator {action}"),
+                            _ => kind.to_string(),
+                        };
+                        (kind != "mode_changed").then_some(name)
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        out.push(Sample {
+            time_s,
+            mode,
+            command,
+            events,
+        });
+    }
+    Ok(out)
+}
+
+/// The dashboard's colour of each mode.
+pub fn mode_color(mode: Mode) -> RGBColor {
+    let hex = match mode {
+        Mode::Idle => 0xc8c8c8,
+        Mode::StaticSearch => 0xfff06a,
+        Mode::SearchDown => 0xffd23f,
+        Mode::SearchUp => 0xffaa33,
+        Mode::AimCamera => 0x8fd3ff,
+        Mode::AimDrone => 0x4fb0ff,
+        Mode::Approach => 0x35d0c8,
+        Mode::YawAlignment => 0xd6a6ff,
+        Mode::HorizontalAlignment => 0xb38cff,
+        Mode::Descent => 0x8ee28e,
+        Mode::Commit => 0x3fbf3f,
+        Mode::Landed => 0x11661f,
+        Mode::ZoomOut1 => 0xff9c9c,
+        Mode::ZoomOut2 => 0xff7070,
+        Mode::Ascent => 0xff8fcf,
+        Mode::Aborted => 0xb00000,
+    };
+    RGBColor((hex >> 16) as u8, (hex >> 8) as u8, hex as u8)
+}
+
+/// Register the font once per process; `true` when text can be drawn.
+fn font_ready(font: Option<&Path>) -> bool {
+    static READY: OnceLock<bool> = OnceLock::new();
+    *READY.get_or_init(|| {
+        let candidates: Vec<PathBuf> = match font {
+            Some(f) => vec![f.to_path_buf()],
+            None => DEFAULT_FONTS.iter().map(PathBuf::from).collect(),
+        };
+        for path in candidates {
+            if let Ok(bytes) = std::fs::read(&path) {
+                // plotters keeps fonts for the process's lifetime; leaking the one file is the
+                // price of its `&'static` API.
+                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+                if register_font("sans-serif", FontStyle::Normal, bytes).is_ok() {
+                    return true;
+                }
+            }
+        }
+        tracing::warn!("no usable font found: the plot is drawn without text");
+        false
+    })
+}
+
+/// What was drawn.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlotSummary {
+    pub ticks: usize,
+    pub duration_s: f64,
+    pub events: usize,
+    pub text: bool,
+}
+
+/// Draw `samples` into a PNG at `out`.
+pub fn draw(
+    samples: &[Sample],
+    out: &Path,
+    size: (u32, u32),
+    font: Option<&Path>,
+) -> Result<PlotSummary, PlotError> {
+    let (Some(first), Some(last)) = (samples.first(), samples.last()) else {
+        return Err(PlotError::Empty {
+            path: out.to_path_buf(),
+        });
+    };
+    let text = font_ready(font);
+    let draw_err = |e: &dyn std::fmt::Display| PlotError::Draw {
+        path: out.to_path_buf(),
+        reason: e.to_string(),
+    };
+    let t0 = first.time_s;
+    let t1 = last.time_s.max(t0 + 1e-3);
+    let root = BitMapBackend::new(out, size).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| draw_err(&e))?;
+    let (top, bottom) = root.split_vertically(size.1 * 62 / 100);
+    let velocity = samples
+        .iter()
+        .flat_map(|s| s.command[..3].iter().copied())
+        .fold(0.5_f64, |m, v| m.max(v.abs()))
+        * 1.1;
+    let yaw = samples
+        .iter()
+        .map(|s| s.command[3].abs())
+        .fold(5.0_f64, f64::max)
+        * 1.1;
+    let panels = [
+        (&top, -velocity..velocity, "velocity (m/s)", 0..3),
+        (&bottom, -yaw..yaw, "yaw rate (deg/s)", 3..4),
+    ];
+    let series_colors = [
+        RGBColor(0, 90, 200),
+        RGBColor(220, 60, 0),
+        BLACK,
+        RGBColor(120, 0, 160),
+    ];
+    let series_names = ["forward", "right", "up", "yaw"];
+    let mut event_count = 0;
+    for (area, y_range, y_desc, series) in panels {
+        let (y_lo, y_hi) = (y_range.start, y_range.end);
+        let mut builder = ChartBuilder::on(area);
+        builder
+            .margin(12)
+            .x_label_area_size(if text { 30 } else { 0 });
+        builder.y_label_area_size(if text { 60 } else { 0 });
+        if text && series.start == 0 {
+            builder.caption("alight flight: control signals by mode", ("sans-serif", 20));
+        }
+        let mut chart = builder
+            .build_cartesian_2d(t0..t1, y_range)
+            .map_err(|e| draw_err(&e))?;
+        // Mode background: one band per run of the same mode.
+        let mut start = 0;
+        for i in 1..=samples.len() {
+            if i == samples.len() || samples[i].mode != samples[start].mode {
+                let x0 = samples[start].time_s;
+                let x1 = samples.get(i).map_or(t1, |s| s.time_s);
+                let color = mode_color(samples[start].mode).mix(0.35).filled();
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [(x0, y_lo), (x1, y_hi)],
+                        color,
+                    )))
+                    .map_err(|e| draw_err(&e))?;
+                // Name the band where there is room (top panel only).
+                if text && series.start == 0 && (x1 - x0) / (t1 - t0) > 0.05 {
+                    let label = samples[start].mode.as_str();
+                    let at = (x0 + (t1 - t0) * 0.003, y_hi - (y_hi - y_lo) * 0.02);
+                    chart
+                        .draw_series(std::iter::once(Text::new(label, at, ("sans-serif", 12))))
+                        .map_err(|e| draw_err(&e))?;
+                }
+                start = i;
+            }
+        }
+        let mut mesh = chart.configure_mesh();
+        mesh.light_line_style(WHITE.mix(0.0));
+        if text {
+            mesh.x_desc("time (s)").y_desc(y_desc);
+        } else {
+            mesh.x_labels(0).y_labels(0);
+        }
+        mesh.draw().map_err(|e| draw_err(&e))?;
+        // Events: vertical lines.
+        for s in samples.iter().filter(|s| !s.events.is_empty()) {
+            if series.start == 0 {
+                event_count += s.events.len();
+            }
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(s.time_s, y_lo), (s.time_s, y_hi)],
+                    RGBColor(60, 60, 60).stroke_width(1),
+                )))
+                .map_err(|e| draw_err(&e))?;
+        }
+        for k in series {
+            let color = series_colors[k];
+            let line = chart
+                .draw_series(LineSeries::new(
+                    samples.iter().map(|s| (s.time_s, s.command[k])),
+                    color.stroke_width(2),
+                ))
+                .map_err(|e| draw_err(&e))?;
+            if text {
+                line.label(series_names[k]).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+            }
+        }
+        if text {
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .position(SeriesLabelPosition::LowerRight)
+                .draw()
+                .map_err(|e| draw_err(&e))?;
+        }
+    }
+    root.present().map_err(|e| draw_err(&e))?;
+    Ok(PlotSummary {
+        ticks: samples.len(),
+        duration_s: t1 - t0,
+        events: event_count,
+        text,
+    })
+}
+
+/// Read `log` and draw it into `out` (PNG).
+pub fn plot_flight(
+    log: &Path,
+    out: &Path,
+    size: (u32, u32),
+    font: Option<&Path>,
+) -> Result<PlotSummary, PlotError> {
+    let samples = read_flight(log)?;
+    if samples.is_empty() {
+        return Err(PlotError::Empty {
+            path: log.to_path_buf(),
+        });
+    }
+    draw(&samples, out, size, font)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn line(t: f64, mode: &str, fwd: f64, events: &str) -> String {
+        format!(
+            r#"{{"time_s":{t},"mode":"{mode}","command":{{"forward":{fwd},"right":0.1,"up":-0.5,"yaw":2.0}},"events":{events}}}"#
+        )
+    }
+
+    #[test]
+    fn parses_ticks_and_keeps_non_mode_events() {
+        let text = [
+            line(
+                0.0,
+                "static_search",
+                0.0,
+                r#"[{"kind":"operator","action":"arm"}]"#,
+            ),
+            line(0.05, "approach", 1.5, r#"[{"kind":"mode_changed"}]"#),
+            String::new(),
+            line(0.10, "approach", 1.6, r#"[{"kind":"fault_raised"}]"#),
+        ]
+        .join("\n");
+        let s = parse_flight(&text).expect("valid log");
+        assert_eq!(s.len(), 3);
+        assert_eq!(s[0].events, vec!["operator arm".to_string()]);
+        assert!(s[1].events.is_empty());
+        assert_eq!(s[2].command, [1.6, 0.1, -0.5, 2.0]);
+        assert_eq!(s[2].mode, Mode::Approach);
+    }
+
+    #[test]
+    fn bad_lines_name_their_number() {
+        let text = format!("{}\n{{\"time_s\": 1}}\n", line(0.0, "idle", 0.0, "[]"));
+        assert_eq!(parse_flight(&text).unwrap_err().0, 2);
+        assert_eq!(parse_flight("nope").unwrap_err().0, 1);
+        let bad_mode = line(0.0, "flying", 0.0, "[]");
+        assert!(parse_flight(&bad_mode).unwrap_err().1.contains("mode"));
+    }
+
+    #[test]
+    fn draws_a_png_with_mode_bands() {
+        let dir = tempfile::tempdir().unwrap();
+        let modes = [
+            "static_search",
+            "aim_camera",
+            "approach",
+            "descent",
+            "landed",
+        ];
+        let text: Vec<String> = (0..200)
+            .map(|i| {
+                let t = i as f64 * 0.05;
+                let ev = if i == 100 {
+                    r#"[{"kind":"abort"}]"#
+                } else {
+                    "[]"
+                };
+                line(t, modes[i / 40], (t / 3.0).sin(), ev)
+            })
+            .collect();
+        let log = dir.path().join("f.jsonl");
+        std::fs::write(&log, text.join("\n")).unwrap();
+        let png = dir.path().join("f.png");
+        let summary = plot_flight(&log, &png, (800, 500), None).expect("plot");
+        assert_eq!(summary.ticks, 200);
+        assert_eq!(summary.events, 1);
+        let bytes = std::fs::read(&png).unwrap();
+        assert_eq!(&bytes[1..4], b"PNG");
+        assert!(bytes.len() > 5_000, "a real figure, {} bytes", bytes.len());
+    }
+
+    #[test]
+    fn an_empty_log_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let log = dir.path().join("e.jsonl");
+        std::fs::write(&log, "\n").unwrap();
+        let err = plot_flight(&log, &dir.path().join("e.png"), (400, 300), None).unwrap_err();
+        assert!(matches!(err, PlotError::Empty { .. }));
+    }
+}
