@@ -85,7 +85,8 @@ impl Config {
         Config::load_with_token(path, std::env::var(TOKEN_ENV).ok())
     }
 
-    /// [`Config::load`] with `token_override` (when `Some`) replacing `api.token`.
+    /// [`Config::load`] with `token_override` (when `Some`) replacing `api.token`; it is the value
+    /// of `ALIGHT_TOKEN`, and errors in it are reported as key `ALIGHT_TOKEN` of `environment`.
     pub fn load_with_token(
         path: &Path,
         token_override: Option<String>,
@@ -94,7 +95,7 @@ impl Config {
         let mut sf = raw.validate(path)?;
 
         if let Some(token) = token_override {
-            service::check_token(&token, Path::new(TOKEN_ENV), "")?;
+            service::check_token(&token, Path::new("environment"), TOKEN_ENV)?;
             sf.service.api.token = Some(token);
         }
         if sf.service.api.read_only_needs_auth && sf.service.api.token.is_none() {

@@ -743,8 +743,8 @@ fn token_override_replaces_the_file_token() {
     assert_error(
         &e,
         ErrorKind::OutOfRange,
-        Path::new("ALIGHT_TOKEN"),
-        "",
+        Path::new("environment"),
+        "ALIGHT_TOKEN",
         "printable ASCII",
     );
     let shown = api_as_toml(&c);
