@@ -3,4 +3,3 @@
 pub mod check_config;
 pub mod demo;
 pub mod plot;
-pub mod sim;
