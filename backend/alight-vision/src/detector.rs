@@ -280,6 +280,13 @@ impl Detector {
     ) -> Result<FrameDetections, VisionError> {
         let start = Instant::now();
         gray.validate()?;
+        let min_side = min_side_px(self.settings.quad_decimate);
+        if gray.width < min_side || gray.height < min_side {
+            return Err(VisionError::BadImage(format!(
+                "image {}x{} below the {min_side} px minimum for quad_decimate {}",
+                gray.width, gray.height, self.settings.quad_decimate
+            )));
+        }
         let tags = if self.pad.invert.for_sensor(sensor) {
             let mut buf = std::mem::take(&mut self.inverted);
             invert_into(gray, &mut buf);
@@ -380,10 +387,20 @@ impl Drop for Detector {
     }
 }
 
+/// The smallest image side the library handles: libapriltag 3.3 reads out of bounds (and
+/// crashes) when the decimated image has fewer than 3 rows; 4 decimated rows and 8 px are kept
+/// as a margin (measured: 100x4 at quad_decimate 2 and 8x8 at 4 crash, 8x8 at 2 does not).
+fn min_side_px(quad_decimate: f32) -> u32 {
+    (4.0 * f64::from(quad_decimate).ceil()).max(8.0) as u32
+}
+
 fn check_settings(s: &DetectorSettings) -> Result<(), VisionError> {
     let bad = |field: &'static str, reason: String| Err(VisionError::BadSettings { field, reason });
-    if !(s.quad_decimate.is_finite() && s.quad_decimate >= 1.0) {
-        return bad("quad_decimate", format!("{} is not >= 1", s.quad_decimate));
+    if !(s.quad_decimate.is_finite() && (1.0..=64.0).contains(&s.quad_decimate)) {
+        return bad(
+            "quad_decimate",
+            format!("{} is outside 1..=64", s.quad_decimate),
+        );
     }
     if !(s.quad_sigma.is_finite() && s.quad_sigma >= 0.0) {
         return bad("quad_sigma", format!("{} is not >= 0", s.quad_sigma));
