@@ -793,3 +793,22 @@ fn root_key_moves_the_base_of_relative_paths() {
     assert_eq!(c.sources.policy, flat.join("./policy.toml"));
     assert_eq!(c.service.data_dir, flat.join("./data/flights"));
 }
+
+#[test]
+fn wrong_type_inside_an_array_of_tables_names_the_index() {
+    let t = Tree::new();
+    t.edit(
+        "config/pads/visual.toml",
+        "scale = 0.2\n",
+        "scale = \"small\"\n",
+    );
+    let e = t.load_err();
+    let file = t.path("config/pads/visual.toml");
+    assert_error(
+        &e,
+        ErrorKind::WrongType,
+        &file,
+        "tags[1].scale",
+        "invalid type",
+    );
+}
