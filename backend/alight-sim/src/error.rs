@@ -1,23 +1,13 @@
 //! Typed errors of the simulator.
 
-use std::path::PathBuf;
-
-/// A scenario file that cannot be used: where (file, key) and why.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{file}: `{key}`: {reason}", file = file.display())]
-pub struct ScenarioError {
-    /// The scenario file (or `<string>` when parsed from text).
-    pub file: PathBuf,
-    /// Dotted key path, e.g. `start.altitude_m` or `faults[2].to_s`; empty for the whole file.
-    pub key: String,
-    pub reason: String,
-}
+pub use alight_config::ConfigError;
 
 /// Errors building or running a simulation.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
     #[error(transparent)]
-    Scenario(#[from] ScenarioError),
+    /// A scenario that cannot be simulated (file, key, reason; from alight-config's reader).
+    Scenario(#[from] ConfigError),
     /// The pad texture could not be produced (the vision crate's renderer failed).
     #[error("pad texture: {0}")]
     PadTexture(String),

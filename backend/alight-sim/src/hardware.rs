@@ -15,8 +15,10 @@ pub struct GimbalSpec {
     pub pitch_min_deg: f64,
     /// Highest pitch, degrees (H20T: +30).
     pub pitch_max_deg: f64,
-    /// Yaw limit either side of the aircraft's heading, degrees (H20T: 320).
-    pub yaw_limit_deg: f64,
+    /// Most anticlockwise yaw relative to the aircraft, degrees (H20T: -320).
+    pub yaw_min_deg: f64,
+    /// Most clockwise yaw relative to the aircraft, degrees (H20T: +320).
+    pub yaw_max_deg: f64,
     /// Largest rotation rate on each axis, deg/s.
     pub max_rate_dps: f64,
     /// Time constant of the angle loop (relative-angle mode and reset), s.
@@ -76,8 +78,35 @@ pub struct Hardware {
 }
 
 impl Hardware {
+    /// From a validated camera file (`config/cameras/*.toml`): rig, frame rate, zoom rate,
+    /// stream-switch delay and gimbal limits come from the file; the response times of the
+    /// gimbal and the flight controller's limits keep the [`Hardware::h20t`] values.
+    pub fn from_camera_file(file: &alight_config::camera::CameraFile) -> Hardware {
+        let base = Hardware::h20t();
+        let g = &file.gimbal;
+        let t = &file.timing;
+        Hardware {
+            rig: file.rig.clone(),
+            gimbal: GimbalSpec {
+                pitch_min_deg: g.pitch_min_deg,
+                pitch_max_deg: g.pitch_max_deg,
+                yaw_min_deg: g.yaw_min_deg,
+                yaw_max_deg: g.yaw_max_deg,
+                max_rate_dps: g.max_rate_dps,
+                ..base.gimbal
+            },
+            camera: CameraTiming {
+                zoom_speed_per_s: t.zoom_rate_per_s,
+                stream_switch_delay: t.stream_switch_delay,
+                frame_rate_hz: [t.frame_rate_hz; 3],
+            },
+            flight: base.flight,
+        }
+    }
+
     /// DJI Matrice 350 + Zenmuse H20T reference values (SPEC §2; rates and delays are typical
-    /// figures, not published ones).
+    /// figures, not published ones; `config/cameras/h20t.toml` is the authority, see
+    /// [`Hardware::from_camera_file`]).
     pub fn h20t() -> Hardware {
         let rig = CameraRig {
             name: "h20t".into(),
@@ -118,7 +147,8 @@ impl Hardware {
             gimbal: GimbalSpec {
                 pitch_min_deg: -120.0,
                 pitch_max_deg: 30.0,
-                yaw_limit_deg: 320.0,
+                yaw_min_deg: -320.0,
+                yaw_max_deg: 320.0,
                 max_rate_dps: 120.0,
                 angle_time_constant: Duration::from_millis(150),
                 speed_time_constant: Duration::from_millis(80),
@@ -155,7 +185,7 @@ impl Hardware {
                 ),
             );
         }
-        if !(g.yaw_limit_deg >= 0.0 && g.max_rate_dps > 0.0) {
+        if !(g.yaw_min_deg <= 0.0 && g.yaw_max_deg >= 0.0 && g.max_rate_dps > 0.0) {
             return bad(
                 "gimbal.max_rate_dps",
                 "yaw limit and rate must be positive".into(),
@@ -185,5 +215,47 @@ impl Hardware {
             );
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    #[test]
+    fn the_shipped_camera_file_gives_the_spec_rig() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/cameras/h20t.toml");
+        let raw: alight_config::camera::RawCamera = alight_config::load_toml(&path).unwrap();
+        let file = raw.validate(&path).unwrap();
+        let hw = Hardware::from_camera_file(&file);
+        hw.validate().unwrap();
+        let reference = Hardware::h20t();
+        for s in Sensor::ALL {
+            let (a, b) = (hw.rig.sensor(s), reference.rig.sensor(s));
+            assert_eq!(
+                (a.width_px, a.height_px, a.focal),
+                (b.width_px, b.height_px, b.focal)
+            );
+        }
+        assert_eq!(hw.gimbal.pitch_min_deg, -120.0);
+        assert_eq!(hw.gimbal.yaw_max_deg, 320.0);
+        assert!(hw.camera.frame_rate(Sensor::Ir) > 0.0);
+    }
+
+    #[test]
+    fn bad_hardware_is_refused_with_its_key() {
+        let mut hw = Hardware::h20t();
+        hw.camera.frame_rate_hz[2] = 0.0;
+        assert!(matches!(
+            hw.validate(),
+            Err(SimError::Hardware {
+                key: "camera.frame_rate_hz",
+                ..
+            })
+        ));
+        let mut hw = Hardware::h20t();
+        hw.gimbal.pitch_min_deg = -45.0;
+        assert!(hw.validate().is_err());
     }
 }

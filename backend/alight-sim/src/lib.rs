@@ -37,7 +37,7 @@ pub mod render;
 pub mod scenario;
 pub mod world;
 
-pub use error::{ScenarioError, SimError};
+pub use error::{ConfigError, SimError};
 pub use hardware::Hardware;
 pub use render::PadTextureFn;
 pub use scenario::{PadIr, Scenario};
@@ -150,6 +150,19 @@ pub struct Sim {
 
 impl Sim {
     /// A simulation of `scenario` on `hardware` with the pad `layout` (the pad the scenario
+    /// names), its texture drawn by `alight_vision::render_pad`.
+    pub fn new(
+        scenario: &Scenario,
+        hardware: Hardware,
+        layout: PadLayout,
+    ) -> Result<Sim, SimError> {
+        let pad = layout.clone();
+        let texture: PadTextureFn =
+            Box::new(move |side| alight_vision::render_pad(&pad, side).map_err(|e| e.to_string()));
+        Sim::with_pad_texture(scenario, hardware, layout, texture)
+    }
+
+    /// A simulation of `scenario` on `hardware` with the pad `layout` (the pad the scenario
     /// names), its texture produced by `pad_texture`.
     pub fn with_pad_texture(
         scenario: &Scenario,
@@ -159,14 +172,15 @@ impl Sim {
     ) -> Result<Sim, SimError> {
         hardware.validate()?;
         if layout.id != scenario.pad.id {
-            return Err(ScenarioError {
-                file: "<scenario>".into(),
-                key: "pad.id".into(),
-                reason: format!(
+            return Err(ConfigError::new(
+                alight_config::ErrorKind::MissingReference,
+                "<scenario>",
+                "pad.id",
+                format!(
                     "scenario names pad `{}` but layout `{}` was given",
                     scenario.pad.id, layout.id
                 ),
-            }
+            )
             .into());
         }
         let s = &scenario.start;
@@ -182,14 +196,15 @@ impl Sim {
         let start_up = scenario.pad.height_m + s.altitude_m;
         let ground = terrain.height(0.0, 0.0, &pad);
         if start_up - ground < 0.5 {
-            return Err(ScenarioError {
-                file: "<scenario>".into(),
-                key: "start.altitude_m".into(),
-                reason: format!(
+            return Err(ConfigError::new(
+                alight_config::ErrorKind::OutOfRange,
+                "<scenario>",
+                "start.altitude_m",
+                format!(
                     "the drone would start {:.1} m above the ground below it (at least 0.5 m)",
                     start_up - ground
                 ),
-            }
+            )
             .into());
         }
         let drone = Drone::new(

@@ -38,7 +38,7 @@ impl Gimbal {
         Gimbal {
             spec,
             pitch_deg: pitch_deg.clamp(spec.pitch_min_deg, spec.pitch_max_deg),
-            yaw_deg: yaw_deg.clamp(-spec.yaw_limit_deg, spec.yaw_limit_deg),
+            yaw_deg: yaw_deg.clamp(spec.yaw_min_deg, spec.yaw_max_deg),
             pitch_rate_dps: 0.0,
             yaw_rate_dps: 0.0,
             mode: GimbalMode::Hold,
@@ -65,7 +65,7 @@ impl Gimbal {
             },
             GimbalCommand::RelativeAngle { pan_deg, tilt_deg } => GimbalMode::Angle {
                 pitch_deg: (self.pitch_deg + tilt_deg).clamp(s.pitch_min_deg, s.pitch_max_deg),
-                yaw_deg: (self.yaw_deg + pan_deg).clamp(-s.yaw_limit_deg, s.yaw_limit_deg),
+                yaw_deg: (self.yaw_deg + pan_deg).clamp(s.yaw_min_deg, s.yaw_max_deg),
             },
             GimbalCommand::Down => GimbalMode::Angle {
                 pitch_deg: -90.0,
@@ -112,7 +112,7 @@ impl Gimbal {
         if pitch != self.pitch_deg {
             self.pitch_rate_dps = 0.0;
         }
-        let yaw = self.yaw_deg.clamp(-s.yaw_limit_deg, s.yaw_limit_deg);
+        let yaw = self.yaw_deg.clamp(s.yaw_min_deg, s.yaw_max_deg);
         if yaw != self.yaw_deg {
             self.yaw_rate_dps = 0.0;
         }

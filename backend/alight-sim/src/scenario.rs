@@ -5,7 +5,7 @@
 //! types (`Duration`) and every range checked. Errors name the file, the dotted key and the
 //! reason. The format is documented in `config/scenarios/README.md`.
 
-use crate::error::ScenarioError;
+use alight_config::{ConfigError, ErrorKind};
 use alight_core::Sensor;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -351,26 +351,14 @@ pub struct Scenario {
 
 impl Scenario {
     /// Read and validate a scenario file.
-    pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
-            file: path.to_path_buf(),
-            key: String::new(),
-            reason: format!("cannot read: {e}"),
-        })?;
-        Scenario::parse(&text, path)
+    pub fn load(path: &Path) -> Result<Scenario, ConfigError> {
+        let raw: RawScenario = alight_config::load_toml(path)?;
+        raw.validate(path)
     }
 
     /// Parse and validate scenario text; `file` names it in errors.
-    pub fn parse(text: &str, file: &Path) -> Result<Scenario, ScenarioError> {
-        let de = toml::Deserializer::new(text);
-        let raw: RawScenario = serde_path_to_error::deserialize(de).map_err(|e| {
-            let key = e.path().to_string();
-            ScenarioError {
-                file: file.to_path_buf(),
-                key: if key == "." { String::new() } else { key },
-                reason: e.into_inner().message().to_string(),
-            }
-        })?;
+    pub fn parse(text: &str, file: &Path) -> Result<Scenario, ConfigError> {
+        let raw: RawScenario = alight_config::parse_toml(text, file)?;
         raw.validate(file)
     }
 
@@ -388,12 +376,8 @@ struct Check<'a> {
 }
 
 impl Check<'_> {
-    fn err(&self, key: impl Into<String>, reason: impl Into<String>) -> ScenarioError {
-        ScenarioError {
-            file: PathBuf::from(self.file),
-            key: key.into(),
-            reason: reason.into(),
-        }
+    fn err(&self, key: impl Into<String>, reason: impl Into<String>) -> ConfigError {
+        ConfigError::new(ErrorKind::OutOfRange, PathBuf::from(self.file), key, reason)
     }
 
     /// `value` finite and within `[lo, hi]`.
@@ -404,7 +388,7 @@ impl Check<'_> {
         lo: f64,
         hi: f64,
         unit: &str,
-    ) -> Result<f64, ScenarioError> {
+    ) -> Result<f64, ConfigError> {
         if value.is_finite() && value >= lo && value <= hi {
             Ok(value)
         } else {
@@ -420,7 +404,7 @@ impl Check<'_> {
         lo: f64,
         hi: f64,
         unit: &str,
-    ) -> Result<f64, ScenarioError> {
+    ) -> Result<f64, ConfigError> {
         if value.is_finite() && value > lo && value <= hi {
             Ok(value)
         } else {
@@ -428,7 +412,7 @@ impl Check<'_> {
         }
     }
 
-    fn seconds(&self, key: &str, value: f64) -> Result<Duration, ScenarioError> {
+    fn seconds(&self, key: &str, value: f64) -> Result<Duration, ConfigError> {
         self.range(key, value, 0.0, 86_400.0, "s")
             .map(Duration::from_secs_f64)
     }
@@ -438,7 +422,7 @@ impl Check<'_> {
         at: &str,
         from_s: f64,
         to_s: f64,
-    ) -> Result<(Duration, Duration), ScenarioError> {
+    ) -> Result<(Duration, Duration), ConfigError> {
         let from = self.seconds(&format!("{at}.from_s"), from_s)?;
         let to = self.seconds(&format!("{at}.to_s"), to_s)?;
         if to <= from {
@@ -453,7 +437,7 @@ impl Check<'_> {
 
 impl RawScenario {
     /// Check ranges and build the validated scenario.
-    pub fn validate(self, file: &Path) -> Result<Scenario, ScenarioError> {
+    pub fn validate(self, file: &Path) -> Result<Scenario, ConfigError> {
         let c = Check { file };
         if self.name.trim().is_empty() {
             return Err(c.err("name", "must not be empty"));
@@ -666,7 +650,7 @@ side_m = 1.0
 sensor = "zoom"
 "#;
 
-    fn parse(text: &str) -> Result<Scenario, ScenarioError> {
+    fn parse(text: &str) -> Result<Scenario, ConfigError> {
         Scenario::parse(text, Path::new("t.toml"))
     }
 
@@ -687,14 +671,16 @@ sensor = "zoom"
         let text = MINIMAL.replace("side_m = 1.0", "side_m = 1.0\ncolour = \"red\"");
         let e = parse(&text).unwrap_err();
         assert_eq!(e.file, PathBuf::from("t.toml"));
+        assert_eq!(e.kind, ErrorKind::UnknownKey);
         assert!(e.reason.contains("unknown field `colour`"), "{e}");
-        assert!(e.key.starts_with("pad"), "{e:?}");
+        assert_eq!(e.key, "pad.colour", "{e:?}");
     }
 
     #[test]
     fn out_of_range_value_names_key_and_reason() {
         let e = parse(&MINIMAL.replace("altitude_m = 10", "altitude_m = -3")).unwrap_err();
         assert_eq!(e.key, "start.altitude_m");
+        assert_eq!(e.kind, ErrorKind::OutOfRange);
         assert!(e.reason.contains("-3"), "{e}");
         let e = parse(&format!("{MINIMAL}[wind]\ngust_max_mps = 7\n")).unwrap_err();
         assert_eq!(e.key, "wind.gust_max_mps");
@@ -705,7 +691,11 @@ sensor = "zoom"
         let e = parse(&MINIMAL.replace("distance_m = 10", "distance_m = \"far\"")).unwrap_err();
         assert_eq!(e.key, "start.distance_m", "{e:?}");
         let e = parse(&MINIMAL.replace("time_limit_s = 60", "")).unwrap_err();
-        assert!(e.reason.contains("time_limit_s"), "{e}");
+        assert_eq!(
+            (e.kind, e.key.as_str()),
+            (ErrorKind::MissingKey, "time_limit_s"),
+            "{e}"
+        );
         let e = parse(&MINIMAL.replace("\"zoom\"", "\"thermal\"")).unwrap_err();
         assert_eq!(e.key, "camera.sensor", "{e:?}");
     }

@@ -1,0 +1,445 @@
+//! The simulator through the `Vehicle` trait, with the shipped pads and the real detector.
+
+use alight_core::geometry::{direction_deg, offset_angles};
+use alight_core::{DetectorSettings, GimbalCommand, PadLayout, Sensor, Velocity, ZoomAction};
+use alight_sim::{Hardware, Scenario, Sim};
+use alight_vehicle::{FlightStatus, Vehicle, VehicleError, VehicleEvent};
+use alight_vision::Detector;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn pads() -> BTreeMap<String, PadLayout> {
+    let dir = repo().join("config/pads");
+    alight_config::pad::load_pads_dir(&dir, &dir, "pads_dir").unwrap()
+}
+
+const DT: Duration = Duration::from_millis(50);
+
+/// A scenario text with the given start and pad.
+fn scenario(extra: &str, start: &str, pad: &str, camera: &str) -> Scenario {
+    let text = format!(
+        "name = \"t\"\nseed = 3\ntime_limit_s = 120\n{extra}\n[start]\n{start}\n[pad]\n{pad}\n[camera]\n{camera}\n"
+    );
+    Scenario::parse(&text, Path::new("test.toml")).unwrap()
+}
+
+fn sim(s: &Scenario) -> Sim {
+    let layout = pads()[&s.pad.id].clone();
+    Sim::new(s, Hardware::h20t(), layout).unwrap()
+}
+
+/// The next frame, advancing time until one is due.
+fn next_frame(sim: &mut Sim) -> alight_vehicle::Frame {
+    for _ in 0..100 {
+        if let Some(f) = sim.latest_frame() {
+            return f;
+        }
+        sim.advance(Duration::from_millis(10));
+    }
+    panic!("no frame in 1 s: {:?}", sim.take_render_error());
+}
+
+/// Detect the pad in a fresh frame; returns the measured (phi, theta) and the truth.
+fn measure(sim: &mut Sim) -> Option<((f64, f64), (f64, f64))> {
+    let frame = next_frame(sim);
+    let mut det = Detector::new(sim.layout(), &DetectorSettings::default()).unwrap();
+    let found = det.detect(&frame).unwrap();
+    let pad = found.pad?;
+    let model = sim.hardware().rig.sensor(frame.sensor).clone();
+    let o = offset_angles(&model, frame.zoom, pad.center_px[0], pad.center_px[1]);
+    let measured = direction_deg(frame.gimbal, o);
+    let t = sim.truth();
+    Some((measured, (t.phi_deg, t.theta_deg)))
+}
+
+fn angle_diff(a: f64, b: f64) -> f64 {
+    alight_core::angle::wrap_deg(a - b).abs()
+}
+
+#[test]
+fn rendered_pads_are_detected_and_their_direction_matches_truth() {
+    // (pad, ir look, sensor, zoom, distance, altitude, DJI pitch toward the pad)
+    let cases = [
+        ("visual", "none", "zoom", 2.0, 20.0, 10.0f64),
+        ("visual", "none", "zoom", 8.0, 60.0, 40.0),
+        ("visual", "none", "wide", 1.0, 3.0, 6.0),
+        ("active-ir", "heated", "ir", 1.0, 15.0, 15.0),
+        ("passive-ir", "passive", "ir", 1.0, 8.0, 12.0),
+    ];
+    for (pad, ir, sensor, zoom, dist, alt) in cases {
+        let pitch = -(90.0 - (dist / alt).atan().to_degrees());
+        let s = scenario(
+            "",
+            &format!(
+                "distance_m = {dist}\naltitude_m = {alt}\nbearing_deg = 30\nheading_deg = 20\ngimbal_pitch_deg = {pitch}\ngimbal_yaw_deg = 8"
+            ),
+            &format!("id = \"{pad}\"\nside_m = 1.0\nyaw_deg = 40\nir = \"{ir}\""),
+            &format!("sensor = \"{sensor}\"\nzoom = {zoom}"),
+        );
+        let mut sim = sim(&s);
+        let ((phi, theta), (true_phi, true_theta)) =
+            measure(&mut sim).unwrap_or_else(|| panic!("{pad} on {sensor} Z={zoom}: not detected"));
+        assert!(
+            angle_diff(phi, true_phi) < 0.2 && (theta - true_theta).abs() < 0.2,
+            "{pad} {sensor}: measured ({phi:.3}, {theta:.3}) truth ({true_phi:.3}, {true_theta:.3})"
+        );
+    }
+}
+
+#[test]
+fn passive_pad_is_hidden_by_the_drones_heat_when_low_and_centred() {
+    let run = |alt: f64, heat: &str| {
+        let s = scenario(
+            heat,
+            &format!("distance_m = 0.0\naltitude_m = {alt}\nbearing_deg = 0\nheading_deg = 0"),
+            "id = \"passive-ir\"\nside_m = 1.0\nir = \"passive\"",
+            "sensor = \"ir\"",
+        );
+        let mut sim = sim(&s);
+        measure(&mut sim).is_some()
+    };
+    assert!(
+        !run(4.0, ""),
+        "low and centred: the reflection hides the tag"
+    );
+    assert!(
+        run(4.0, "[drone]\nheat_radius_m = 0.0"),
+        "a cold drone does not"
+    );
+    // The same pad seen from the side at the same height is read.
+    let s = scenario(
+        "",
+        "distance_m = 2.0\naltitude_m = 4.0\nbearing_deg = 0\nheading_deg = 0\ngimbal_pitch_deg = -63.4",
+        "id = \"passive-ir\"\nside_m = 1.0\nir = \"passive\"",
+        "sensor = \"ir\"",
+    );
+    assert!(
+        measure(&mut sim(&s)).is_some(),
+        "off to the side: no reflection on the pad"
+    );
+}
+
+#[test]
+fn printed_pad_is_invisible_in_ir() {
+    let s = scenario(
+        "",
+        "distance_m = 0.0\naltitude_m = 8.0\nbearing_deg = 0\nheading_deg = 0",
+        "id = \"visual\"\nside_m = 1.0",
+        "sensor = \"ir\"",
+    );
+    assert!(measure(&mut sim(&s)).is_none());
+}
+
+fn basic() -> Scenario {
+    scenario(
+        "[wind]\nmean_mps = 3\ndirection_deg = 90\ngust_max_mps = 2",
+        "distance_m = 12.0\naltitude_m = 10.0\nbearing_deg = 0\nheading_deg = 0\ngimbal_pitch_deg = -40",
+        "id = \"visual\"\nside_m = 1.0",
+        "sensor = \"zoom\"",
+    )
+}
+
+#[test]
+fn same_seed_gives_identical_frames_and_trajectories() {
+    let fly = |seed: u64| {
+        let mut sim = sim(&basic().with_seed(seed));
+        sim.obtain_authority().unwrap();
+        let mut frames = Vec::new();
+        for i in 0..60 {
+            sim.send_velocity(Velocity {
+                forward_mps: 1.0,
+                right_mps: 0.2,
+                up_mps: -0.1,
+                yaw_rate_dps: 2.0,
+            })
+            .unwrap();
+            if i % 20 == 0 {
+                sim.gimbal(GimbalCommand::Speed {
+                    pan_dps: 3.0,
+                    tilt_dps: -2.0,
+                })
+                .unwrap();
+            }
+            sim.advance(DT);
+            if let Some(f) = sim.latest_frame() {
+                if i % 15 == 0 {
+                    frames.push(f.data.clone());
+                }
+            }
+        }
+        (sim.truth(), frames)
+    };
+    let (ta, fa) = fly(5);
+    let (tb, fb) = fly(5);
+    assert_eq!(ta, tb);
+    assert_eq!(fa.len(), fb.len());
+    assert!(fa.iter().zip(&fb).all(|(a, b)| a == b), "frames differ");
+    let (tc, _) = fly(6);
+    assert_ne!(
+        ta.position_ned_m, tc.position_ned_m,
+        "another seed, other gusts"
+    );
+}
+
+#[test]
+fn velocity_needs_authority_and_the_drone_hovers_without_it() {
+    let s = scenario(
+        "",
+        "distance_m = 10.0\naltitude_m = 10.0\nbearing_deg = 0\nheading_deg = 0",
+        "id = \"visual\"\nside_m = 1.0",
+        "sensor = \"zoom\"",
+    );
+    let mut sim = sim(&s);
+    assert_eq!(
+        sim.send_velocity(Velocity::ZERO),
+        Err(VehicleError::NoAuthority)
+    );
+    assert_eq!(sim.start_landing(), Err(VehicleError::NoAuthority));
+    let start = sim.truth().position_ned_m;
+    for _ in 0..40 {
+        sim.advance(DT);
+    }
+    assert_eq!(
+        sim.truth().position_ned_m,
+        start,
+        "no wind, no authority: hovering"
+    );
+    sim.obtain_authority().unwrap();
+    let fwd = Velocity {
+        forward_mps: 2.0,
+        ..Velocity::ZERO
+    };
+    for _ in 0..40 {
+        sim.send_velocity(fwd).unwrap();
+        sim.advance(DT);
+    }
+    let moved = sim.truth().position_ned_m[0] - start[0];
+    assert!(moved > 2.5, "{moved}");
+    // A command that is not refreshed expires: the drone comes to a hover.
+    for _ in 0..60 {
+        sim.advance(DT);
+    }
+    let v = sim.truth().velocity_ned_mps;
+    assert!(v[0].abs() < 0.05, "{v:?}");
+    sim.release_authority().unwrap();
+    assert_eq!(sim.send_velocity(fwd), Err(VehicleError::NoAuthority));
+}
+
+#[test]
+fn pilot_stick_override_takes_authority_away() {
+    let s = scenario(
+        "[[faults]]\nkind = \"stick_override\"\nfrom_s = 1.0\nto_s = 2.0\npitch = 0.5",
+        "distance_m = 10.0\naltitude_m = 10.0\nbearing_deg = 0\nheading_deg = 90",
+        "id = \"visual\"\nside_m = 1.0",
+        "sensor = \"zoom\"",
+    );
+    let mut sim = sim(&s);
+    sim.obtain_authority().unwrap();
+    let start = sim.truth().position_ned_m;
+    while sim.now() < Duration::from_millis(1500) {
+        let _ = sim.send_velocity(Velocity::ZERO);
+        sim.advance(DT);
+    }
+    assert_eq!(
+        sim.poll_event(),
+        Some(VehicleEvent::AuthorityLost {
+            reason: "pilot stick override".into()
+        })
+    );
+    assert!(!sim.telemetry().unwrap().authority);
+    assert!(sim.telemetry().unwrap().sticks.pitch > 0.4);
+    assert!(matches!(
+        sim.obtain_authority(),
+        Err(VehicleError::Rejected { .. })
+    ));
+    // The pilot flies it forward (heading 90: east).
+    while sim.now() < Duration::from_secs(3) {
+        sim.advance(DT);
+    }
+    assert!(sim.truth().position_ned_m[1] - start[1] > 2.0);
+    sim.obtain_authority().unwrap();
+}
+
+#[test]
+fn telemetry_dropout_fails_calls_and_reports_link_events() {
+    let s = scenario(
+        "[[faults]]\nkind = \"telemetry_dropout\"\nfrom_s = 1.0\nto_s = 2.0",
+        "distance_m = 10.0\naltitude_m = 10.0\nbearing_deg = 0\nheading_deg = 0",
+        "id = \"visual\"\nside_m = 1.0",
+        "sensor = \"zoom\"",
+    );
+    let mut sim = sim(&s);
+    assert!(sim.telemetry().is_ok());
+    while sim.now() < Duration::from_millis(1100) {
+        sim.advance(DT);
+    }
+    assert_eq!(sim.telemetry(), Err(VehicleError::LinkLost));
+    assert_eq!(sim.zoom(ZoomAction::In), Err(VehicleError::LinkLost));
+    assert!(sim.latest_frame().is_none());
+    assert_eq!(sim.poll_event(), Some(VehicleEvent::LinkLost));
+    while sim.now() < Duration::from_millis(2100) {
+        sim.advance(DT);
+    }
+    assert_eq!(sim.poll_event(), Some(VehicleEvent::LinkRestored));
+    let t = sim.telemetry().unwrap();
+    assert_eq!(t.time, sim.now());
+}
+
+#[test]
+fn frame_drops_gimbal_stuck_and_pad_faults_act_at_their_times() {
+    let s = scenario(
+        "[[faults]]\nkind = \"frame_drop\"\nfrom_s = 1.0\nto_s = 2.0\n\
+         [[faults]]\nkind = \"gimbal_stuck\"\nfrom_s = 0.0\nto_s = 1.0\n\
+         [[faults]]\nkind = \"pad_hidden\"\nfrom_s = 3.0\nto_s = 4.0\n\
+         [[faults]]\nkind = \"pad_moved\"\nat_s = 3.5\nnorth_m = 2.0\neast_m = -1.0",
+        "distance_m = 10.0\naltitude_m = 10.0\nbearing_deg = 0\nheading_deg = 0\ngimbal_pitch_deg = -45",
+        "id = \"visual\"\nside_m = 1.0",
+        "sensor = \"zoom\"",
+    );
+    let mut sim = sim(&s);
+    sim.gimbal(GimbalCommand::Down).unwrap();
+    let step = Duration::from_millis(10);
+    let (mut before, mut during) = (0, 0);
+    while sim.now() < Duration::from_secs(2) {
+        if sim.now() < Duration::from_secs(1) {
+            assert_eq!(sim.truth().gimbal.theta_g_deg, 45.0, "stuck");
+        }
+        if sim.latest_frame().is_some() {
+            if sim.now() < Duration::from_secs(1) {
+                before += 1;
+            } else {
+                during += 1;
+            }
+        }
+        sim.advance(step);
+    }
+    assert!((29..=31).contains(&before), "{before}");
+    assert_eq!(during, 0);
+    assert!(sim.truth().gimbal.theta_g_deg < 45.0, "moving once unstuck");
+    while sim.now() < Duration::from_millis(3200) {
+        sim.advance(step);
+    }
+    let t = sim.truth();
+    assert!(!t.pad_visible);
+    assert_eq!((t.pad_north_m, t.pad_east_m), (10.0, 0.0));
+    while sim.now() < Duration::from_millis(4000) {
+        sim.advance(step);
+    }
+    let t = sim.truth();
+    assert!(t.pad_visible);
+    assert!((t.pad_north_m - 12.0).abs() < 1e-9 && (t.pad_east_m + 1.0).abs() < 1e-9);
+}
+
+#[test]
+fn stream_switch_through_the_trait() {
+    let mut sim = sim(&basic());
+    assert_eq!(next_frame(&mut sim).sensor, Sensor::Zoom);
+    sim.set_stream(Sensor::Wide).unwrap();
+    let t0 = sim.now();
+    let f = next_frame(&mut sim);
+    assert_eq!((f.sensor, f.zoom, f.width), (Sensor::Wide, 1.0, 1920));
+    assert!(
+        f.captured_at - t0 >= Duration::from_millis(490),
+        "{:?}",
+        f.captured_at - t0
+    );
+    sim.set_stream(Sensor::Ir).unwrap();
+    sim.advance(Duration::from_secs(1));
+    let f = next_frame(&mut sim);
+    assert_eq!((f.sensor, f.width, f.height), (Sensor::Ir, 640, 512));
+    assert_eq!(f.data.len(), 640 * 512);
+}
+
+#[test]
+fn landing_through_the_trait_touches_down_on_the_pad() {
+    let s = scenario(
+        "",
+        "distance_m = 0.1\naltitude_m = 4.0\nbearing_deg = 0\nheading_deg = 0",
+        "id = \"visual\"\nside_m = 1.0",
+        "sensor = \"wide\"",
+    );
+    let mut sim = sim(&s);
+    assert!(matches!(
+        sim.confirm_landing(),
+        Err(VehicleError::Rejected { .. })
+    ));
+    sim.obtain_authority().unwrap();
+    sim.start_landing().unwrap();
+    let mut confirmed = false;
+    while sim.now() < Duration::from_secs(20) && !sim.truth().motors_stopped {
+        sim.advance(DT);
+        if let Some(VehicleEvent::LandingConfirmationNeeded) = sim.poll_event() {
+            assert!(sim.truth().altitude_above_ground_m < 1.0);
+            sim.confirm_landing().unwrap();
+            confirmed = true;
+        }
+    }
+    assert!(confirmed);
+    assert_eq!(
+        sim.telemetry().unwrap().flight_status,
+        FlightStatus::Stopped
+    );
+    let td = sim.touchdown().unwrap();
+    assert!(td.on_pad && td.error_m < 0.2, "{td:?}");
+    assert!(td.vertical_speed_mps < 1.0);
+}
+
+#[test]
+fn rough_terrain_puts_the_pad_on_its_plateau() {
+    let s = Scenario::load(&repo().join("config/scenarios/rough-terrain.toml")).unwrap();
+    let sim = sim(&s);
+    let t = sim.truth();
+    assert_eq!(t.pad_height_m, 10.0);
+    assert!((sim.ground_height(t.pad_north_m, t.pad_east_m) - 10.0).abs() < 1e-9);
+    assert!((t.height_above_pad_m - 15.0).abs() < 1e-9);
+    assert!((t.altitude_above_ground_m - 25.0).abs() < 1e-9, "{t:?}");
+}
+
+#[test]
+fn every_preset_parses_and_builds() {
+    let dir = repo().join("config/scenarios");
+    let mut names = Vec::new();
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|x| x == "toml") {
+            let s = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            let mut sim = sim(&s);
+            assert!(next_frame(&mut sim).width > 0);
+            names.push(s.name);
+        }
+    }
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "active-ir-15m",
+            "antagonistic",
+            "passive-ir-14m",
+            "rough-terrain",
+            "visual-168m"
+        ]
+    );
+}
+
+#[test]
+fn preset_starts_see_the_pad() {
+    // Presets that start looking at the pad: the first frame already shows it.
+    for name in [
+        "visual-168m",
+        "active-ir-15m",
+        "passive-ir-14m",
+        "rough-terrain",
+    ] {
+        let s = Scenario::load(&repo().join(format!("config/scenarios/{name}.toml"))).unwrap();
+        let mut sim = sim(&s);
+        assert!(
+            measure(&mut sim).is_some(),
+            "{name}: pad not detected at the start"
+        );
+    }
+}
