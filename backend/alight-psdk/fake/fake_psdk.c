@@ -1,0 +1,903 @@
+/*
+ * A recording stand-in for the DJI Payload SDK (libpayloadsdk.a), for tests without an aircraft.
+ *
+ * It exports the same symbols alight's bindings declare (src/sys.rs) and records every call with
+ * its arguments as one text line in an in-memory log that Rust reads back (fake_psdk_log). Test
+ * controls (fake_psdk_*) set topic values, fire the joystick-authority callback, feed H.264 bytes
+ * into the registered live-view callback and make a named function fail.
+ *
+ * DjiCore_Init exercises the OS and HAL handlers the way the real library does at start-up:
+ * memory, mutex, semaphore, a task, time, then UART init at the requested baud rate, a UART
+ * write/read, and the network device init with the E-port address.
+ *
+ * The struct shapes below are written from the PSDK v3 headers (pack(1) where they use it); the
+ * Rust side compares its sizes with fake_psdk_sizeof so a layout slip shows up in a test.
+ */
+#include <pthread.h>
+#include <stdarg.h>
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+typedef uint64_t T_DjiReturnCode;
+#define OK 0ull
+#define ERR_SYSTEM 0xECull
+#define ERR_INVALID_PARAMETER 0xE3ull
+#define ERR_NOT_FOUND 0x100ull
+
+typedef struct {
+    char appName[32];
+    char appId[16];
+    char appKey[32];
+    char appLicense[512];
+    char developerAccount[64];
+    char baudRate[7];
+} T_DjiUserInfo;
+
+typedef struct {
+    T_DjiReturnCode (*TaskCreate)(const char *name, void *(*taskFunc)(void *), uint32_t stackSize,
+                                  void *arg, void **task);
+    T_DjiReturnCode (*TaskDestroy)(void *task);
+    T_DjiReturnCode (*TaskSleepMs)(uint32_t timeMs);
+    T_DjiReturnCode (*MutexCreate)(void **mutex);
+    T_DjiReturnCode (*MutexDestroy)(void *mutex);
+    T_DjiReturnCode (*MutexLock)(void *mutex);
+    T_DjiReturnCode (*MutexUnlock)(void *mutex);
+    T_DjiReturnCode (*SemaphoreCreate)(uint32_t initValue, void **semaphore);
+    T_DjiReturnCode (*SemaphoreDestroy)(void *semaphore);
+    T_DjiReturnCode (*SemaphoreWait)(void *semaphore);
+    T_DjiReturnCode (*SemaphoreTimedWait)(void *semaphore, uint32_t waitTimeMs);
+    T_DjiReturnCode (*SemaphorePost)(void *semaphore);
+    T_DjiReturnCode (*GetTimeMs)(uint32_t *ms);
+    T_DjiReturnCode (*GetTimeUs)(uint64_t *us);
+    T_DjiReturnCode (*GetRandomNum)(uint16_t *randomNum);
+    void *(*Malloc)(uint32_t size);
+    void (*Free)(void *ptr);
+} T_DjiOsalHandler;
+
+typedef struct {
+    bool isConnect;
+} T_DjiUartStatus;
+
+typedef struct {
+    uint16_t pid;
+    uint16_t vid;
+} T_DjiHalUartDeviceInfo;
+
+typedef struct {
+    T_DjiReturnCode (*UartInit)(uint32_t uartNum, uint32_t baudRate, void **uartHandle);
+    T_DjiReturnCode (*UartDeInit)(void *uartHandle);
+    T_DjiReturnCode (*UartWriteData)(void *uartHandle, const uint8_t *buf, uint32_t len,
+                                     uint32_t *realLen);
+    T_DjiReturnCode (*UartReadData)(void *uartHandle, uint8_t *buf, uint32_t len,
+                                    uint32_t *realLen);
+    T_DjiReturnCode (*UartGetStatus)(uint32_t uartNum, T_DjiUartStatus *status);
+    T_DjiReturnCode (*UartGetDeviceInfo)(T_DjiHalUartDeviceInfo *deviceInfo);
+} T_DjiHalUartHandler;
+
+typedef struct {
+    struct {
+        uint16_t vid;
+        uint16_t pid;
+    } usbNetAdapter;
+} T_DjiHalNetworkDeviceInfo;
+
+typedef struct {
+    T_DjiReturnCode (*NetworkInit)(const char *ipAddr, const char *netMask, void **networkHandle);
+    T_DjiReturnCode (*NetworkDeInit)(void *networkHandle);
+    T_DjiReturnCode (*NetworkGetDeviceInfo)(T_DjiHalNetworkDeviceInfo *deviceInfo);
+} T_DjiHalNetworkHandler;
+
+#pragma pack(1)
+typedef struct {
+    uint32_t millisecond;
+    uint32_t microsecond;
+} T_DjiDataTimestamp;
+
+typedef struct {
+    float x, y, z;
+} T_DjiVector3f;
+
+typedef struct {
+    float q0, q1, q2, q3;
+} T_DjiFcSubscriptionQuaternion;
+
+typedef struct {
+    T_DjiVector3f data;
+    uint8_t health : 1;
+    uint8_t reserve : 7;
+} T_DjiFcSubscriptionVelocity;
+
+typedef struct {
+    int16_t roll, pitch, yaw, throttle, mode, gear;
+} T_DjiFcSubscriptionRC;
+
+typedef struct {
+    float x, y, z, yaw;
+} T_DjiFlightControllerJoystickCommand;
+
+typedef struct {
+    double latitude;
+    double longitude;
+    uint16_t altitude;
+} T_DjiFlightControllerRidInfo;
+#pragma pack()
+
+typedef struct {
+    uint32_t curJoystickCtrlAuthority;
+    uint32_t joystickCtrlAuthoritySwitchEvent;
+} T_DjiFlightControllerJoystickCtrlAuthorityEventInfo;
+
+typedef struct {
+    uint32_t horizontalControlMode;
+    uint32_t verticalControlMode;
+    uint32_t yawControlMode;
+    uint32_t horizontalCoordinate;
+    uint32_t stableControlMode;
+} T_DjiFlightControllerJoystickMode;
+
+typedef struct {
+    uint32_t rotationMode;
+    float pitch;
+    float roll;
+    float yaw;
+    double time;
+} T_DjiGimbalManagerRotation;
+
+typedef struct {
+    float currentOpticalZoomFactor;
+    float maxOpticalZoomFactor;
+} T_DjiCameraManagerOpticalZoomParam;
+
+typedef T_DjiReturnCode (*DjiReceiveDataOfTopicCallback)(const uint8_t *data, uint16_t dataSize,
+                                                         const T_DjiDataTimestamp *timestamp);
+typedef T_DjiReturnCode (*JoystickCtrlAuthorityEventCbFunc)(
+    T_DjiFlightControllerJoystickCtrlAuthorityEventInfo eventData);
+typedef void (*DjiLiveview_H264Callback)(uint32_t position, const uint8_t *buf, uint32_t len);
+
+/* ---- state ------------------------------------------------------------------------------ */
+
+static pthread_mutex_t s_lock = PTHREAD_MUTEX_INITIALIZER;
+static char *s_log;
+static size_t s_log_len;
+static size_t s_log_cap;
+
+static T_DjiOsalHandler s_osal;
+static T_DjiHalUartHandler s_uart;
+static T_DjiHalNetworkHandler s_network;
+static bool s_have_osal, s_have_uart, s_have_network;
+static void *s_uart_handle;
+static void *s_network_handle;
+
+static JoystickCtrlAuthorityEventCbFunc s_authority_cb;
+static DjiLiveview_H264Callback s_h264_cb;
+static uint32_t s_h264_position;
+
+#define MAX_TOPICS 64
+static uint8_t s_topic_data[MAX_TOPICS][64];
+static uint16_t s_topic_size[MAX_TOPICS];
+static bool s_topic_subscribed[MAX_TOPICS];
+static DjiReceiveDataOfTopicCallback s_topic_cb[MAX_TOPICS];
+
+static T_DjiCameraManagerOpticalZoomParam s_zoom = {2.0f, 23.0f};
+static char s_fail_name[64];
+static T_DjiReturnCode s_fail_code;
+static char s_uart_reply[64];
+
+static void log_line(const char *fmt, ...)
+{
+    char line[512];
+    va_list ap;
+    va_start(ap, fmt);
+    int n = vsnprintf(line, sizeof(line), fmt, ap);
+    va_end(ap);
+    if (n < 0) {
+        return;
+    }
+    size_t len = (size_t) n < sizeof(line) ? (size_t) n : sizeof(line) - 1;
+    pthread_mutex_lock(&s_lock);
+    if (s_log_len + len + 2 > s_log_cap) {
+        size_t cap = (s_log_cap + len + 2) * 2;
+        char *grown = realloc(s_log, cap);
+        if (grown == NULL) {
+            pthread_mutex_unlock(&s_lock);
+            return;
+        }
+        s_log = grown;
+        s_log_cap = cap;
+    }
+    memcpy(s_log + s_log_len, line, len);
+    s_log_len += len;
+    s_log[s_log_len++] = '\n';
+    s_log[s_log_len] = '\0';
+    pthread_mutex_unlock(&s_lock);
+}
+
+/* The result a function returns: the armed failure if its name matches, else success. */
+static T_DjiReturnCode result_of(const char *name)
+{
+    T_DjiReturnCode code = OK;
+    pthread_mutex_lock(&s_lock);
+    if (s_fail_name[0] != '\0' && strcmp(s_fail_name, name) == 0) {
+        code = s_fail_code;
+    }
+    pthread_mutex_unlock(&s_lock);
+    return code;
+}
+
+static int topic_index(uint32_t topic)
+{
+    uint32_t code = topic & 0x00FFFFFFu;
+    return code < MAX_TOPICS ? (int) code : -1;
+}
+
+/* ---- test controls ---------------------------------------------------------------------- */
+
+/* Copies the log (NUL-terminated) into buf; returns the full length. */
+size_t fake_psdk_log(char *buf, size_t cap)
+{
+    pthread_mutex_lock(&s_lock);
+    size_t len = s_log_len;
+    if (buf != NULL && cap > 0) {
+        size_t n = len < cap - 1 ? len : cap - 1;
+        if (n > 0) {
+            memcpy(buf, s_log, n);
+        }
+        buf[n] = '\0';
+    }
+    pthread_mutex_unlock(&s_lock);
+    return len;
+}
+
+/* Forgets the log only. */
+void fake_psdk_clear_log(void)
+{
+    pthread_mutex_lock(&s_lock);
+    s_log_len = 0;
+    if (s_log != NULL) {
+        s_log[0] = '\0';
+    }
+    pthread_mutex_unlock(&s_lock);
+}
+
+/* Forgets the log, the topic values, the callbacks and any armed failure. */
+void fake_psdk_reset(void)
+{
+    pthread_mutex_lock(&s_lock);
+    s_log_len = 0;
+    if (s_log != NULL) {
+        s_log[0] = '\0';
+    }
+    memset(s_topic_data, 0, sizeof(s_topic_data));
+    memset(s_topic_size, 0, sizeof(s_topic_size));
+    memset(s_topic_subscribed, 0, sizeof(s_topic_subscribed));
+    memset(s_topic_cb, 0, sizeof(s_topic_cb));
+    s_authority_cb = NULL;
+    s_h264_cb = NULL;
+    s_fail_name[0] = '\0';
+    s_fail_code = OK;
+    s_zoom.currentOpticalZoomFactor = 2.0f;
+    s_zoom.maxOpticalZoomFactor = 23.0f;
+    s_have_osal = s_have_uart = s_have_network = false;
+    s_uart_reply[0] = '\0';
+    pthread_mutex_unlock(&s_lock);
+}
+
+/* Makes the function called `name` return `code` until the next reset. */
+void fake_psdk_fail(const char *name, uint64_t code)
+{
+    pthread_mutex_lock(&s_lock);
+    snprintf(s_fail_name, sizeof(s_fail_name), "%s", name);
+    s_fail_code = code;
+    pthread_mutex_unlock(&s_lock);
+}
+
+/* Sets the latest value of a subscription topic (raw bytes in the topic's struct layout) and,
+ * like the aircraft pushing a sample, calls the topic's callback if one was subscribed. */
+int fake_psdk_set_topic(uint32_t topic, const uint8_t *data, uint16_t size)
+{
+    int i = topic_index(topic);
+    if (i < 0 || size > sizeof(s_topic_data[0])) {
+        return -1;
+    }
+    DjiReceiveDataOfTopicCallback cb;
+    pthread_mutex_lock(&s_lock);
+    memcpy(s_topic_data[i], data, size);
+    s_topic_size[i] = size;
+    cb = s_topic_subscribed[i] ? s_topic_cb[i] : NULL;
+    pthread_mutex_unlock(&s_lock);
+    if (cb != NULL) {
+        T_DjiDataTimestamp ts = {0, 0};
+        cb(data, size, &ts);
+    }
+    return 0;
+}
+
+void fake_psdk_set_zoom(float current, float max)
+{
+    pthread_mutex_lock(&s_lock);
+    s_zoom.currentOpticalZoomFactor = current;
+    s_zoom.maxOpticalZoomFactor = max;
+    pthread_mutex_unlock(&s_lock);
+}
+
+/* What the fake answers on the UART during DjiCore_Init (read back through UartReadData). */
+void fake_psdk_set_uart_reply(const char *reply)
+{
+    pthread_mutex_lock(&s_lock);
+    snprintf(s_uart_reply, sizeof(s_uart_reply), "%s", reply);
+    pthread_mutex_unlock(&s_lock);
+}
+
+/* Fires the registered joystick-authority callback, as the flight controller does. */
+uint64_t fake_psdk_fire_authority_event(uint32_t current, uint32_t event)
+{
+    JoystickCtrlAuthorityEventCbFunc cb;
+    pthread_mutex_lock(&s_lock);
+    cb = s_authority_cb;
+    pthread_mutex_unlock(&s_lock);
+    if (cb == NULL) {
+        return ERR_NOT_FOUND;
+    }
+    T_DjiFlightControllerJoystickCtrlAuthorityEventInfo info = {current, event};
+    return cb(info);
+}
+
+/* Feeds H.264 bytes to the live-view callback from a fresh thread, as the SDK's receive task
+ * would. Returns 0 when a callback was registered. */
+struct feed_job {
+    DjiLiveview_H264Callback cb;
+    uint32_t position;
+    uint8_t *buf;
+    uint32_t len;
+};
+
+static void *feed_thread(void *arg)
+{
+    struct feed_job *job = arg;
+    job->cb(job->position, job->buf, job->len);
+    free(job->buf);
+    free(job);
+    return NULL;
+}
+
+int fake_psdk_feed_h264(const uint8_t *buf, uint32_t len)
+{
+    struct feed_job *job = malloc(sizeof(*job));
+    if (job == NULL) {
+        return -1;
+    }
+    pthread_mutex_lock(&s_lock);
+    job->cb = s_h264_cb;
+    job->position = s_h264_position;
+    pthread_mutex_unlock(&s_lock);
+    if (job->cb == NULL) {
+        free(job);
+        return -1;
+    }
+    job->buf = malloc(len);
+    if (job->buf == NULL) {
+        free(job);
+        return -1;
+    }
+    memcpy(job->buf, buf, len);
+    job->len = len;
+    pthread_t thread;
+    if (pthread_create(&thread, NULL, feed_thread, job) != 0) {
+        free(job->buf);
+        free(job);
+        return -1;
+    }
+    pthread_join(thread, NULL);
+    return 0;
+}
+
+/* A task that never returns by itself; sleeps are cancellation points (TaskDestroy test). */
+void *fake_psdk_spin_task(void *arg)
+{
+    (void) arg;
+    for (;;) {
+        usleep(1000);
+    }
+    return NULL;
+}
+
+/* A task that loops through the OSAL's sleep, like the SDK's receive tasks. */
+void *fake_psdk_osal_sleep_task(void *osal)
+{
+    T_DjiOsalHandler *h = osal;
+    for (;;) {
+        h->TaskSleepMs(1);
+    }
+    return NULL;
+}
+
+/* A task that waits on a semaphore nobody posts; arg is {osal handler, semaphore}. */
+void *fake_psdk_osal_wait_task(void *arg)
+{
+    void **pair = arg;
+    T_DjiOsalHandler *h = pair[0];
+    for (;;) {
+        h->SemaphoreWait(pair[1]);
+    }
+    return NULL;
+}
+
+/* sizeof of the C structs, for the Rust layout test; 0 for an unknown name. */
+size_t fake_psdk_sizeof(const char *type)
+{
+#define SIZE_OF(t)                     \
+    if (strcmp(type, #t) == 0) {       \
+        return sizeof(t);              \
+    }
+    SIZE_OF(T_DjiUserInfo)
+    SIZE_OF(T_DjiOsalHandler)
+    SIZE_OF(T_DjiHalUartHandler)
+    SIZE_OF(T_DjiHalNetworkHandler)
+    SIZE_OF(T_DjiHalNetworkDeviceInfo)
+    SIZE_OF(T_DjiDataTimestamp)
+    SIZE_OF(T_DjiFcSubscriptionQuaternion)
+    SIZE_OF(T_DjiFcSubscriptionVelocity)
+    SIZE_OF(T_DjiFcSubscriptionRC)
+    SIZE_OF(T_DjiFlightControllerJoystickCommand)
+    SIZE_OF(T_DjiFlightControllerRidInfo)
+    SIZE_OF(T_DjiFlightControllerJoystickCtrlAuthorityEventInfo)
+    SIZE_OF(T_DjiFlightControllerJoystickMode)
+    SIZE_OF(T_DjiGimbalManagerRotation)
+    SIZE_OF(T_DjiCameraManagerOpticalZoomParam)
+#undef SIZE_OF
+    return 0;
+}
+
+/* ---- dji_platform.h --------------------------------------------------------------------- */
+
+T_DjiReturnCode DjiPlatform_RegOsalHandler(const T_DjiOsalHandler *osalHandler)
+{
+    log_line("DjiPlatform_RegOsalHandler()");
+    if (osalHandler == NULL) {
+        return ERR_INVALID_PARAMETER;
+    }
+    s_osal = *osalHandler;
+    s_have_osal = true;
+    return result_of("DjiPlatform_RegOsalHandler");
+}
+
+T_DjiReturnCode DjiPlatform_RegHalUartHandler(const T_DjiHalUartHandler *halUartHandler)
+{
+    log_line("DjiPlatform_RegHalUartHandler()");
+    if (halUartHandler == NULL) {
+        return ERR_INVALID_PARAMETER;
+    }
+    s_uart = *halUartHandler;
+    s_have_uart = true;
+    return result_of("DjiPlatform_RegHalUartHandler");
+}
+
+T_DjiReturnCode DjiPlatform_RegHalNetworkHandler(const T_DjiHalNetworkHandler *halNetworkHandler)
+{
+    log_line("DjiPlatform_RegHalNetworkHandler()");
+    if (halNetworkHandler == NULL) {
+        return ERR_INVALID_PARAMETER;
+    }
+    s_network = *halNetworkHandler;
+    s_have_network = true;
+    return result_of("DjiPlatform_RegHalNetworkHandler");
+}
+
+/* ---- dji_core.h ------------------------------------------------------------------------- */
+
+static volatile int s_task_ran;
+
+static void *probe_task(void *arg)
+{
+    void *sema = arg;
+    s_task_ran = 1;
+    s_osal.SemaphorePost(sema);
+    return NULL;
+}
+
+/* Exercises the OSAL as the SDK does; returns a short description of the first failure. */
+static const char *exercise_osal(void)
+{
+    void *mem = s_osal.Malloc(64);
+    if (mem == NULL) {
+        return "Malloc";
+    }
+    memset(mem, 0xA5, 64);
+    s_osal.Free(mem);
+
+    void *mutex = NULL;
+    if (s_osal.MutexCreate(&mutex) != OK || mutex == NULL) {
+        return "MutexCreate";
+    }
+    if (s_osal.MutexLock(mutex) != OK || s_osal.MutexUnlock(mutex) != OK) {
+        return "MutexLock";
+    }
+    if (s_osal.MutexDestroy(mutex) != OK) {
+        return "MutexDestroy";
+    }
+
+    void *sema = NULL;
+    if (s_osal.SemaphoreCreate(0, &sema) != OK || sema == NULL) {
+        return "SemaphoreCreate";
+    }
+    if (s_osal.SemaphoreTimedWait(sema, 10) == OK) {
+        return "SemaphoreTimedWait (returned OK on an empty semaphore)";
+    }
+    s_task_ran = 0;
+    void *task = NULL;
+    if (s_osal.TaskCreate("probe", probe_task, 16384, sema, &task) != OK || task == NULL) {
+        return "TaskCreate";
+    }
+    if (s_osal.SemaphoreWait(sema) != OK || !s_task_ran) {
+        return "SemaphoreWait";
+    }
+    if (s_osal.TaskDestroy(task) != OK) {
+        return "TaskDestroy";
+    }
+    if (s_osal.SemaphoreDestroy(sema) != OK) {
+        return "SemaphoreDestroy";
+    }
+
+    uint32_t ms0 = 0, ms1 = 0;
+    uint64_t us = 0;
+    uint16_t rnd = 0;
+    if (s_osal.GetTimeMs(&ms0) != OK || s_osal.TaskSleepMs(2) != OK ||
+        s_osal.GetTimeMs(&ms1) != OK || ms1 < ms0 + 2) {
+        return "GetTimeMs/TaskSleepMs";
+    }
+    if (s_osal.GetTimeUs(&us) != OK || us < (uint64_t) ms1 * 1000u) {
+        return "GetTimeUs";
+    }
+    if (s_osal.GetRandomNum(&rnd) != OK) {
+        return "GetRandomNum";
+    }
+    return NULL;
+}
+
+T_DjiReturnCode DjiCore_Init(const T_DjiUserInfo *userInfo)
+{
+    if (userInfo == NULL) {
+        return ERR_INVALID_PARAMETER;
+    }
+    if (!s_have_osal || !s_have_uart) {
+        log_line("DjiCore_Init(missing handlers)");
+        return ERR_SYSTEM;
+    }
+    char baud[8];
+    memcpy(baud, userInfo->baudRate, 7);
+    baud[7] = '\0';
+    log_line("DjiCore_Init(appName=%.32s, appId=%.16s, appKey_len=%zu, license_len=%zu, "
+             "developerAccount=%.64s, baudRate=%s)",
+             userInfo->appName, userInfo->appId, strnlen(userInfo->appKey, 32),
+             strnlen(userInfo->appLicense, 512), userInfo->developerAccount, baud);
+
+    const char *osal_failure = exercise_osal();
+    if (osal_failure != NULL) {
+        log_line("osal failed: %s", osal_failure);
+        return ERR_SYSTEM;
+    }
+    log_line("osal ok");
+
+    T_DjiReturnCode code = s_uart.UartInit(0, (uint32_t) strtoul(baud, NULL, 10), &s_uart_handle);
+    if (code != OK) {
+        log_line("UartInit failed: 0x%llx", (unsigned long long) code);
+        return code;
+    }
+    const char hello[] = "psdk-hello";
+    uint32_t written = 0;
+    code = s_uart.UartWriteData(s_uart_handle, (const uint8_t *) hello, sizeof(hello) - 1,
+                                &written);
+    if (code != OK || written != sizeof(hello) - 1) {
+        log_line("UartWriteData failed");
+        return ERR_SYSTEM;
+    }
+    char reply[64] = {0};
+    uint32_t got = 0;
+    pthread_mutex_lock(&s_lock);
+    size_t want = strlen(s_uart_reply);
+    pthread_mutex_unlock(&s_lock);
+    for (int tries = 0; tries < 200 && got < want; tries++) {
+        uint32_t n = 0;
+        code = s_uart.UartReadData(s_uart_handle, (uint8_t *) reply + got,
+                                   (uint32_t) (sizeof(reply) - 1 - got), &n);
+        if (code != OK) {
+            log_line("UartReadData failed");
+            return ERR_SYSTEM;
+        }
+        got += n;
+    }
+    T_DjiUartStatus status = {false};
+    s_uart.UartGetStatus(0, &status);
+    log_line("uart ok (baud=%s, read=%s, connected=%d)", baud, reply, (int) status.isConnect);
+
+    if (s_have_network) {
+        code = s_network.NetworkInit("192.168.140.2", "255.255.255.0", &s_network_handle);
+        if (code != OK) {
+            log_line("NetworkInit failed: 0x%llx", (unsigned long long) code);
+            return code;
+        }
+        T_DjiHalNetworkDeviceInfo info = {{0, 0}};
+        s_network.NetworkGetDeviceInfo(&info);
+        log_line("network ok (usb net adapter %04x:%04x)", info.usbNetAdapter.vid,
+                 info.usbNetAdapter.pid);
+    }
+    return result_of("DjiCore_Init");
+}
+
+T_DjiReturnCode DjiCore_ApplicationStart(void)
+{
+    log_line("DjiCore_ApplicationStart()");
+    return result_of("DjiCore_ApplicationStart");
+}
+
+T_DjiReturnCode DjiCore_DeInit(void)
+{
+    log_line("DjiCore_DeInit()");
+    if (s_have_network && s_network_handle != NULL) {
+        s_network.NetworkDeInit(s_network_handle);
+        s_network_handle = NULL;
+    }
+    if (s_have_uart && s_uart_handle != NULL) {
+        s_uart.UartDeInit(s_uart_handle);
+        s_uart_handle = NULL;
+    }
+    return result_of("DjiCore_DeInit");
+}
+
+/* ---- dji_fc_subscription.h -------------------------------------------------------------- */
+
+T_DjiReturnCode DjiFcSubscription_Init(void)
+{
+    log_line("DjiFcSubscription_Init()");
+    return result_of("DjiFcSubscription_Init");
+}
+
+T_DjiReturnCode DjiFcSubscription_DeInit(void)
+{
+    log_line("DjiFcSubscription_DeInit()");
+    return result_of("DjiFcSubscription_DeInit");
+}
+
+T_DjiReturnCode DjiFcSubscription_SubscribeTopic(uint32_t topic, uint32_t frequency,
+                                                 DjiReceiveDataOfTopicCallback callback)
+{
+    log_line("DjiFcSubscription_SubscribeTopic(topic=%u, freq=%u, callback=%s)", topic, frequency,
+             callback == NULL ? "null" : "set");
+    int i = topic_index(topic);
+    if (i < 0) {
+        return ERR_INVALID_PARAMETER;
+    }
+    pthread_mutex_lock(&s_lock);
+    s_topic_subscribed[i] = true;
+    s_topic_cb[i] = callback;
+    pthread_mutex_unlock(&s_lock);
+    return result_of("DjiFcSubscription_SubscribeTopic");
+}
+
+/* Not logged: polled every tick. Fails for a topic never subscribed or of another size. */
+T_DjiReturnCode DjiFcSubscription_GetLatestValueOfTopic(uint32_t topic, uint8_t *data,
+                                                        uint16_t dataSizeOfTopic,
+                                                        T_DjiDataTimestamp *timestamp)
+{
+    int i = topic_index(topic);
+    if (i < 0 || data == NULL) {
+        return ERR_INVALID_PARAMETER;
+    }
+    T_DjiReturnCode code = result_of("DjiFcSubscription_GetLatestValueOfTopic");
+    pthread_mutex_lock(&s_lock);
+    if (!s_topic_subscribed[i]) {
+        code = ERR_NOT_FOUND;
+    } else if (s_topic_size[i] != 0 && s_topic_size[i] != dataSizeOfTopic) {
+        code = ERR_INVALID_PARAMETER;
+    } else if (code == OK) {
+        memcpy(data, s_topic_data[i], dataSizeOfTopic);
+        if (timestamp != NULL) {
+            timestamp->millisecond = 0;
+            timestamp->microsecond = 0;
+        }
+    }
+    pthread_mutex_unlock(&s_lock);
+    return code;
+}
+
+/* ---- dji_flight_controller.h ------------------------------------------------------------ */
+
+T_DjiReturnCode DjiFlightController_Init(T_DjiFlightControllerRidInfo ridInfo)
+{
+    log_line("DjiFlightController_Init(lat=%.6f, lon=%.6f, alt=%u)", ridInfo.latitude,
+             ridInfo.longitude, (unsigned) ridInfo.altitude);
+    return result_of("DjiFlightController_Init");
+}
+
+T_DjiReturnCode DjiFlightController_DeInit(void)
+{
+    log_line("DjiFlightController_DeInit()");
+    return result_of("DjiFlightController_DeInit");
+}
+
+T_DjiReturnCode DjiFlightController_ObtainJoystickCtrlAuthority(void)
+{
+    log_line("DjiFlightController_ObtainJoystickCtrlAuthority()");
+    return result_of("DjiFlightController_ObtainJoystickCtrlAuthority");
+}
+
+T_DjiReturnCode DjiFlightController_ReleaseJoystickCtrlAuthority(void)
+{
+    log_line("DjiFlightController_ReleaseJoystickCtrlAuthority()");
+    return result_of("DjiFlightController_ReleaseJoystickCtrlAuthority");
+}
+
+T_DjiReturnCode DjiFlightController_RegJoystickCtrlAuthorityEventCallback(
+    JoystickCtrlAuthorityEventCbFunc callback)
+{
+    log_line("DjiFlightController_RegJoystickCtrlAuthorityEventCallback(%s)",
+             callback == NULL ? "null" : "set");
+    pthread_mutex_lock(&s_lock);
+    s_authority_cb = callback;
+    pthread_mutex_unlock(&s_lock);
+    return result_of("DjiFlightController_RegJoystickCtrlAuthorityEventCallback");
+}
+
+void DjiFlightController_SetJoystickMode(T_DjiFlightControllerJoystickMode joystickMode)
+{
+    log_line("DjiFlightController_SetJoystickMode(horizontal=%u, vertical=%u, yaw=%u, "
+             "coordinate=%u, stable=%u)",
+             joystickMode.horizontalControlMode, joystickMode.verticalControlMode,
+             joystickMode.yawControlMode, joystickMode.horizontalCoordinate,
+             joystickMode.stableControlMode);
+}
+
+T_DjiReturnCode DjiFlightController_ExecuteJoystickAction(
+    T_DjiFlightControllerJoystickCommand joystickCommand)
+{
+    log_line("DjiFlightController_ExecuteJoystickAction(x=%.3f, y=%.3f, z=%.3f, yaw=%.3f)",
+             joystickCommand.x, joystickCommand.y, joystickCommand.z, joystickCommand.yaw);
+    return result_of("DjiFlightController_ExecuteJoystickAction");
+}
+
+T_DjiReturnCode DjiFlightController_StartLanding(void)
+{
+    log_line("DjiFlightController_StartLanding()");
+    return result_of("DjiFlightController_StartLanding");
+}
+
+T_DjiReturnCode DjiFlightController_StartConfirmLanding(void)
+{
+    log_line("DjiFlightController_StartConfirmLanding()");
+    return result_of("DjiFlightController_StartConfirmLanding");
+}
+
+/* ---- dji_gimbal_manager.h --------------------------------------------------------------- */
+
+T_DjiReturnCode DjiGimbalManager_Init(void)
+{
+    log_line("DjiGimbalManager_Init()");
+    return result_of("DjiGimbalManager_Init");
+}
+
+T_DjiReturnCode DjiGimbalManager_Deinit(void)
+{
+    log_line("DjiGimbalManager_Deinit()");
+    return result_of("DjiGimbalManager_Deinit");
+}
+
+T_DjiReturnCode DjiGimbalManager_SetMode(uint32_t mountPosition, uint32_t mode)
+{
+    log_line("DjiGimbalManager_SetMode(position=%u, mode=%u)", mountPosition, mode);
+    return result_of("DjiGimbalManager_SetMode");
+}
+
+T_DjiReturnCode DjiGimbalManager_Reset(uint32_t mountPosition, uint32_t resetMode)
+{
+    log_line("DjiGimbalManager_Reset(position=%u, mode=%u)", mountPosition, resetMode);
+    return result_of("DjiGimbalManager_Reset");
+}
+
+T_DjiReturnCode DjiGimbalManager_Rotate(uint32_t mountPosition, T_DjiGimbalManagerRotation rotation)
+{
+    log_line("DjiGimbalManager_Rotate(position=%u, mode=%u, pitch=%.3f, roll=%.3f, yaw=%.3f, "
+             "time=%.3f)",
+             mountPosition, rotation.rotationMode, rotation.pitch, rotation.roll, rotation.yaw,
+             rotation.time);
+    return result_of("DjiGimbalManager_Rotate");
+}
+
+/* ---- dji_camera_manager.h --------------------------------------------------------------- */
+
+T_DjiReturnCode DjiCameraManager_Init(void)
+{
+    log_line("DjiCameraManager_Init()");
+    return result_of("DjiCameraManager_Init");
+}
+
+T_DjiReturnCode DjiCameraManager_DeInit(void)
+{
+    log_line("DjiCameraManager_DeInit()");
+    return result_of("DjiCameraManager_DeInit");
+}
+
+T_DjiReturnCode DjiCameraManager_SetStreamSource(uint32_t position, uint32_t streamSource)
+{
+    log_line("DjiCameraManager_SetStreamSource(position=%u, source=%u)", position, streamSource);
+    return result_of("DjiCameraManager_SetStreamSource");
+}
+
+/* Not logged: polled every tick. */
+T_DjiReturnCode DjiCameraManager_GetOpticalZoomParam(uint32_t position,
+                                                     T_DjiCameraManagerOpticalZoomParam *param)
+{
+    (void) position;
+    if (param == NULL) {
+        return ERR_INVALID_PARAMETER;
+    }
+    pthread_mutex_lock(&s_lock);
+    *param = s_zoom;
+    pthread_mutex_unlock(&s_lock);
+    return result_of("DjiCameraManager_GetOpticalZoomParam");
+}
+
+T_DjiReturnCode DjiCameraManager_StartContinuousOpticalZoom(uint32_t position,
+                                                            uint32_t zoomDirection,
+                                                            uint32_t zoomSpeed)
+{
+    log_line("DjiCameraManager_StartContinuousOpticalZoom(position=%u, direction=%u, speed=%u)",
+             position, zoomDirection, zoomSpeed);
+    return result_of("DjiCameraManager_StartContinuousOpticalZoom");
+}
+
+T_DjiReturnCode DjiCameraManager_StopContinuousOpticalZoom(uint32_t position)
+{
+    log_line("DjiCameraManager_StopContinuousOpticalZoom(position=%u)", position);
+    return result_of("DjiCameraManager_StopContinuousOpticalZoom");
+}
+
+T_DjiReturnCode DjiCameraManager_SetOpticalZoomParam(uint32_t position, uint32_t zoomDirection,
+                                                     float factor)
+{
+    log_line("DjiCameraManager_SetOpticalZoomParam(position=%u, direction=%u, factor=%.3f)",
+             position, zoomDirection, factor);
+    return result_of("DjiCameraManager_SetOpticalZoomParam");
+}
+
+/* ---- dji_liveview.h --------------------------------------------------------------------- */
+
+T_DjiReturnCode DjiLiveview_Init(void)
+{
+    log_line("DjiLiveview_Init()");
+    return result_of("DjiLiveview_Init");
+}
+
+T_DjiReturnCode DjiLiveview_Deinit(void)
+{
+    log_line("DjiLiveview_Deinit()");
+    return result_of("DjiLiveview_Deinit");
+}
+
+T_DjiReturnCode DjiLiveview_StartH264Stream(uint32_t position, uint32_t source,
+                                            DjiLiveview_H264Callback callback)
+{
+    log_line("DjiLiveview_StartH264Stream(position=%u, source=%u, callback=%s)", position, source,
+             callback == NULL ? "null" : "set");
+    T_DjiReturnCode code = result_of("DjiLiveview_StartH264Stream");
+    if (code == OK) {
+        pthread_mutex_lock(&s_lock);
+        s_h264_cb = callback;
+        s_h264_position = position;
+        pthread_mutex_unlock(&s_lock);
+    }
+    return code;
+}
+
+T_DjiReturnCode DjiLiveview_StopH264Stream(uint32_t position, uint32_t source)
+{
+    log_line("DjiLiveview_StopH264Stream(position=%u, source=%u)", position, source);
+    pthread_mutex_lock(&s_lock);
+    s_h264_cb = NULL;
+    pthread_mutex_unlock(&s_lock);
+    return result_of("DjiLiveview_StopH264Stream");
+}
