@@ -2,7 +2,8 @@
 //! streaming sensor's pinhole model.
 //!
 //! Per frame, in this order:
-//! 1. the ground: one `warpPerspective` of a periodic ground tile (`BORDER_WRAP` tiles it) through
+//! 1. the ground: one `warpPerspective` (at half resolution on frames 1280 px and wider, then
+//!    scaled up) of a periodic ground tile (`BORDER_WRAP` tiles it) through
 //!    the homography of the ground plane at the look point's terrain height, at the mip level
 //!    whose metres per texel match the metres per pixel at the look point;
 //! 2. the sky and the haze: the image half-plane whose rays do not meet the ground within
@@ -33,6 +34,8 @@ use std::sync::OnceLock;
 const TILE_PX: usize = 512;
 /// Metres per texel of the finest ground tile.
 const TILE_BASE_M: f64 = 0.02;
+/// Frames at least 1280 px wide render the ground at 1 / GROUND_DIV of their resolution.
+const GROUND_DIV: i32 = 2;
 /// Smallest and largest pad texture sides, px (powers of two).
 const PAD_MIN_SIDE: u32 = 16;
 const PAD_MAX_SIDE: u32 = 2048;
@@ -117,6 +120,7 @@ pub struct Renderer {
     /// Appearance-mapped textures: `[visible, heated, passive][k]`.
     pad_look: [Vec<Option<Mat>>; 3],
     scratch: Mat,
+    ground_small: Mat,
     noise: Mat,
     rng: opencv::core::RNG,
 }
@@ -207,6 +211,7 @@ impl Renderer {
             pad_cache: vec![None; levels],
             pad_look: [vec![None; levels], vec![None; levels], vec![None; levels]],
             scratch: Mat::default(),
+            ground_small: Mat::default(),
             noise: Mat::default(),
             rng: opencv::core::RNG::new((seed ^ 0x006e_6f69_7365) | 1)?,
         })
@@ -306,7 +311,14 @@ impl Renderer {
             scene.max_range_m
         };
         let look = pose.position_ned + axis * range;
-        let m_per_px = range / fx.min(fy);
+        // Large frames draw the ground at a reduced resolution and scale it up: the ground is
+        // background, and its warp is most of a frame's cost. The pad is drawn at full size.
+        let div: i32 = if size.width >= 1280 && size.width % 2 == 0 && size.height % 2 == 0 {
+            GROUND_DIV
+        } else {
+            1
+        };
+        let m_per_px = range / fx.min(fy) * f64::from(div);
         let level = ((m_per_px / TILE_BASE_M).log2().floor().max(0.0) as usize)
             .min(self.ground_visible.len() - 1);
         let texel_m = TILE_BASE_M * f64::from(1u32 << level);
@@ -323,15 +335,50 @@ impl Renderer {
         } else {
             &self.ground_visible[level]
         };
-        imgproc::warp_perspective(
-            tile,
-            out,
-            &mat3(&hmat)?,
-            size,
-            imgproc::INTER_LINEAR,
-            BORDER_WRAP,
-            Scalar::all(0.0),
-        )?;
+        if div > 1 {
+            // Ground pixel (x, y) of the reduced image is at (d x + (d - 1) / 2, ...) in the frame.
+            let d = f64::from(div);
+            let off = (d - 1.0) / 2.0;
+            let down = Matrix3::new(
+                1.0 / d,
+                0.0,
+                -off / d,
+                0.0,
+                1.0 / d,
+                -off / d,
+                0.0,
+                0.0,
+                1.0,
+            );
+            let small = Size::new(size.width / div, size.height / div);
+            imgproc::warp_perspective(
+                tile,
+                &mut self.ground_small,
+                &mat3(&(down * hmat))?,
+                small,
+                imgproc::INTER_LINEAR,
+                BORDER_WRAP,
+                Scalar::all(0.0),
+            )?;
+            imgproc::resize(
+                &self.ground_small,
+                out,
+                size,
+                0.0,
+                0.0,
+                imgproc::INTER_LINEAR,
+            )?;
+        } else {
+            imgproc::warp_perspective(
+                tile,
+                out,
+                &mat3(&hmat)?,
+                size,
+                imgproc::INTER_LINEAR,
+                BORDER_WRAP,
+                Scalar::all(0.0),
+            )?;
+        }
         if sky_poly.len() >= 3 {
             let pts: Vector<Point> = sky_poly
                 .iter()
@@ -471,19 +518,22 @@ impl Renderer {
             * tex_to_pad;
         let heat = if look == 2 { scene.heat } else { None };
         let roi_rect = Rect::new(x0 as i32, y0 as i32, (x1 - x0) as i32, (y1 - y0) as i32);
-        let tex = self.pad_texture(k, look)?;
-        let texture = match heat {
+        let cached = self.pad_texture(k, look)?;
+        // The heat reflection changes every frame: paint it on a copy.
+        let warm;
+        let texture: &Mat = match heat {
             Some(reflection) => {
-                let mut warm = tex.try_clone()?;
-                paint_heat(&mut warm, pad, &reflection)?;
-                warm
+                let mut copy = cached.try_clone()?;
+                paint_heat(&mut copy, pad, &reflection)?;
+                warm = copy;
+                &warm
             }
-            None => tex.try_clone()?,
+            None => cached,
         };
         let mut roi = Mat::roi_mut(out, roi_rect)?;
         let roi_size = roi_rect.size();
         imgproc::warp_perspective(
-            &texture,
+            texture,
             &mut roi,
             &mat3(&hmat)?,
             roi_size,
