@@ -18,7 +18,7 @@ pub enum VisionError {
     BadRenderSize(u32),
     #[error("pad {0:?} has no tags")]
     EmptyPad(String),
-    #[error("detector setting {field}: {reason}")]
+    #[error("setting {field}: {reason}")]
     BadSettings { field: &'static str, reason: String },
     #[error("libapriltag could not create a detector (out of memory?)")]
     DetectorCreate,
@@ -29,6 +29,8 @@ pub enum VisionError {
     DecodeTable { family: TagFamily, max_hamming: u32 },
     #[error("libapriltag's detect returned no result list")]
     DetectFailed,
+    #[error("cannot read image {path}: {reason}")]
+    ImageRead { path: String, reason: String },
     #[error("bad image: {0}")]
     BadImage(String),
     #[error("OpenCV: {0}")]

@@ -7,12 +7,15 @@
 //!   against the library by layout tests.
 //! - [`detector`]: [`Detector`] (libapriltag on the frame's buffer) and what it returns:
 //!   [`FrameDetections`], [`PadObservation`], [`TagDetection`]; the +0.5 px convention.
+//! - [`image`]: OpenCV helpers: loading, colour conversion, inversion, resizing, undistortion,
+//!   the video view's overlay ([`annotate`]) and [`encode_jpeg`].
 //! - [`render`]: [`tag_bitmap`] and [`render_pad`].
 //! - [`error`]: the crate's typed error, [`VisionError`].
 
 pub mod detector;
 pub mod error;
 pub mod ffi;
+pub mod image;
 pub mod render;
 
 pub use detector::{
@@ -20,4 +23,5 @@ pub use detector::{
     PadObservation, TagDetection,
 };
 pub use error::VisionError;
+pub use image::{annotate, encode_jpeg, load_bgr, load_gray};
 pub use render::{render_pad, tag_bitmap};

@@ -1,0 +1,127 @@
+//! The real photograph from the AprilTag project's own test suite (issue 3, item 7): alight
+//! reproduces every reference detection of the C library with corner error under 1 px, and
+//! nothing else. The reference is in the library's coordinates, so alight's OpenCV-convention
+//! corners are converted back before comparing.
+
+use alight_core::{DetectorSettings, Inversion, PadLayout, PadTag, Sensor, TagFamily};
+use alight_vision::{load_gray, mat_gray_view, opencv_to_library_px, Detector, TagDetection};
+use std::path::PathBuf;
+use std::time::Duration;
+
+const PHOTO: &str = "34085369442_304b6bafd9_c";
+
+fn data_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/apriltag-photos")
+}
+
+#[derive(Debug)]
+struct Reference {
+    id: u32,
+    corners: [[f64; 2]; 4],
+}
+
+/// `id, (u v), (u v), (u v), (u v)` per line.
+fn parse_reference(text: &str) -> Vec<Reference> {
+    text.lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|line| {
+            let (id, rest) = line.split_once(',').expect("id,");
+            let nums: Vec<f64> = rest
+                .split(|c: char| c == '(' || c == ')' || c == ',' || c.is_whitespace())
+                .filter(|s| !s.is_empty())
+                .map(|s| s.parse().expect("number"))
+                .collect();
+            assert_eq!(nums.len(), 8, "{line}");
+            Reference {
+                id: id.trim().parse().expect("id"),
+                corners: [
+                    [nums[0], nums[1]],
+                    [nums[2], nums[3]],
+                    [nums[4], nums[5]],
+                    [nums[6], nums[7]],
+                ],
+            }
+        })
+        .collect()
+}
+
+/// A "pad" holding every tag36h11 id: the photo test exercises the detector, not the filter.
+fn all_ids_pad() -> PadLayout {
+    PadLayout {
+        id: "all".into(),
+        name: "all tag36h11 ids".into(),
+        tags: (0..587)
+            .map(|id| PadTag {
+                id,
+                family: TagFamily::Tag36h11,
+                scale: 1.0,
+                offset: [0.0, 0.0],
+            })
+            .collect(),
+        invert: Inversion::default(),
+        sensor: Sensor::Zoom,
+        yaw_offset_deg: 0.0,
+    }
+}
+
+fn max_corner_error_px(reference: &Reference, tag: &TagDetection) -> f64 {
+    reference
+        .corners
+        .iter()
+        .zip(tag.corners_px.map(opencv_to_library_px))
+        .map(|(r, c)| (r[0] - c[0]).hypot(r[1] - c[1]))
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn photo_reproduces_every_reference_detection_and_no_other() {
+    let dir = data_dir();
+    let text = std::fs::read_to_string(dir.join(format!("{PHOTO}.txt"))).expect("reference");
+    let reference = parse_reference(&text);
+    assert!(!reference.is_empty());
+    let gray = load_gray(&dir.join(format!("{PHOTO}.jpg"))).expect("photo");
+    let settings = DetectorSettings {
+        quad_decimate: 1.0,
+        quad_sigma: 0.0,
+        refine_edges: false,
+        threads: 1,
+        // The reference was made with the library's `apriltag_detector_add_family`, which
+        // corrects up to 2 bits; one of its tags decodes with hamming 2.
+        max_hamming: 2,
+        ..DetectorSettings::default()
+    };
+    let mut det = Detector::new(&all_ids_pad(), &settings).expect("detector");
+    let out = det
+        .detect_gray(
+            mat_gray_view(&gray).expect("view"),
+            Sensor::Zoom,
+            Duration::ZERO,
+        )
+        .expect("detect");
+    let mut found: Vec<TagDetection> = out.pad.map(|p| p.tags).unwrap_or_default();
+    found.extend(out.foreign);
+    let mut errors = Vec::new();
+    for r in &reference {
+        let best = found
+            .iter()
+            .filter(|t| t.id == r.id)
+            .map(|t| (max_corner_error_px(r, t), t))
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        let (err, _) = best.unwrap_or_else(|| panic!("reference {r:?} not detected"));
+        assert!(err < 1.0, "reference {r:?}: corner error {err:.3} px");
+        errors.push(err);
+    }
+    // Like with like: the library's coordinates on both sides agree to a few hundredths of a
+    // pixel; forgetting the +0.5 px conversion would put every corner 0.71 px off.
+    let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+    assert!(mean < 0.1, "mean corner error {mean:.3} px");
+    assert_eq!(
+        found.len(),
+        reference.len(),
+        "extra detections: {:?}",
+        found
+            .iter()
+            .map(|t| (t.id, t.corners_px))
+            .collect::<Vec<_>>()
+    );
+}
