@@ -9,7 +9,7 @@
 //! # Building
 //! - Default build: no SDK is linked. [`connect`] fails with [`PsdkError::NotBuilt`], a sentence
 //!   saying how to build with the SDK. The unit tests link the recording fake
-//!   (`fake/fake_psdk.c`) and run the real [`vehicle`] code against it.
+//!   (`fake/fake_psdk.c`) and run the real `vehicle` code against it.
 //! - `--features psdk` with `PSDK_LIB_DIR=<PSDK>/psdk_lib/lib/aarch64-linux-gnu-gcc` (or
 //!   `x86_64-linux-gnu-gcc`): links DJI's `libpayloadsdk.a`. Without `PSDK_LIB_DIR` it still
 //!   compiles, warns, and [`connect`] fails with [`PsdkError::NotLinked`].
@@ -26,7 +26,7 @@
 //!   the environment.
 //! - [`convert`]: unit and sign conventions at the boundary (pure, tested).
 //! - [`video`]: H.264 decoding on its own thread into a single-slot mailbox.
-//! - [`vehicle`]: [`PsdkVehicle`], compiled when an SDK is linked.
+//! - `vehicle`: [`PsdkVehicle`], compiled when an SDK is linked.
 
 pub mod config;
 pub mod convert;

@@ -9,7 +9,7 @@
 //!   thread's stack, and unwinding through a Rust frame that holds values with destructors is
 //!   undefined (through a plain `extern "C"` frame it aborts the process: found by running the
 //!   real `libpayloadsdk.a` against a pseudo-terminal). So every callback runs its body with
-//!   cancellation disabled ([`no_cancel`]) and only afterwards, from a frame that owns nothing,
+//!   cancellation disabled (`no_cancel`) and only afterwards, from a frame that owns nothing,
 //!   lets a pending cancellation act (`pthread_testcancel`). The callbacks are `extern
 //!   "C-unwind"` so that this unwind may pass through them into the SDK's C frames.
 //! - Blocking callbacks (sleep, mutex lock, semaphore waits) wait in slices of

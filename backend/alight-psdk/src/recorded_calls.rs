@@ -600,7 +600,7 @@ fn a_failing_module_tears_down_what_was_started() {
 #[cfg(feature = "video")]
 #[test]
 fn live_view_frames_carry_sensor_zoom_and_gimbal_and_follow_stream_switches() {
-    use crate::video::tests::encode_gdr_stream;
+    use crate::video::tests::{encode_gdr_stream, strip_nals};
     let mut rig = connect_rig();
     rig.publish_flying();
     rig.vehicle.telemetry().expect("telemetry");
@@ -617,10 +617,10 @@ fn live_view_frames_carry_sensor_zoom_and_gimbal_and_follow_stream_switches() {
         }
         panic!("no {width}-wide frame decoded");
     };
-    // Mid-stream, as on the H20T: no IDR in what is fed.
+    // Mid-stream, as on the H20T: no IDR and no recovery-point SEI in what is fed.
     let zoom = encode_gdr_stream(1920, 1080, 12);
     for p in &zoom[1..] {
-        assert!(fake::feed_h264(p));
+        assert!(fake::feed_h264(&strip_nals(p, &[5, 6])));
     }
     let f = wait_frame(&mut rig.vehicle, 1920);
     assert_eq!((f.sensor, f.height), (Sensor::Zoom, 1080));

@@ -10,7 +10,7 @@
 //!   compiled against the same layouts and checks them from C as well).
 //! - `T_DjiReturnCode` is a `uint64_t`: module index in bits 32..40, raw code in bits 0..32.
 //!
-//! Declaring these functions links nothing: only [`crate::vehicle`] calls them, and it is
+//! Declaring these functions links nothing: only `crate::vehicle` calls them, and it is
 //! compiled only when a library (the real one or the fake) is linked.
 
 #![allow(non_camel_case_types, non_snake_case, dead_code)]

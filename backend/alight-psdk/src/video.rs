@@ -70,15 +70,30 @@ impl Drop for H264Decoder {
 }
 
 impl H264Decoder {
+    /// A decoder that outputs every picture, keyframe or not (what the H20T's stream needs).
     pub fn new() -> Result<H264Decoder, VideoError> {
+        Self::open(true)
+    }
+
+    /// `gdr_tolerant = false` is libavcodec's default behaviour, kept for the test that shows
+    /// why the flags are needed.
+    fn open(gdr_tolerant: bool) -> Result<H264Decoder, VideoError> {
         ff::init()?;
         ff::util::log::set_level(ff::util::log::Level::Fatal);
         let codec = ff::decoder::find(ff::codec::Id::H264).ok_or(VideoError::NoDecoder)?;
         let mut context = ff::codec::Context::new_with_codec(codec);
-        context.set_flags(ff::codec::Flags::OUTPUT_CORRUPT | ff::codec::Flags::LOW_DELAY);
-        // SAFETY: setting a plain field of the context before it is opened.
-        unsafe {
-            (*context.as_mut_ptr()).flags2 |= ff::ffi::AV_CODEC_FLAG2_SHOW_ALL;
+        if gdr_tolerant {
+            context.set_flags(ff::codec::Flags::OUTPUT_CORRUPT | ff::codec::Flags::LOW_DELAY);
+            // SAFETY: setting a plain field of the context before it is opened.
+            unsafe {
+                (*context.as_mut_ptr()).flags2 |= ff::ffi::AV_CODEC_FLAG2_SHOW_ALL;
+            }
+        } else {
+            context.set_flags(ff::codec::Flags::LOW_DELAY);
+            // SAFETY: as above.
+            unsafe {
+                (*context.as_mut_ptr()).flags &= !(ff::ffi::AV_CODEC_FLAG_OUTPUT_CORRUPT as i32);
+            }
         }
         let decoder = context.decoder().open_as(codec)?.video()?;
         // SAFETY: plain constructor; null checked.
@@ -405,8 +420,37 @@ pub(crate) mod tests {
         types
     }
 
+    /// Rewrites an Annex-B stream without the NAL unit types in `drop`.
+    pub fn strip_nals(data: &[u8], drop: &[u8]) -> Vec<u8> {
+        let mut starts = Vec::new();
+        let mut i = 0;
+        while i + 3 <= data.len() {
+            if data[i] == 0 && data[i + 1] == 0 && data[i + 2] == 1 {
+                starts.push(i + 3);
+                i += 3;
+            } else {
+                i += 1;
+            }
+        }
+        let mut out = Vec::with_capacity(data.len());
+        for (k, &start) in starts.iter().enumerate() {
+            let mut end = starts.get(k + 1).map_or(data.len(), |&n| n - 3);
+            while end > start && data[end - 1] == 0 {
+                end -= 1;
+            }
+            if start < end && !drop.contains(&(data[start] & 0x1F)) {
+                out.extend_from_slice(&[0, 0, 0, 1]);
+                out.extend_from_slice(&data[start..end]);
+            }
+        }
+        out
+    }
+
     fn decode_all(packets: &[Vec<u8>], chunk: usize) -> Vec<(u32, u32)> {
-        let mut d = H264Decoder::new().expect("decoder");
+        decode_with(H264Decoder::new().expect("decoder"), packets, chunk)
+    }
+
+    fn decode_with(mut d: H264Decoder, packets: &[Vec<u8>], chunk: usize) -> Vec<(u32, u32)> {
         let mut sizes = Vec::new();
         let stream: Vec<u8> = packets.concat();
         for piece in stream.chunks(chunk) {
@@ -432,18 +476,29 @@ pub(crate) mod tests {
         let start = (5..packets.len())
             .find(|&i| nal_types(&packets[i]).contains(&7))
             .expect("repeated SPS");
-        let tail = &packets[start..];
-        assert!(
-            tail.iter().all(|p| !nal_types(p).contains(&5)),
-            "no IDR fed"
-        );
+        // No IDR and no recovery-point SEI either: nothing tells the decoder where a clean
+        // picture begins, as with the H20T's stream.
+        let tail: Vec<Vec<u8>> = packets[start..]
+            .iter()
+            .map(|p| strip_nals(p, &[5, 6]))
+            .collect();
+        assert!(tail
+            .iter()
+            .all(|p| !nal_types(p).contains(&5) && !nal_types(p).contains(&6)));
         // Odd chunk size: the parser must reassemble access units across callback boundaries.
-        let sizes = decode_all(tail, 1000);
+        let sizes = decode_all(&tail, 1000);
         assert!(
             sizes.len() + 2 >= tail.len(),
             "{} pictures from {} packets",
             sizes.len(),
             tail.len()
+        );
+        // libavcodec's defaults would wait for a keyframe that never comes.
+        let strict = decode_with(H264Decoder::open(false).expect("decoder"), &tail, 1000);
+        assert!(
+            strict.is_empty(),
+            "{} pictures without the flags",
+            strict.len()
         );
         assert!(sizes.iter().all(|&s| s == (320, 240)));
     }
