@@ -84,6 +84,12 @@ impl DetectionPacer {
         }
     }
 
+    /// Whether the detector would take a frame at `now` (a runner that renders frames on
+    /// demand fetches one only then).
+    pub fn is_free(&self, now: Duration) -> bool {
+        now >= self.free_at
+    }
+
     /// Offer the newest frame received since the last call (if any). When the detector is free
     /// it runs `detect` on the newest frame now. Returns a result whose delivery time has come.
     pub fn step(

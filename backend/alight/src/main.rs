@@ -25,6 +25,8 @@ enum Command {
     Demo(cmd::demo::Args),
     /// Draw a flight log: control signals over time, background by mode, lines at events.
     Plot(cmd::plot::Args),
+    /// Fly simulated landings headless (lock-step) and print their results, or the paper's table.
+    Sim(cmd::sim::Args),
 }
 
 fn main() -> ExitCode {
@@ -33,5 +35,6 @@ fn main() -> ExitCode {
         Command::CheckConfig(args) => cmd::check_config::run(args),
         Command::Demo(args) => cmd::demo::run(args),
         Command::Plot(args) => cmd::plot::run(args),
+        Command::Sim(args) => cmd::sim::run(args),
     }
 }

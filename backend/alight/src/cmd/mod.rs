@@ -3,3 +3,4 @@
 pub mod check_config;
 pub mod demo;
 pub mod plot;
+pub mod sim;

@@ -1,0 +1,18 @@
+//! alight's headless scenario runner: whole landings in the simulator, lock-step, through the
+//! real renderer, detector, policy and control loop (nothing is computed from ground truth in
+//! the loop; the truth only scores and logs).
+//!
+//! # Layout
+//! - [`run`]: [`run_scenario`]: one landing ([`Setup`] from the configuration, per-tick JSON
+//!   lines with `--log`).
+//! - [`summary`]: [`RunResult`], [`Outcome`], [`Summary`] in issue 4's JSON shapes.
+//! - [`table`]: the paper's experiment design (SPEC §7): [`run_table`] and the table beside
+//!   the paper's.
+
+pub mod run;
+pub mod summary;
+pub mod table;
+
+pub use run::{run_scenario, run_with, Setup, TrialError};
+pub use summary::{summarize, Outcome, RunResult, Summary};
+pub use table::{run_table, PadType, Table, TableRow};

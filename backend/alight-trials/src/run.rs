@@ -1,0 +1,267 @@
+//! One headless landing in lock-step: the simulator advances one control period at a time,
+//! frames are rendered when the streaming sensor's clock says one is due, the real detector
+//! reads them at the configured rate with the scenario's latency (simulated time), and the
+//! production [`ControlLoop`] flies the simulated aircraft through the `Vehicle` trait.
+
+use crate::summary::{Outcome, RunResult};
+use alight_autopilot::{ControlLoop, DetectionPacer, LoopConfig, OperatorInput, PadDetector};
+use alight_autopilot::{TickRecord, WorkerError};
+use alight_config::camera::CameraFile;
+use alight_config::Config;
+use alight_core::{DetectorSettings, Mode, PadLayout, PolicyParams};
+use alight_sim::{Hardware, Scenario, Sim, SimError, Truth};
+use alight_vehicle::Vehicle;
+use alight_vision::VisionError;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// Detections per second when none is configured: the flight-tested Raspberry Pi 4 reached
+/// about 7 Hz (SPEC §6).
+pub const DEFAULT_DETECTION_RATE_HZ: f64 = 7.0;
+
+/// While the detector is busy, frames are still fetched this often (well inside the loop's
+/// 500 ms staleness limit) so a stream that stops is noticed.
+const FRAME_POLL_WHILE_BUSY: Duration = Duration::from_millis(200);
+
+/// A touchdown faster than this is a crash, m/s downward.
+pub const CRASH_VERTICAL_SPEED_MPS: f64 = 2.0;
+
+/// Everything a run needs besides the scenario, from the service configuration.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    pub hardware: Hardware,
+    pub pads: BTreeMap<String, PadLayout>,
+    pub policy: PolicyParams,
+    pub detector: DetectorSettings,
+    /// Control ticks per second (SPEC §6: 20).
+    pub control_rate_hz: f64,
+    pub staleness_limit: Duration,
+    pub pilot_override_fraction: f64,
+    /// Detector runs per second at most, > 0.
+    pub detection_rate_hz: f64,
+}
+
+impl Setup {
+    /// From the validated configuration (the simulator's gimbal response times and
+    /// flight-controller facts are not configured: see [`Hardware::from_camera_file`]).
+    pub fn from_config(cfg: &Config) -> Setup {
+        let hardware = Hardware::from_camera_file(&CameraFile {
+            rig: cfg.camera.clone(),
+            timing: cfg.camera_timing,
+            gimbal: cfg.gimbal,
+        });
+        Setup {
+            hardware,
+            pads: cfg.pads.clone(),
+            policy: cfg.policy,
+            detector: cfg.detector,
+            control_rate_hz: cfg.service.control_rate_hz,
+            staleness_limit: cfg.service.staleness_limit,
+            pilot_override_fraction: cfg.service.pilot_override_fraction,
+            detection_rate_hz: DEFAULT_DETECTION_RATE_HZ,
+        }
+    }
+}
+
+/// Why a run could not be carried out (a landing that fails is a [`RunResult`], not an error).
+#[derive(Debug, thiserror::Error)]
+pub enum TrialError {
+    #[error("scenario {scenario}: `pad.id`: no pad `{pad}` in the configuration (pads: {known})")]
+    UnknownPad {
+        scenario: String,
+        pad: String,
+        known: String,
+    },
+    #[error("simulator: {0}")]
+    Sim(#[from] SimError),
+    #[error("detector: {0}")]
+    Detector(#[from] VisionError),
+    #[error("detection worker: {0}")]
+    Worker(#[from] WorkerError),
+    #[error("flight log {path}: {source}", path = path.display())]
+    Log {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// One line of a `--log` file: the tick's record and the simulator's truth at that tick.
+#[derive(Serialize)]
+struct LogLine<'a> {
+    #[serde(flatten)]
+    record: &'a TickRecord,
+    truth: &'a Truth,
+}
+
+struct Log {
+    path: PathBuf,
+    out: BufWriter<File>,
+}
+
+impl Log {
+    fn create(dir: &Path, scenario: &str, seed: u64) -> Result<Log, TrialError> {
+        let path = dir.join(format!("{scenario}-seed{seed}.jsonl"));
+        let err = |source| TrialError::Log {
+            path: path.clone(),
+            source,
+        };
+        std::fs::create_dir_all(dir).map_err(err)?;
+        let file = File::create(&path).map_err(err)?;
+        Ok(Log {
+            out: BufWriter::new(file),
+            path,
+        })
+    }
+
+    fn write(&mut self, record: &TickRecord, truth: &Truth) -> Result<(), TrialError> {
+        let line = serde_json::to_string(&LogLine { record, truth })
+            .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, e));
+        line.and_then(|l| writeln!(self.out, "{l}"))
+            .map_err(|source| TrialError::Log {
+                path: self.path.clone(),
+                source,
+            })
+    }
+
+    fn finish(mut self) -> Result<(), TrialError> {
+        self.out.flush().map_err(|source| TrialError::Log {
+            path: self.path.clone(),
+            source,
+        })
+    }
+}
+
+/// The simulator with the pad's texture drawn by the vision crate's renderer.
+pub fn build_sim(scenario: &Scenario, setup: &Setup) -> Result<(Sim, PadLayout), TrialError> {
+    let layout =
+        setup
+            .pads
+            .get(&scenario.pad.id)
+            .cloned()
+            .ok_or_else(|| TrialError::UnknownPad {
+                scenario: scenario.name.clone(),
+                pad: scenario.pad.id.clone(),
+                known: setup.pads.keys().cloned().collect::<Vec<_>>().join(", "),
+            })?;
+    let sim = Sim::new(scenario, setup.hardware.clone(), layout.clone())?;
+    Ok((sim, layout))
+}
+
+/// The loop's configuration for `pad`.
+pub fn loop_config(setup: &Setup, pad: PadLayout) -> LoopConfig {
+    LoopConfig {
+        policy: setup.policy,
+        camera: setup.hardware.rig.clone(),
+        pad,
+        staleness_limit: setup.staleness_limit,
+        pilot_override_threshold: setup.pilot_override_fraction,
+    }
+}
+
+/// Fly `scenario` with `seed` until landed, crashed, aborted or the time limit. With
+/// `log_dir`, every tick's record and the true pose go to `DIR/<name>-seed<seed>.jsonl`.
+///
+/// Outcomes: `landed` when the policy reaches Landed; `crashed` when the aircraft touches the
+/// ground outside Commit, or faster than [`CRASH_VERTICAL_SPEED_MPS`]; `aborted` when autonomy
+/// ends by abort; `timeout` otherwise.
+pub fn run_scenario(
+    scenario: &Scenario,
+    setup: &Setup,
+    seed: u64,
+    log_dir: Option<&Path>,
+) -> Result<RunResult, TrialError> {
+    run_with(scenario, setup, seed, log_dir, |_, _| {})
+}
+
+/// [`run_scenario`] with an observer called after every tick with its record and the truth
+/// (for tests that compare what the loop computed with what the simulator knows).
+pub fn run_with(
+    scenario: &Scenario,
+    setup: &Setup,
+    seed: u64,
+    log_dir: Option<&Path>,
+    mut observe: impl FnMut(&TickRecord, &Truth),
+) -> Result<RunResult, TrialError> {
+    let wall = Instant::now();
+    let scenario = scenario.with_seed(seed);
+    let (mut sim, pad) = build_sim(&scenario, setup)?;
+    let mut control = ControlLoop::new(loop_config(setup, pad.clone()));
+    let mut detector = PadDetector::new(&pad, &setup.detector)?;
+    let mut pacer = DetectionPacer::new(setup.detection_rate_hz, sim.detection_latency());
+    let dt = Duration::from_secs_f64(1.0 / setup.control_rate_hz);
+    let mut log = match log_dir {
+        Some(dir) => Some(Log::create(dir, &scenario.name, seed)?),
+        None => None,
+    };
+
+    let mut modes: Vec<(f64, Mode)> = Vec::new();
+    let mut armed = false;
+    let mut last_fetch: Option<Duration> = None;
+    let outcome = loop {
+        let now = sim.now();
+        // Frames are rendered on demand, and rendering is the run's main cost: fetch one when
+        // the detector is free, and otherwise often enough that the loop's frame staleness
+        // monitor sees the stream as it is.
+        let fetch = pacer.is_free(now)
+            || last_fetch.is_none_or(|t| now.saturating_sub(t) >= FRAME_POLL_WHILE_BUSY);
+        let frame = if fetch {
+            last_fetch = Some(now);
+            let frame = sim.latest_frame();
+            if let Some(e) = sim.take_render_error() {
+                return Err(e.into());
+            }
+            frame
+        } else {
+            None
+        };
+        let newest = frame.as_ref().map(|f| f.captured_at);
+        let detected = pacer.step(now, frame, |f| detector.run(f));
+        let operator = OperatorInput {
+            arm: !armed,
+            ..OperatorInput::default()
+        };
+        armed = true;
+        let record = control.tick(&mut sim, now, detected.as_ref(), newest, operator);
+        let truth = sim.truth();
+        observe(&record, &truth);
+        if let Some(log) = log.as_mut() {
+            log.write(&record, &truth)?;
+        }
+        if modes.last().map(|m| m.1) != Some(record.mode) {
+            modes.push((record.time_s, record.mode));
+        }
+        if let Some(td) = sim.touchdown() {
+            let planned = matches!(record.mode, Mode::Commit | Mode::Landed);
+            if !planned || td.vertical_speed_mps > CRASH_VERTICAL_SPEED_MPS {
+                break Outcome::Crashed;
+            }
+        }
+        match record.mode {
+            Mode::Landed => break Outcome::Landed,
+            Mode::Aborted => break Outcome::Aborted,
+            _ => {}
+        }
+        if now >= scenario.time_limit {
+            break Outcome::Timeout;
+        }
+        sim.advance(dt);
+    };
+    if let Some(log) = log {
+        log.finish()?;
+    }
+    let touchdown = sim.touchdown();
+    Ok(RunResult {
+        seed,
+        outcome,
+        on_pad: touchdown.is_some_and(|t| t.on_pad),
+        error_m: touchdown.map(|t| t.error_m),
+        sim_s: sim.now().as_secs_f64(),
+        wall_s: wall.elapsed().as_secs_f64(),
+        modes,
+    })
+}

@@ -1,0 +1,257 @@
+//! The paper's experiment design (SPEC §7) in the simulator: 11 visual, 5 active IR and 10
+//! passive IR landings from starts drawn (seeded) within the paper's ranges, wind under 5 m/s,
+//! summarized per pad type and over all, beside the paper's own table.
+
+use crate::run::{run_scenario, Setup, TrialError};
+use crate::summary::{mean_std, RunResult};
+use alight_sim::Scenario;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// The three pad types of the paper's table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PadType {
+    Visual,
+    ActiveIr,
+    PassiveIr,
+}
+
+impl PadType {
+    pub const ALL: [PadType; 3] = [PadType::Visual, PadType::ActiveIr, PadType::PassiveIr];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PadType::Visual => "visual",
+            PadType::ActiveIr => "active_ir",
+            PadType::PassiveIr => "passive_ir",
+        }
+    }
+
+    /// The paper's design for this type: number of landings, largest start altitude and
+    /// distance (m), and the smallest ones alight draws from.
+    pub fn design(self) -> Design {
+        match self {
+            PadType::Visual => Design {
+                n: 11,
+                max_alt_m: 102.0,
+                max_dist_m: 168.0,
+                min_alt_m: 10.0,
+                min_dist_m: 10.0,
+            },
+            PadType::ActiveIr => Design {
+                n: 5,
+                max_alt_m: 15.0,
+                max_dist_m: 15.0,
+                min_alt_m: 7.0,
+                min_dist_m: 3.0,
+            },
+            PadType::PassiveIr => Design {
+                n: 10,
+                max_alt_m: 15.0,
+                max_dist_m: 14.0,
+                min_alt_m: 7.0,
+                min_dist_m: 3.0,
+            },
+        }
+    }
+}
+
+/// How many landings of one type, from which range of starts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Design {
+    pub n: usize,
+    pub max_alt_m: f64,
+    pub max_dist_m: f64,
+    pub min_alt_m: f64,
+    pub min_dist_m: f64,
+}
+
+/// Largest mean wind plus gust, m/s (SPEC §7: wind < 5 m/s).
+const WIND_MAX_MPS: f64 = 4.9;
+
+/// The scenarios of one type: the first starts at the paper's largest altitude and distance,
+/// the rest are drawn uniformly within the design's ranges; the bearing is random, the heading
+/// keeps the base's offset from the bearing within +-20 deg, and the wind (mean plus gust) stays
+/// under 5 m/s. Deterministic in `seed`.
+pub fn draw_scenarios(base: &Scenario, kind: PadType, seed: u64) -> Vec<Scenario> {
+    let design = kind.design();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (kind as u64).wrapping_mul(0x9E37_79B9));
+    let heading_offset = base.start.heading_deg - base.start.bearing_deg;
+    (0..design.n)
+        .map(|i| {
+            let mut s = base.with_seed(rng.random());
+            s.name = format!("{}-{}", kind.as_str(), i + 1);
+            if i == 0 {
+                s.start.altitude_m = design.max_alt_m;
+                s.start.distance_m = design.max_dist_m;
+            } else {
+                s.start.altitude_m = rng.random_range(design.min_alt_m..=design.max_alt_m);
+                s.start.distance_m = rng.random_range(design.min_dist_m..=design.max_dist_m);
+            }
+            s.start.bearing_deg = rng.random_range(0.0..360.0);
+            s.start.heading_deg =
+                s.start.bearing_deg + heading_offset + rng.random_range(-20.0..=20.0);
+            let total = rng.random_range(0.0..WIND_MAX_MPS);
+            let gust_share = rng.random_range(0.0..0.5);
+            s.wind.mean_mps = total * (1.0 - gust_share);
+            s.wind.gust_max_mps = total * gust_share;
+            s.wind.direction_deg = rng.random_range(0.0..360.0);
+            s
+        })
+        .collect()
+}
+
+/// One row of the table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TableRow {
+    /// `visual`, `active_ir`, `passive_ir` or `all`.
+    #[serde(rename = "type")]
+    pub kind: String,
+    pub n: usize,
+    pub success_rate: f64,
+    pub mean_error_m: Option<f64>,
+    pub std_error_m: Option<f64>,
+    pub max_alt_m: f64,
+    pub max_dist_m: f64,
+}
+
+/// alight's rows and the paper's (SPEC §7).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Table {
+    pub rows: Vec<TableRow>,
+    pub paper: Vec<TableRow>,
+}
+
+/// A run with the start it flew from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TableRun {
+    pub kind: PadType,
+    pub altitude_m: f64,
+    pub distance_m: f64,
+    pub result: RunResult,
+}
+
+/// The row over `runs`.
+pub fn row(kind: &str, runs: &[&TableRun]) -> TableRow {
+    let errors: Vec<f64> = runs.iter().filter_map(|r| r.result.error_m).collect();
+    let (mean_error_m, std_error_m) = mean_std(&errors);
+    let ok = runs.iter().filter(|r| r.result.success()).count();
+    TableRow {
+        kind: kind.to_string(),
+        n: runs.len(),
+        success_rate: if runs.is_empty() {
+            0.0
+        } else {
+            ok as f64 / runs.len() as f64
+        },
+        mean_error_m,
+        std_error_m,
+        max_alt_m: runs.iter().map(|r| r.altitude_m).fold(0.0, f64::max),
+        max_dist_m: runs.iter().map(|r| r.distance_m).fold(0.0, f64::max),
+    }
+}
+
+/// Rows per type, then `all`.
+pub fn table(runs: &[TableRun]) -> Table {
+    let mut rows: Vec<TableRow> = PadType::ALL
+        .iter()
+        .map(|k| {
+            let of: Vec<&TableRun> = runs.iter().filter(|r| r.kind == *k).collect();
+            row(k.as_str(), &of)
+        })
+        .collect();
+    rows.push(row("all", &runs.iter().collect::<Vec<_>>()));
+    Table {
+        rows,
+        paper: paper_rows(),
+    }
+}
+
+/// SPEC §7: 26 real landings, all successful.
+pub fn paper_rows() -> Vec<TableRow> {
+    let r = |kind: &str, mean, std, n, alt, dist| TableRow {
+        kind: kind.to_string(),
+        n,
+        success_rate: 1.0,
+        mean_error_m: Some(mean),
+        std_error_m: Some(std),
+        max_alt_m: alt,
+        max_dist_m: dist,
+    };
+    vec![
+        r("visual", 0.16, 0.10, 11, 102.0, 168.0),
+        r("active_ir", 0.14, 0.14, 5, 15.0, 15.0),
+        r("passive_ir", 0.26, 0.17, 10, 15.0, 14.0),
+        r("all", 0.19, 0.14, 26, 102.0, 168.0),
+    ]
+}
+
+/// The table as text, alight's figures beside the paper's.
+pub fn render_text(t: &Table) -> String {
+    let fmt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2}"));
+    let mut out = String::from(
+        "type        |  n | success | mean err m | std m | max alt m | max dist m || paper: n  mean  std  alt  dist\n",
+    );
+    for (a, p) in t.rows.iter().zip(&t.paper) {
+        out.push_str(&format!(
+            "{:<11} | {:>2} | {:>6.0} % | {:>10} | {:>5} | {:>9.0} | {:>10.0} || {:>8} {:>5} {:>4} {:>4.0} {:>5.0}\n",
+            a.kind,
+            a.n,
+            a.success_rate * 100.0,
+            fmt(a.mean_error_m),
+            fmt(a.std_error_m),
+            a.max_alt_m,
+            a.max_dist_m,
+            p.n,
+            fmt(p.mean_error_m),
+            fmt(p.std_error_m),
+            p.max_alt_m,
+            p.max_dist_m,
+        ));
+    }
+    out
+}
+
+/// The base scenario of each pad type (the presets at the paper's largest starts).
+#[derive(Debug, Clone)]
+pub struct TableBases {
+    pub visual: Scenario,
+    pub active_ir: Scenario,
+    pub passive_ir: Scenario,
+}
+
+impl TableBases {
+    fn of(&self, kind: PadType) -> &Scenario {
+        match kind {
+            PadType::Visual => &self.visual,
+            PadType::ActiveIr => &self.active_ir,
+            PadType::PassiveIr => &self.passive_ir,
+        }
+    }
+}
+
+/// Run the paper's 26 landings (drawn from `seed`), calling `progress` after each.
+pub fn run_table(
+    bases: &TableBases,
+    setup: &Setup,
+    seed: u64,
+    mut progress: impl FnMut(&TableRun),
+) -> Result<(Table, Vec<TableRun>), TrialError> {
+    let mut runs = Vec::new();
+    for kind in PadType::ALL {
+        for s in draw_scenarios(bases.of(kind), kind, seed) {
+            let result = run_scenario(&s, setup, s.seed, None)?;
+            let run = TableRun {
+                kind,
+                altitude_m: s.start.altitude_m,
+                distance_m: s.start.distance_m,
+                result,
+            };
+            progress(&run);
+            runs.push(run);
+        }
+    }
+    Ok((table(&runs), runs))
+}
