@@ -39,6 +39,12 @@ pub enum ServiceError {
     LoopStopped(String),
     #[error("HTTP server: {0}")]
     Http(#[source] std::io::Error),
+    /// The requested vehicle backend is not in this build.
+    #[error("{what} is not in this build: {how}")]
+    NotBuilt {
+        what: &'static str,
+        how: &'static str,
+    },
     /// Setting up the vehicle, the simulator or the loop failed.
     #[error("{0}")]
     Setup(String),

@@ -8,6 +8,10 @@
 //! - [`settings`]: [`ServiceSettings`], [`LoopOptions`], the token rules.
 //! - [`pilot`]: the [`Pilot`] seam between the runner and the landing loop; operator actions,
 //!   video frames, tick output.
+//! - [`flight`]: the [`Pilot`] over `alight-autopilot`'s control loop and a vehicle (the
+//!   simulator by default), detection on its own thread.
+//! - [`jpeg`]: the video view's annotation and JPEG encoding (OpenCV).
+//! - [`launch`]: `alight serve` as a library call ([`launch::run`], [`launch::VehicleKind`]).
 //! - [`runner`]: the loop thread: pacing, operator requests, publishing.
 //! - [`recorder`]: one JSON-lines flight log per armed flight, written off the loop thread.
 //! - [`metrics`]: lock-free Prometheus metrics.
@@ -18,6 +22,9 @@
 
 pub mod api;
 pub mod error;
+pub mod flight;
+pub mod jpeg;
+pub mod launch;
 pub mod metrics;
 pub mod pilot;
 pub mod plot;

@@ -25,6 +25,8 @@ enum Command {
     Demo(cmd::demo::Args),
     /// Draw a flight log: control signals over time, background by mode, lines at events.
     Plot(cmd::plot::Args),
+    /// Run the landing loop and the operator API (HTTP/WebSocket) with the simulator or a drone.
+    Serve(cmd::serve::Args),
     /// Fly simulated landings headless (lock-step) and print their results, or the paper's table.
     Sim(cmd::sim::Args),
 }
@@ -35,6 +37,7 @@ fn main() -> ExitCode {
         Command::CheckConfig(args) => cmd::check_config::run(args),
         Command::Demo(args) => cmd::demo::run(args),
         Command::Plot(args) => cmd::plot::run(args),
+        Command::Serve(args) => cmd::serve::run(args),
         Command::Sim(args) => cmd::sim::run(args),
     }
 }

@@ -88,15 +88,40 @@ impl Auth {
     }
 }
 
-/// The `token` query parameter, percent-decoding not needed: tokens are printable ASCII with no
-/// reserved characters (`resolve_token` refuses whitespace; generated ones are hex).
+/// The `token` query parameter, percent-decoded (the dashboard sends
+/// `encodeURIComponent(token)`).
 fn query_token(query: Option<&str>) -> Option<String> {
     query?
         .split('&')
         .filter_map(|kv| kv.split_once('='))
         .find(|(k, _)| *k == "token")
-        .map(|(_, v)| v.to_string())
+        .and_then(|(_, v)| percent_decode(v))
         .filter(|v| !v.is_empty())
+}
+
+/// `%XX` escapes and `+` as space; `None` for a malformed escape or non-UTF-8 result.
+fn percent_decode(s: &str) -> Option<String> {
+    let bytes = s.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        match bytes[i] {
+            b'%' => {
+                let hex = std::str::from_utf8(bytes.get(i + 1..i + 3)?).ok()?;
+                out.push(u8::from_str_radix(hex, 16).ok()?);
+                i += 3;
+            }
+            b'+' => {
+                out.push(b' ');
+                i += 1;
+            }
+            b => {
+                out.push(b);
+                i += 1;
+            }
+        }
+    }
+    String::from_utf8(out).ok()
 }
 
 /// A browser sends `Origin` on cross-site requests; refuse state changes from another origin
@@ -190,6 +215,19 @@ mod tests {
             status(auth.check(Access::Read, &Method::GET, &none, Some("token=nope"))),
             Some(StatusCode::FORBIDDEN)
         );
+    }
+
+    #[test]
+    fn query_tokens_are_percent_decoded() {
+        let auth = Auth::new("a&b%c=d".into(), true);
+        let none = HeaderMap::new();
+        let q = Some("token=a%26b%25c%3Dd");
+        assert_eq!(
+            status(auth.check(Access::Live, &Method::GET, &none, q)),
+            None
+        );
+        assert_eq!(percent_decode("%zz"), None);
+        assert_eq!(percent_decode("%4"), None);
     }
 
     #[test]

@@ -3,4 +3,5 @@
 pub mod check_config;
 pub mod demo;
 pub mod plot;
+pub mod serve;
 pub mod sim;

@@ -1,0 +1,232 @@
+//! The [`Pilot`] for the real landing loop: `alight-autopilot`'s [`ControlLoop`] flying a
+//! [`Vehicle`], with detection on a real-time [`DetectionWorker`] thread.
+//!
+//! Each tick: advance a simulated vehicle's clock to `now` (a real aircraft keeps its own), take
+//! the newest frame, hand it to the detector's single-slot mailbox and to the video slot, take
+//! the newest detector result, and run one [`ControlLoop::tick`] with the operator's requests.
+
+use crate::error::ServiceError;
+use crate::pilot::{OperatorActions, PadOverlay, PadSummary, Pilot, TickOutput, VideoFrame};
+use alight_autopilot::{ControlLoop, DetectionWorker, LoopConfig, OperatorInput, TickRecord};
+use alight_config::Config;
+use alight_core::{DetectorSettings, PadLayout};
+use alight_sim::{Hardware, Scenario, Sim};
+use alight_vehicle::Vehicle;
+use std::collections::{BTreeMap, VecDeque};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// A vehicle whose clock the runner drives (the simulator, lock-step) or that keeps its own
+/// (a real aircraft: nothing to do).
+pub trait VehicleClock {
+    /// Let `dt` of the vehicle's time pass.
+    fn advance(&mut self, dt: Duration);
+}
+
+impl VehicleClock for Sim {
+    fn advance(&mut self, dt: Duration) {
+        Sim::advance(self, dt);
+    }
+}
+
+/// Frames whose submission time is kept to measure detection time.
+const SUBMITTED_KEPT: usize = 16;
+
+/// The landing loop over a vehicle.
+pub struct LoopPilot<V: Vehicle + VehicleClock> {
+    control: ControlLoop,
+    vehicle: V,
+    worker: DetectionWorker,
+    pads: BTreeMap<String, PadLayout>,
+    last_now: Duration,
+    last: Option<TickRecord>,
+    submitted: VecDeque<(Duration, Instant)>,
+}
+
+impl<V: Vehicle + VehicleClock + 'static> LoopPilot<V> {
+    /// Fly `vehicle` with `config`, following `pads[selected]` first.
+    pub fn new(
+        vehicle: V,
+        config: LoopConfig,
+        pads: BTreeMap<String, PadLayout>,
+        detector: DetectorSettings,
+    ) -> Result<Self, ServiceError> {
+        let worker = DetectionWorker::spawn(config.pad.clone(), detector)
+            .map_err(|e| ServiceError::Setup(e.to_string()))?;
+        Ok(LoopPilot {
+            control: ControlLoop::new(config),
+            vehicle,
+            worker,
+            pads,
+            last_now: Duration::ZERO,
+            last: None,
+            submitted: VecDeque::new(),
+        })
+    }
+
+    /// The vehicle (for scoring a simulated run).
+    pub fn vehicle(&self) -> &V {
+        &self.vehicle
+    }
+
+    fn output(&mut self, record: TickRecord, frame: Option<alight_vehicle::Frame>) -> TickOutput {
+        let video = frame.map(|frame| {
+            let pad = record.detection.as_ref().map(|d| PadOverlay {
+                center_px: d.center,
+                corners_px: d.corners,
+            });
+            Arc::new(VideoFrame {
+                frame,
+                mode: record.mode,
+                pad,
+            })
+        });
+        let events = record
+            .events
+            .iter()
+            .map(|e| {
+                serde_json::to_value(e).unwrap_or_else(
+                    |e| serde_json::json!({"kind": "unserializable", "error": e.to_string()}),
+                )
+            })
+            .collect();
+        let value = serde_json::to_value(&record)
+            .unwrap_or_else(|e| serde_json::json!({ "error": e.to_string() }));
+        let out = TickOutput {
+            time_s: record.time_s,
+            mode: record.mode,
+            armed: record.armed,
+            record: value,
+            events,
+            frame: video,
+            detection_time: None,
+        };
+        self.last = Some(record);
+        out
+    }
+}
+
+impl<V: Vehicle + VehicleClock + 'static> Pilot for LoopPilot<V> {
+    fn pads(&self) -> Vec<PadSummary> {
+        let selected = &self.control.pad().id;
+        self.pads
+            .values()
+            .map(|p| PadSummary {
+                id: p.id.clone(),
+                name: p.name.clone(),
+                sensor: p.sensor,
+                tags: p
+                    .tags
+                    .iter()
+                    .map(|t| format!("{}:{}", t.family, t.id))
+                    .collect(),
+                selected: &p.id == selected,
+            })
+            .collect()
+    }
+
+    fn can_arm(&self) -> Result<(), String> {
+        let mode = self.control.mode();
+        if mode.is_active() {
+            return Err(format!("already armed (mode {mode})"));
+        }
+        let Some(last) = &self.last else {
+            return Err("vehicle not ready: the loop has not ticked yet".into());
+        };
+        if !last.vehicle.link {
+            return Err("vehicle not ready: the link to the aircraft is down".into());
+        }
+        if last.sensor.is_none() {
+            return Err("vehicle not ready: no telemetry received yet".into());
+        }
+        if last.vehicle.on_ground {
+            return Err("vehicle not ready: the aircraft is on the ground".into());
+        }
+        Ok(())
+    }
+
+    fn tick(&mut self, now: Duration, operator: OperatorActions) -> TickOutput {
+        let dt = now.saturating_sub(self.last_now);
+        self.last_now = now.max(self.last_now);
+        if !dt.is_zero() {
+            self.vehicle.advance(dt);
+        }
+        let frame = self.vehicle.latest_frame();
+        let frame_at = frame.as_ref().map(|f| f.captured_at);
+        if let Some(f) = &frame {
+            self.submitted.push_back((f.captured_at, Instant::now()));
+            while self.submitted.len() > SUBMITTED_KEPT {
+                self.submitted.pop_front();
+            }
+            self.worker.submit(f.clone());
+        }
+        let detected = self.worker.latest();
+        let detection_time = detected.as_ref().and_then(|d| {
+            self.submitted
+                .iter()
+                .find(|(t, _)| *t == d.meta.captured_at)
+                .map(|(_, at)| at.elapsed())
+        });
+        let select_pad = operator
+            .select_pad
+            .as_ref()
+            .and_then(|id| self.pads.get(id))
+            .cloned();
+        if let Some(p) = &select_pad {
+            self.worker.set_pad(p.clone());
+        }
+        let input = OperatorInput {
+            arm: operator.arm,
+            abort: operator.abort.is_some(),
+            select_pad,
+        };
+        let record = self
+            .control
+            .tick(&mut self.vehicle, now, detected.as_ref(), frame_at, input);
+        let mut out = self.output(record, frame);
+        out.detection_time = detection_time;
+        out
+    }
+
+    fn shutdown(&mut self, now: Duration) -> TickOutput {
+        let abort = self
+            .control
+            .mode()
+            .is_active()
+            .then_some(crate::pilot::AbortReason::Shutdown);
+        self.tick(
+            now,
+            OperatorActions {
+                abort,
+                ..OperatorActions::default()
+            },
+        )
+    }
+}
+
+/// The simulated drone flying `scenario`, with the loop following the scenario's pad (the pad
+/// that is in the simulated world) and every configured pad selectable.
+pub fn sim_pilot(config: &Config, scenario: &Scenario) -> Result<LoopPilot<Sim>, ServiceError> {
+    let pad = config.pads.get(&scenario.pad.id).cloned().ok_or_else(|| {
+        ServiceError::Setup(format!(
+            "the scenario's pad `{}` is not in the configuration (pads: {})",
+            scenario.pad.id,
+            config.pads.keys().cloned().collect::<Vec<_>>().join(", ")
+        ))
+    })?;
+    let hardware = Hardware::from_camera_file(&alight_config::camera::CameraFile {
+        rig: config.camera.clone(),
+        timing: config.camera_timing,
+        gimbal: config.gimbal,
+    });
+    let sim = Sim::new(scenario, hardware, pad.clone())
+        .map_err(|e| ServiceError::Setup(format!("simulator: {e}")))?;
+    let loop_config = LoopConfig {
+        policy: config.policy,
+        camera: config.camera.clone(),
+        pad,
+        staleness_limit: config.service.staleness_limit,
+        pilot_override_threshold: config.service.pilot_override_fraction,
+    };
+    LoopPilot::new(sim, loop_config, config.pads.clone(), config.detector)
+}

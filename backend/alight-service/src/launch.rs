@@ -1,0 +1,142 @@
+//! `alight serve` as a library call: the configuration and the command line in, a running
+//! service until shutdown.
+
+use crate::error::ServiceError;
+use crate::server::{self, StartOptions};
+use crate::settings::{LoopOptions, ServiceSettings};
+use alight_config::Config;
+use std::future::Future;
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Which aircraft to fly.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VehicleKind {
+    /// The simulator, in real time on the loop's thread (the embedded default).
+    Sim,
+    /// DJI Payload SDK (Matrice 350 + H20T).
+    Psdk,
+}
+
+/// The simulator scenario `alight serve` flies when none is given: the paper's active-IR start,
+/// 15 m out and 15 m up (about a minute to land).
+pub const DEFAULT_SCENARIO: &str = "config/scenarios/active-ir-15m.toml";
+
+/// The service settings from the validated configuration; `listen` overrides `api.listen`.
+pub fn settings(config: &Config, listen: Option<SocketAddr>) -> ServiceSettings {
+    let api = &config.service.api;
+    ServiceSettings {
+        listen: listen.unwrap_or(api.listen),
+        token: api.token.clone(),
+        reads_need_token: api.read_only_needs_auth,
+        data_dir: config.service.data_dir.clone(),
+        hover_on_client_loss: api.hover_on_client_loss,
+    }
+}
+
+/// Start-up options from the configuration: the control period, the dashboard at `<root>/web`
+/// when it exists, the OpenCV video encoder.
+pub fn start_options(config: &Config, time_scale: f64) -> StartOptions {
+    let web = config.root.join("web");
+    StartOptions {
+        loop_options: LoopOptions {
+            period: config.service.control_period(),
+            time_scale,
+        },
+        static_dir: web.join("index.html").is_file().then_some(web),
+        video_encoder: Some(Arc::new(crate::jpeg::encode)),
+        // `Config::load_with_env` has already applied ALIGHT_TOKEN.
+        env_token: None,
+    }
+}
+
+/// Fly `vehicle` and serve the API until `shutdown`. `scenario` (simulator only) is resolved
+/// against the configuration's root when relative.
+pub async fn run(
+    config: &Config,
+    vehicle: VehicleKind,
+    scenario: Option<&Path>,
+    listen: Option<SocketAddr>,
+    time_scale: f64,
+    shutdown: impl Future<Output = ()>,
+) -> Result<(), ServiceError> {
+    match vehicle {
+        VehicleKind::Psdk => Err(ServiceError::NotBuilt {
+            what: "the DJI Payload SDK vehicle",
+            how: "rebuild with `cargo build --release --features psdk` (see README, Flying it)",
+        }),
+        VehicleKind::Sim => {
+            let path = scenario_path(config, scenario);
+            let scenario = alight_sim::Scenario::load(&path)
+                .map_err(|e| ServiceError::Setup(format!("scenario: {e}")))?;
+            // Building the simulator renders the pad texture: keep it off the async workers.
+            let cfg = config.clone();
+            let pilot =
+                tokio::task::spawn_blocking(move || crate::flight::sim_pilot(&cfg, &scenario))
+                    .await
+                    .map_err(|e| ServiceError::Setup(e.to_string()))??;
+            let settings = settings(config, listen);
+            server::serve(
+                pilot,
+                &settings,
+                start_options(config, time_scale),
+                shutdown,
+            )
+            .await
+        }
+    }
+}
+
+/// The scenario file: `scenario` or [`DEFAULT_SCENARIO`], relative to the configuration's root.
+pub fn scenario_path(config: &Config, scenario: Option<&Path>) -> PathBuf {
+    let p = scenario.unwrap_or(Path::new(DEFAULT_SCENARIO));
+    if p.is_absolute() || p.exists() {
+        p.to_path_buf()
+    } else {
+        config.root.join(p)
+    }
+}
+
+/// [`run`] on its own tokio runtime, until Ctrl-C or SIGTERM.
+pub fn run_blocking(
+    config: &Config,
+    vehicle: VehicleKind,
+    scenario: Option<&Path>,
+    listen: Option<SocketAddr>,
+    time_scale: f64,
+) -> Result<(), ServiceError> {
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .thread_name("alight-http")
+        .build()
+        .map_err(|source| ServiceError::Thread {
+            what: "HTTP runtime",
+            source,
+        })?;
+    runtime.block_on(run(
+        config,
+        vehicle,
+        scenario,
+        listen,
+        time_scale,
+        shutdown_signal(),
+    ))
+}
+
+/// Ctrl-C or SIGTERM.
+pub async fn shutdown_signal() {
+    let terminate = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    tokio::select! {
+        _ = tokio::signal::ctrl_c() => {}
+        () = terminate => {}
+    }
+}

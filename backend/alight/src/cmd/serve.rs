@@ -1,0 +1,75 @@
+//! `alight serve`: the landing loop at 20 Hz on its own thread and the operator API.
+
+use alight_service::launch::{self, VehicleKind};
+use alight_service::ServiceError;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Vehicle {
+    /// The simulator, in real time.
+    Sim,
+    /// DJI Payload SDK (needs a build with the `psdk` feature).
+    Psdk,
+}
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The service configuration file.
+    #[arg(long, default_value = "config/alight.toml")]
+    pub config: PathBuf,
+    /// Which aircraft to fly.
+    #[arg(long, value_enum, default_value_t = Vehicle::Sim)]
+    pub vehicle: Vehicle,
+    /// Simulator scenario (default: config/scenarios/active-ir-15m.toml).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Listen address, overriding the configuration's `api.listen`.
+    #[arg(long)]
+    pub listen: Option<SocketAddr>,
+    /// Simulator only: loop-clock seconds per wall-clock second (1 = real time), (0, 20].
+    #[arg(long, default_value_t = 1.0)]
+    pub time_scale: f64,
+}
+
+pub fn run(args: Args) -> ExitCode {
+    let vehicle = match args.vehicle {
+        Vehicle::Sim => VehicleKind::Sim,
+        Vehicle::Psdk => VehicleKind::Psdk,
+    };
+    if !(args.time_scale > 0.0 && args.time_scale <= 20.0)
+        || (vehicle == VehicleKind::Psdk && args.time_scale != 1.0)
+    {
+        eprintln!("alight serve: --time-scale must be in (0, 20], and 1 with a real aircraft");
+        return ExitCode::from(2);
+    }
+    if vehicle == VehicleKind::Psdk {
+        // Refuse before reading anything: this build cannot fly the aircraft.
+        let err = ServiceError::NotBuilt {
+            what: "the DJI Payload SDK vehicle",
+            how: "rebuild with `cargo build --release --features psdk` (see README, Flying it)",
+        };
+        eprintln!("alight serve: {err}");
+        return ExitCode::from(2);
+    }
+    let config = match alight_config::Config::load_with_env(&args.config) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("alight serve: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let scenario = args.scenario.as_deref();
+    match launch::run_blocking(&config, vehicle, scenario, args.listen, args.time_scale) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e @ (ServiceError::InsecureListen { .. } | ServiceError::NotBuilt { .. })) => {
+            eprintln!("alight serve: {e}");
+            ExitCode::from(2)
+        }
+        Err(e) => {
+            eprintln!("alight serve: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
