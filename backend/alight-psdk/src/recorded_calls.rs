@@ -143,7 +143,7 @@ fn strings(lines: &[&str]) -> Vec<String> {
     lines.iter().map(|s| s.to_string()).collect()
 }
 
-const START_UP: [&str; 21] = [
+const START_UP: [&str; 22] = [
     "DjiPlatform_RegOsalHandler()",
     "DjiPlatform_RegHalUartHandler()",
     "DjiPlatform_RegHalNetworkHandler()",
@@ -159,6 +159,7 @@ const START_UP: [&str; 21] = [
     "DjiFcSubscription_SubscribeTopic(topic=28, freq=10, callback=null)",
     "DjiFcSubscription_SubscribeTopic(topic=29, freq=10, callback=null)",
     "DjiFcSubscription_SubscribeTopic(topic=10, freq=10, callback=null)",
+    "DjiCore_ApplicationStart()",
     "DjiFlightController_Init(lat=0.000000, lon=0.000000, alt=0)",
     "DjiFlightController_RegJoystickCtrlAuthorityEventCallback(set)",
     "DjiGimbalManager_Init()",
@@ -174,7 +175,6 @@ fn start_up_registers_the_os_layer_opens_the_link_and_starts_every_module_in_ord
     expected.extend(strings(&[
         "DjiLiveview_Init()",
         "DjiLiveview_StartH264Stream(position=1, source=2, callback=set)",
-        "DjiCore_ApplicationStart()",
     ]));
     assert_eq!(take_log(), expected);
     // The SDK's bytes went out through alight's UART layer to the (pseudo) serial device.
@@ -600,7 +600,8 @@ fn a_failing_module_tears_down_what_was_started() {
 #[cfg(feature = "video")]
 #[test]
 fn live_view_frames_carry_sensor_zoom_and_gimbal_and_follow_stream_switches() {
-    use crate::video::tests::{encode_gdr_stream, strip_nals};
+    use crate::video::synthetic::strip_nals;
+    use crate::video::tests::encode_gdr_stream;
     let mut rig = connect_rig();
     rig.publish_flying();
     rig.vehicle.telemetry().expect("telemetry");

@@ -204,8 +204,8 @@ static INSTANCE: AtomicBool = AtomicBool::new(false);
 impl PsdkVehicle {
     /// Starts the SDK and every module alight uses, in the order DJI's samples use: OS and HAL
     /// handlers, core init (opens the UART and network link and identifies the aircraft), FC
-    /// subscription, flight controller, gimbal manager, camera manager, live view, then
-    /// application start. On failure, what was started is torn down again.
+    /// subscription, application start, then flight controller, gimbal manager, camera manager
+    /// and live view. On failure, what was started is torn down again.
     pub fn connect(config: PsdkConfig, clock: Clock) -> Result<PsdkVehicle, PsdkError> {
         if INSTANCE.swap(true, Ordering::SeqCst) {
             return Err(PsdkError::AlreadyRunning);
@@ -377,6 +377,9 @@ impl PsdkVehicle {
                     DjiFcSubscription_SubscribeTopic(topic, freq, cb),
                 )?;
             }
+            // DJI's samples start the subscription before telling the aircraft the payload is
+            // ready, and the flight-control, gimbal, camera and live-view modules after.
+            check("DjiCore_ApplicationStart", DjiCore_ApplicationStart())?;
             check("DjiFlightController_Init", DjiFlightController_Init(rid))?;
             check(
                 "DjiFlightController_RegJoystickCtrlAuthorityEventCallback",
@@ -402,7 +405,6 @@ impl PsdkVehicle {
                     Some(on_h264),
                 ),
             )?;
-            check("DjiCore_ApplicationStart", DjiCore_ApplicationStart())?;
         }
         Ok(())
     }

@@ -31,6 +31,8 @@ pub enum VideoError {
     NoDecoder,
     #[error("libavcodec: {0}")]
     Codec(#[from] ff::Error),
+    #[error("libavcodec has no libx264 encoder (needed only for synthetic test streams)")]
+    NoEncoder,
     #[error("the H.264 parser could not be created")]
     NoParser,
     #[error("the decoder thread could not start: {0}")]
@@ -342,20 +344,25 @@ fn decode_loop(mut decoder: H264Decoder, rx: Receiver<Chunk>, out: &Mailbox) {
     }
 }
 
-#[cfg(test)]
-pub(crate) mod tests {
-    use super::*;
+/// Synthetic H.264 streams shaped like the H20T's, for tests, benchmarks and dry runs (e.g.
+/// feeding the `fake-psdk` live view). Needs libavcodec with libx264 (Debian's has it).
+pub mod synthetic {
+    use super::{ff, VideoError};
 
     /// Encodes `frames` pictures of a moving pattern with libx264 as a gradual-decoder-refresh
     /// stream (periodic intra refresh, no IDR after the first picture), Annex-B, one packet per
     /// picture.
-    pub fn encode_gdr_stream(width: u32, height: u32, frames: usize) -> Vec<Vec<u8>> {
-        ff::init().expect("ffmpeg init");
-        let codec = ff::encoder::find_by_name("libx264").expect("libx264 in Debian's libavcodec");
+    pub fn encode_gdr_stream(
+        width: u32,
+        height: u32,
+        frames: usize,
+    ) -> Result<Vec<Vec<u8>>, VideoError> {
+        ff::init()?;
+        ff::util::log::set_level(ff::util::log::Level::Fatal);
+        let codec = ff::encoder::find_by_name("libx264").ok_or(VideoError::NoEncoder)?;
         let mut enc = ff::codec::Context::new_with_codec(codec)
             .encoder()
-            .video()
-            .expect("video encoder");
+            .video()?;
         enc.set_width(width);
         enc.set_height(height);
         enc.set_format(ff::format::Pixel::YUV420P);
@@ -369,7 +376,7 @@ pub(crate) mod tests {
             "x264-params",
             "intra-refresh=1:keyint=10:repeat-headers=1:scenecut=0",
         );
-        let mut enc = enc.open_as_with(codec, opts).expect("open libx264");
+        let mut enc = enc.open_as_with(codec, opts)?;
         let mut packets = Vec::new();
         let mut pic = ff::frame::Video::new(ff::format::Pixel::YUV420P, width, height);
         let drain = |enc: &mut ff::encoder::Video, packets: &mut Vec<Vec<u8>>| {
@@ -398,12 +405,12 @@ pub(crate) mod tests {
                 }
             }
             pic.set_pts(Some(i as i64));
-            enc.send_frame(&pic).expect("encode");
+            enc.send_frame(&pic)?;
             drain(&mut enc, &mut packets);
         }
-        enc.send_eof().expect("eof");
+        enc.send_eof()?;
         drain(&mut enc, &mut packets);
-        packets
+        Ok(packets)
     }
 
     /// NAL unit types in an Annex-B buffer.
@@ -444,6 +451,16 @@ pub(crate) mod tests {
             }
         }
         out
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::synthetic::{nal_types, strip_nals};
+    use super::*;
+
+    pub fn encode_gdr_stream(width: u32, height: u32, frames: usize) -> Vec<Vec<u8>> {
+        super::synthetic::encode_gdr_stream(width, height, frames).expect("libx264 encodes")
     }
 
     fn decode_all(packets: &[Vec<u8>], chunk: usize) -> Vec<(u32, u32)> {
