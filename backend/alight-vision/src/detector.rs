@@ -5,7 +5,7 @@ use crate::ffi::{self, ApriltagDetection, ApriltagDetector, Family, ImageU8};
 use crate::VisionError;
 use alight_core::angle::wrap_deg;
 use alight_core::geometry::{pixel_area_fraction, project, shoelace_area, tag_x_axis_angle_deg};
-use alight_core::{DetectorSettings, PadLayout, Sensor, TagFamily};
+use alight_core::{DetectorSettings, Inversion, PadLayout, PadTag, Sensor, TagFamily};
 use alight_vehicle::{Frame, PixelFormat};
 use opencv::core::{Mat, CV_8UC1, CV_8UC3};
 use opencv::imgproc;
@@ -224,6 +224,34 @@ impl Detector {
         Ok(det)
     }
 
+    /// A detector whose "pad" is every id of `family` (for tools that look at all tags, like
+    /// `alight detect`).
+    pub fn for_family(
+        family: TagFamily,
+        settings: &DetectorSettings,
+    ) -> Result<Detector, VisionError> {
+        let ncodes = Family::create(family)
+            .ok_or(VisionError::FamilyCreate(family))?
+            .codes()
+            .len() as u32;
+        let pad = PadLayout {
+            id: format!("all-{}", family.name()),
+            name: format!("every {} tag", family.name()),
+            tags: (0..ncodes)
+                .map(|id| PadTag {
+                    id,
+                    family,
+                    scale: 1.0,
+                    offset: [0.0, 0.0],
+                })
+                .collect(),
+            invert: Inversion::default(),
+            sensor: Sensor::Wide,
+            yaw_offset_deg: 0.0,
+        };
+        Detector::new(&pad, settings)
+    }
+
     pub fn pad(&self) -> &PadLayout {
         &self.pad
     }
@@ -279,29 +307,7 @@ impl Detector {
         captured_at: Duration,
     ) -> Result<FrameDetections, VisionError> {
         let start = Instant::now();
-        gray.validate()?;
-        let min_side = min_side_px(self.settings.quad_decimate);
-        if gray.width < min_side || gray.height < min_side {
-            return Err(VisionError::BadImage(format!(
-                "image {}x{} below the {min_side} px minimum for quad_decimate {}",
-                gray.width, gray.height, self.settings.quad_decimate
-            )));
-        }
-        let tags = if self.pad.invert.for_sensor(sensor) {
-            let mut buf = std::mem::take(&mut self.inverted);
-            invert_into(gray, &mut buf);
-            let view = GrayView {
-                width: gray.width,
-                height: gray.height,
-                stride: gray.width as usize,
-                data: &buf,
-            };
-            let tags = self.run(view);
-            self.inverted = buf;
-            tags?
-        } else {
-            self.run(gray)?
-        };
+        let tags = self.detect_tags(gray, self.pad.invert.for_sensor(sensor))?;
         let (pad, foreign) = observe(&self.pad, tags, gray.width, gray.height);
         Ok(FrameDetections {
             captured_at,
@@ -312,6 +318,38 @@ impl Detector {
             foreign,
             elapsed: start.elapsed(),
         })
+    }
+
+    /// Every tag of the detector's families, in the library's order, before the pad's
+    /// filter; `invert` detects on `255 - v`.
+    pub fn detect_tags(
+        &mut self,
+        gray: GrayView<'_>,
+        invert: bool,
+    ) -> Result<Vec<TagDetection>, VisionError> {
+        gray.validate()?;
+        let min_side = min_side_px(self.settings.quad_decimate);
+        if gray.width < min_side || gray.height < min_side {
+            return Err(VisionError::BadImage(format!(
+                "image {}x{} below the {min_side} px minimum for quad_decimate {}",
+                gray.width, gray.height, self.settings.quad_decimate
+            )));
+        }
+        if invert {
+            let mut buf = std::mem::take(&mut self.inverted);
+            invert_into(gray, &mut buf);
+            let view = GrayView {
+                width: gray.width,
+                height: gray.height,
+                stride: gray.width as usize,
+                data: &buf,
+            };
+            let tags = self.run(view);
+            self.inverted = buf;
+            tags
+        } else {
+            self.run(gray)
+        }
     }
 
     /// Run the library on a validated view; every detection converted to OpenCV's convention.

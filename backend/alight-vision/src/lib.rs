@@ -10,6 +10,8 @@
 //! - [`image`]: OpenCV helpers: loading, colour conversion, inversion, resizing, undistortion,
 //!   the video view's overlay ([`annotate`]) and [`encode_jpeg`].
 //! - [`render`]: [`tag_bitmap`] and [`render_pad`].
+//! - [`report`]: `alight detect`'s work: every tag of a family in an image file, as a JSON
+//!   line or a table ([`ImageDetector`], [`ImageReport`]).
 //! - [`error`]: the crate's typed error, [`VisionError`].
 
 pub mod detector;
@@ -17,6 +19,7 @@ pub mod error;
 pub mod ffi;
 pub mod image;
 pub mod render;
+pub mod report;
 
 pub use detector::{
     library_to_opencv_px, mat_gray_view, opencv_to_library_px, Detector, FrameDetections, GrayView,
@@ -25,3 +28,4 @@ pub use detector::{
 pub use error::VisionError;
 pub use image::{annotate, encode_jpeg, load_bgr, load_gray};
 pub use render::{render_pad, tag_bitmap};
+pub use report::{DetectionReport, ImageDetector, ImageReport};

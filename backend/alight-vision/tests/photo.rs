@@ -125,3 +125,55 @@ fn photo_reproduces_every_reference_detection_and_no_other() {
             .collect::<Vec<_>>()
     );
 }
+
+/// `alight detect`'s library side on the photo: the JSON line carries the library's
+/// coordinates and order, matching the reference file directly.
+#[test]
+fn image_report_json_matches_reference_in_library_coordinates() {
+    let dir = data_dir();
+    let text = std::fs::read_to_string(dir.join(format!("{PHOTO}.txt"))).expect("reference");
+    let reference = parse_reference(&text);
+    let settings = DetectorSettings {
+        quad_decimate: 1.0,
+        refine_edges: false,
+        threads: 2,
+        max_hamming: 2,
+        ..DetectorSettings::default()
+    };
+    let mut det =
+        alight_vision::ImageDetector::new(TagFamily::Tag36h11, &settings, false).expect("detector");
+    let path = dir.join(format!("{PHOTO}.jpg"));
+    let report = det.detect_file(&path).expect("report");
+    assert_eq!((report.width, report.height), (799, 533));
+    let json: serde_json::Value = serde_json::from_str(&report.to_json()).expect("json");
+    let dets = json["detections"].as_array().expect("detections");
+    assert_eq!(dets.len(), reference.len());
+    for r in &reference {
+        let close = dets.iter().any(|d| {
+            d["id"].as_u64() == Some(u64::from(r.id))
+                && d["family"] == "tag36h11"
+                && (0..4).all(|i| {
+                    let u = d["corners"][i][0].as_f64().unwrap_or(f64::NAN);
+                    let v = d["corners"][i][1].as_f64().unwrap_or(f64::NAN);
+                    (u - r.corners[i][0]).hypot(v - r.corners[i][1]) < 1.0
+                })
+        });
+        assert!(close, "{r:?} not in the report");
+    }
+    for key in ["image", "width", "height", "ms"] {
+        assert!(json.get(key).is_some(), "{key}");
+    }
+    let table = report.to_table();
+    assert!(
+        table.contains("25 tag(s)") && table.contains("tag36h11"),
+        "{table}"
+    );
+    // Inverted, the dark-on-light tags are not tags any more.
+    let mut inverted =
+        alight_vision::ImageDetector::new(TagFamily::Tag36h11, &settings, true).expect("detector");
+    assert!(inverted
+        .detect_file(&path)
+        .expect("report")
+        .detections
+        .is_empty());
+}

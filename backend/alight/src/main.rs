@@ -19,6 +19,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Detect AprilTags in image files and print them (table or JSON lines).
+    Detect(cmd::detect::Args),
     /// Validate the configuration and print a summary.
     CheckConfig(cmd::check_config::Args),
     /// Fly the landing policy in the point-mass world and print each mode change.
@@ -34,6 +36,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
+        Command::Detect(args) => cmd::detect::run(args),
         Command::CheckConfig(args) => cmd::check_config::run(args),
         Command::Demo(args) => cmd::demo::run(args),
         Command::Plot(args) => cmd::plot::run(args),

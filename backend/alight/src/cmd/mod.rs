@@ -2,6 +2,7 @@
 
 pub mod check_config;
 pub mod demo;
+pub mod detect;
 pub mod plot;
 pub mod serve;
 pub mod sim;
