@@ -13,7 +13,14 @@ fn photo() -> PathBuf {
 fn detect_prints_json_per_image_and_fails_after_a_missing_file() {
     let missing = PathBuf::from("/nonexistent/no-such-image.png");
     let out = Command::new(env!("CARGO_BIN_EXE_alight"))
-        .args(["detect", "--json", "--decimate", "1", "--refine-edges", "off"])
+        .args([
+            "detect",
+            "--json",
+            "--decimate",
+            "1",
+            "--refine-edges",
+            "off",
+        ])
         .arg(&missing)
         .arg(photo())
         .output()
@@ -53,7 +60,10 @@ fn detect_table_and_bad_family() {
         .expect("run alight");
     assert!(out.status.success(), "{out:?}");
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("799x533") && stdout.contains("tag36h11"), "{stdout}");
+    assert!(
+        stdout.contains("799x533") && stdout.contains("tag36h11"),
+        "{stdout}"
+    );
     let out = Command::new(env!("CARGO_BIN_EXE_alight"))
         .args(["detect", "--family", "tag99h1"])
         .arg(photo())
