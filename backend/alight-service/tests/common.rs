@@ -1,0 +1,164 @@
+//! Shared set-up for the HTTP tests: the real service (router, loop thread, recorder) with the
+//! simulated drone on `127.0.0.1:0`.
+
+#![allow(dead_code)]
+
+use alight_config::Config;
+use alight_service::settings::ServiceSettings;
+use alight_service::{flight, launch, server, Running};
+use std::path::PathBuf;
+use std::sync::Mutex;
+use std::time::Duration;
+
+pub const TOKEN: &str = "test-token-0123456789";
+
+/// Landings share two cores with everything else: run them one at a time.
+pub static LANDINGS: Mutex<()> = Mutex::new(());
+
+/// The scenario of the landing tests: the paper's active-IR start (15 m out, 15 m up), about
+/// 90 s of simulated flight, run at `SPEED` times real time.
+pub const SCENARIO: &str = "config/scenarios/active-ir-15m.toml";
+pub const SPEED: f64 = 4.0;
+
+pub fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+pub fn config() -> Config {
+    Config::load(&repo().join("config/alight.toml")).expect("the shipped configuration loads")
+}
+
+pub struct Service {
+    pub running: Running,
+    pub base: String,
+    pub http: reqwest::Client,
+    pub data: tempfile::TempDir,
+}
+
+impl Service {
+    pub fn url(&self, path: &str) -> String {
+        format!("{}{}", self.base, path)
+    }
+
+    pub fn ws_url(&self, query: &str) -> String {
+        format!("ws://{}/api/live{}", self.running.addr(), query)
+    }
+
+    pub fn status(&self) -> std::sync::Arc<alight_service::runner::Status> {
+        self.running.handles().status.borrow().clone()
+    }
+
+    pub async fn post(&self, path: &str) -> reqwest::Response {
+        self.http
+            .post(self.url(path))
+            .bearer_auth(TOKEN)
+            .send()
+            .await
+            .expect("request")
+    }
+
+    /// Wait (on the loop's clock, through the status watch) until `pred` holds.
+    pub async fn wait_for(
+        &self,
+        what: &str,
+        limit: Duration,
+        pred: impl Fn(&alight_service::runner::Status) -> bool,
+    ) -> std::sync::Arc<alight_service::runner::Status> {
+        let mut rx = self.running.handles().status.clone();
+        let found = tokio::time::timeout(limit, async {
+            loop {
+                let s = rx.borrow_and_update().clone();
+                if pred(&s) {
+                    return s;
+                }
+                if rx.changed().await.is_err() {
+                    panic!("the loop stopped while waiting for {what}");
+                }
+            }
+        })
+        .await;
+        match found {
+            Ok(s) => s,
+            Err(_) => panic!(
+                "{what} not reached within {limit:?}; mode {}",
+                self.status().mode
+            ),
+        }
+    }
+
+    /// The single flight log written so far, parsed.
+    pub fn flight_lines(&self) -> Vec<serde_json::Value> {
+        let flights = alight_service::recorder::list_flights(self.data.path()).expect("list");
+        assert_eq!(flights.len(), 1, "one flight: {flights:?}");
+        let path = self.data.path().join(format!("{}.jsonl", flights[0].id));
+        std::fs::read_to_string(path)
+            .expect("flight log")
+            .lines()
+            .map(|l| serde_json::from_str(l).expect("JSON line"))
+            .collect()
+    }
+}
+
+/// Start the service flying `scenario` at `speed` x real time; `tweak` edits the settings.
+pub async fn start(
+    scenario: &str,
+    speed: f64,
+    tweak: impl FnOnce(&mut ServiceSettings),
+) -> Service {
+    let config = config();
+    let scenario = alight_sim::Scenario::load(&repo().join(scenario)).expect("scenario");
+    let pilot = flight::sim_pilot(&config, &scenario).expect("simulated pilot");
+    let data = tempfile::tempdir().expect("temp dir");
+    let mut settings = launch::settings(&config, Some("127.0.0.1:0".parse().unwrap()));
+    settings.data_dir = data.path().to_path_buf();
+    settings.token = Some(TOKEN.into());
+    tweak(&mut settings);
+    let mut options = launch::start_options(&config, speed);
+    options.env_token = None;
+    let running = server::start(pilot, &settings, options)
+        .await
+        .expect("service starts");
+    Service {
+        base: format!("http://{}", running.addr()),
+        running,
+        http: reqwest::Client::new(),
+        data,
+    }
+}
+
+/// The security headers every response carries.
+pub fn assert_security_headers(r: &reqwest::Response) {
+    let h = r.headers();
+    for (name, value) in [
+        ("x-content-type-options", "nosniff"),
+        ("x-frame-options", "DENY"),
+        ("content-security-policy", "default-src 'self'"),
+        ("referrer-policy", "no-referrer"),
+        ("cache-control", "no-store"),
+    ] {
+        assert_eq!(
+            h.get(name).and_then(|v| v.to_str().ok()),
+            Some(value),
+            "{name} on {} {}",
+            r.status(),
+            r.url()
+        );
+    }
+    assert!(h.get("access-control-allow-origin").is_none(), "no CORS");
+}
+
+/// A JSON error body with `error` and `detail`.
+pub async fn error_body(r: reqwest::Response, status: u16) -> serde_json::Value {
+    assert_eq!(r.status().as_u16(), status, "{}", r.url());
+    assert_security_headers(&r);
+    let ct = r
+        .headers()
+        .get("content-type")
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or_default()
+        .to_string();
+    assert!(ct.starts_with("application/json"), "JSON error, got {ct}");
+    let v: serde_json::Value = r.json().await.expect("JSON body");
+    assert!(v["error"].is_string() && v["detail"].is_string(), "{v}");
+    v
+}

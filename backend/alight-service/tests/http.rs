@@ -1,0 +1,404 @@
+//! The API over real HTTP on 127.0.0.1:0 with the simulated drone: auth, bad input, pads,
+//! documents. No landing is flown here (see `landing.rs`).
+
+mod common;
+
+use alight_core::Mode;
+use common::{assert_security_headers, error_body, start, Service, SCENARIO, TOKEN};
+use futures_util::StreamExt;
+use std::time::Duration;
+use tokio_tungstenite::tungstenite::client::IntoClientRequest;
+
+async fn service() -> Service {
+    start(SCENARIO, 1.0, |_| {}).await
+}
+
+/// Nothing a refused request does may change the loop's state.
+fn assert_untouched(s: &Service) {
+    let status = s.status();
+    assert_eq!(status.mode, Mode::Idle);
+    assert!(!status.armed);
+    assert_eq!(status.record["pad"], "active-ir");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_auth_failure_is_a_json_401_or_403() {
+    let s = service().await;
+    let c = &s.http;
+    // Writes without a header: 401 naming the scheme.
+    for path in ["/api/arm", "/api/abort"] {
+        let r = c.post(s.url(path)).send().await.unwrap();
+        assert_eq!(
+            r.headers()
+                .get("www-authenticate")
+                .unwrap()
+                .to_str()
+                .unwrap(),
+            "Bearer"
+        );
+        let e = error_body(r, 401).await;
+        assert_eq!(e["error"], "unauthorized");
+    }
+    let cases: [(&str, u16); 5] = [
+        ("Basic dXNlcjpwYXNz", 401),
+        ("Bearer", 401),
+        ("Token test-token-0123456789", 401),
+        ("Bearer wrong-token-0123456789", 403),
+        ("Bearer test-token-012345678", 403),
+    ];
+    for (header, want) in cases {
+        let r = c
+            .post(s.url("/api/arm"))
+            .header("authorization", header)
+            .send()
+            .await
+            .unwrap();
+        error_body(r, want).await;
+    }
+    // A query token does not authorise a state change.
+    let r = c
+        .post(s.url(&format!("/api/arm?token={TOKEN}")))
+        .send()
+        .await
+        .unwrap();
+    error_body(r, 401).await;
+    let r = c
+        .put(s.url("/api/pad"))
+        .json(&serde_json::json!({"id": "visual"}))
+        .send()
+        .await
+        .unwrap();
+    error_body(r, 401).await;
+    // A cross-origin write with the right token is refused.
+    let r = c
+        .post(s.url("/api/abort"))
+        .bearer_auth(TOKEN)
+        .header("origin", "http://evil.example")
+        .send()
+        .await
+        .unwrap();
+    error_body(r, 403).await;
+    // The WebSocket needs the token on its upgrade request.
+    for (query, want) in [("", 401), ("?token=nope", 403)] {
+        let req = s.ws_url(query).into_client_request().unwrap();
+        match tokio_tungstenite::connect_async(req).await {
+            Err(tokio_tungstenite::tungstenite::Error::Http(r)) => {
+                assert_eq!(r.status().as_u16(), want, "ws {query:?}")
+            }
+            other => panic!(
+                "ws {query:?} should be refused, got {:?}",
+                other.map(|_| ())
+            ),
+        }
+    }
+    assert_untouched(&s);
+    s.running.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn closed_reads_need_the_token_and_healthz_stays_open() {
+    let s = start(SCENARIO, 1.0, |set| set.reads_need_token = true).await;
+    let c = &s.http;
+    for path in [
+        "/api/status",
+        "/api/pads",
+        "/api/flights",
+        "/metrics",
+        "/api/openapi.json",
+    ] {
+        let r = c.get(s.url(path)).send().await.unwrap();
+        error_body(r, 401).await;
+        let r = c.get(s.url(path)).bearer_auth("nope").send().await.unwrap();
+        error_body(r, 403).await;
+        let r = c.get(s.url(path)).bearer_auth(TOKEN).send().await.unwrap();
+        assert_eq!(r.status(), 200, "{path}");
+        let r = c
+            .get(s.url(&format!("{path}?token={TOKEN}")))
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status(), 200, "{path} with ?token=");
+    }
+    let r = c.get(s.url("/healthz")).send().await.unwrap();
+    assert_eq!(r.status(), 200);
+    assert_security_headers(&r);
+    s.running.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn refuses_a_public_address_without_a_strong_token() {
+    let config = common::config();
+    let scenario = alight_sim::Scenario::load(&common::repo().join(SCENARIO)).unwrap();
+    for token in [None, Some("short-token")] {
+        let pilot = alight_service::flight::sim_pilot(&config, &scenario).unwrap();
+        let mut settings =
+            alight_service::launch::settings(&config, Some("0.0.0.0:0".parse().unwrap()));
+        settings.token = token.map(str::to_string);
+        let options = alight_service::launch::start_options(&config, 1.0);
+        match alight_service::start(pilot, &settings, options).await {
+            Err(alight_service::ServiceError::InsecureListen { .. }) => {}
+            Err(e) => panic!("wrong error {e}"),
+            Ok(_) => panic!("started on 0.0.0.0 with token {token:?}"),
+        }
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_input_is_a_json_4xx_and_changes_nothing() {
+    let s = service().await;
+    let c = &s.http;
+    let pad = || c.put(s.url("/api/pad")).bearer_auth(TOKEN);
+    let json = |r: reqwest::RequestBuilder, body: &str| {
+        r.header("content-type", "application/json")
+            .body(body.to_string())
+    };
+    let cases: Vec<(reqwest::RequestBuilder, u16, &str)> = vec![
+        (json(pad(), "{\"id\": "), 400, "malformed_json"),
+        (json(pad(), "not json"), 400, "malformed_json"),
+        (json(pad(), "{\"id\": 5}"), 422, "invalid_body"),
+        (json(pad(), "[\"visual\"]"), 422, "invalid_body"),
+        (json(pad(), "{}"), 422, "invalid_body"),
+        (
+            json(pad(), "{\"id\": \"visual\", \"force\": true}"),
+            422,
+            "invalid_body",
+        ),
+        (json(pad(), "{\"id\": \"nope\"}"), 422, "unknown_pad"),
+        (
+            pad().body("{\"id\": \"visual\"}"),
+            415,
+            "unsupported_media_type",
+        ),
+        (
+            json(pad(), &format!("{{\"id\": \"{}\"}}", "v".repeat(17 * 1024))),
+            413,
+            "body_too_large",
+        ),
+        (
+            // Chunked, no Content-Length: limited where it is read.
+            pad()
+                .header("content-type", "application/json")
+                .body(reqwest::Body::wrap_stream(futures_util::stream::iter(
+                    (0..40).map(|_| Ok::<_, std::io::Error>(vec![b' '; 1024])),
+                ))),
+            413,
+            "body_too_large",
+        ),
+        (
+            c.post(s.url("/api/arm"))
+                .bearer_auth(TOKEN)
+                .body(vec![b'x'; 20 * 1024]),
+            413,
+            "body_too_large",
+        ),
+        (c.get(s.url("/api/nope")), 404, "not_found"),
+        (
+            c.get(s.url("/api/flights/..%2F..%2Fetc%2Fpasswd")),
+            404,
+            "not_found",
+        ),
+        (c.get(s.url("/api/flights/flight-none")), 404, "not_found"),
+        (
+            c.get(s.url("/api/arm")).bearer_auth(TOKEN),
+            405,
+            "method_not_allowed",
+        ),
+        (
+            c.delete(s.url("/api/pad")).bearer_auth(TOKEN),
+            405,
+            "method_not_allowed",
+        ),
+        (c.post(s.url("/api/status")), 405, "method_not_allowed"),
+    ];
+    for (req, want, code) in cases {
+        let r = req.send().await.unwrap();
+        let url = r.url().to_string();
+        let e = error_body(r, want).await;
+        assert_eq!(e["error"], code, "{url}: {e}");
+        if code == "unknown_pad" {
+            let ids: Vec<&str> = e["valid_ids"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_str().unwrap())
+                .collect();
+            assert_eq!(ids, ["active-ir", "passive-ir", "visual"]);
+        }
+    }
+    // A WebSocket client cannot do anything by sending.
+    let req = s
+        .ws_url(&format!("?token={TOKEN}"))
+        .into_client_request()
+        .unwrap();
+    let (mut ws, _) = tokio_tungstenite::connect_async(req).await.expect("ws");
+    use futures_util::SinkExt;
+    let _ = ws.send("{\"arm\": true}".into()).await;
+    let _ = ws.send(vec![0u8; 64 * 1024].into()).await;
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    drop(ws);
+    let r = c.get(s.url("/healthz")).send().await.unwrap();
+    assert_eq!(r.status(), 200);
+    assert_untouched(&s);
+    assert_eq!(
+        s.running
+            .handles()
+            .metrics
+            .recorder_dropped
+            .load(std::sync::atomic::Ordering::Relaxed),
+        0
+    );
+    s.running.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn pads_list_and_select() {
+    let s = service().await;
+    let c = &s.http;
+    let r = c.get(s.url("/api/pads")).send().await.unwrap();
+    assert_security_headers(&r);
+    let body: serde_json::Value = r.json().await.unwrap();
+    assert_eq!(body["selected"], "active-ir");
+    let ids: Vec<&str> = body["pads"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["id"].as_str().unwrap())
+        .collect();
+    assert_eq!(ids, ["active-ir", "passive-ir", "visual"]);
+    assert_eq!(body["pads"][0]["tags"][0], "tag36h11:564");
+    let r = c
+        .put(s.url("/api/pad"))
+        .bearer_auth(TOKEN)
+        .json(&serde_json::json!({"id": "visual"}))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 200);
+    let st = s
+        .wait_for("pad visual", Duration::from_secs(20), |st| {
+            st.record["pad"] == "visual"
+        })
+        .await;
+    assert_eq!(st.mode, Mode::Idle, "selecting while idle does not arm");
+    let body: serde_json::Value = c
+        .get(s.url("/api/pads"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(body["selected"], "visual");
+    assert_eq!(body["pads"][2]["selected"], true);
+    s.running.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn documents_metrics_health_video_and_live_feed() {
+    let s = service().await;
+    let c = &s.http;
+    let doc: serde_json::Value = c
+        .get(s.url("/api/openapi.json"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    assert!(doc["openapi"].as_str().unwrap().starts_with("3."));
+    for path in [
+        "/api/status",
+        "/api/live",
+        "/api/arm",
+        "/api/abort",
+        "/api/pads",
+        "/api/pad",
+        "/api/video.mjpeg",
+        "/api/flights",
+        "/api/flights/{id}",
+        "/api/openapi.json",
+        "/metrics",
+        "/healthz",
+    ] {
+        assert!(doc["paths"][path].is_object(), "{path} documented");
+    }
+    let status: serde_json::Value = c
+        .get(s.url("/api/status"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    for key in [
+        "time_s", "mode", "armed", "pad", "sensor", "zoom", "command", "vehicle",
+    ] {
+        assert!(status.get(key).is_some(), "status has {key}: {status}");
+    }
+    let metrics = c
+        .get(s.url("/metrics"))
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    assert!(metrics.contains("alight_loop_tick_seconds_count"));
+    assert!(metrics.contains("alight_clients{endpoint=\"live\"}"));
+    let health: serde_json::Value = c
+        .get(s.url("/healthz"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(health["ok"], true);
+    // The dashboard is served at `/`.
+    let r = c.get(s.url("/")).send().await.unwrap();
+    assert_eq!(r.status(), 200);
+    assert_security_headers(&r);
+    // The MJPEG stream: the first part is a JPEG.
+    let r = c.get(s.url("/api/video.mjpeg")).send().await.unwrap();
+    assert_eq!(r.status(), 200);
+    let ct = r.headers()["content-type"].to_str().unwrap().to_string();
+    assert!(
+        ct.starts_with("multipart/x-mixed-replace; boundary="),
+        "{ct}"
+    );
+    let mut body = r.bytes_stream();
+    let mut got = Vec::new();
+    while got.len() < 4096 {
+        let chunk = tokio::time::timeout(Duration::from_secs(30), body.next())
+            .await
+            .expect("a frame in time")
+            .expect("stream open")
+            .expect("bytes");
+        got.extend_from_slice(&chunk);
+    }
+    let start = got
+        .windows(2)
+        .position(|w| w == [0xff, 0xd8])
+        .expect("JPEG start");
+    assert!(std::str::from_utf8(&got[..start])
+        .unwrap()
+        .contains("image/jpeg"));
+    drop(body);
+    // The live feed: status first, then more status messages.
+    let req = s
+        .ws_url(&format!("?token={TOKEN}"))
+        .into_client_request()
+        .unwrap();
+    let (mut ws, _) = tokio_tungstenite::connect_async(req).await.expect("ws");
+    for _ in 0..3 {
+        let msg = tokio::time::timeout(Duration::from_secs(10), ws.next())
+            .await
+            .expect("a message in time")
+            .expect("open")
+            .expect("message");
+        let v: serde_json::Value = serde_json::from_str(msg.to_text().unwrap()).unwrap();
+        assert_eq!(v["type"], "status");
+        assert_eq!(v["data"]["mode"], "idle");
+    }
+    s.running.stop().await.unwrap();
+}
