@@ -89,3 +89,101 @@ pub fn c_sizeof(type_name: &str) -> usize {
     // SAFETY: valid C string.
     unsafe { fake_psdk_sizeof(name.as_ptr()) }
 }
+
+/// A pseudo-terminal standing in for the UART to the aircraft: the fake's `DjiCore_Init` opens
+/// it through alight's UART layer. Keep both ports alive while the vehicle runs; put the path
+/// into `[uart] device`.
+pub fn uart_pair() -> Result<(serialport::TTYPort, serialport::TTYPort, String), serialport::Error>
+{
+    use serialport::SerialPort;
+    let (peer, device) = serialport::TTYPort::pair()?;
+    let path = device.name().ok_or_else(|| {
+        serialport::Error::new(
+            serialport::ErrorKind::Unknown,
+            "pseudo-terminal has no name",
+        )
+    })?;
+    Ok((peer, device, path))
+}
+
+/// One telemetry sample as the aircraft would publish it, in alight's units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Aircraft heading, degrees clockwise from north (level attitude).
+    pub heading_deg: f32,
+    /// Gimbal pitch in DJI's convention (-90 straight down) and yaw relative to the aircraft.
+    pub gimbal_pitch_deg: f32,
+    pub gimbal_yaw_relative_deg: f32,
+    /// Velocity north, east, down, m/s.
+    pub velocity_ned_mps: [f32; 3],
+    /// Sticks in [-1, 1]: roll, pitch, yaw, throttle.
+    pub sticks: [f32; 4],
+    /// `DJI_FC_SUBSCRIPTION_FLIGHT_STATUS_*`: 0 stopped, 1 on ground, 2 in air.
+    pub flight_status: u8,
+    /// `DJI_FC_SUBSCRIPTION_DISPLAY_MODE_*` (12 auto landing).
+    pub display_mode: u8,
+    /// Fused height above the take-off point, m.
+    pub height_m: f32,
+}
+
+impl Default for Sample {
+    /// Hovering at 20 m, heading north, gimbal straight down, sticks centred.
+    fn default() -> Self {
+        Sample {
+            heading_deg: 0.0,
+            gimbal_pitch_deg: -90.0,
+            gimbal_yaw_relative_deg: 0.0,
+            velocity_ned_mps: [0.0; 3],
+            sticks: [0.0; 4],
+            flight_status: DJI_FC_SUBSCRIPTION_FLIGHT_STATUS_IN_AIR,
+            display_mode: 6,
+            height_m: 20.0,
+        }
+    }
+}
+
+/// Publishes every subscribed topic from `sample`, in DJI's units and frames (quaternion,
+/// NEU velocity, gimbal yaw in the NED frame, raw stick range), the attitude last so its
+/// callback stamps the sample. `false` if the fake refused a topic.
+pub fn publish(sample: &Sample) -> bool {
+    let half = sample.heading_deg.to_radians() / 2.0;
+    let q = T_DjiFcSubscriptionQuaternion {
+        q0: half.cos(),
+        q1: 0.0,
+        q2: 0.0,
+        q3: half.sin(),
+    };
+    let [n, e, d] = sample.velocity_ned_mps;
+    let v = T_DjiFcSubscriptionVelocity {
+        data: T_DjiVector3f { x: n, y: e, z: -d },
+        health_and_reserve: 1,
+    };
+    let g = T_DjiVector3f {
+        x: sample.gimbal_pitch_deg,
+        y: 0.0,
+        z: sample.heading_deg + sample.gimbal_yaw_relative_deg,
+    };
+    let raw = |x: f32| (x.clamp(-1.0, 1.0) * 10_000.0).round() as i16;
+    let [roll, pitch, yaw, throttle] = sample.sticks;
+    let rc = T_DjiFcSubscriptionRC {
+        roll: raw(roll),
+        pitch: raw(pitch),
+        yaw: raw(yaw),
+        throttle: raw(throttle),
+        mode: 0,
+        gear: 0,
+    };
+    set_topic(DJI_FC_SUBSCRIPTION_TOPIC_VELOCITY, &v)
+        && set_topic(DJI_FC_SUBSCRIPTION_TOPIC_GIMBAL_ANGLES, &g)
+        && set_topic(DJI_FC_SUBSCRIPTION_TOPIC_RC, &rc)
+        && set_topic(
+            DJI_FC_SUBSCRIPTION_TOPIC_STATUS_FLIGHT,
+            &sample.flight_status,
+        )
+        && set_topic(
+            DJI_FC_SUBSCRIPTION_TOPIC_STATUS_DISPLAYMODE,
+            &sample.display_mode,
+        )
+        && set_topic(DJI_FC_SUBSCRIPTION_TOPIC_HEIGHT_FUSION, &sample.height_m)
+        && set_topic(DJI_FC_SUBSCRIPTION_TOPIC_QUATERNION, &q)
+}

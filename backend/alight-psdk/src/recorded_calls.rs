@@ -67,8 +67,7 @@ fn clock(ms: &Arc<AtomicU64>) -> Clock {
 fn connect_rig() -> Rig {
     let guard = lock();
     fake::reset();
-    let (peer, device) = TTYPort::pair().expect("pty pair");
-    let name = device.name().expect("pty name");
+    let (peer, device, name) = fake::uart_pair().expect("pty pair");
     let clock_ms = Arc::new(AtomicU64::new(1_000));
     let vehicle = PsdkVehicle::connect(config(&name), clock(&clock_ms)).expect("connects");
     Rig {
@@ -92,50 +91,22 @@ impl Rig {
         self.clock_ms.store(ms, Ordering::SeqCst);
     }
 
-    /// Publishes one full telemetry sample: heading 30 deg, gimbal down (DJI pitch -90, yaw
-    /// equal to the heading), climbing at 0.5 m/s, sticks centred, in the air.
-    fn publish(&self, rc: T_DjiFcSubscriptionRC, status: u8, display: u8, height_m: f32) {
-        let half = 30f32.to_radians() / 2.0;
-        let q = T_DjiFcSubscriptionQuaternion {
-            q0: half.cos(),
-            q1: 0.0,
-            q2: 0.0,
-            q3: half.sin(),
-        };
-        let v = T_DjiFcSubscriptionVelocity {
-            data: T_DjiVector3f {
-                x: 1.0,
-                y: -0.5,
-                z: 0.5,
-            },
-            health_and_reserve: 1,
-        };
-        let g = T_DjiVector3f {
-            x: -90.0,
-            y: 0.0,
-            z: 30.0,
-        };
-        assert!(fake::set_topic(DJI_FC_SUBSCRIPTION_TOPIC_VELOCITY, &v));
-        assert!(fake::set_topic(DJI_FC_SUBSCRIPTION_TOPIC_GIMBAL_ANGLES, &g));
-        assert!(fake::set_topic(DJI_FC_SUBSCRIPTION_TOPIC_RC, &rc));
-        assert!(fake::set_topic(
-            DJI_FC_SUBSCRIPTION_TOPIC_STATUS_FLIGHT,
-            &status
-        ));
-        assert!(fake::set_topic(
-            DJI_FC_SUBSCRIPTION_TOPIC_STATUS_DISPLAYMODE,
-            &display
-        ));
-        assert!(fake::set_topic(
-            DJI_FC_SUBSCRIPTION_TOPIC_HEIGHT_FUSION,
-            &height_m
-        ));
-        // Last: its callback stamps the sample time.
-        assert!(fake::set_topic(DJI_FC_SUBSCRIPTION_TOPIC_QUATERNION, &q));
+    /// Publishes one sample: heading 30 deg, gimbal down, velocity north 1, east -0.5, down
+    /// -0.5 (climbing), with the given sticks, flight status, display mode and height.
+    fn publish(&self, sticks: [f32; 4], status: u8, display: u8, height_m: f32) {
+        assert!(fake::publish(&fake::Sample {
+            heading_deg: 30.0,
+            velocity_ned_mps: [1.0, -0.5, -0.5],
+            sticks,
+            flight_status: status,
+            display_mode: display,
+            height_m,
+            ..fake::Sample::default()
+        }));
     }
 
     fn publish_flying(&self) {
-        self.publish(T_DjiFcSubscriptionRC::default(), 2, 6, 20.0);
+        self.publish([0.0; 4], 2, 6, 20.0);
     }
 }
 
@@ -198,15 +169,8 @@ fn telemetry_is_converted_to_alight_units_and_frames() {
         "nothing received yet"
     );
     rig.at(2_000);
-    let rc = T_DjiFcSubscriptionRC {
-        roll: 0,
-        pitch: 2_000,
-        yaw: -500,
-        throttle: 0,
-        mode: 0,
-        gear: 0,
-    };
-    rig.publish(rc, 2, 6, 20.0);
+    // Roll, pitch, yaw, throttle.
+    rig.publish([0.0, 0.2, -0.05, 0.0], 2, 6, 20.0);
     fake::set_zoom(5.0, 23.0);
     let mut t = rig.vehicle.telemetry().expect("telemetry");
     for _ in 0..1000 {
@@ -331,7 +295,7 @@ fn arm_tracked_approach_commit_and_landing_send_exactly_these_calls() {
     assert_eq!((t.sensor, t.zoom, t.authority), (Sensor::Wide, 1.0, true));
 
     // Landing protection: hovering at 0.7 m in auto-landing, the FC waits for confirmation.
-    rig.publish(T_DjiFcSubscriptionRC::default(), 2, 12, 0.7);
+    rig.publish([0.0; 4], 2, 12, 0.7);
     rig.vehicle.telemetry().expect("telemetry");
     rig.vehicle.telemetry().expect("telemetry");
     assert_eq!(
@@ -344,7 +308,7 @@ fn arm_tracked_approach_commit_and_landing_send_exactly_these_calls() {
         take_log(),
         strings(&["DjiFlightController_StartConfirmLanding()"])
     );
-    rig.publish(T_DjiFcSubscriptionRC::default(), 0, 0, 0.0);
+    rig.publish([0.0; 4], 0, 0, 0.0);
     let t = rig.vehicle.telemetry().expect("telemetry");
     assert!(t.flight_status.on_ground(), "motors stopped on the pad");
 }
