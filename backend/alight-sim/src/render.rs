@@ -23,6 +23,7 @@ use crate::scenario::PadIr;
 use crate::world::{PadPose, ValueNoise};
 use alight_core::{Sensor, SensorModel};
 use nalgebra::{Matrix3, Vector3};
+use opencv::boxed_ref::BoxedRef;
 use opencv::core::{
     Mat, Point, Rect, Scalar, Size, Vector, BORDER_TRANSPARENT, BORDER_WRAP, CV_64F, CV_8UC1,
 };
@@ -34,6 +35,8 @@ use std::sync::OnceLock;
 const TILE_PX: usize = 512;
 /// Metres per texel of the finest ground tile.
 const TILE_BASE_M: f64 = 0.02;
+/// Side of the ground mosaics, texels (a multiple of `TILE_PX`).
+const MOSAIC_PX: usize = 2048;
 /// Frames at least 1280 px wide render the ground at 1 / GROUND_DIV of their resolution.
 const GROUND_DIV: i32 = 2;
 /// Smallest and largest pad texture sides, px (powers of two).
@@ -112,8 +115,9 @@ pub type PadTextureFn = Box<dyn FnMut(u32) -> Result<Mat, String> + Send>;
 
 /// Renders frames, keeping its textures and buffers between frames.
 pub struct Renderer {
-    ground_visible: Vec<Mat>,
-    ground_ir: Vec<Mat>,
+    /// Ground mosaics per mip level, visible and IR (static data, shared by every renderer).
+    ground_visible: Vec<BoxedRef<'static, Mat>>,
+    ground_ir: Vec<BoxedRef<'static, Mat>>,
     pad_source: PadTextureFn,
     /// `pad_cache[k]`: the raw texture of side `PAD_MIN_SIDE << k`.
     pad_cache: Vec<Option<Mat>>,
@@ -171,11 +175,44 @@ fn ground_tiles() -> &'static Vec<Vec<u8>> {
     })
 }
 
-fn mat_from_gray(data: &[u8], side: usize) -> Result<Mat, SimError> {
-    let rows = side as i32;
-    let mut m = Mat::new_rows_cols_with_default(rows, rows, CV_8UC1, Scalar::all(0.0))?;
-    m.data_bytes_mut()?.copy_from_slice(data);
-    Ok(m)
+/// The ground tiles of every level repeated to `MOSAIC_PX` texels a side, visible and IR. A
+/// footprint inside the mosaic takes OpenCV's fast path (no border handling per pixel);
+/// `BORDER_WRAP` still tiles beyond it.
+struct Mosaics {
+    visible: Vec<Vec<u8>>,
+    ir: Vec<Vec<u8>>,
+}
+
+fn ground_mosaics() -> &'static Mosaics {
+    static MOSAICS: OnceLock<Mosaics> = OnceLock::new();
+    MOSAICS.get_or_init(|| {
+        let tiles = ground_tiles();
+        let repeat = |t: &[u8], side: usize| {
+            let mut m = vec![0u8; MOSAIC_PX * MOSAIC_PX];
+            for (j, row) in m.chunks_exact_mut(MOSAIC_PX).enumerate() {
+                let src = &t[(j % side) * side..(j % side + 1) * side];
+                for chunk in row.chunks_exact_mut(side) {
+                    chunk.copy_from_slice(src);
+                }
+            }
+            m
+        };
+        let visible: Vec<Vec<u8>> = tiles
+            .iter()
+            .enumerate()
+            .map(|(k, t)| repeat(t, TILE_PX >> k))
+            .collect();
+        // IR: ambient with a faint trace of the ground's structure (moisture, shade).
+        let ir = visible
+            .iter()
+            .map(|m| {
+                m.iter()
+                    .map(|&v| (level::AMBIENT_IR + (f64::from(v) - 128.0) * 0.08).round() as u8)
+                    .collect()
+            })
+            .collect();
+        Mosaics { visible, ir }
+    })
 }
 
 fn mat3(h: &Matrix3<f64>) -> Result<Mat, SimError> {
@@ -190,19 +227,16 @@ fn mat3(h: &Matrix3<f64>) -> Result<Mat, SimError> {
 
 impl Renderer {
     pub fn new(pad_source: PadTextureFn, seed: u64) -> Result<Renderer, SimError> {
-        let tiles = ground_tiles();
-        let mut ground_visible = Vec::with_capacity(tiles.len());
-        let mut ground_ir = Vec::with_capacity(tiles.len());
-        for (k, t) in tiles.iter().enumerate() {
-            let side = TILE_PX >> k;
-            ground_visible.push(mat_from_gray(t, side)?);
-            // IR: ambient with a faint trace of the ground's structure (moisture, shade).
-            let ir: Vec<u8> = t
+        let mosaics = ground_mosaics();
+        let side = MOSAIC_PX as i32;
+        let wrap = |levels: &'static [Vec<u8>]| -> Result<Vec<BoxedRef<'static, Mat>>, SimError> {
+            levels
                 .iter()
-                .map(|&v| (level::AMBIENT_IR + (f64::from(v) - 128.0) * 0.08).round() as u8)
-                .collect();
-            ground_ir.push(mat_from_gray(&ir, side)?);
-        }
+                .map(|m| Ok(Mat::new_rows_cols_with_data(side, side, m.as_slice())?))
+                .collect()
+        };
+        let ground_visible = wrap(&mosaics.visible)?;
+        let ground_ir = wrap(&mosaics.ir)?;
         let levels = (PAD_MAX_SIDE / PAD_MIN_SIDE).trailing_zeros() as usize + 1;
         Ok(Renderer {
             ground_visible,
@@ -325,8 +359,10 @@ impl Renderer {
         let tile_m = TILE_BASE_M * TILE_PX as f64;
         // Tile-aligned origin near the look point keeps texel coordinates small (OpenCV's warp
         // uses 16-bit fixed point).
-        let n0 = (look.x / tile_m).floor() * tile_m;
-        let e0 = (look.y / tile_m).floor() * tile_m;
+        // Centre the mosaic on the look point (tile-aligned, so the pattern stays put).
+        let half = ((MOSAIC_PX / (TILE_PX >> level)) / 2) as f64 * tile_m;
+        let n0 = (look.x / tile_m).floor() * tile_m + half;
+        let e0 = (look.y / tile_m).floor() * tile_m - half;
         // Texel (i, j): east = e0 + i * texel, north = n0 - j * texel.
         let tex_to_ground = Matrix3::new(0.0, -texel_m, n0, texel_m, 0.0, e0, 0.0, 0.0, 1.0);
         let hmat = pose.plane_homography(scene.model, scene.zoom, plane) * tex_to_ground;

@@ -187,3 +187,90 @@ fn horizon_view_shows_sky_above_and_ground_below() {
     renderer.render(&up, &mut frame).unwrap();
     assert!(frame.data_bytes().unwrap().iter().all(|&g| g == 205));
 }
+
+#[test]
+fn blur_and_noise_degrade_frames_as_configured() {
+    let hw = Hardware::h20t();
+    let model = &hw.rig.ir;
+    let pose = CameraPose::new(Vector3::new(0.0, 0.0, -10.0), 0.0, GimbalAngles::DOWN);
+    let scene = Scene {
+        pose,
+        model,
+        zoom: 1.0,
+        ground_height_m: 0.0,
+        pad: PadView {
+            pose: PadPose {
+                north_m: 0.0,
+                east_m: 0.0,
+                height_m: 0.0,
+                yaw_deg: 0.0,
+                side_m: 2.0,
+            },
+            ir: PadIr::Heated,
+            visible: true,
+        },
+        heat: None,
+        max_range_m: 2000.0,
+        blur_sigma_px: 0.0,
+        noise_sigma: 0.0,
+    };
+    let render = |scene: &Scene<'_>, seed: u64| {
+        let mut renderer = Renderer::new(dot_texture(0.2), seed).unwrap();
+        let mut frame = Mat::default();
+        renderer.render(scene, &mut frame).unwrap();
+        frame.data_bytes().unwrap().to_vec()
+    };
+    let clean = render(&scene, 1);
+    let noisy = render(
+        &Scene {
+            noise_sigma: 8.0,
+            ..scene
+        },
+        1,
+    );
+    let diffs: Vec<f64> = clean
+        .iter()
+        .zip(&noisy)
+        .map(|(&a, &b)| f64::from(b) - f64::from(a))
+        .collect();
+    let n = diffs.len() as f64;
+    let mean = diffs.iter().sum::<f64>() / n;
+    let sd = (diffs.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / n).sqrt();
+    assert!(
+        mean.abs() < 0.5 && (sd - 8.0).abs() < 0.8,
+        "mean {mean} sd {sd}"
+    );
+    assert_eq!(
+        noisy,
+        render(
+            &Scene {
+                noise_sigma: 8.0,
+                ..scene
+            },
+            1
+        ),
+        "seeded noise"
+    );
+    // Blur smooths the hot disk's edge: fewer distinct steps, same mean brightness.
+    let blurred = render(
+        &Scene {
+            blur_sigma_px: 3.0,
+            ..scene
+        },
+        1,
+    );
+    let grad = |f: &[u8]| {
+        f.windows(2)
+            .map(|w| (i32::from(w[1]) - i32::from(w[0])).abs())
+            .max()
+            .unwrap_or(0)
+    };
+    assert!(
+        grad(&blurred) < grad(&clean) / 2,
+        "{} {}",
+        grad(&blurred),
+        grad(&clean)
+    );
+    let mean_of = |f: &[u8]| f.iter().map(|&v| f64::from(v)).sum::<f64>() / f.len() as f64;
+    assert!((mean_of(&blurred) - mean_of(&clean)).abs() < 1.0);
+}
