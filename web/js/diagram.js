@@ -203,8 +203,10 @@ export class StateDiagram {
         viewBox: '0 0 10 10',
         refX: 9,
         refY: 5,
-        markerWidth: 7,
-        markerHeight: 7,
+        // In view units, so the bold (taken) edge keeps a normal-sized head.
+        markerUnits: 'userSpaceOnUse',
+        markerWidth: 11,
+        markerHeight: 11,
         orient: 'auto-start-reverse',
       });
       m.append(el('path', { d: 'M0,0 L10,5 L0,10 z', fill: color }));

@@ -109,7 +109,7 @@ async function openFlight(id) {
   for (const b of document.querySelectorAll('.flight-list button')) {
     b.setAttribute('aria-pressed', String(b.getAttribute('data-id') === id));
   }
-  $('flight-title').textContent = `Flight ${id}`;
+  $('flight-title').textContent = id;
   $('flight-summary').textContent = 'loading…';
   let text;
   try {
