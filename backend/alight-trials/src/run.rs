@@ -16,6 +16,7 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Write};
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -175,17 +176,20 @@ pub fn run_scenario(
     seed: u64,
     log_dir: Option<&Path>,
 ) -> Result<RunResult, TrialError> {
-    run_with(scenario, setup, seed, log_dir, |_, _| {})
+    run_with(scenario, setup, seed, log_dir, |_, _| {
+        ControlFlow::Continue(())
+    })
 }
 
 /// [`run_scenario`] with an observer called after every tick with its record and the truth
-/// (for tests that compare what the loop computed with what the simulator knows).
+/// (for tests that compare what the loop computed with what the simulator knows). An observer
+/// that returns `Break` ends the run there, as the time limit would (outcome `timeout`).
 pub fn run_with(
     scenario: &Scenario,
     setup: &Setup,
     seed: u64,
     log_dir: Option<&Path>,
-    mut observe: impl FnMut(&TickRecord, &Truth),
+    mut observe: impl FnMut(&TickRecord, &Truth) -> ControlFlow<()>,
 ) -> Result<RunResult, TrialError> {
     let wall = Instant::now();
     let scenario = scenario.with_seed(seed);
@@ -228,7 +232,7 @@ pub fn run_with(
         armed = true;
         let record = control.tick(&mut sim, now, detected.as_ref(), newest, operator);
         let truth = sim.truth();
-        observe(&record, &truth);
+        let flow = observe(&record, &truth);
         if let Some(log) = log.as_mut() {
             log.write(&record, &truth)?;
         }
@@ -246,7 +250,7 @@ pub fn run_with(
             Mode::Aborted => break Outcome::Aborted,
             _ => {}
         }
-        if now >= scenario.time_limit {
+        if now >= scenario.time_limit || flow.is_break() {
             break Outcome::Timeout;
         }
         sim.advance(dt);

@@ -255,3 +255,77 @@ pub fn run_table(
     }
     Ok((table(&runs), runs))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    fn base(name: &str) -> Scenario {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../config/scenarios")
+            .join(name);
+        Scenario::load(&path).expect("preset is valid")
+    }
+
+    #[test]
+    fn draws_follow_the_paper_design_and_are_deterministic() {
+        for (kind, file) in [
+            (PadType::Visual, "visual-168m.toml"),
+            (PadType::ActiveIr, "active-ir-15m.toml"),
+            (PadType::PassiveIr, "passive-ir-14m.toml"),
+        ] {
+            let d = kind.design();
+            let runs = draw_scenarios(&base(file), kind, 1);
+            assert_eq!(runs.len(), d.n);
+            assert_eq!(
+                (runs[0].start.altitude_m, runs[0].start.distance_m),
+                (d.max_alt_m, d.max_dist_m)
+            );
+            for s in &runs {
+                assert!((d.min_alt_m..=d.max_alt_m).contains(&s.start.altitude_m));
+                assert!((d.min_dist_m..=d.max_dist_m).contains(&s.start.distance_m));
+                assert!(s.wind.mean_mps + s.wind.gust_max_mps < 5.0);
+            }
+            let again = draw_scenarios(&base(file), kind, 1);
+            assert_eq!(runs, again);
+            assert_ne!(runs, draw_scenarios(&base(file), kind, 2));
+        }
+    }
+
+    #[test]
+    fn rows_summarize_each_type_and_all() {
+        let run = |kind, alt, dist, error: f64| TableRun {
+            kind,
+            altitude_m: alt,
+            distance_m: dist,
+            result: RunResult {
+                seed: 0,
+                outcome: crate::Outcome::Landed,
+                on_pad: true,
+                error_m: Some(error),
+                sim_s: 1.0,
+                wall_s: 1.0,
+                modes: Vec::new(),
+            },
+        };
+        let t = table(&[
+            run(PadType::Visual, 102.0, 168.0, 0.1),
+            run(PadType::Visual, 50.0, 20.0, 0.3),
+            run(PadType::PassiveIr, 15.0, 14.0, 0.2),
+        ]);
+        let kinds: Vec<&str> = t.rows.iter().map(|r| r.kind.as_str()).collect();
+        assert_eq!(kinds, ["visual", "active_ir", "passive_ir", "all"]);
+        assert_eq!(t.rows[0].n, 2);
+        assert!((t.rows[0].mean_error_m.unwrap_or(0.0) - 0.2).abs() < 1e-12);
+        assert_eq!(t.rows[1].n, 0);
+        assert_eq!(
+            (t.rows[3].n, t.rows[3].max_alt_m, t.rows[3].max_dist_m),
+            (3, 102.0, 168.0)
+        );
+        assert_eq!(t.paper[3].n, 26);
+        let json = serde_json::to_value(&t).unwrap_or_default();
+        assert_eq!(json["rows"][0]["type"], "visual");
+        assert!(render_text(&t).contains("passive_ir"));
+    }
+}

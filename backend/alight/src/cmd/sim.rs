@@ -200,3 +200,47 @@ fn table(args: &Args, setup: &Setup) -> Result<(), Failure> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(scenario: PathBuf, config: PathBuf) -> Args {
+        Args {
+            scenario: Some(scenario),
+            table: false,
+            runs: 1,
+            seed: None,
+            json: true,
+            log: None,
+            config,
+            detect_hz: 7.0,
+            scenarios: PathBuf::from("config/scenarios"),
+        }
+    }
+
+    fn repo(p: &str) -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(p)
+    }
+
+    #[test]
+    fn a_bad_scenario_or_config_exits_with_2() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let bad = dir.path().join("bad.toml");
+        std::fs::write(&bad, "name = \"x\"\ntime_limit_s = -1\n").expect("write");
+        let config = repo("config/alight.toml");
+        assert_eq!(
+            run(args(bad, config.clone())),
+            ExitCode::from(EXIT_INVALID_INPUT)
+        );
+        let missing = dir.path().join("missing.toml");
+        assert_eq!(
+            run(args(missing.clone(), config)),
+            ExitCode::from(EXIT_INVALID_INPUT)
+        );
+        assert_eq!(
+            run(args(repo("config/scenarios/active-ir-15m.toml"), missing)),
+            ExitCode::from(EXIT_INVALID_INPUT)
+        );
+    }
+}
