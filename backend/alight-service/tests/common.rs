@@ -7,13 +7,12 @@ use alight_config::Config;
 use alight_service::settings::ServiceSettings;
 use alight_service::{flight, launch, server, Running};
 use std::path::PathBuf;
-use std::sync::Mutex;
 use std::time::Duration;
 
 pub const TOKEN: &str = "test-token-0123456789";
 
 /// Landings share two cores with everything else: run them one at a time.
-pub static LANDINGS: Mutex<()> = Mutex::new(());
+pub static LANDINGS: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
 
 /// The scenario of the landing tests: the paper's active-IR start (15 m out, 15 m up), about
 /// 90 s of simulated flight, run at `SPEED` times real time.
@@ -85,18 +84,18 @@ impl Service {
             ),
         }
     }
+}
 
-    /// The single flight log written so far, parsed.
-    pub fn flight_lines(&self) -> Vec<serde_json::Value> {
-        let flights = alight_service::recorder::list_flights(self.data.path()).expect("list");
-        assert_eq!(flights.len(), 1, "one flight: {flights:?}");
-        let path = self.data.path().join(format!("{}.jsonl", flights[0].id));
-        std::fs::read_to_string(path)
-            .expect("flight log")
-            .lines()
-            .map(|l| serde_json::from_str(l).expect("JSON line"))
-            .collect()
-    }
+/// The single flight log in `dir`, parsed.
+pub fn flight_lines(dir: &std::path::Path) -> Vec<serde_json::Value> {
+    let flights = alight_service::recorder::list_flights(dir).expect("list");
+    assert_eq!(flights.len(), 1, "one flight: {flights:?}");
+    let path = dir.join(format!("{}.jsonl", flights[0].id));
+    std::fs::read_to_string(path)
+        .expect("flight log")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("JSON line"))
+        .collect()
 }
 
 /// Start the service flying `scenario` at `speed` x real time; `tweak` edits the settings.
