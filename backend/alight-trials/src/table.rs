@@ -68,17 +68,25 @@ pub struct Design {
     pub min_dist_m: f64,
 }
 
+/// The H20T zoom sensor's reported range (SPEC §2) for the drawn starting zoom.
+const ZOOM_MIN: f64 = 2.0;
+const ZOOM_MAX: f64 = 23.0;
+
 /// Largest mean wind plus gust, m/s (SPEC §7: wind < 5 m/s).
 const WIND_MAX_MPS: f64 = 4.9;
 
 /// The scenarios of one type: the first starts at the paper's largest altitude and distance,
-/// the rest are drawn uniformly within the design's ranges; the bearing is random, the heading
-/// keeps the base's offset from the bearing within +-20 deg, and the wind (mean plus gust) stays
-/// under 5 m/s. Deterministic in `seed`.
+/// the rest are drawn uniformly within the design's ranges; the bearing and the pad's yaw are
+/// random, and the wind (mean plus gust) stays under 5 m/s. As in the paper's flights, each
+/// starts with the camera on the pad: the heading keeps the base's offset from the bearing,
+/// the gimbal points at the pad, and the zoom sensor's factor scales with the range from the
+/// base's (the pad keeps its size in the frame). Deterministic in `seed`.
 pub fn draw_scenarios(base: &Scenario, kind: PadType, seed: u64) -> Vec<Scenario> {
     let design = kind.design();
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (kind as u64).wrapping_mul(0x9E37_79B9));
     let heading_offset = base.start.heading_deg - base.start.bearing_deg;
+    let base_range = base.start.distance_m.hypot(base.start.altitude_m);
+    let zoom_range = (ZOOM_MIN, ZOOM_MAX);
     (0..design.n)
         .map(|i| {
             let mut s = base.with_seed(rng.random());
@@ -91,8 +99,14 @@ pub fn draw_scenarios(base: &Scenario, kind: PadType, seed: u64) -> Vec<Scenario
                 s.start.distance_m = rng.random_range(design.min_dist_m..=design.max_dist_m);
             }
             s.start.bearing_deg = rng.random_range(0.0..360.0);
-            s.start.heading_deg =
-                s.start.bearing_deg + heading_offset + rng.random_range(-20.0..=20.0);
+            s.start.heading_deg = s.start.bearing_deg + heading_offset;
+            s.pad.yaw_deg = rng.random_range(0.0..360.0);
+            // Looking at the pad: DJI pitch -90 is straight down.
+            let from_nadir = s.start.distance_m.atan2(s.start.altitude_m).to_degrees();
+            s.start.gimbal_pitch_deg = from_nadir - 90.0;
+            s.start.gimbal_yaw_deg = 0.0;
+            let range = s.start.distance_m.hypot(s.start.altitude_m);
+            s.zoom = (base.zoom * range / base_range).clamp(zoom_range.0, zoom_range.1);
             let total = rng.random_range(0.0..WIND_MAX_MPS);
             let gust_share = rng.random_range(0.0..0.5);
             s.wind.mean_mps = total * (1.0 - gust_share);
