@@ -145,6 +145,11 @@ fn library_to_opencv_h(h: [[f64; 3]; 3]) -> [[f64; 3]; 3] {
 /// libapriltag configured for one pad. The library's detector is not thread-safe: a
 /// `Detector` may move to another thread (`Send`) but not be shared (`!Sync`, from the raw
 /// pointer it holds); one thread owns it.
+///
+/// ```compile_fail
+/// fn shared<T: Sync>() {}
+/// shared::<alight_vision::Detector>();
+/// ```
 pub struct Detector {
     td: NonNull<ApriltagDetector>,
     /// Must outlive `td`: destroyed after it (see `Drop`).
@@ -183,6 +188,14 @@ impl Detector {
         };
         for family in pad.families() {
             let fam = Family::create(family).ok_or(VisionError::FamilyCreate(family))?;
+            let bytes = decode_table_bytes(&fam, settings.max_hamming);
+            if bytes > MAX_DECODE_TABLE_BYTES {
+                return Err(VisionError::DecodeTableTooLarge {
+                    family,
+                    max_hamming: settings.max_hamming,
+                    mib: (bytes >> 20) as u64,
+                });
+            }
             for tag in pad.tags.iter().filter(|t| t.family == family) {
                 if tag.id as usize >= fam.codes().len() {
                     return Err(VisionError::UnknownId {
@@ -425,6 +438,37 @@ impl Drop for Detector {
     }
 }
 
+/// The largest decode table a detector may allocate, bytes. libapriltag builds a hash table
+/// of every code with up to `max_hamming` bits flipped: tag36h11 at 2 bits is 36 MB, but
+/// tagCustom48h12 at 2 bits would be 4.7 GB (and at 3 bits its size overflows the library's
+/// `int`). 1 GiB keeps a Raspberry Pi 4 alive.
+pub const MAX_DECODE_TABLE_BYTES: u128 = 1 << 30;
+
+/// The size of libapriltag 3.3's decode table for `family` at `max_hamming`, bytes
+/// (`quick_decode_init`: `3 * (n + n b + n b (b - 1) + n b (b - 1) (b - 2))` entries of 16
+/// bytes for `n` codes of `b` bits; measured: 36 MB for tag36h11 at 2, 97 MB for
+/// tagCustom48h12 at 1).
+pub fn family_decode_table_bytes(family: TagFamily, max_hamming: u32) -> Result<u128, VisionError> {
+    let fam = Family::create(family).ok_or(VisionError::FamilyCreate(family))?;
+    Ok(decode_table_bytes(&fam, max_hamming))
+}
+
+fn decode_table_bytes(fam: &Family, max_hamming: u32) -> u128 {
+    let n = u128::from(fam.table().ncodes);
+    let b = u128::from(fam.table().nbits);
+    let mut capacity = n;
+    if max_hamming >= 1 {
+        capacity += n * b;
+    }
+    if max_hamming >= 2 {
+        capacity += n * b * b.saturating_sub(1);
+    }
+    if max_hamming >= 3 {
+        capacity += n * b * b.saturating_sub(1) * b.saturating_sub(2);
+    }
+    capacity * 3 * 16
+}
+
 /// The smallest image side the library handles: libapriltag 3.3 reads out of bounds (and
 /// crashes) when the decimated image has fewer than 3 rows; 4 decimated rows and 8 px are kept
 /// as a margin (measured: 100x4 at quad_decimate 2 and 8x8 at 4 crash, 8x8 at 2 does not).
@@ -660,6 +704,36 @@ mod tests {
         };
         assert!(check_settings(&s).is_err());
         assert!(check_settings(&DetectorSettings::default()).is_ok());
+    }
+
+    #[test]
+    fn decode_table_estimate_matches_measurements_and_caps_big_tables() {
+        // Measured RSS growth of apriltag_detector_add_family_bits: 35.7 MB, 97.4 MB.
+        let mb = |f, h| family_decode_table_bytes(f, h).expect("family") as f64 / 1e6;
+        assert!((mb(TagFamily::Tag36h11, 2) - 36.5).abs() < 0.5);
+        assert!((mb(TagFamily::TagCustom48h12, 1) - 99.3).abs() < 0.5);
+        let pad = PadLayout {
+            id: "visual".into(),
+            name: "visual".into(),
+            tags: vec![PadTag {
+                id: 0,
+                family: TagFamily::TagCustom48h12,
+                scale: 1.0,
+                offset: [0.0, 0.0],
+            }],
+            invert: Inversion::default(),
+            sensor: Sensor::Zoom,
+            yaw_offset_deg: 0.0,
+        };
+        let at = |max_hamming| DetectorSettings {
+            max_hamming,
+            ..DetectorSettings::default()
+        };
+        assert!(matches!(
+            Detector::new(&pad, &at(2)),
+            Err(VisionError::DecodeTableTooLarge { max_hamming: 2, .. })
+        ));
+        assert!(Detector::new(&pad, &at(1)).is_ok());
     }
 
     #[test]

@@ -27,6 +27,15 @@ pub enum VisionError {
          {max_hamming} (out of memory: lower max_hamming)"
     )]
     DecodeTable { family: TagFamily, max_hamming: u32 },
+    #[error(
+        "the {family} decode table for max_hamming {max_hamming} would take {mib} MiB, over the \
+         1 GiB limit: lower max_hamming"
+    )]
+    DecodeTableTooLarge {
+        family: TagFamily,
+        max_hamming: u32,
+        mib: u64,
+    },
     #[error("libapriltag's detect returned no result list")]
     DetectFailed,
     #[error("cannot read image {path}: {reason}")]

@@ -22,8 +22,8 @@ pub mod render;
 pub mod report;
 
 pub use detector::{
-    library_to_opencv_px, mat_gray_view, opencv_to_library_px, Detector, FrameDetections, GrayView,
-    PadObservation, TagDetection,
+    family_decode_table_bytes, library_to_opencv_px, mat_gray_view, opencv_to_library_px, Detector,
+    FrameDetections, GrayView, PadObservation, TagDetection, MAX_DECODE_TABLE_BYTES,
 };
 pub use error::VisionError;
 pub use image::{annotate, encode_jpeg, load_bgr, load_gray};

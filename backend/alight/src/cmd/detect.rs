@@ -36,9 +36,10 @@ pub struct Args {
     /// Worker threads.
     #[arg(long, default_value_t = 1)]
     threads: u32,
-    /// Most bits a decode may correct (0..=3; the library's own tools use 2).
-    #[arg(long, default_value_t = 2)]
-    max_hamming: u32,
+    /// Most bits a decode may correct (0..=3). Default: 2 as in the library's own tools, or
+    /// less where the family's decode table would exceed 1 GiB (tagCustom48h12: 1).
+    #[arg(long)]
+    max_hamming: Option<u32>,
     /// Print one JSON line per image instead of a table.
     #[arg(long)]
     json: bool,
@@ -51,12 +52,25 @@ fn parse_family(name: &str) -> Result<TagFamily, String> {
     })
 }
 
+/// The most bits (up to the library tools' 2) whose decode table fits the vision crate's limit.
+fn default_max_hamming(family: TagFamily) -> u32 {
+    (0..=2)
+        .rev()
+        .find(|&h| {
+            alight_vision::family_decode_table_bytes(family, h)
+                .is_ok_and(|b| b <= alight_vision::MAX_DECODE_TABLE_BYTES)
+        })
+        .unwrap_or(0)
+}
+
 pub fn run(args: Args) -> ExitCode {
     let settings = DetectorSettings {
         quad_decimate: args.decimate,
         refine_edges: args.refine_edges == OnOff::On,
         threads: args.threads,
-        max_hamming: args.max_hamming,
+        max_hamming: args
+            .max_hamming
+            .unwrap_or_else(|| default_max_hamming(args.family)),
         ..DetectorSettings::default()
     };
     let mut detector = match ImageDetector::new(args.family, &settings, args.invert) {
