@@ -402,3 +402,24 @@ async fn documents_metrics_health_video_and_live_feed() {
     }
     s.running.stop().await.unwrap();
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn psdk_without_the_feature_says_how_to_build_it() {
+    let config = common::config();
+    let err = alight_service::launch::run(
+        &config,
+        alight_service::launch::VehicleKind::Psdk,
+        None,
+        Some("127.0.0.1:0".parse().unwrap()),
+        1.0,
+        std::future::pending::<()>(),
+    )
+    .await
+    .unwrap_err();
+    let text = err.to_string();
+    assert!(matches!(err, alight_service::ServiceError::NotBuilt { .. }));
+    assert!(
+        text.contains("cargo build --release --features psdk") && text.contains("Flying it"),
+        "{text}"
+    );
+}

@@ -219,3 +219,58 @@ async fn selecting_a_pad_during_a_landing_restarts_from_static_search() {
     assert_eq!(lines[i]["pad"], "visual");
     assert!(has_event(&lines[i], "pad_selected", None));
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn losing_the_last_dashboard_aborts_only_when_configured() {
+    let _one = LANDINGS.lock().await;
+    for hover in [false, true] {
+        let s = start(SCENARIO, SPEED, |set| set.hover_on_client_loss = hover).await;
+        let req = s
+            .ws_url(&format!("?token={TOKEN}"))
+            .into_client_request()
+            .unwrap();
+        let (ws, _) = tokio_tungstenite::connect_async(req).await.expect("ws");
+        arm(&s).await;
+        s.wait_for("armed", Duration::from_secs(30), |st| st.armed)
+            .await;
+        drop(ws);
+        if hover {
+            let st = s
+                .wait_for("aborted", Duration::from_secs(30), |st| {
+                    st.mode == Mode::Aborted
+                })
+                .await;
+            assert!(!st.armed);
+        } else {
+            // The landing goes on: still armed a second of loop time after the client left.
+            let t0 = s.status().time_s;
+            let st = s
+                .wait_for("a second later", Duration::from_secs(60), |st| {
+                    st.time_s > t0 + 1.0
+                })
+                .await;
+            assert!(st.armed, "mode {}", st.mode);
+            assert_eq!(
+                s.running
+                    .handles()
+                    .metrics
+                    .live_clients
+                    .load(Ordering::SeqCst),
+                0
+            );
+        }
+        s.running.stop().await.unwrap();
+        let lines = common::flight_lines(s.data.path());
+        let client_lost = lines.iter().any(|l| {
+            l["events"].as_array().is_some_and(|evs| {
+                evs.iter()
+                    .any(|e| e["action"] == "abort" && e["reason"] == "client_lost")
+            })
+        });
+        assert_eq!(client_lost, hover, "client-loss abort iff configured");
+        // Stopping the service ends autonomy safely either way.
+        let last = lines.last().unwrap();
+        assert_eq!(last["mode"], "aborted");
+        assert!(command_is_zero(last));
+    }
+}
