@@ -8,7 +8,8 @@
 //! - bare: `apriltag_detector_detect` + `apriltag_detections_destroy` on an `image_u8_t` over
 //!   the same buffer.
 //!
-//! Prints the median time of each and their ratio (target: alight <= 1.05 x bare).
+//! Prints the median time of each and the ratios of the medians and of the minima (target:
+//! alight <= 1.05 x bare). On a shared, loaded machine the minima are the steadier figure.
 //! `cargo bench -p alight-vision` (add `-- quick` for fewer rounds).
 
 use alight_core::{
@@ -198,8 +199,8 @@ fn main() {
         ("photo scaled", photo_pad(), photo_frame()),
     ];
     println!(
-        "{:<13} {:>8} {:>7} {:>6} {:>11} {:>11} {:>7}",
-        "frame", "decimate", "threads", "tags", "alight ms", "bare ms", "ratio"
+        "{:<13} {:>8} {:>7} {:>5} {:>10} {:>10} {:>7} {:>7}",
+        "frame", "decimate", "threads", "tags", "alight ms", "bare ms", "median", "min"
     );
     for (name, pad, mat) in &cases {
         let bytes = mat.data_bytes().expect("bytes").to_vec();
@@ -255,15 +256,18 @@ fn main() {
                     }
                 }
                 let (a, b) = (median(&mut ta), median(&mut tb));
+                // `median` sorted both: the minima are first.
+                let (amin, bmin) = (ta[0], tb[0]);
                 println!(
-                    "{:<13} {:>8} {:>7} {:>6} {:>11.2} {:>11.2} {:>7.3}",
+                    "{:<13} {:>8} {:>7} {:>5} {:>10.2} {:>10.2} {:>7.3} {:>7.3}",
                     name,
                     decimate,
                     threads,
                     n_tags,
                     a.as_secs_f64() * 1e3,
                     b.as_secs_f64() * 1e3,
-                    a.as_secs_f64() / b.as_secs_f64()
+                    a.as_secs_f64() / b.as_secs_f64(),
+                    amin.as_secs_f64() / bmin.as_secs_f64()
                 );
             }
         }
