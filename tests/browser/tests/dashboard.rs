@@ -34,7 +34,11 @@ fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-async fn start_service() -> Service {
+/// A free loopback port chosen by the kernel.
+const ANY_PORT: SocketAddr =
+    SocketAddr::new(std::net::IpAddr::V4(std::net::Ipv4Addr::LOCALHOST), 0);
+
+async fn start_service(listen: SocketAddr) -> Service {
     let root = repo_root();
     let config = alight_config::Config::load(&root.join("config/alight.toml")).expect("config");
     let scenario = alight_sim::Scenario::load(
@@ -49,7 +53,7 @@ async fn start_service() -> Service {
             .expect("simulator set-up thread")
             .expect("simulated pilot");
     let data = tempfile::tempdir().expect("data directory");
-    let mut settings = launch::settings(&config, Some(SocketAddr::from(([127, 0, 0, 1], 0))));
+    let mut settings = launch::settings(&config, Some(listen));
     settings.token = Some(TOKEN.to_string());
     settings.data_dir = data.path().to_path_buf();
     settings.reads_need_token = false;
@@ -264,7 +268,7 @@ struct Run {
 
 impl Run {
     async fn start(prefix: &str) -> Run {
-        let service = start_service().await;
+        let service = start_service(ANY_PORT).await;
         let driver = Chromedriver::start().expect("chromedriver");
         let browser = Browser::open(&driver, prefix, 1400, 1000)
             .await
@@ -457,5 +461,84 @@ async fn refused(b: &mut Browser, service: &Service) -> Result<(), HarnessError>
     if mode != Some("idle") || armed != Some(false) {
         return Err(HarnessError::Check(format!("state changed: {status}")));
     }
+    Ok(())
+}
+
+const NO_SIDEWAYS_SCROLL: &str = "const w = document.documentElement.scrollWidth; \
+     return { ok: w <= window.innerWidth, seen: [w, window.innerWidth] };";
+
+const ABORT_IN_VIEW: &str = "const r = document.getElementById('abort-button').getBoundingClientRect(); \
+     return { ok: r.top >= 0 && r.bottom <= window.innerHeight && r.width >= 120 && r.height >= 48, \
+     seen: [r.top, r.bottom, r.width, r.height] };";
+
+const STALE_SHOWN: &str = "const b = document.getElementById('stale-badge'); \
+     return { ok: !b.hidden && document.body.classList.contains('stale'), seen: b.textContent };";
+
+const FRESH_SHOWN: &str = "const b = document.getElementById('stale-badge'); \
+     return { ok: b.hidden && !document.body.classList.contains('stale'), seen: b.textContent };";
+
+/// On a tablet-sized window: the layout fits without sideways scrolling and Abort stays in
+/// view when scrolled; when the service goes away the data is marked stale within seconds, and
+/// when it comes back on the same address the page reconnects by itself.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn dashboard_marks_stale_data_and_reconnects_on_a_tablet() {
+    let _one = SERIAL.lock().await;
+    let first = start_service(ANY_PORT).await;
+    let addr = first.running.addr();
+    let driver = Chromedriver::start().expect("chromedriver");
+    let mut b = Browser::open(&driver, "tablet", 820, 1180)
+        .await
+        .expect("browser session");
+    let mut second = None;
+    let outcome = reconnect(&mut b, first, addr, &mut second).await;
+    let closed = b.close().await;
+    if let Some(service) = second {
+        service.stop().await;
+    }
+    outcome.unwrap_or_else(|e| panic!("{e}"));
+    closed.expect("close the browser");
+}
+
+async fn reconnect(
+    b: &mut Browser,
+    first: Service,
+    addr: SocketAddr,
+    second: &mut Option<Service>,
+) -> Result<(), HarnessError> {
+    let before = async {
+        open_and_log_in(b, &first.url(), TOKEN).await?;
+        b.wait_text("#conn-badge", "live", SHORT).await?;
+        b.wait_js("fresh data", FRESH_SHOWN, SHORT).await?;
+        b.wait_js(
+            "the layout to fit the tablet's width",
+            NO_SIDEWAYS_SCROLL,
+            SHORT,
+        )
+        .await?;
+        b.screenshot("live").await?;
+        b.js("window.scrollTo(0, document.body.scrollHeight); return null;")
+            .await?;
+        b.wait_js("Abort in view after scrolling", ABORT_IN_VIEW, SHORT)
+            .await?;
+        b.screenshot("scrolled").await?;
+        b.js("window.scrollTo(0, 0); return null;").await?;
+        Ok::<(), HarnessError>(())
+    }
+    .await;
+    // The first service stops here whatever happened above.
+    first.stop().await;
+    before?;
+
+    b.wait_js("the stale marking", STALE_SHOWN, SHORT).await?;
+    b.wait_text("#conn-badge", "retrying", SHORT).await?;
+    b.screenshot("stale").await?;
+
+    *second = Some(start_service(addr).await);
+    // Back-off is at most 10 s between attempts.
+    b.wait_text("#conn-badge", "live", Duration::from_secs(30))
+        .await?;
+    b.wait_js("fresh data again", FRESH_SHOWN, SHORT).await?;
+    b.wait_text("#mode-name", "Idle", SHORT).await?;
+    b.screenshot("reconnected").await?;
     Ok(())
 }
