@@ -57,6 +57,18 @@ fn measure(sim: &mut Sim) -> Option<((f64, f64), (f64, f64))> {
     Some((measured, (t.phi_deg, t.theta_deg)))
 }
 
+/// Angle between two directions given as (phi, theta), degrees.
+fn ray_separation_deg(a: (f64, f64), b: (f64, f64)) -> f64 {
+    let v = |(phi, theta): (f64, f64)| {
+        let (sp, cp) = phi.to_radians().sin_cos();
+        let (st, ct) = theta.to_radians().sin_cos();
+        [st * cp, st * sp, ct]
+    };
+    let (x, y) = (v(a), v(b));
+    let dot: f64 = x.iter().zip(&y).map(|(p, q)| p * q).sum();
+    dot.clamp(-1.0, 1.0).acos().to_degrees()
+}
+
 fn angle_diff(a: f64, b: f64) -> f64 {
     alight_core::angle::wrap_deg(a - b).abs()
 }
@@ -68,6 +80,9 @@ fn rendered_pads_are_detected_and_their_direction_matches_truth() {
         ("visual", "none", "zoom", 2.0, 20.0, 10.0f64),
         ("visual", "none", "zoom", 8.0, 60.0, 40.0),
         ("visual", "none", "wide", 1.0, 3.0, 6.0),
+        // Mip levels: about 60 px and about 850 px across on screen.
+        ("visual", "none", "zoom", 2.0, 45.0, 30.0),
+        ("visual", "none", "wide", 1.0, 0.05, 1.2),
         ("active-ir", "heated", "ir", 1.0, 15.0, 15.0),
         ("passive-ir", "passive", "ir", 1.0, 8.0, 12.0),
     ];
@@ -84,8 +99,13 @@ fn rendered_pads_are_detected_and_their_direction_matches_truth() {
         let mut sim = sim(&s);
         let ((phi, theta), (true_phi, true_theta)) =
             measure(&mut sim).unwrap_or_else(|| panic!("{pad} on {sensor} Z={zoom}: not detected"));
+        // Near nadir pan is ill-conditioned (SPEC §5): compare it away from nadir, and the
+        // angle between the two rays everywhere.
+        let separation = ray_separation_deg((phi, theta), (true_phi, true_theta));
         assert!(
-            angle_diff(phi, true_phi) < 0.2 && (theta - true_theta).abs() < 0.2,
+            separation < 0.2
+                && (theta - true_theta).abs() < 0.2
+                && (true_theta < 10.0 || angle_diff(phi, true_phi) < 0.2),
             "{pad} {sensor}: measured ({phi:.3}, {theta:.3}) truth ({true_phi:.3}, {true_theta:.3})"
         );
     }
