@@ -72,6 +72,9 @@ pub struct Design {
 const ZOOM_MIN: f64 = 2.0;
 const ZOOM_MAX: f64 = 23.0;
 
+/// Largest angle from nadir of a drawn start, degrees (the paper's 168 m / 102 m: 58.7).
+const MAX_START_FROM_NADIR_DEG: f64 = 60.0;
+
 /// Largest mean wind plus gust, m/s (SPEC §7: wind < 5 m/s).
 const WIND_MAX_MPS: f64 = 4.9;
 
@@ -95,8 +98,12 @@ pub fn draw_scenarios(base: &Scenario, kind: PadType, seed: u64) -> Vec<Scenario
                 s.start.altitude_m = design.max_alt_m;
                 s.start.distance_m = design.max_dist_m;
             } else {
-                s.start.altitude_m = rng.random_range(design.min_alt_m..=design.max_alt_m);
                 s.start.distance_m = rng.random_range(design.min_dist_m..=design.max_dist_m);
+                // No flatter than the paper's largest start (58.7 deg from nadir): a pad near
+                // the horizon is foreshortened to a sliver no detector reads.
+                let lowest = (s.start.distance_m / MAX_START_FROM_NADIR_DEG.to_radians().tan())
+                    .clamp(design.min_alt_m, design.max_alt_m);
+                s.start.altitude_m = rng.random_range(lowest..=design.max_alt_m);
             }
             s.start.bearing_deg = rng.random_range(0.0..360.0);
             s.start.heading_deg = s.start.bearing_deg + heading_offset;
@@ -298,6 +305,8 @@ mod tests {
             );
             for s in &runs {
                 assert!((d.min_alt_m..=d.max_alt_m).contains(&s.start.altitude_m));
+                let from_nadir = s.start.distance_m.atan2(s.start.altitude_m).to_degrees();
+                assert!(from_nadir <= 60.0 + 1e-9 || s.start.altitude_m == d.max_alt_m);
                 assert!((d.min_dist_m..=d.max_dist_m).contains(&s.start.distance_m));
                 assert!(s.wind.mean_mps + s.wind.gust_max_mps < 5.0);
             }
