@@ -6,7 +6,7 @@
 //! the newest detector result, and run one [`ControlLoop::tick`] with the operator's requests.
 
 use crate::error::ServiceError;
-use crate::pilot::{OperatorActions, PadOverlay, PadSummary, Pilot, TickOutput, VideoFrame};
+use crate::pilot::{OperatorActions, PadSummary, Pilot, TickOutput, VideoFrame};
 use alight_autopilot::{ControlLoop, DetectionWorker, LoopConfig, OperatorInput, TickRecord};
 use alight_config::Config;
 use alight_core::{DetectorSettings, PadLayout};
@@ -41,6 +41,8 @@ pub struct LoopPilot<V: Vehicle + VehicleClock> {
     last_now: Duration,
     last: Option<TickRecord>,
     submitted: VecDeque<(Duration, Instant)>,
+    /// The newest detector result for the selected pad, for the video view.
+    detections: Option<Arc<alight_vision::FrameDetections>>,
 }
 
 impl<V: Vehicle + VehicleClock + 'static> LoopPilot<V> {
@@ -61,6 +63,7 @@ impl<V: Vehicle + VehicleClock + 'static> LoopPilot<V> {
             last_now: Duration::ZERO,
             last: None,
             submitted: VecDeque::new(),
+            detections: None,
         })
     }
 
@@ -70,15 +73,12 @@ impl<V: Vehicle + VehicleClock + 'static> LoopPilot<V> {
     }
 
     fn output(&mut self, record: TickRecord, frame: Option<alight_vehicle::Frame>) -> TickOutput {
+        let detections = self.detections.clone();
         let video = frame.map(|frame| {
-            let pad = record.detection.as_ref().map(|d| PadOverlay {
-                center_px: d.center,
-                corners_px: d.corners,
-            });
             Arc::new(VideoFrame {
                 frame,
                 mode: record.mode,
-                pad,
+                detections,
             })
         });
         let events = record
@@ -161,12 +161,20 @@ impl<V: Vehicle + VehicleClock + 'static> Pilot for LoopPilot<V> {
             self.worker.submit(f.clone());
         }
         let detected = self.worker.latest();
-        let detection_time = detected.as_ref().and_then(|d| {
-            self.submitted
+        // Detector time as the detector measured it; else submission to result.
+        let detection_time = detected.as_ref().and_then(|d| match &d.result {
+            Ok(found) => Some(found.elapsed),
+            Err(_) => self
+                .submitted
                 .iter()
                 .find(|(t, _)| *t == d.meta.captured_at)
-                .map(|(_, at)| at.elapsed())
+                .map(|(_, at)| at.elapsed()),
         });
+        if let Some(d) = &detected {
+            if d.pad_id == self.control.pad().id {
+                self.detections = d.result.as_ref().ok().cloned().map(Arc::new);
+            }
+        }
         let select_pad = operator
             .select_pad
             .as_ref()
@@ -174,6 +182,7 @@ impl<V: Vehicle + VehicleClock + 'static> Pilot for LoopPilot<V> {
             .cloned();
         if let Some(p) = &select_pad {
             self.worker.set_pad(p.clone());
+            self.detections = None;
         }
         let input = OperatorInput {
             arm: operator.arm,

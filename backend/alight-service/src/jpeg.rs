@@ -1,11 +1,12 @@
-//! The video view's frames: downscaled, annotated (pad outline and centre, image centre, mode)
-//! and JPEG-encoded with OpenCV. Runs on the blocking pool, never on the loop thread.
+//! The video view's frames: downscaled, annotated with `alight_vision::annotate` (pad outline
+//! and centre, its tags, foreign tags, a label with mode, sensor and zoom) and encoded with
+//! `alight_vision::encode_jpeg`. Runs on the blocking pool, never on the loop thread.
 
 use crate::pilot::VideoFrame;
 use alight_vehicle::PixelFormat;
-use opencv::core::{Mat, Point, Scalar, Size, Vector};
+use alight_vision::FrameDetections;
+use opencv::core::Mat;
 use opencv::prelude::*;
-use opencv::{imgcodecs, imgproc};
 
 /// Frames wider than this are scaled down to it, pixels.
 pub const MAX_WIDTH: u32 = 640;
@@ -14,9 +15,10 @@ pub const QUALITY: i32 = 75;
 
 /// Annotate and encode `v`.
 pub fn encode(v: &VideoFrame) -> Result<Vec<u8>, String> {
-    encode_with(v, MAX_WIDTH, QUALITY).map_err(|e| e.to_string())
+    encode_with(v, MAX_WIDTH, QUALITY)
 }
 
+/// The frame's first `width * channels` bytes of each row, rows packed.
 fn contiguous(v: &VideoFrame, channels: usize) -> Result<Vec<u8>, String> {
     let f = &v.frame;
     let row = f.width as usize * channels;
@@ -37,97 +39,52 @@ fn contiguous(v: &VideoFrame, channels: usize) -> Result<Vec<u8>, String> {
     Ok(out)
 }
 
-fn encode_with(v: &VideoFrame, max_width: u32, quality: i32) -> Result<Vec<u8>, EncodeError> {
+fn encode_with(v: &VideoFrame, max_width: u32, quality: i32) -> Result<Vec<u8>, String> {
     let f = &v.frame;
     if f.width == 0 || f.height == 0 {
-        return Err(EncodeError::Frame("empty frame".into()));
+        return Err("empty frame".into());
     }
-    let (channels, conversion) = match f.format {
-        PixelFormat::Gray8 | PixelFormat::I420 => (1, Some(imgproc::COLOR_GRAY2BGR)),
-        PixelFormat::Bgr8 => (3, None),
+    let cv = |e: opencv::Error| format!("OpenCV: {e}");
+    let vision = |e: alight_vision::VisionError| e.to_string();
+    let channels = match f.format {
+        PixelFormat::Gray8 | PixelFormat::I420 => 1,
+        PixelFormat::Bgr8 => 3,
     };
-    let bytes = contiguous(v, channels).map_err(EncodeError::Frame)?;
-    let flat = Mat::from_slice(&bytes)?;
-    let src = flat.reshape(channels as i32, f.height as i32)?;
+    let bytes = contiguous(v, channels)?;
+    let flat = Mat::from_slice(&bytes).map_err(cv)?;
+    let src = flat.reshape(channels as i32, f.height as i32).map_err(cv)?;
     let scale = (f64::from(max_width) / f64::from(f.width)).min(1.0);
-    let size = Size::new(
-        ((f64::from(f.width) * scale).round() as i32).max(1),
-        ((f64::from(f.height) * scale).round() as i32).max(1),
-    );
-    let mut small = Mat::default();
-    imgproc::resize(&src, &mut small, size, 0.0, 0.0, imgproc::INTER_AREA)?;
-    let mut img = match conversion {
-        Some(code) => {
-            let mut bgr = Mat::default();
-            imgproc::cvt_color_def(&small, &mut bgr, code)?;
-            bgr
-        }
-        None => small,
+    let width = ((f64::from(f.width) * scale).round() as u32).max(1);
+    let height = ((f64::from(f.height) * scale).round() as u32).max(1);
+    let small = src.try_clone().map_err(cv)?;
+    let small = alight_vision::image::resize_to(&small, width, height).map_err(vision)?;
+    let mut bgr = if channels == 1 {
+        alight_vision::image::to_bgr(&small).map_err(vision)?
+    } else {
+        small
     };
-    let px = |p: [f64; 2]| Point::new((p[0] * scale).round() as i32, (p[1] * scale).round() as i32);
-    // Image centre: the aim point.
-    let c = Point::new(size.width / 2, size.height / 2);
-    let white = Scalar::new(255.0, 255.0, 255.0, 0.0);
-    for (a, b) in [
-        (Point::new(c.x - 12, c.y), Point::new(c.x + 12, c.y)),
-        (Point::new(c.x, c.y - 12), Point::new(c.x, c.y + 12)),
-    ] {
-        imgproc::line(&mut img, a, b, white, 1, imgproc::LINE_8, 0)?;
-    }
-    if let Some(pad) = &v.pad {
-        let green = Scalar::new(0.0, 220.0, 0.0, 0.0);
-        let outline: Vector<Point> = pad.corners_px.iter().map(|p| px(*p)).collect();
-        let mut polys: Vector<Vector<Point>> = Vector::new();
-        polys.push(outline);
-        imgproc::polylines(&mut img, &polys, true, green, 2, imgproc::LINE_AA, 0)?;
-        imgproc::circle(
-            &mut img,
-            px(pad.center_px),
-            4,
-            green,
-            -1,
-            imgproc::LINE_AA,
-            0,
-        )?;
-    }
+    let none = FrameDetections {
+        captured_at: f.captured_at,
+        sensor: f.sensor,
+        width: f.width,
+        height: f.height,
+        pad: None,
+        foreign: Vec::new(),
+        elapsed: std::time::Duration::ZERO,
+    };
+    let detections = v.detections.as_deref().unwrap_or(&none);
     let label = format!("{}  {} x{:.1}", v.mode, f.sensor, f.zoom);
-    for (color, thickness) in [(Scalar::new(0.0, 0.0, 0.0, 0.0), 3), (white, 1)] {
-        imgproc::put_text(
-            &mut img,
-            &label,
-            Point::new(8, 22),
-            imgproc::FONT_HERSHEY_SIMPLEX,
-            0.6,
-            color,
-            thickness,
-            imgproc::LINE_AA,
-            false,
-        )?;
-    }
-    let mut out: Vector<u8> = Vector::new();
-    let params: Vector<i32> = Vector::from_slice(&[imgcodecs::IMWRITE_JPEG_QUALITY, quality]);
-    if !imgcodecs::imencode(".jpg", &img, &mut out, &params)? {
-        return Err(EncodeError::Frame(
-            "the JPEG encoder refused the frame".into(),
-        ));
-    }
-    Ok(out.to_vec())
-}
-
-#[derive(Debug, thiserror::Error)]
-enum EncodeError {
-    #[error("{0}")]
-    Frame(String),
-    #[error("OpenCV: {0}")]
-    OpenCv(#[from] opencv::Error),
+    alight_vision::image::annotate(&mut bgr, detections, &label).map_err(vision)?;
+    alight_vision::image::encode_jpeg(&bgr, quality).map_err(vision)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::pilot::PadOverlay;
     use alight_core::{GimbalAngles, Mode, Sensor};
     use alight_vehicle::Frame;
+    use opencv::core::Vector;
+    use opencv::imgcodecs;
     use std::sync::Arc;
     use std::time::Duration;
 
@@ -149,15 +106,7 @@ mod tests {
                 data: Arc::new(data),
             },
             mode: Mode::Approach,
-            pad: Some(PadOverlay {
-                center_px: [960.0, 540.0],
-                corners_px: [
-                    [900.0, 480.0],
-                    [1020.0, 480.0],
-                    [1020.0, 600.0],
-                    [900.0, 600.0],
-                ],
-            }),
+            detections: None,
         }
     }
 

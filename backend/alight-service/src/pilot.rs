@@ -52,15 +52,9 @@ pub struct OperatorActions {
 pub struct VideoFrame {
     pub frame: Frame,
     pub mode: Mode,
-    /// The selected pad's centre and corners in this frame's pixels, if it was seen in it.
-    pub pad: Option<PadOverlay>,
-}
-
-/// The pad as seen in a frame.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PadOverlay {
-    pub center_px: [f64; 2],
-    pub corners_px: [[f64; 2]; 4],
+    /// The newest detector result for the selected pad (it may come from an earlier frame;
+    /// `alight_vision::annotate` scales its pixels to the drawn frame).
+    pub detections: Option<Arc<alight_vision::FrameDetections>>,
 }
 
 /// What one tick produced.
