@@ -9,7 +9,8 @@
 //!   the same buffer.
 //!
 //! Prints the median time of each and the ratios of the medians and of the minima (target:
-//! alight <= 1.05 x bare). On a shared, loaded machine the minima are the steadier figure.
+//! alight <= 1.05 x bare). On a shared, loaded machine both vary from run to run (the minima
+//! more, as they catch single lucky slots); the medians are the figure to quote.
 //! `cargo bench -p alight-vision` (add `-- quick` for fewer rounds).
 
 use alight_core::{
