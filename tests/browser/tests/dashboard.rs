@@ -464,6 +464,9 @@ async fn refused(b: &mut Browser, service: &Service) -> Result<(), HarnessError>
     Ok(())
 }
 
+const TOKEN_NOT_IN_ADDRESS: &str = "return { ok: !location.href.includes('token'), \
+     seen: location.href };";
+
 const NO_SIDEWAYS_SCROLL: &str = "const w = document.documentElement.scrollWidth; \
      return { ok: w <= window.innerWidth, seen: [w, window.innerWidth] };";
 
@@ -477,9 +480,10 @@ const STALE_SHOWN: &str = "const b = document.getElementById('stale-badge'); \
 const FRESH_SHOWN: &str = "const b = document.getElementById('stale-badge'); \
      return { ok: b.hidden && !document.body.classList.contains('stale'), seen: b.textContent };";
 
-/// On a tablet-sized window: the layout fits without sideways scrolling and Abort stays in
-/// view when scrolled; when the service goes away the data is marked stale within seconds, and
-/// when it comes back on the same address the page reconnects by itself.
+/// Opened from the address `alight serve` prints (`/?token=...`), on a tablet-sized window:
+/// the token is taken into the session, the layout fits without sideways scrolling and Abort
+/// stays in view when scrolled; when the service goes away the data is marked stale within
+/// seconds, and when it comes back on the same address the page reconnects by itself.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn dashboard_marks_stale_data_and_reconnects_on_a_tablet() {
     let _one = SERIAL.lock().await;
@@ -506,7 +510,16 @@ async fn reconnect(
     second: &mut Option<Service>,
 ) -> Result<(), HarnessError> {
     let before = async {
-        open_and_log_in(b, &first.url(), TOKEN).await?;
+        // The address `alight serve` prints: the page keeps the token and drops it from the
+        // address bar.
+        b.goto(&format!("{}/?token={TOKEN}", first.url())).await?;
+        b.wait_text("#token-state", "set", SHORT).await?;
+        b.wait_js(
+            "the token gone from the address",
+            TOKEN_NOT_IN_ADDRESS,
+            SHORT,
+        )
+        .await?;
         b.wait_text("#conn-badge", "live", SHORT).await?;
         b.wait_js("fresh data", FRESH_SHOWN, SHORT).await?;
         b.wait_js(
