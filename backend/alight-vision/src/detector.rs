@@ -273,6 +273,20 @@ impl Detector {
         &self.settings
     }
 
+    /// Change quad_decimate between detections (the tracker searches a small region at full
+    /// resolution); checked like the constructor's setting.
+    pub fn set_quad_decimate(&mut self, quad_decimate: f32) -> Result<(), VisionError> {
+        let settings = DetectorSettings {
+            quad_decimate,
+            ..self.settings
+        };
+        check_settings(&settings)?;
+        // SAFETY: `td` is live and exclusively ours (`&mut self`).
+        unsafe { (*self.td.as_ptr()).quad_decimate = quad_decimate };
+        self.settings = settings;
+        Ok(())
+    }
+
     /// Detect in a decoded frame: gray and I420 frames are read in place (the Y plane);
     /// BGR frames are converted to gray first. Inverted per `pad.invert` for the frame's
     /// sensor.

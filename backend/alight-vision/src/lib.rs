@@ -10,6 +10,8 @@
 //! - [`image`]: OpenCV helpers: loading, colour conversion, inversion, resizing, undistortion,
 //!   the video view's overlay ([`annotate`]) and [`encode_jpeg`].
 //! - [`render`]: [`tag_bitmap`] and [`render_pad`].
+//! - [`tracking`]: [`Tracker`], detection in a region of interest around the pad's predicted
+//!   position, mapped back to the full frame.
 //! - [`report`]: `alight detect`'s work: every tag of a family in an image file, as a JSON
 //!   line or a table ([`ImageDetector`], [`ImageReport`]).
 //! - [`error`]: the crate's typed error, [`VisionError`].
@@ -20,6 +22,7 @@ pub mod ffi;
 pub mod image;
 pub mod render;
 pub mod report;
+pub mod tracking;
 
 pub use detector::{
     family_decode_table_bytes, library_to_opencv_px, mat_gray_view, opencv_to_library_px, Detector,
@@ -29,3 +32,4 @@ pub use error::VisionError;
 pub use image::{annotate, encode_jpeg, load_bgr, load_gray};
 pub use render::{render_pad, tag_bitmap};
 pub use report::{DetectionReport, ImageDetector, ImageReport};
+pub use tracking::{Roi, Searched, Tracker, TrackerSettings};

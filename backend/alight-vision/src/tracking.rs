@@ -1,0 +1,443 @@
+//! Region-of-interest tracking (issue 8, item 2): once the pad is found, the next frame is
+//! searched only around the pad's predicted position, at full resolution while the pad is
+//! small, and the whole frame is searched again when the region comes up empty.
+//!
+//! The prediction moves the last detection by the change of gimbal and zoom between the two
+//! frames (each corner turned into offset angles with the sensor model at the old zoom, shifted
+//! by the gimbal's change, and projected back at the new zoom). Without a camera model the
+//! corners are scaled about the image centre by the zoom ratio. The drone's own motion is left
+//! to the margin.
+//!
+//! The library reads the region in place: the `image_u8_t` points into the frame's buffer at
+//! the region's offset with the frame's stride (no copy). Detections are mapped back to
+//! full-frame pixels (corners, centres, homographies) and `S_p` is relative to the full frame.
+
+use crate::detector::{Detector, FrameDetections, GrayView, PadObservation, TagDetection};
+use crate::VisionError;
+use alight_core::geometry::{offset_angles, pixel_area_fraction, pixel_of_offset};
+use alight_core::{CameraRig, DetectorSettings, GimbalAngles, OffsetAngles, PadLayout, Sensor};
+use alight_vehicle::Frame;
+use std::time::{Duration, Instant};
+
+/// How the tracker sizes its region of interest.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackerSettings {
+    /// Margin added on each side of the predicted pad's bounding box, as a fraction of the
+    /// box's larger side (covers the drone's motion and prediction error); 0.1..=10,
+    /// default 0.5.
+    pub margin: f64,
+    /// Smallest side of the region, pixels (a far pad still gets context around it); 16..=4096,
+    /// default 96.
+    pub min_roi_px: u32,
+    /// Below this predicted pad side (pixels, larger of the box's sides) the region is
+    /// detected at quad_decimate 1; at and above it, at the detector's configured decimation.
+    /// 1..=10000, default 160.
+    pub full_resolution_below_px: f64,
+    /// When the region would cover more than this fraction of the frame, the full frame is
+    /// searched instead (no gain from a region); 0.05..=1, default 0.5.
+    pub max_roi_fraction: f64,
+}
+
+impl Default for TrackerSettings {
+    fn default() -> Self {
+        TrackerSettings {
+            margin: 0.5,
+            min_roi_px: 96,
+            full_resolution_below_px: 160.0,
+            max_roi_fraction: 0.5,
+        }
+    }
+}
+
+impl TrackerSettings {
+    /// Check every field's range.
+    pub fn validate(&self) -> Result<(), VisionError> {
+        let bad =
+            |field: &'static str, reason: String| Err(VisionError::BadSettings { field, reason });
+        if !(self.margin.is_finite() && (0.1..=10.0).contains(&self.margin)) {
+            return bad("margin", format!("{} is outside 0.1..=10", self.margin));
+        }
+        if !(16..=4096).contains(&self.min_roi_px) {
+            return bad(
+                "min_roi_px",
+                format!("{} is outside 16..=4096", self.min_roi_px),
+            );
+        }
+        let f = self.full_resolution_below_px;
+        if !(f.is_finite() && (1.0..=10_000.0).contains(&f)) {
+            return bad(
+                "full_resolution_below_px",
+                format!("{f} is outside 1..=10000"),
+            );
+        }
+        let m = self.max_roi_fraction;
+        if !(m.is_finite() && (0.05..=1.0).contains(&m)) {
+            return bad("max_roi_fraction", format!("{m} is outside 0.05..=1"));
+        }
+        Ok(())
+    }
+}
+
+/// A rectangle of the frame, pixels: columns `x..x + width`, rows `y..y + height`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Roi {
+    pub x: u32,
+    pub y: u32,
+    pub width: u32,
+    pub height: u32,
+}
+
+/// Where the last detection ran.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Searched {
+    /// The whole frame at the configured decimation (no track, or the region was empty).
+    FullFrame {
+        /// A region was tried first and came up empty.
+        after_empty_roi: bool,
+    },
+    /// Only the region, at `quad_decimate`; the pad was found there.
+    Roi { roi: Roi, quad_decimate: f32 },
+}
+
+/// What the tracker remembers of the last frame with the pad.
+#[derive(Debug, Clone, Copy)]
+struct Track {
+    corners_px: [[f64; 2]; 4],
+    sensor: Sensor,
+    zoom: f64,
+    gimbal: GimbalAngles,
+    width: u32,
+    height: u32,
+}
+
+/// A [`Detector`] that searches a region of interest around the pad's predicted position.
+pub struct Tracker {
+    detector: Detector,
+    settings: TrackerSettings,
+    rig: Option<CameraRig>,
+    /// The detector's configured decimation (used for full frames and large pads).
+    quad_decimate: f32,
+    track: Option<Track>,
+    last_searched: Option<Searched>,
+}
+
+impl Tracker {
+    /// A tracker for `pad`. `rig` gives the sensor models used to predict the pad's move from
+    /// the gimbal's and zoom's change; without it only the zoom's change is predicted.
+    pub fn new(
+        pad: &PadLayout,
+        detector_settings: &DetectorSettings,
+        settings: TrackerSettings,
+        rig: Option<CameraRig>,
+    ) -> Result<Tracker, VisionError> {
+        settings.validate()?;
+        Ok(Tracker {
+            detector: Detector::new(pad, detector_settings)?,
+            settings,
+            rig,
+            quad_decimate: detector_settings.quad_decimate,
+            track: None,
+            last_searched: None,
+        })
+    }
+
+    pub fn pad(&self) -> &PadLayout {
+        self.detector.pad()
+    }
+
+    pub fn settings(&self) -> &TrackerSettings {
+        &self.settings
+    }
+
+    /// Where the last call to [`Tracker::detect`] searched.
+    pub fn last_searched(&self) -> Option<Searched> {
+        self.last_searched
+    }
+
+    /// Forget the track: the next frame is searched whole.
+    pub fn reset(&mut self) {
+        self.track = None;
+    }
+
+    /// Detect the pad in `frame`: in the predicted region when tracking, else (or when the
+    /// region comes up empty) in the whole frame. BGR frames are always searched whole (they
+    /// need a colour conversion of the full frame anyway).
+    pub fn detect(&mut self, frame: &Frame) -> Result<FrameDetections, VisionError> {
+        let start = Instant::now();
+        let roi = self.track.and_then(|t| self.plan(&t, frame));
+        let mut after_empty_roi = false;
+        if let (Some((roi, quad_decimate)), Some(plane)) = (roi, frame.gray_plane()) {
+            let found = self.detect_roi(frame, plane, roi, quad_decimate);
+            match found {
+                Ok(d) if d.pad.is_some() => {
+                    self.remember(frame, &d);
+                    self.last_searched = Some(Searched::Roi { roi, quad_decimate });
+                    return Ok(FrameDetections {
+                        elapsed: start.elapsed(),
+                        ..d
+                    });
+                }
+                Ok(_) => after_empty_roi = true,
+                Err(e) => {
+                    self.track = None;
+                    return Err(e);
+                }
+            }
+        }
+        self.last_searched = Some(Searched::FullFrame { after_empty_roi });
+        let d = self.detector.detect(frame);
+        match &d {
+            Ok(d) => self.remember(frame, d),
+            Err(_) => self.track = None,
+        }
+        d.map(|d| FrameDetections {
+            elapsed: start.elapsed(),
+            ..d
+        })
+    }
+
+    fn remember(&mut self, frame: &Frame, d: &FrameDetections) {
+        self.track = d.pad.as_ref().map(|pad| Track {
+            corners_px: pad.corners_px,
+            sensor: frame.sensor,
+            zoom: frame.zoom,
+            gimbal: frame.gimbal,
+            width: frame.width,
+            height: frame.height,
+        });
+    }
+
+    /// The region and decimation for `frame`, or `None` to search it whole.
+    fn plan(&self, track: &Track, frame: &Frame) -> Option<(Roi, f32)> {
+        if track.sensor != frame.sensor
+            || track.width != frame.width
+            || track.height != frame.height
+        {
+            return None;
+        }
+        let predicted = self.predict(track, frame)?;
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for c in predicted {
+            for k in 0..2 {
+                lo[k] = lo[k].min(c[k]);
+                hi[k] = hi[k].max(c[k]);
+            }
+        }
+        let side = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+        if !side.is_finite() || side <= 0.0 {
+            return None;
+        }
+        let quad_decimate = if side < self.settings.full_resolution_below_px {
+            1.0
+        } else {
+            self.quad_decimate
+        };
+        let pad = self.settings.margin * side;
+        let half_min = f64::from(self.settings.min_roi_px) / 2.0;
+        // The region starts on the decimated grid of the full frame, so the library samples
+        // the same pixels as it would in the whole frame (same quads, same corners).
+        let grid = f64::from(quad_decimate).ceil().max(1.0);
+        let axis = |k: usize, len: u32| -> Option<(u32, u32)> {
+            let centre = (lo[k] + hi[k]) / 2.0;
+            let half = ((hi[k] - lo[k]) / 2.0 + pad).max(half_min);
+            let a = ((centre - half) / grid).floor().max(0.0) * grid;
+            let b = (centre + half).ceil().min(f64::from(len));
+            // The predicted pad entirely off this side of the frame: nothing to search.
+            (b - a >= 1.0).then_some((a as u32, (b - a) as u32))
+        };
+        let (x, width) = axis(0, frame.width)?;
+        let (y, height) = axis(1, frame.height)?;
+        let fraction = f64::from(width) * f64::from(height)
+            / (f64::from(frame.width) * f64::from(frame.height));
+        // The library needs a few decimated rows and columns (see `Detector::detect_tags`).
+        let min_side = (4.0 * f64::from(quad_decimate).ceil()).max(8.0) as u32;
+        if fraction > self.settings.max_roi_fraction || width < min_side || height < min_side {
+            return None;
+        }
+        Some((
+            Roi {
+                x,
+                y,
+                width,
+                height,
+            },
+            quad_decimate,
+        ))
+    }
+
+    /// The last pad corners moved to `frame`'s gimbal and zoom.
+    fn predict(&self, track: &Track, frame: &Frame) -> Option<[[f64; 2]; 4]> {
+        let model = self
+            .rig
+            .as_ref()
+            .map(|rig| rig.sensor(frame.sensor))
+            .filter(|m| m.width_px == frame.width && m.height_px == frame.height);
+        let ok = |p: [f64; 2]| p.iter().all(|v| v.is_finite());
+        let corners = match model {
+            Some(model) => {
+                let (dphi, dtheta) = (
+                    frame.gimbal.phi_g_deg - track.gimbal.phi_g_deg,
+                    frame.gimbal.theta_g_deg - track.gimbal.theta_g_deg,
+                );
+                track.corners_px.map(|c| {
+                    let o = offset_angles(model, track.zoom, c[0], c[1]);
+                    let moved = OffsetAngles {
+                        phi_u_deg: o.phi_u_deg - dphi,
+                        theta_v_deg: o.theta_v_deg - dtheta,
+                    };
+                    // Behind the camera or past the lens's reach: no prediction.
+                    if moved.phi_u_deg.abs() >= 89.0 || moved.theta_v_deg.abs() >= 89.0 {
+                        return [f64::NAN; 2];
+                    }
+                    let (u, v) = pixel_of_offset(model, frame.zoom, moved);
+                    [u, v]
+                })
+            }
+            None => {
+                let k = if track.zoom > 0.0 && frame.zoom > 0.0 {
+                    frame.zoom / track.zoom
+                } else {
+                    1.0
+                };
+                // Pixel centres at integers: the image centre is at (w - 1) / 2.
+                let cx = (f64::from(frame.width) - 1.0) / 2.0;
+                let cy = (f64::from(frame.height) - 1.0) / 2.0;
+                track
+                    .corners_px
+                    .map(|c| [cx + k * (c[0] - cx), cy + k * (c[1] - cy)])
+            }
+        };
+        corners.iter().all(|&c| ok(c)).then_some(corners)
+    }
+
+    /// Detect in `roi` of the frame's gray plane (read in place) at `quad_decimate`, mapped
+    /// back to the full frame.
+    fn detect_roi(
+        &mut self,
+        frame: &Frame,
+        plane: &[u8],
+        roi: Roi,
+        quad_decimate: f32,
+    ) -> Result<FrameDetections, VisionError> {
+        let offset = roi.y as usize * frame.stride + roi.x as usize;
+        let data = plane.get(offset..).ok_or_else(|| {
+            VisionError::BadImage(format!("region {roi:?} outside the frame's buffer"))
+        })?;
+        let view = GrayView {
+            width: roi.width,
+            height: roi.height,
+            stride: frame.stride,
+            data,
+        };
+        self.detector.set_quad_decimate(quad_decimate)?;
+        let result = self
+            .detector
+            .detect_gray(view, frame.sensor, frame.captured_at);
+        // Restore the configured decimation whatever happened (the full-frame path uses it).
+        self.detector.set_quad_decimate(self.quad_decimate)?;
+        let d = result?;
+        let shift = [f64::from(roi.x), f64::from(roi.y)];
+        Ok(FrameDetections {
+            captured_at: d.captured_at,
+            sensor: d.sensor,
+            width: frame.width,
+            height: frame.height,
+            pad: d
+                .pad
+                .map(|p| shift_pad(p, shift, frame.width, frame.height)),
+            foreign: d.foreign.into_iter().map(|t| shift_tag(t, shift)).collect(),
+            elapsed: Duration::ZERO,
+        })
+    }
+}
+
+fn shift_point(p: [f64; 2], s: [f64; 2]) -> [f64; 2] {
+    [p[0] + s[0], p[1] + s[1]]
+}
+
+/// A detection in region coordinates moved to the full frame: points shifted, and the
+/// homography pre-multiplied by the translation (`T(s) * H`; its last row, hence the
+/// normalization `H[2][2] = 1`, is unchanged).
+fn shift_tag(mut t: TagDetection, s: [f64; 2]) -> TagDetection {
+    t.center_px = shift_point(t.center_px, s);
+    t.corners_px = t.corners_px.map(|c| shift_point(c, s));
+    let [r0, r1, r2] = t.homography;
+    t.homography = [
+        [0, 1, 2].map(|c| r0[c] + s[0] * r2[c]),
+        [0, 1, 2].map(|c| r1[c] + s[1] * r2[c]),
+        r2,
+    ];
+    t
+}
+
+/// The pad moved to the full frame; `S_p` recomputed over the full frame's area.
+fn shift_pad(p: PadObservation, s: [f64; 2], width: u32, height: u32) -> PadObservation {
+    let corners_px = p.corners_px.map(|c| shift_point(c, s));
+    PadObservation {
+        tags: p.tags.into_iter().map(|t| shift_tag(t, s)).collect(),
+        center_px: shift_point(p.center_px, s),
+        area_fraction: pixel_area_fraction(&corners_px, width, height),
+        corners_px,
+        psi_deg: p.psi_deg,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use alight_core::geometry::project;
+
+    #[test]
+    fn shifted_homography_projects_to_shifted_points() {
+        let tag = TagDetection {
+            family: alight_core::TagFamily::Tag36h11,
+            id: 1,
+            center_px: [10.0, 20.0],
+            corners_px: [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]],
+            homography: [[12.0, -3.0, 10.0], [2.5, 11.0, 20.0], [0.001, -0.002, 1.0]],
+            margin: 50.0,
+            hamming: 0,
+        };
+        let s = [300.0, 40.0];
+        let moved = shift_tag(tag.clone(), s);
+        for p in [[-1.0, -1.0], [1.0, 0.3], [0.0, 0.0], [0.7, -0.9]] {
+            let a = shift_point(project(&tag.homography, p), s);
+            let b = project(&moved.homography, p);
+            assert!(
+                (a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9,
+                "{a:?} {b:?}"
+            );
+        }
+        assert_eq!(moved.center_px, [310.0, 60.0]);
+        assert_eq!(moved.homography[2], tag.homography[2]);
+    }
+
+    #[test]
+    fn settings_out_of_range_are_typed_errors() {
+        assert!(TrackerSettings::default().validate().is_ok());
+        let bad = [
+            TrackerSettings {
+                margin: 0.0,
+                ..Default::default()
+            },
+            TrackerSettings {
+                min_roi_px: 4,
+                ..Default::default()
+            },
+            TrackerSettings {
+                full_resolution_below_px: f64::NAN,
+                ..Default::default()
+            },
+            TrackerSettings {
+                max_roi_fraction: 2.0,
+                ..Default::default()
+            },
+        ];
+        for s in bad {
+            assert!(
+                matches!(s.validate(), Err(VisionError::BadSettings { .. })),
+                "{s:?}"
+            );
+        }
+    }
+}
