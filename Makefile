@@ -3,7 +3,8 @@
 
 CARGO ?= cargo
 TARGET_DIR ?= $(or $(CARGO_TARGET_DIR),target)
-# Extra arguments for `make run`, e.g. `make run ARGS="--distance 20 --altitude 10"`.
+# Extra arguments for `make run`, e.g.
+# `make run ARGS="--scenario config/scenarios/visual-168m.toml"`.
 ARGS ?=
 
 .PHONY: deps build run test fmt clippy bench
@@ -14,9 +15,10 @@ deps:
 build: deps
 	$(CARGO) build --release
 
-# The main job for now: fly the landing policy in the simulated world and print it.
+# alight's main job: the onboard service on the simulated drone, at http://127.0.0.1:8080
+# (it prints the URL and the token to log in with).
 run: build
-	$(TARGET_DIR)/release/alight demo $(ARGS)
+	$(TARGET_DIR)/release/alight serve $(ARGS)
 
 test: deps
 	$(CARGO) test --workspace
