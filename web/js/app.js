@@ -421,7 +421,7 @@ const live = new LiveConnection({
     liveUp = st === ConnState.LIVE;
     const b = $('conn-badge');
     b.dataset.state = st;
-    const hint = getToken() ? '' : ' (enter the token)';
+    const hint = getToken() ? '' : ': no token';
     b.textContent = st === ConnState.LIVE ? 'live' : `${st}${st === ConnState.RETRYING ? hint : ''}`;
     b.title = detail || 'connection to the service';
     b.classList.toggle('ok', st === ConnState.LIVE);

@@ -49,7 +49,14 @@ const GROUPS = {
  * `group:NAME`; `pts` the polyline; `label` text at [x, y] with an anchor.
  */
 export const EDGES = [
-  { from: 'idle', to: 'static_search', pts: [[170, 50], [230, 50]], label: ['arm', 200, 43] },
+  {
+    from: 'idle',
+    to: 'static_search',
+    pts: [[170, 50], [230, 50]],
+    label: ['arm', 200, 43],
+    // The loop also arms from Landed and Aborted (a new landing starts with Static Search).
+    note: ['arm also from\nLanded, Aborted', 100, 86, 'middle', 'plain'],
+  },
   { from: 'commit', to: 'landed', pts: [[600, 300], [550, 300]], label: ['on ground', 575, 337] },
   {
     from: 'static_search',
@@ -182,6 +189,9 @@ function matches(end, state) {
 /** The transition drawn for a change from `prev` to `cur`, or null (no such edge). */
 export function edgeFor(prev, cur) {
   if (!prev || !cur || prev === cur) return null;
+  if (cur === 'static_search' && (prev === 'landed' || prev === 'aborted')) {
+    return EDGES[0];
+  }
   const direct = EDGES.find((e) => e.from === prev && e.to === cur);
   if (direct) return direct;
   return EDGES.find((e) => matches(e.from, prev) && matches(e.to, cur)) ?? null;
@@ -239,8 +249,12 @@ export class StateDiagram {
       if (rotate) attrs.transform = `rotate(${rotate} ${lx} ${ly})`;
       this.svg.append(el('text', attrs, text));
       if (e.note) {
-        const [nt, nx, ny, na] = e.note;
-        this.svg.append(el('text', { x: nx, y: ny, class: 'edge-label note', 'text-anchor': na }, nt));
+        const [nt, nx, ny, na, style = 'bold'] = e.note;
+        const cls = style === 'bold' ? 'edge-label note' : 'edge-label';
+        nt.split('\n').forEach((line, i) => {
+          const attrs = { x: nx, y: ny + i * 13, class: cls, 'text-anchor': na };
+          this.svg.append(el('text', attrs, line));
+        });
       }
       this.edges.set(e, path);
     }

@@ -424,7 +424,8 @@ async fn dashboard_shows_the_reason_for_a_missing_or_wrong_token() {
 async fn refused(b: &mut Browser, service: &Service) -> Result<(), HarnessError> {
     b.goto(&service.url()).await?;
     // No token: the live feed is refused; the page polls the open status instead.
-    b.wait_text("#conn-badge", "enter the token", SHORT).await?;
+    b.wait_text("#conn-badge", "retrying: no token", SHORT)
+        .await?;
     b.wait_text("#mode-name", "Idle", SHORT).await?;
     arm(b).await?;
     let text = wait_message(b, "Arm rejected (401").await?;
