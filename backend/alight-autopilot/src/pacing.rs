@@ -12,17 +12,18 @@
 use crate::detection::{Detected, FrameMeta};
 use alight_core::{DetectorSettings, PadLayout};
 use alight_vehicle::Frame;
-use alight_vision::{Detector, VisionError};
+use alight_vision::{Tracker, TrackerSettings, VisionError};
 use std::sync::{mpsc, Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
 /// A detector built for one pad, producing [`Detected`] results that carry the frame's
-/// metadata and the pad's id.
+/// metadata and the pad's id. It tracks: once the pad is found, the next frame is searched
+/// around its predicted position first ([`Tracker`]).
 pub struct PadDetector {
     pad_id: String,
     settings: DetectorSettings,
-    detector: Detector,
+    detector: Tracker,
 }
 
 impl PadDetector {
@@ -30,13 +31,13 @@ impl PadDetector {
         Ok(PadDetector {
             pad_id: pad.id.clone(),
             settings: *settings,
-            detector: Detector::new(pad, settings)?,
+            detector: Tracker::new(pad, settings, TrackerSettings::default(), None)?,
         })
     }
 
     /// Follow another pad (rebuilds the detector).
     pub fn set_pad(&mut self, pad: &PadLayout) -> Result<(), VisionError> {
-        self.detector = Detector::new(pad, &self.settings)?;
+        self.detector = Tracker::new(pad, &self.settings, TrackerSettings::default(), None)?;
         self.pad_id = pad.id.clone();
         Ok(())
     }
