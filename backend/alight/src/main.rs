@@ -19,6 +19,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Measure alight's speed: detector vs bare C, tracking, loop latency, simulator speed.
+    Bench(cmd::bench::Args),
     /// Detect AprilTags in image files and print them (table or JSON lines).
     Detect(cmd::detect::Args),
     /// Validate the configuration and print a summary.
@@ -36,6 +38,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
+        Command::Bench(args) => cmd::bench::run(args),
         Command::Detect(args) => cmd::detect::run(args),
         Command::CheckConfig(args) => cmd::check_config::run(args),
         Command::Demo(args) => cmd::demo::run(args),

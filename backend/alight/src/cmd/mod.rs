@@ -1,5 +1,6 @@
 //! One module per subcommand; each exposes `Args` (clap) and `run(Args) -> ExitCode`.
 
+pub mod bench;
 pub mod check_config;
 pub mod demo;
 pub mod detect;

@@ -1,0 +1,628 @@
+//! alight's speed figures (issue 8): `alight bench`.
+//!
+//! One lock-step landing of a scenario (the visual 168 m preset by default) with full rendering
+//! and the real (tracking) detector gives the simulator's real-time factor, the wall-clock
+//! latency from frame arrival to command sent (detection plus the control tick, in lock-step)
+//! and the control tick's time; frames offered to the detector along the way (the pad from a
+//! few pixels to most of the frame) are kept, and on them (and on the real photograph) alight's
+//! full-frame detector is timed against `apriltag_detector_detect` called directly on the same
+//! buffer with the same settings, and the [`Tracker`] against full-frame detection (speed-up,
+//! corner error, detections by pad size).
+//!
+//! # Layout
+//! - [`run`]: everything, in order, into one [`Report`] (a field per figure).
+//! - [`BenchOptions`]: the scenario, configuration and how many frames and repetitions.
+//! - [`BenchError`]: the typed error.
+//! - `bare`: libapriltag's detector driven directly (the reference of the ratio).
+
+use alight_autopilot::{ControlLoop, DetectionPacer, OperatorInput, PadDetector};
+use alight_config::Config;
+use alight_core::{DetectorSettings, Mode, PadLayout, TagFamily};
+use alight_sim::Scenario;
+use alight_trials::run::{build_sim, loop_config};
+use alight_trials::Setup;
+use alight_vehicle::{Frame, PixelFormat, Vehicle};
+use alight_vision::{
+    ffi, load_gray, mat_gray_view, Detector, FrameDetections, Searched, Tracker, TrackerSettings,
+    VisionError,
+};
+use serde::Serialize;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// What `alight bench` runs on and how long.
+#[derive(Debug, Clone)]
+pub struct BenchOptions {
+    pub config: PathBuf,
+    /// The approach scenario (default: the visual 168 m preset).
+    pub scenario: PathBuf,
+    /// The real photograph (a tag36h11 tag).
+    pub photo: PathBuf,
+    /// Frames kept from the approach for the detector figures, >= 2.
+    pub frames: usize,
+    /// Timed repetitions per frame and detector (the minimum is kept), >= 1.
+    pub repeats: usize,
+    /// Simulated seconds of the landing at most.
+    pub max_sim_s: f64,
+}
+
+/// Why the bench could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    #[error("configuration: {0}")]
+    Config(String),
+    #[error("scenario: {0}")]
+    Scenario(String),
+    #[error("trial: {0}")]
+    Trial(#[from] alight_trials::TrialError),
+    #[error("vision: {0}")]
+    Vision(#[from] VisionError),
+    #[error("libapriltag: {0}")]
+    Bare(String),
+    #[error("bad option {option}: {reason}")]
+    Option {
+        option: &'static str,
+        reason: String,
+    },
+    #[error("no frames with the pad along the approach (the landing found nothing to measure)")]
+    NoFrames,
+}
+
+/// Every figure of one run; `alight bench --json` prints it as one object.
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    /// Full-frame `Detector::detect` time over bare `apriltag_detector_detect`, summed over the
+    /// approach frames (minimum of the repetitions per frame); target <= 1.05.
+    pub full_frame_ratio_vs_c: f64,
+    /// The same on the real photograph.
+    pub photo_ratio_vs_c: f64,
+    /// Full-frame detection time over tracking detection time, summed over the approach
+    /// frames in order.
+    pub tracking_speedup: f64,
+    /// Largest pad-corner distance between tracking and full-frame detection over the frames
+    /// where both found the pad and tracking searched a region at the same decimation, px.
+    pub tracking_corner_error_px: f64,
+    /// The same over every frame where both found the pad (regions at decimate 1 included).
+    pub tracking_corner_error_any_decimate_px: f64,
+    /// Frames where tracking found the pad / where full-frame detection did.
+    pub tracking_found: usize,
+    pub full_frame_found: usize,
+    pub frames: usize,
+    /// Detections by pad size (largest side of the pad's box in the frame, px).
+    pub found_by_size: Vec<SizeBin>,
+    /// Frame arrival to command sent, wall clock, lock-step: the detector's run on the frame
+    /// plus the control tick that sends the command using it, ms.
+    pub latency_p50_ms: f64,
+    pub latency_p99_ms: f64,
+    /// The control tick (policy step, vehicle I/O to the simulator, record), µs.
+    pub loop_tick_p50_us: f64,
+    pub loop_tick_p99_us: f64,
+    /// Simulated seconds per wall-clock second of the lock-step landing (full rendering, real
+    /// detection, one detector thread per the configuration).
+    pub sim_real_time_factor: f64,
+    pub sim_s: f64,
+    pub wall_s: f64,
+    /// Wall-clock split of the landing, seconds.
+    pub wall_render_s: f64,
+    pub wall_detect_s: f64,
+    pub wall_tick_s: f64,
+    pub landing_mode: Mode,
+    /// The detector settings used.
+    pub quad_decimate: f32,
+    pub threads: u32,
+}
+
+/// Detections in one band of pad sizes.
+#[derive(Debug, Clone, Serialize)]
+pub struct SizeBin {
+    pub min_side_px: f64,
+    pub max_side_px: f64,
+    pub frames: usize,
+    pub full_frame_found: usize,
+    pub tracking_found: usize,
+}
+
+/// Run every figure.
+pub fn run(opts: &BenchOptions) -> Result<Report, BenchError> {
+    if opts.frames < 2 {
+        return Err(BenchError::Option {
+            option: "frames",
+            reason: format!("{} is below 2", opts.frames),
+        });
+    }
+    if opts.repeats == 0 {
+        return Err(BenchError::Option {
+            option: "repeats",
+            reason: "must be at least 1".into(),
+        });
+    }
+    if !(opts.max_sim_s.is_finite() && opts.max_sim_s > 0.0) {
+        return Err(BenchError::Option {
+            option: "max-sim-s",
+            reason: format!("{} is not > 0", opts.max_sim_s),
+        });
+    }
+    let config = Config::load(&opts.config).map_err(|e| BenchError::Config(e.to_string()))?;
+    let setup = Setup::from_config(&config);
+    let scenario =
+        Scenario::load(&opts.scenario).map_err(|e| BenchError::Scenario(e.to_string()))?;
+    let landing = landing(&scenario, &setup, opts)?;
+    let settings = setup.detector;
+    let frames = landing.frames;
+    if frames.is_empty() {
+        return Err(BenchError::NoFrames);
+    }
+    let full_frame_ratio_vs_c = ratio_vs_c(&landing.pad, &settings, &frames, opts.repeats)?;
+    let photo = photo_frame(&opts.photo)?;
+    let photo_pad = Detector::for_family(TagFamily::Tag36h11, &settings)?
+        .pad()
+        .clone();
+    let photo_ratio_vs_c = ratio_vs_c(&photo_pad, &settings, &[photo], opts.repeats)?;
+    let t = tracking(&landing.pad, &settings, &frames, opts.repeats)?;
+    let (latency_p50_ms, latency_p99_ms) = (
+        percentile(&landing.latency_ms, 0.5),
+        percentile(&landing.latency_ms, 0.99),
+    );
+    Ok(Report {
+        full_frame_ratio_vs_c,
+        photo_ratio_vs_c,
+        tracking_speedup: t.full_s / t.tracking_s.max(1e-12),
+        tracking_corner_error_px: t.corner_error_same_decimate_px,
+        tracking_corner_error_any_decimate_px: t.corner_error_px,
+        tracking_found: t.tracking_found,
+        full_frame_found: t.full_found,
+        frames: frames.len(),
+        found_by_size: t.bins,
+        latency_p50_ms,
+        latency_p99_ms,
+        loop_tick_p50_us: percentile(&landing.tick_us, 0.5),
+        loop_tick_p99_us: percentile(&landing.tick_us, 0.99),
+        sim_real_time_factor: landing.sim_s / landing.wall_s.max(1e-12),
+        sim_s: landing.sim_s,
+        wall_s: landing.wall_s,
+        wall_render_s: landing.render_s,
+        wall_detect_s: landing.detect_s,
+        wall_tick_s: landing.tick_s,
+        landing_mode: landing.mode,
+        quad_decimate: settings.quad_decimate,
+        threads: settings.threads,
+    })
+}
+
+struct Landing {
+    pad: PadLayout,
+    frames: Vec<Frame>,
+    latency_ms: Vec<f64>,
+    tick_us: Vec<f64>,
+    sim_s: f64,
+    wall_s: f64,
+    render_s: f64,
+    detect_s: f64,
+    tick_s: f64,
+    mode: Mode,
+}
+
+/// One lock-step landing as `alight sim` flies it (the trials runner's loop), timed by parts;
+/// every frame the detector ran on is kept (then thinned to `opts.frames`, evenly in time).
+fn landing(scenario: &Scenario, setup: &Setup, opts: &BenchOptions) -> Result<Landing, BenchError> {
+    let wall = Instant::now();
+    let (mut sim, pad) = build_sim(scenario, setup)?;
+    let mut control = ControlLoop::new(loop_config(setup, pad.clone()));
+    let mut detector = PadDetector::new(&pad, &setup.detector)?;
+    let mut pacer = DetectionPacer::new(setup.detection_rate_hz, sim.detection_latency());
+    let dt = Duration::from_secs_f64(1.0 / setup.control_rate_hz);
+    let limit = Duration::from_secs_f64(opts.max_sim_s).min(scenario.time_limit);
+    let (mut render, mut detect, mut tick) = (Duration::ZERO, Duration::ZERO, Duration::ZERO);
+    let mut kept: Vec<Frame> = Vec::new();
+    let mut latency_ms = Vec::new();
+    let mut tick_us = Vec::new();
+    let mut armed = false;
+    // Wall time of the detection delivered later (lock-step latency is simulated time).
+    let mut pending_detect: Option<Duration> = None;
+    let mode = loop {
+        let now = sim.now();
+        let frame = if pacer.is_free(now) {
+            let t0 = Instant::now();
+            let f = sim.latest_frame();
+            render += t0.elapsed();
+            if let Some(e) = sim.take_render_error() {
+                return Err(alight_trials::TrialError::from(e).into());
+            }
+            f
+        } else {
+            None
+        };
+        let newest = frame.as_ref().map(|f| f.captured_at);
+        let mut this_detect = None;
+        let detected = pacer.step(now, frame, |f| {
+            let t0 = Instant::now();
+            let d = detector.run(f);
+            this_detect = Some(t0.elapsed());
+            kept.push(f.clone());
+            d
+        });
+        if let Some(d) = this_detect {
+            detect += d;
+            pending_detect = Some(d);
+        }
+        let operator = OperatorInput {
+            arm: !armed,
+            ..OperatorInput::default()
+        };
+        armed = true;
+        let t0 = Instant::now();
+        let record = control.tick(&mut sim, now, detected.as_ref(), newest, operator);
+        let took = t0.elapsed();
+        tick += took;
+        tick_us.push(took.as_secs_f64() * 1e6);
+        if detected.is_some() {
+            if let Some(d) = pending_detect.take() {
+                latency_ms.push((d + took).as_secs_f64() * 1e3);
+            }
+        }
+        let ended = matches!(record.mode, Mode::Landed | Mode::Aborted)
+            || sim.touchdown().is_some()
+            || now >= limit;
+        if ended {
+            break record.mode;
+        }
+        sim.advance(dt);
+    };
+    let sim_s = sim.now().as_secs_f64();
+    let wall_s = wall.elapsed().as_secs_f64();
+    Ok(Landing {
+        pad,
+        frames: thin(kept, opts.frames),
+        latency_ms,
+        tick_us,
+        sim_s,
+        wall_s,
+        render_s: render.as_secs_f64(),
+        detect_s: detect.as_secs_f64(),
+        tick_s: tick.as_secs_f64(),
+        mode,
+    })
+}
+
+/// `n` frames evenly spread over `frames` (order kept).
+fn thin(frames: Vec<Frame>, n: usize) -> Vec<Frame> {
+    if frames.len() <= n {
+        return frames;
+    }
+    let step = frames.len() as f64 / n as f64;
+    let pick: Vec<usize> = (0..n).map(|i| (i as f64 * step) as usize).collect();
+    frames
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| pick.contains(i))
+        .map(|(_, f)| f)
+        .collect()
+}
+
+fn photo_frame(path: &std::path::Path) -> Result<Frame, BenchError> {
+    let mat = load_gray(path)?;
+    let view = mat_gray_view(&mat)?;
+    let width = view.width;
+    let data: Vec<u8> = (0..view.height as usize)
+        .flat_map(|r| view.data[r * view.stride..r * view.stride + width as usize].to_vec())
+        .collect();
+    Ok(Frame {
+        captured_at: Duration::ZERO,
+        sensor: alight_core::Sensor::Zoom,
+        zoom: 2.0,
+        gimbal: alight_core::GimbalAngles::DOWN,
+        width,
+        height: view.height,
+        stride: width as usize,
+        format: PixelFormat::Gray8,
+        data: Arc::new(data),
+    })
+}
+
+/// alight's full-frame detect over the bare call, same buffer and settings, interleaved.
+fn ratio_vs_c(
+    pad: &PadLayout,
+    settings: &DetectorSettings,
+    frames: &[Frame],
+    repeats: usize,
+) -> Result<f64, BenchError> {
+    let mut ours = Detector::new(pad, settings)?;
+    let mut bare = bare::Bare::new(pad, settings)?;
+    let (mut a, mut b) = (0.0, 0.0);
+    for f in frames {
+        let (mut best_a, mut best_b) = (f64::INFINITY, f64::INFINITY);
+        for _ in 0..repeats {
+            let t0 = Instant::now();
+            std::hint::black_box(ours.detect(f)?);
+            best_a = best_a.min(t0.elapsed().as_secs_f64());
+            let t0 = Instant::now();
+            std::hint::black_box(bare.detect(f)?);
+            best_b = best_b.min(t0.elapsed().as_secs_f64());
+        }
+        a += best_a;
+        b += best_b;
+    }
+    Ok(a / b.max(1e-12))
+}
+
+struct TrackingFigures {
+    full_s: f64,
+    tracking_s: f64,
+    corner_error_px: f64,
+    corner_error_same_decimate_px: f64,
+    full_found: usize,
+    tracking_found: usize,
+    bins: Vec<SizeBin>,
+}
+
+/// The tracker over the frames in order against full-frame detection of each. The scored
+/// tracker run continues the track from the previous frame; further repetitions time a second
+/// tracker brought to the same track by detecting the previous frame first.
+fn tracking(
+    pad: &PadLayout,
+    settings: &DetectorSettings,
+    frames: &[Frame],
+    repeats: usize,
+) -> Result<TrackingFigures, BenchError> {
+    let mut full = Detector::new(pad, settings)?;
+    let mut tracker = Tracker::new(pad, settings, TrackerSettings::default(), None)?;
+    let mut shadow = Tracker::new(pad, settings, TrackerSettings::default(), None)?;
+    let (mut full_s, mut tracking_s) = (0.0, 0.0);
+    let (mut err_any, mut err_same) = (0.0_f64, 0.0_f64);
+    let (mut full_found, mut tracking_found) = (0, 0);
+    let edges = [
+        0.0,
+        8.0,
+        16.0,
+        32.0,
+        64.0,
+        128.0,
+        256.0,
+        512.0,
+        1024.0,
+        f64::INFINITY,
+    ];
+    let mut bins: Vec<SizeBin> = edges
+        .windows(2)
+        .map(|w| SizeBin {
+            min_side_px: w[0],
+            max_side_px: w[1],
+            frames: 0,
+            full_frame_found: 0,
+            tracking_found: 0,
+        })
+        .collect();
+    let mut prev: Option<&Frame> = None;
+    for f in frames {
+        let mut best_full = f64::INFINITY;
+        let mut whole = None;
+        for _ in 0..repeats {
+            let t0 = Instant::now();
+            let d = full.detect(f)?;
+            best_full = best_full.min(t0.elapsed().as_secs_f64());
+            whole = Some(d);
+        }
+        // The scored tracker run: from the track left by the previous frame.
+        let t0 = Instant::now();
+        let tracked = tracker.detect(f)?;
+        let mut best_track = t0.elapsed().as_secs_f64();
+        let searched = tracker.last_searched();
+        // Further repetitions: a second tracker brought to the same track by the previous
+        // frame, then timed on this one.
+        for _ in 1..repeats {
+            shadow.reset();
+            if let Some(p) = prev {
+                shadow.detect(p)?;
+            }
+            let t0 = Instant::now();
+            std::hint::black_box(shadow.detect(f)?);
+            best_track = best_track.min(t0.elapsed().as_secs_f64());
+        }
+        full_s += best_full;
+        tracking_s += best_track;
+        let whole = whole.ok_or(BenchError::NoFrames)?;
+        let side = whole
+            .pad
+            .as_ref()
+            .or(tracked.pad.as_ref())
+            .map(|p| box_side_px(&p.corners_px));
+        if let Some(side) = side {
+            if let Some(bin) = bins
+                .iter_mut()
+                .find(|b| side >= b.min_side_px && side < b.max_side_px)
+            {
+                bin.frames += 1;
+                bin.full_frame_found += usize::from(whole.pad.is_some());
+                bin.tracking_found += usize::from(tracked.pad.is_some());
+            }
+        }
+        full_found += usize::from(whole.pad.is_some());
+        tracking_found += usize::from(tracked.pad.is_some());
+        if let Some(e) = corner_error(&tracked, &whole) {
+            err_any = err_any.max(e);
+            let same = match searched {
+                Some(Searched::Roi { quad_decimate, .. }) => {
+                    quad_decimate == settings.quad_decimate
+                }
+                _ => true,
+            };
+            if same {
+                err_same = err_same.max(e);
+            }
+        }
+        prev = Some(f);
+    }
+    bins.retain(|b| b.frames > 0);
+    Ok(TrackingFigures {
+        full_s,
+        tracking_s,
+        corner_error_px: err_any,
+        corner_error_same_decimate_px: err_same,
+        full_found,
+        tracking_found,
+        bins,
+    })
+}
+
+fn box_side_px(c: &[[f64; 2]; 4]) -> f64 {
+    let (xs, ys): (Vec<f64>, Vec<f64>) = c.iter().map(|p| (p[0], p[1])).unzip();
+    let span = |v: &[f64]| {
+        v.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+            - v.iter().copied().fold(f64::INFINITY, f64::min)
+    };
+    span(&xs).max(span(&ys))
+}
+
+fn corner_error(a: &FrameDetections, b: &FrameDetections) -> Option<f64> {
+    let (pa, pb) = (a.pad.as_ref()?, b.pad.as_ref()?);
+    Some(
+        pa.corners_px
+            .iter()
+            .zip(pb.corners_px.iter())
+            .map(|(x, y)| (x[0] - y[0]).hypot(x[1] - y[1]))
+            .fold(0.0, f64::max),
+    )
+}
+
+/// The `q` quantile (nearest rank) of `v`; 0 for no samples.
+pub fn percentile(v: &[f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let rank = ((q * s.len() as f64).ceil() as usize).clamp(1, s.len());
+    s[rank - 1]
+}
+
+mod bare {
+    //! libapriltag's detector driven directly through the vision crate's declarations: the
+    //! reference the ratio is taken against (create, add families, set the same fields, detect,
+    //! destroy the list).
+
+    use super::{ffi, BenchError};
+    use alight_core::{DetectorSettings, PadLayout};
+    use alight_vehicle::Frame;
+    use alight_vision::ffi::{Family, ImageU8};
+    use std::ptr::NonNull;
+
+    pub struct Bare {
+        td: NonNull<ffi::ApriltagDetector>,
+        /// Must outlive `td` (destroyed after it in `Drop`).
+        _families: Vec<Family>,
+    }
+
+    impl Bare {
+        pub fn new(pad: &PadLayout, s: &DetectorSettings) -> Result<Bare, BenchError> {
+            // SAFETY: plain constructor; null checked.
+            let td = NonNull::new(unsafe { ffi::apriltag_detector_create() })
+                .ok_or_else(|| BenchError::Bare("apriltag_detector_create failed".into()))?;
+            let mut bare = Bare {
+                td,
+                _families: Vec::new(),
+            };
+            for f in pad.families() {
+                let fam = Family::create(f)
+                    .ok_or_else(|| BenchError::Bare(format!("family {f} not created")))?;
+                // SAFETY: `td` and `fam` live; `fam` is kept until after `td` is destroyed.
+                unsafe {
+                    ffi::apriltag_detector_add_family_bits(
+                        bare.td.as_ptr(),
+                        fam.as_ptr(),
+                        s.max_hamming as i32,
+                    )
+                };
+                bare._families.push(fam);
+            }
+            // SAFETY: `td` is live and ours.
+            unsafe {
+                let d = bare.td.as_ptr();
+                (*d).nthreads = s.threads as i32;
+                (*d).quad_decimate = s.quad_decimate;
+                (*d).quad_sigma = s.quad_sigma;
+                (*d).refine_edges = s.refine_edges;
+                (*d).decode_sharpening = s.decode_sharpening;
+            }
+            Ok(bare)
+        }
+
+        /// Detections found in the frame's gray plane.
+        pub fn detect(&mut self, f: &Frame) -> Result<usize, BenchError> {
+            let plane = f
+                .gray_plane()
+                .ok_or_else(|| BenchError::Bare("the bare reference needs gray frames".into()))?;
+            let mut im = ImageU8 {
+                width: i32::try_from(f.width).map_err(|e| BenchError::Bare(e.to_string()))?,
+                height: i32::try_from(f.height).map_err(|e| BenchError::Bare(e.to_string()))?,
+                stride: i32::try_from(f.stride).map_err(|e| BenchError::Bare(e.to_string()))?,
+                buf: plane.as_ptr().cast_mut(),
+            };
+            // SAFETY: `td` live and ours; `im` points into `plane` (`stride * height` bytes,
+            // checked by `gray_plane`), only read, alive for the call.
+            unsafe {
+                let list = ffi::apriltag_detector_detect(self.td.as_ptr(), &mut im);
+                if list.is_null() {
+                    return Err(BenchError::Bare("detect returned no list".into()));
+                }
+                let n = ffi::zarray_size(list);
+                ffi::apriltag_detections_destroy(list);
+                Ok(n as usize)
+            }
+        }
+    }
+
+    impl Drop for Bare {
+        fn drop(&mut self) {
+            // SAFETY: created by apriltag_detector_create, destroyed once, before the families.
+            unsafe { ffi::apriltag_detector_destroy(self.td.as_ptr()) }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentile_is_nearest_rank() {
+        let v: Vec<f64> = (1..=100).map(f64::from).collect();
+        assert_eq!(percentile(&v, 0.5), 50.0);
+        assert_eq!(percentile(&v, 0.99), 99.0);
+        assert_eq!(percentile(&[3.0], 0.99), 3.0);
+        assert_eq!(percentile(&[], 0.5), 0.0);
+    }
+
+    #[test]
+    fn box_side_is_the_larger_span() {
+        assert_eq!(
+            box_side_px(&[[0.0, 0.0], [10.0, 0.0], [10.0, 4.0], [0.0, 4.0]]),
+            10.0
+        );
+    }
+
+    #[test]
+    fn bad_options_are_typed_errors() {
+        let opts = BenchOptions {
+            config: "config/alight.toml".into(),
+            scenario: "config/scenarios/visual-168m.toml".into(),
+            photo: "x.jpg".into(),
+            frames: 1,
+            repeats: 1,
+            max_sim_s: 10.0,
+        };
+        assert!(matches!(
+            run(&opts),
+            Err(BenchError::Option {
+                option: "frames",
+                ..
+            })
+        ));
+        let opts = BenchOptions {
+            frames: 10,
+            config: "/nonexistent/alight.toml".into(),
+            ..opts
+        };
+        assert!(matches!(run(&opts), Err(BenchError::Config(_))));
+    }
+}

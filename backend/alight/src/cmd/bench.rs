@@ -1,0 +1,109 @@
+//! `alight bench [--json]`: alight's speed figures (issue 8), see the `alight-bench` crate.
+//! Text by default, one JSON object with a field per figure with `--json`. Exit code 2 for a
+//! bad option or configuration, 1 when a measurement could not be made.
+
+use alight_bench::{run as bench, BenchError, BenchOptions};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// The service configuration file.
+    #[arg(long, default_value = "config/alight.toml")]
+    pub config: PathBuf,
+    /// The approach scenario.
+    #[arg(long, default_value = "config/scenarios/visual-168m.toml")]
+    pub scenario: PathBuf,
+    /// The real photograph (tag36h11).
+    #[arg(
+        long,
+        default_value = "tests/data/apriltag-photos/34085369442_304b6bafd9_c.jpg"
+    )]
+    pub photo: PathBuf,
+    /// Approach frames kept for the detector figures (fewer: faster).
+    #[arg(long, default_value_t = 40)]
+    pub frames: usize,
+    /// Timed repetitions per frame and detector (the minimum is kept).
+    #[arg(long, default_value_t = 3)]
+    pub repeats: usize,
+    /// Simulated seconds of the landing at most.
+    #[arg(long, default_value_t = 600.0)]
+    pub max_sim_s: f64,
+}
+
+pub fn run(args: Args) -> ExitCode {
+    let opts = BenchOptions {
+        config: args.config,
+        scenario: args.scenario,
+        photo: args.photo,
+        frames: args.frames,
+        repeats: args.repeats,
+        max_sim_s: args.max_sim_s,
+    };
+    match bench(&opts) {
+        Ok(report) if args.json => match serde_json::to_string(&report) {
+            Ok(s) => {
+                println!("{s}");
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::FAILURE
+            }
+        },
+        Ok(r) => {
+            println!(
+                "full-frame detect / bare C: {:.3} (approach), {:.3} (photo)",
+                r.full_frame_ratio_vs_c, r.photo_ratio_vs_c
+            );
+            println!(
+                "tracking: {:.1}x faster, corner error {:.2} px (same decimate), {:.2} px (any); \
+                 found {}/{} frames vs full-frame {}",
+                r.tracking_speedup,
+                r.tracking_corner_error_px,
+                r.tracking_corner_error_any_decimate_px,
+                r.tracking_found,
+                r.frames,
+                r.full_frame_found
+            );
+            for b in &r.found_by_size {
+                println!(
+                    "  pad {:>5.0}..{:<5.0} px: {:>3} frames, full-frame {:>3}, tracking {:>3}",
+                    b.min_side_px, b.max_side_px, b.frames, b.full_frame_found, b.tracking_found
+                );
+            }
+            println!(
+                "latency frame -> command (lock-step wall clock): p50 {:.1} ms, p99 {:.1} ms",
+                r.latency_p50_ms, r.latency_p99_ms
+            );
+            println!(
+                "control tick: p50 {:.0} us, p99 {:.0} us",
+                r.loop_tick_p50_us, r.loop_tick_p99_us
+            );
+            println!(
+                "simulator real-time factor: {:.2} ({:.1} sim s in {:.1} s: render {:.1}, \
+                 detect {:.1}, ticks {:.1}; ended in {})",
+                r.sim_real_time_factor,
+                r.sim_s,
+                r.wall_s,
+                r.wall_render_s,
+                r.wall_detect_s,
+                r.wall_tick_s,
+                r.landing_mode.as_str()
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            match e {
+                BenchError::Option { .. } | BenchError::Config(_) | BenchError::Scenario(_) => {
+                    ExitCode::from(2)
+                }
+                _ => ExitCode::FAILURE,
+            }
+        }
+    }
+}
