@@ -39,12 +39,10 @@ pub enum ServiceError {
     LoopStopped(String),
     #[error("HTTP server: {0}")]
     Http(#[source] std::io::Error),
-    /// The requested vehicle backend is not in this build.
-    #[error("{what} is not in this build: {how}")]
-    NotBuilt {
-        what: &'static str,
-        how: &'static str,
-    },
+    /// The vehicle backend cannot run in this build (not compiled in, or its SDK not linked):
+    /// the message says how to build one that can.
+    #[error("{0}")]
+    VehicleNotInBuild(String),
     /// Setting up the vehicle, the simulator or the loop failed.
     #[error("{0}")]
     Setup(String),

@@ -29,6 +29,11 @@ impl VehicleClock for Sim {
     }
 }
 
+/// The aircraft keeps its own time: its telemetry is stamped by the clock given to `connect`.
+impl VehicleClock for alight_psdk::PsdkVehicle {
+    fn advance(&mut self, _dt: Duration) {}
+}
+
 /// Frames whose submission time is kept to measure detection time.
 const SUBMITTED_KEPT: usize = 16;
 
@@ -238,4 +243,41 @@ pub fn sim_pilot(config: &Config, scenario: &Scenario) -> Result<LoopPilot<Sim>,
         pilot_override_threshold: config.service.pilot_override_fraction,
     };
     LoopPilot::new(sim, loop_config, config.pads.clone(), config.detector)
+}
+
+/// The landing loop over the real aircraft: connect through the DJI Payload SDK with the
+/// settings in `psdk_file`, stamping telemetry and frames with the loop's clock (`epoch`).
+pub fn psdk_pilot(
+    config: &Config,
+    psdk_file: &std::path::Path,
+    epoch: Instant,
+) -> Result<LoopPilot<alight_psdk::PsdkVehicle>, ServiceError> {
+    use alight_psdk::PsdkError;
+    // Refuse before reading the SDK settings or opening the UART when this build cannot fly.
+    if !cfg!(feature = "psdk") {
+        return Err(ServiceError::VehicleNotInBuild(
+            PsdkError::NotBuilt.to_string(),
+        ));
+    }
+    let pad = config
+        .selected()
+        .cloned()
+        .ok_or_else(|| ServiceError::Setup(format!("no pad `{}`", config.selected_pad)))?;
+    let psdk = alight_psdk::config::load(psdk_file)
+        .map_err(|e| ServiceError::Setup(format!("Payload SDK settings: {e}")))?;
+    let clock: alight_psdk::Clock = Arc::new(move || epoch.elapsed());
+    let vehicle = alight_psdk::connect(psdk, clock).map_err(|e| match e {
+        PsdkError::NotBuilt | PsdkError::NotLinked => {
+            ServiceError::VehicleNotInBuild(e.to_string())
+        }
+        other => ServiceError::Setup(other.to_string()),
+    })?;
+    let loop_config = LoopConfig {
+        policy: config.policy,
+        camera: config.camera.clone(),
+        pad,
+        staleness_limit: config.service.staleness_limit,
+        pilot_override_threshold: config.service.pilot_override_fraction,
+    };
+    LoopPilot::new(vehicle, loop_config, config.pads.clone(), config.detector)
 }

@@ -43,6 +43,7 @@ pub fn start_options(config: &Config, time_scale: f64) -> StartOptions {
         loop_options: LoopOptions {
             period: config.service.control_period(),
             time_scale,
+            epoch: None,
         },
         static_dir: web.join("index.html").is_file().then_some(web),
         video_encoder: Some(Arc::new(crate::jpeg::encode)),
@@ -62,10 +63,22 @@ pub async fn run(
     shutdown: impl Future<Output = ()>,
 ) -> Result<(), ServiceError> {
     match vehicle {
-        VehicleKind::Psdk => Err(ServiceError::NotBuilt {
-            what: "the DJI Payload SDK vehicle",
-            how: "rebuild with `cargo build --release --features psdk` (see README, Flying it)",
-        }),
+        VehicleKind::Psdk => {
+            // One epoch for the loop's clock and the SDK's timestamps, so telemetry and frame
+            // ages are measured on one clock.
+            let epoch = std::time::Instant::now();
+            let cfg = config.clone();
+            let psdk_file = psdk_config_path(config);
+            // Connecting talks to the aircraft over UART (seconds): keep it off the async workers.
+            let pilot = tokio::task::spawn_blocking(move || {
+                crate::flight::psdk_pilot(&cfg, &psdk_file, epoch)
+            })
+            .await
+            .map_err(|e| ServiceError::Setup(e.to_string()))??;
+            let mut options = start_options(config, 1.0);
+            options.loop_options.epoch = Some(epoch);
+            server::serve(pilot, &settings(config, listen), options, shutdown).await
+        }
         VehicleKind::Sim => {
             let path = scenario_path(config, scenario);
             let scenario = alight_sim::Scenario::load(&path)
@@ -86,6 +99,16 @@ pub async fn run(
             .await
         }
     }
+}
+
+/// The Payload SDK's settings: `psdk.toml` beside the service configuration (on the drone,
+/// `/etc/alight/psdk.toml`; the repository holds `config/psdk.example.toml`).
+pub fn psdk_config_path(config: &Config) -> PathBuf {
+    let service_file = &config.sources.service;
+    service_file
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join("psdk.toml")
 }
 
 /// The scenario file: `scenario` or [`DEFAULT_SCENARIO`], relative to the configuration's root.

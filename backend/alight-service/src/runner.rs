@@ -107,8 +107,8 @@ pub fn spawn<P: Pilot>(
     let (op_tx, op_rx) = mpsc::channel(OPERATOR_QUEUE);
     let (events_tx, _) = broadcast::channel(EVENT_BUFFER);
     let (video_tx, video_rx) = watch::channel(None);
-    let start = Instant::now();
-    let first = pilot.tick(Duration::ZERO, OperatorActions::default());
+    let start = options.epoch.unwrap_or_else(Instant::now);
+    let first = pilot.tick(start.elapsed(), OperatorActions::default());
     let first_status = Arc::new(Status {
         tick: 0,
         time_s: first.time_s,

@@ -34,6 +34,9 @@ pub struct LoopOptions {
     /// the simulator faster). The loop ticks every `period / time_scale` of wall time, so the
     /// control rate on the loop's clock stays 20 Hz.
     pub time_scale: f64,
+    /// The instant the loop's clock reads zero. `None`: when the loop starts. A real aircraft's
+    /// backend stamps telemetry and frames with a clock from the same epoch.
+    pub epoch: Option<std::time::Instant>,
 }
 
 impl Default for LoopOptions {
@@ -41,6 +44,7 @@ impl Default for LoopOptions {
         LoopOptions {
             period: Duration::from_millis(50),
             time_scale: 1.0,
+            epoch: None,
         }
     }
 }

@@ -417,9 +417,16 @@ async fn psdk_without_the_feature_says_how_to_build_it() {
     .await
     .unwrap_err();
     let text = err.to_string();
-    assert!(matches!(err, alight_service::ServiceError::NotBuilt { .. }));
+    assert!(matches!(
+        err,
+        alight_service::ServiceError::VehicleNotInBuild(_)
+    ));
     assert!(
-        text.contains("cargo build --release --features psdk") && text.contains("Flying it"),
+        text.contains("cargo build --release") && text.contains("--features psdk"),
+        "{text}"
+    );
+    assert!(
+        text.contains("PSDK_LIB_DIR") && text.contains("deploy/FLYING.md"),
         "{text}"
     );
 }

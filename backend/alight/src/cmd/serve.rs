@@ -44,15 +44,6 @@ pub fn run(args: Args) -> ExitCode {
         eprintln!("alight serve: --time-scale must be in (0, 20], and 1 with a real aircraft");
         return ExitCode::from(2);
     }
-    if vehicle == VehicleKind::Psdk {
-        // Refuse before reading anything: this build cannot fly the aircraft.
-        let err = ServiceError::NotBuilt {
-            what: "the DJI Payload SDK vehicle",
-            how: "rebuild with `cargo build --release --features psdk` (see README, Flying it)",
-        };
-        eprintln!("alight serve: {err}");
-        return ExitCode::from(2);
-    }
     let config = match alight_config::Config::load_with_env(&args.config) {
         Ok(c) => c,
         Err(e) => {
@@ -63,7 +54,7 @@ pub fn run(args: Args) -> ExitCode {
     let scenario = args.scenario.as_deref();
     match launch::run_blocking(&config, vehicle, scenario, args.listen, args.time_scale) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e @ (ServiceError::InsecureListen { .. } | ServiceError::NotBuilt { .. })) => {
+        Err(e @ (ServiceError::InsecureListen { .. } | ServiceError::VehicleNotInBuild(_))) => {
             eprintln!("alight serve: {e}");
             ExitCode::from(2)
         }
