@@ -285,20 +285,26 @@ fn landing(scenario: &Scenario, setup: &Setup, opts: &BenchOptions) -> Result<La
     })
 }
 
-/// `n` frames evenly spread over `frames` (order kept).
+/// Frames kept for the detector figures: groups of [`GROUP`] consecutive detector frames
+/// spread evenly over the landing (order kept), about `n` frames in all. Tracking starts
+/// afresh at each group's first frame, as after a search.
 fn thin(frames: Vec<Frame>, n: usize) -> Vec<Frame> {
-    if frames.len() <= n {
+    let groups = n.div_ceil(GROUP).max(1);
+    if frames.len() <= groups * GROUP {
         return frames;
     }
-    let step = frames.len() as f64 / n as f64;
-    let pick: Vec<usize> = (0..n).map(|i| (i as f64 * step) as usize).collect();
+    let step = (frames.len() - GROUP) as f64 / groups as f64;
+    let starts: Vec<usize> = (0..groups).map(|i| (i as f64 * step) as usize).collect();
     frames
         .into_iter()
         .enumerate()
-        .filter(|(i, _)| pick.contains(i))
+        .filter(|(i, _)| starts.iter().any(|s| (*s..*s + GROUP).contains(i)))
         .map(|(_, f)| f)
         .collect()
 }
+
+/// Consecutive detector frames per group of [`thin`].
+const GROUP: usize = 4;
 
 fn photo_frame(path: &std::path::Path) -> Result<Frame, BenchError> {
     let mat = load_gray(path)?;
@@ -394,7 +400,11 @@ fn tracking(
         })
         .collect();
     let mut prev: Option<&Frame> = None;
-    for f in frames {
+    for (i, f) in frames.iter().enumerate() {
+        if i % GROUP == 0 {
+            tracker.reset();
+            prev = None;
+        }
         let mut best_full = f64::INFINITY;
         let mut whole = None;
         for _ in 0..repeats {

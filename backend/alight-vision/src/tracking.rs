@@ -169,7 +169,13 @@ impl Tracker {
         if let (Some((roi, quad_decimate)), Some(plane)) = (roi, frame.gray_plane()) {
             let found = self.detect_roi(frame, plane, roi, quad_decimate);
             match found {
-                Ok(d) if d.pad.is_some() => {
+                // A pad cut by the region's edge may be placed from an inner tag alone (its
+                // corners extrapolated): only a pad wholly inside the region is taken.
+                Ok(d)
+                    if d.pad
+                        .as_ref()
+                        .is_some_and(|p| inside(&p.corners_px, roi, frame)) =>
+                {
                     self.remember(frame, &d);
                     self.last_searched = Some(Searched::Roi { roi, quad_decimate });
                     return Ok(FrameDetections {
@@ -349,6 +355,33 @@ impl Tracker {
             elapsed: Duration::ZERO,
         })
     }
+}
+
+/// Every corner inside `roi`, one pixel clear of each edge that is not the frame's own edge
+/// (there the full frame would cut the pad alike).
+fn inside(corners: &[[f64; 2]; 4], roi: Roi, frame: &Frame) -> bool {
+    let (x0, y0) = (f64::from(roi.x), f64::from(roi.y));
+    let (x1, y1) = (x0 + f64::from(roi.width), y0 + f64::from(roi.height));
+    let lo = |edge: f64| {
+        if edge <= 0.0 {
+            f64::NEG_INFINITY
+        } else {
+            edge + 1.0
+        }
+    };
+    let hi = |edge: f64, len: u32| {
+        if edge >= f64::from(len) {
+            f64::INFINITY
+        } else {
+            edge - 2.0
+        }
+    };
+    corners.iter().all(|c| {
+        c[0] >= lo(x0)
+            && c[0] <= hi(x1, frame.width)
+            && c[1] >= lo(y0)
+            && c[1] <= hi(y1, frame.height)
+    })
 }
 
 fn shift_point(p: [f64; 2], s: [f64; 2]) -> [f64; 2] {
