@@ -6,8 +6,7 @@ use crate::pacing::DetectionPacer;
 use crate::record::{Fault, LoopEvent, TickRecord};
 use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
 use alight_core::{
-    CameraRig, FocalLength, GimbalAngles, Inversion, Mode, PadLayout, PadTag, PolicyParams, Sensor,
-    SensorModel, TagFamily,
+    CameraRig, GimbalAngles, Inversion, Mode, PadLayout, PadTag, PolicyParams, Sensor, TagFamily,
 };
 use alight_vehicle::{
     FlightStatus, Frame, PixelFormat, Sticks, Telemetry, Vehicle, VehicleError, VehicleEvent,
@@ -116,49 +115,6 @@ impl Vehicle for RecordingVehicle {
     }
 }
 
-fn h20t() -> CameraRig {
-    let sensor = |sensor, w, h, focal, sw, sh| SensorModel {
-        sensor,
-        width_px: w,
-        height_px: h,
-        focal,
-        sensor_width_mm: sw,
-        sensor_height_mm: sh,
-        calibration: None,
-    };
-    CameraRig {
-        name: "h20t".into(),
-        wide: sensor(
-            Sensor::Wide,
-            1920,
-            1080,
-            FocalLength::Fixed { focal_mm: 4.5 },
-            6.29,
-            4.71,
-        ),
-        zoom: sensor(
-            Sensor::Zoom,
-            1920,
-            1080,
-            FocalLength::Zoom {
-                base_focal_mm: 6.83,
-                min_zoom: 2.0,
-                max_zoom: 23.0,
-            },
-            7.41,
-            5.56,
-        ),
-        ir: sensor(
-            Sensor::Ir,
-            640,
-            512,
-            FocalLength::Fixed { focal_mm: 13.5 },
-            7.68,
-            6.144,
-        ),
-    }
-}
-
 fn pad(id: &str) -> PadLayout {
     PadLayout {
         id: id.into(),
@@ -178,7 +134,7 @@ fn pad(id: &str) -> PadLayout {
 fn control_loop() -> ControlLoop {
     ControlLoop::new(LoopConfig::new(
         PolicyParams::default(),
-        h20t(),
+        CameraRig::h20t(),
         pad("visual"),
     ))
 }

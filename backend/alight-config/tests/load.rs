@@ -3,7 +3,7 @@
 
 use alight_config::{Config, ConfigError, ErrorKind, GimbalLimits};
 use alight_core::camera::Calibration;
-use alight_core::{CameraRig, DetectorSettings, FocalLength, PolicyParams, Sensor, SensorModel};
+use alight_core::{CameraRig, DetectorSettings, PolicyParams, Sensor};
 use alight_core::{Inversion, TagFamily};
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -77,56 +77,13 @@ fn assert_error(e: &ConfigError, kind: ErrorKind, file: &Path, key: &str, reason
     }
 }
 
-fn h20t() -> CameraRig {
-    let sensor = |sensor, width_px, height_px, focal, w, h| SensorModel {
-        sensor,
-        width_px,
-        height_px,
-        focal,
-        sensor_width_mm: w,
-        sensor_height_mm: h,
-        calibration: None,
-    };
-    CameraRig {
-        name: "Zenmuse H20T".into(),
-        wide: sensor(
-            Sensor::Wide,
-            1920,
-            1080,
-            FocalLength::Fixed { focal_mm: 4.5 },
-            6.29,
-            4.71,
-        ),
-        zoom: sensor(
-            Sensor::Zoom,
-            1920,
-            1080,
-            FocalLength::Zoom {
-                base_focal_mm: 6.83,
-                min_zoom: 2.0,
-                max_zoom: 23.0,
-            },
-            7.41,
-            5.56,
-        ),
-        ir: sensor(
-            Sensor::Ir,
-            640,
-            512,
-            FocalLength::Fixed { focal_mm: 13.5 },
-            7.68,
-            6.144,
-        ),
-    }
-}
-
 #[test]
 fn shipped_config_loads_and_equals_spec_defaults() {
     let path = shipped_config_dir().join("alight.toml");
     let config = Config::load(&path).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(config.policy, PolicyParams::default());
     assert_eq!(config.detector, DetectorSettings::default());
-    assert_eq!(config.camera, h20t());
+    assert_eq!(config.camera, CameraRig::h20t());
     assert_eq!(
         config.gimbal,
         GimbalLimits {

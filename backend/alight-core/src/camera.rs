@@ -151,23 +151,12 @@ pub struct CameraRig {
 }
 
 impl CameraRig {
-    pub fn sensor(&self, sensor: Sensor) -> &SensorModel {
-        match sensor {
-            Sensor::Wide => &self.wide,
-            Sensor::Zoom => &self.zoom,
-            Sensor::Ir => &self.ir,
-        }
-    }
-}
-
-#[cfg(test)]
-pub(crate) mod tests {
-    use super::*;
-
-    /// The H20T of SPEC §2.
+    /// The Zenmuse H20T's three sensors as SPEC §2 gives them: the reference hardware for tests,
+    /// the demo and the simulator's defaults. The service reads `config/cameras/h20t.toml`,
+    /// whose shipped values equal these (checked by alight-config's tests).
     pub fn h20t() -> CameraRig {
         CameraRig {
-            name: "h20t".into(),
+            name: "Zenmuse H20T".into(),
             wide: SensorModel {
                 sensor: Sensor::Wide,
                 width_px: 1920,
@@ -200,6 +189,24 @@ pub(crate) mod tests {
                 calibration: None,
             },
         }
+    }
+
+    pub fn sensor(&self, sensor: Sensor) -> &SensorModel {
+        match sensor {
+            Sensor::Wide => &self.wide,
+            Sensor::Zoom => &self.zoom,
+            Sensor::Ir => &self.ir,
+        }
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// The H20T of SPEC §2.
+    pub fn h20t() -> CameraRig {
+        CameraRig::h20t()
     }
 
     #[test]

@@ -2,52 +2,14 @@
 //! longest start and from nearby starts, and lands on the pad.
 
 use alight_core::pointmass::{self, PointMassOutcome, PointMassStart};
-use alight_core::{CameraRig, FocalLength, GimbalAngles, Mode, PolicyParams, Sensor, SensorModel};
+use alight_core::{CameraRig, GimbalAngles, Mode, PolicyParams, Sensor};
 use std::time::Duration;
-
-/// The Zenmuse H20T of SPEC §2.
-fn h20t() -> CameraRig {
-    CameraRig {
-        name: "h20t".into(),
-        wide: SensorModel {
-            sensor: Sensor::Wide,
-            width_px: 1920,
-            height_px: 1080,
-            focal: FocalLength::Fixed { focal_mm: 4.5 },
-            sensor_width_mm: 6.29,
-            sensor_height_mm: 4.71,
-            calibration: None,
-        },
-        zoom: SensorModel {
-            sensor: Sensor::Zoom,
-            width_px: 1920,
-            height_px: 1080,
-            focal: FocalLength::Zoom {
-                base_focal_mm: 6.83,
-                min_zoom: 2.0,
-                max_zoom: 23.0,
-            },
-            sensor_width_mm: 7.41,
-            sensor_height_mm: 5.56,
-            calibration: None,
-        },
-        ir: SensorModel {
-            sensor: Sensor::Ir,
-            width_px: 640,
-            height_px: 512,
-            focal: FocalLength::Fixed { focal_mm: 13.5 },
-            sensor_width_mm: 7.68,
-            sensor_height_mm: 6.144,
-            calibration: None,
-        },
-    }
-}
 
 fn fly(start: PointMassStart) -> PointMassOutcome {
     let outcome = pointmass::run(
         &start,
         PolicyParams::default(),
-        &h20t(),
+        &CameraRig::h20t(),
         Duration::from_millis(50),
         Duration::from_secs(1200),
     )

@@ -5,7 +5,7 @@
 //! SPEC §2 reference values for tests and for runs without a camera file.
 
 use crate::error::SimError;
-use alight_core::{CameraRig, FocalLength, Sensor, SensorModel};
+use alight_core::{CameraRig, Sensor};
 use std::time::Duration;
 
 /// Gimbal limits and response (DJI convention for pitch: -90 = straight down).
@@ -108,40 +108,7 @@ impl Hardware {
     /// figures, not published ones; `config/cameras/h20t.toml` is the authority, see
     /// [`Hardware::from_camera_file`]).
     pub fn h20t() -> Hardware {
-        let rig = CameraRig {
-            name: "h20t".into(),
-            wide: SensorModel {
-                sensor: Sensor::Wide,
-                width_px: 1920,
-                height_px: 1080,
-                focal: FocalLength::Fixed { focal_mm: 4.5 },
-                sensor_width_mm: 6.29,
-                sensor_height_mm: 4.71,
-                calibration: None,
-            },
-            zoom: SensorModel {
-                sensor: Sensor::Zoom,
-                width_px: 1920,
-                height_px: 1080,
-                focal: FocalLength::Zoom {
-                    base_focal_mm: 6.83,
-                    min_zoom: 2.0,
-                    max_zoom: 23.0,
-                },
-                sensor_width_mm: 7.41,
-                sensor_height_mm: 5.56,
-                calibration: None,
-            },
-            ir: SensorModel {
-                sensor: Sensor::Ir,
-                width_px: 640,
-                height_px: 512,
-                focal: FocalLength::Fixed { focal_mm: 13.5 },
-                sensor_width_mm: 7.68,
-                sensor_height_mm: 6.144,
-                calibration: None,
-            },
-        };
+        let rig = CameraRig::h20t();
         Hardware {
             rig,
             gimbal: GimbalSpec {

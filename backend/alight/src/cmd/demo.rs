@@ -2,7 +2,7 @@
 //! print each mode change and the landing error.
 
 use alight_core::pointmass::{self, PointMassStart};
-use alight_core::{CameraRig, FocalLength, GimbalAngles, PolicyParams, Sensor, SensorModel};
+use alight_core::{CameraRig, GimbalAngles, PolicyParams, Sensor};
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -61,37 +61,6 @@ fn parse_seconds(s: &str) -> Result<f64, String> {
     }
 }
 
-/// The Zenmuse H20T of SPEC §2 (the demo needs no configuration files).
-fn h20t() -> CameraRig {
-    let fixed = |sensor, width_px, height_px, focal_mm, w_mm, h_mm| SensorModel {
-        sensor,
-        width_px,
-        height_px,
-        focal: FocalLength::Fixed { focal_mm },
-        sensor_width_mm: w_mm,
-        sensor_height_mm: h_mm,
-        calibration: None,
-    };
-    CameraRig {
-        name: "h20t".into(),
-        wide: fixed(Sensor::Wide, 1920, 1080, 4.5, 6.29, 4.71),
-        zoom: SensorModel {
-            sensor: Sensor::Zoom,
-            width_px: 1920,
-            height_px: 1080,
-            focal: FocalLength::Zoom {
-                base_focal_mm: 6.83,
-                min_zoom: 2.0,
-                max_zoom: 23.0,
-            },
-            sensor_width_mm: 7.41,
-            sensor_height_mm: 5.56,
-            calibration: None,
-        },
-        ir: fixed(Sensor::Ir, 640, 512, 13.5, 7.68, 6.144),
-    }
-}
-
 pub fn run(args: Args) -> ExitCode {
     let start = PointMassStart {
         distance_m: args.distance,
@@ -118,7 +87,7 @@ pub fn run(args: Args) -> ExitCode {
     let outcome = match pointmass::run(
         &start,
         PolicyParams::default(),
-        &h20t(),
+        &CameraRig::h20t(),
         Duration::from_millis(args.dt_ms),
         Duration::from_secs(args.limit_s),
     ) {
