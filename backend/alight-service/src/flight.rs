@@ -72,6 +72,19 @@ impl<V: Vehicle + VehicleClock + 'static> LoopPilot<V> {
         })
     }
 
+    /// Fly `vehicle` with the validated configuration's policy, camera, safety limits, pads and
+    /// detector, following `pad` first.
+    pub fn from_config(vehicle: V, config: &Config, pad: PadLayout) -> Result<Self, ServiceError> {
+        let loop_config = LoopConfig {
+            policy: config.policy,
+            camera: config.camera.clone(),
+            pad,
+            staleness_limit: config.service.staleness_limit,
+            pilot_override_threshold: config.service.pilot_override_fraction,
+        };
+        Self::new(vehicle, loop_config, config.pads.clone(), config.detector)
+    }
+
     /// The vehicle (for scoring a simulated run).
     pub fn vehicle(&self) -> &V {
         &self.vehicle
@@ -235,14 +248,7 @@ pub fn sim_pilot(config: &Config, scenario: &Scenario) -> Result<LoopPilot<Sim>,
     });
     let sim = Sim::new(scenario, hardware, pad.clone())
         .map_err(|e| ServiceError::Setup(format!("simulator: {e}")))?;
-    let loop_config = LoopConfig {
-        policy: config.policy,
-        camera: config.camera.clone(),
-        pad,
-        staleness_limit: config.service.staleness_limit,
-        pilot_override_threshold: config.service.pilot_override_fraction,
-    };
-    LoopPilot::new(sim, loop_config, config.pads.clone(), config.detector)
+    LoopPilot::from_config(sim, config, pad)
 }
 
 /// The landing loop over the real aircraft: connect through the DJI Payload SDK with the
@@ -272,12 +278,5 @@ pub fn psdk_pilot(
         }
         other => ServiceError::Setup(other.to_string()),
     })?;
-    let loop_config = LoopConfig {
-        policy: config.policy,
-        camera: config.camera.clone(),
-        pad,
-        staleness_limit: config.service.staleness_limit,
-        pilot_override_threshold: config.service.pilot_override_fraction,
-    };
-    LoopPilot::new(vehicle, loop_config, config.pads.clone(), config.detector)
+    LoopPilot::from_config(vehicle, config, pad)
 }
