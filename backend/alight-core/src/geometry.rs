@@ -171,10 +171,20 @@ pub fn pixel_area_fraction(corners: &[[f64; 2]; 4], width_px: u32, height_px: u3
     shoelace_area(corners) / (f64::from(width_px) * f64::from(height_px))
 }
 
-/// `psi` contribution of a tag: the angle of the tag's x axis in the image, degrees, positive
-/// clockwise in the image (`atan2(H[1][0], H[0][0])`; `v` grows downward). `h` is row-major.
+/// `psi` contribution of a tag: the angle of the tag's x axis in the image at the tag's
+/// centre, degrees, positive clockwise in the image (`v` grows downward). `h` is row-major and
+/// maps tag coordinates to pixels.
+///
+/// The direction is the derivative of the projection along the tag's x axis at its centre:
+/// `(H00 H22 - H02 H20, H10 H22 - H12 H20)` (up to the positive factor `1 / H22²`). SPEC §3's
+/// `atan2(H[1][0], H[0][0])` is its affine limit (`H20 = 0`); with any perspective term it
+/// depends on where the tag is in the frame (`H02`, `H12` are its pixel position): a tag at
+/// u = 900 px with `H20 / H22` of 2e-5 per tag unit reads about 1 deg off, and the same tag
+/// read in a region of interest (other origin) reads another angle.
 pub fn tag_x_axis_angle_deg(h: &[[f64; 3]; 3]) -> f64 {
-    h[1][0].atan2(h[0][0]).to_degrees()
+    let du = h[0][0] * h[2][2] - h[0][2] * h[2][0];
+    let dv = h[1][0] * h[2][2] - h[1][2] * h[2][0];
+    dv.atan2(du).to_degrees()
 }
 
 /// Project a point through a row-major homography.
@@ -357,5 +367,35 @@ mod tests {
         assert!(close(tag_x_axis_angle_deg(&h), 30.0, 1e-9));
         let p = project(&h, [1.0, 0.0]);
         assert!(close(p[0], 500.0 + 10.0 * c, 1e-9) && close(p[1], 300.0 + 10.0 * s, 1e-9));
+    }
+
+    #[test]
+    fn tag_axis_angle_is_the_image_direction_at_the_centre_under_perspective() {
+        // A tilted tag: a perspective term in the last row.
+        let h = [
+            [40.0, -8.0, 900.0],
+            [12.0, 38.0, 600.0],
+            [0.02, -0.01, 1.0],
+        ];
+        // The image direction of the x axis at the centre, numerically.
+        let eps = 1e-6;
+        let (a, b) = (project(&h, [-eps, 0.0]), project(&h, [eps, 0.0]));
+        let expected = (b[1] - a[1]).atan2(b[0] - a[0]).to_degrees();
+        assert!(close(tag_x_axis_angle_deg(&h), expected, 1e-6));
+        // Unchanged by moving the image origin (T(s) H: a region of interest) and by the
+        // homography's scale, negative included.
+        let sft = [-700.0, 250.0];
+        let [r0, r1, r2] = h;
+        let moved = [
+            [0, 1, 2].map(|c| r0[c] + sft[0] * r2[c]),
+            [0, 1, 2].map(|c| r1[c] + sft[1] * r2[c]),
+            r2,
+        ];
+        assert!(close(tag_x_axis_angle_deg(&moved), expected, 1e-6));
+        let scaled = h.map(|r| r.map(|v| -3.0 * v));
+        assert!(close(tag_x_axis_angle_deg(&scaled), expected, 1e-6));
+        // SPEC's affine form differs here by degrees.
+        let affine = h[1][0].atan2(h[0][0]).to_degrees();
+        assert!((affine - expected).abs() > 1.0, "{affine} vs {expected}");
     }
 }
