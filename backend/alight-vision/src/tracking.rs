@@ -1,6 +1,13 @@
 //! Region-of-interest tracking (issue 8, item 2): once the pad is found, the next frame is
 //! searched only around the pad's predicted position, at full resolution while the pad is
-//! small, and the whole frame is searched again when the region comes up empty.
+//! small and decimated as it grows (so the decimated pad keeps about the same size in
+//! pixels), and the whole frame is searched again when the region comes up empty.
+//!
+//! A region is searched by a second detector of its own: one thread (a region is too small
+//! to pay for the library's worker pool; each pool change would rebuild it) and edge
+//! refinement on (it snaps the decimated quad's edges to the full-resolution gradients, so a
+//! region decimated by 4 keeps the corner accuracy of full resolution for the cost of a walk
+//! along four edges).
 //!
 //! The prediction moves the last detection by the change of gimbal and zoom between the two
 //! frames (each corner turned into offset angles with the sensor model at the old zoom, shifted
@@ -19,7 +26,7 @@ use alight_core::{CameraRig, DetectorSettings, GimbalAngles, OffsetAngles, PadLa
 use alight_vehicle::Frame;
 use std::time::{Duration, Instant};
 
-/// How the tracker sizes its region of interest.
+/// How the tracker sizes its region of interest and searches it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackerSettings {
     /// Margin added on each side of the predicted pad's bounding box, as a fraction of the
@@ -29,13 +36,22 @@ pub struct TrackerSettings {
     /// Smallest side of the region, pixels (a far pad still gets context around it); 16..=4096,
     /// default 96.
     pub min_roi_px: u32,
-    /// Below this predicted pad side (pixels, larger of the box's sides) the region is
-    /// detected at quad_decimate 1; at and above it, at the detector's configured decimation.
-    /// 1..=10000, default 160.
-    pub full_resolution_below_px: f64,
+    /// The region is decimated by the largest whole factor up to `max_quad_decimate` that
+    /// keeps the predicted pad (larger side of its box) at least this many decimated pixels
+    /// across; a pad smaller than twice this is searched at full resolution. Full-frame
+    /// decimate 2 finds the pad down to about 32 decimated pixels; the default 48 keeps a
+    /// margin for blur and noise. 8..=1000, default 48.
+    pub min_decimated_side_px: f64,
+    /// Highest decimation of a region; 1..=8, default 4.
+    pub max_quad_decimate: u32,
     /// When the region would cover more than this fraction of the frame, the full frame is
     /// searched instead (no gain from a region); 0.05..=1, default 0.5.
     pub max_roi_fraction: f64,
+    /// Refine the region's quad edges on the full-resolution image (see the module doc);
+    /// default true.
+    pub refine_edges: bool,
+    /// Worker threads of the region's detector; 1..=64, default 1.
+    pub threads: u32,
 }
 
 impl Default for TrackerSettings {
@@ -43,8 +59,11 @@ impl Default for TrackerSettings {
         TrackerSettings {
             margin: 0.5,
             min_roi_px: 96,
-            full_resolution_below_px: 160.0,
+            min_decimated_side_px: 48.0,
+            max_quad_decimate: 4,
             max_roi_fraction: 0.5,
+            refine_edges: true,
+            threads: 1,
         }
     }
 }
@@ -63,18 +82,31 @@ impl TrackerSettings {
                 format!("{} is outside 16..=4096", self.min_roi_px),
             );
         }
-        let f = self.full_resolution_below_px;
-        if !(f.is_finite() && (1.0..=10_000.0).contains(&f)) {
+        let f = self.min_decimated_side_px;
+        if !(f.is_finite() && (8.0..=1000.0).contains(&f)) {
+            return bad("min_decimated_side_px", format!("{f} is outside 8..=1000"));
+        }
+        if !(1..=8).contains(&self.max_quad_decimate) {
             return bad(
-                "full_resolution_below_px",
-                format!("{f} is outside 1..=10000"),
+                "max_quad_decimate",
+                format!("{} is outside 1..=8", self.max_quad_decimate),
             );
         }
         let m = self.max_roi_fraction;
         if !(m.is_finite() && (0.05..=1.0).contains(&m)) {
             return bad("max_roi_fraction", format!("{m} is outside 0.05..=1"));
         }
+        if !(1..=64).contains(&self.threads) {
+            return bad("threads", format!("{} is outside 1..=64", self.threads));
+        }
         Ok(())
+    }
+
+    /// The decimation of a region around a pad `side_px` across (see
+    /// [`TrackerSettings::min_decimated_side_px`]).
+    pub fn roi_decimate(&self, side_px: f64) -> f32 {
+        let d = (side_px / self.min_decimated_side_px).floor();
+        d.clamp(1.0, f64::from(self.max_quad_decimate)) as f32
     }
 }
 
@@ -112,11 +144,12 @@ struct Track {
 
 /// A [`Detector`] that searches a region of interest around the pad's predicted position.
 pub struct Tracker {
+    /// The whole frame, at the configured settings.
     detector: Detector,
+    /// Regions: one thread, edges refined, decimation set per region.
+    roi_detector: Detector,
     settings: TrackerSettings,
     rig: Option<CameraRig>,
-    /// The detector's configured decimation (used for full frames and large pads).
-    quad_decimate: f32,
     track: Option<Track>,
     last_searched: Option<Searched>,
 }
@@ -131,11 +164,16 @@ impl Tracker {
         rig: Option<CameraRig>,
     ) -> Result<Tracker, VisionError> {
         settings.validate()?;
+        let roi_settings = DetectorSettings {
+            threads: settings.threads,
+            refine_edges: settings.refine_edges,
+            ..*detector_settings
+        };
         Ok(Tracker {
             detector: Detector::new(pad, detector_settings)?,
+            roi_detector: Detector::new(pad, &roi_settings)?,
             settings,
             rig,
-            quad_decimate: detector_settings.quad_decimate,
             track: None,
             last_searched: None,
         })
@@ -233,11 +271,7 @@ impl Tracker {
         if !side.is_finite() || side <= 0.0 {
             return None;
         }
-        let quad_decimate = if side < self.settings.full_resolution_below_px {
-            1.0
-        } else {
-            self.quad_decimate
-        };
+        let quad_decimate = self.settings.roi_decimate(side);
         let pad = self.settings.margin * side;
         let half_min = f64::from(self.settings.min_roi_px) / 2.0;
         // The region starts on the decimated grid of the full frame, so the library samples
@@ -335,13 +369,10 @@ impl Tracker {
             stride: frame.stride,
             data,
         };
-        self.detector.set_quad_decimate(quad_decimate)?;
-        let result = self
-            .detector
-            .detect_gray(view, frame.sensor, frame.captured_at);
-        // Restore the configured decimation whatever happened (the full-frame path uses it).
-        self.detector.set_quad_decimate(self.quad_decimate)?;
-        let d = result?;
+        self.roi_detector.set_quad_decimate(quad_decimate)?;
+        let d = self
+            .roi_detector
+            .detect_gray(view, frame.sensor, frame.captured_at)?;
         let shift = [f64::from(roi.x), f64::from(roi.y)];
         Ok(FrameDetections {
             captured_at: d.captured_at,
@@ -446,6 +477,29 @@ mod tests {
     }
 
     #[test]
+    fn region_decimation_keeps_the_decimated_pad_size() {
+        let s = TrackerSettings::default();
+        // Full resolution below twice the minimum, then the largest factor that keeps it.
+        assert_eq!(s.roi_decimate(20.0), 1.0);
+        assert_eq!(s.roi_decimate(95.9), 1.0);
+        assert_eq!(s.roi_decimate(96.0), 2.0);
+        assert_eq!(s.roi_decimate(150.0), 3.0);
+        assert_eq!(s.roi_decimate(191.0), 3.0);
+        assert_eq!(s.roi_decimate(192.0), 4.0);
+        // Capped.
+        assert_eq!(s.roi_decimate(5000.0), 4.0);
+        let one = TrackerSettings {
+            max_quad_decimate: 1,
+            ..s
+        };
+        assert_eq!(one.roi_decimate(5000.0), 1.0);
+        for side in [1.0, 50.0, 100.0, 300.0, 1000.0] {
+            let d = f64::from(s.roi_decimate(side));
+            assert!(d == 1.0 || side / d >= s.min_decimated_side_px, "{side}");
+        }
+    }
+
+    #[test]
     fn settings_out_of_range_are_typed_errors() {
         assert!(TrackerSettings::default().validate().is_ok());
         let bad = [
@@ -458,7 +512,15 @@ mod tests {
                 ..Default::default()
             },
             TrackerSettings {
-                full_resolution_below_px: f64::NAN,
+                min_decimated_side_px: f64::NAN,
+                ..Default::default()
+            },
+            TrackerSettings {
+                max_quad_decimate: 0,
+                ..Default::default()
+            },
+            TrackerSettings {
+                threads: 0,
                 ..Default::default()
             },
             TrackerSettings {

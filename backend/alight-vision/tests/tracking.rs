@@ -65,11 +65,20 @@ fn at(center: [f64; 2], side_px: f64, angle_deg: f64) -> Placement {
     }
 }
 
+fn box_side_px(c: &[[f64; 2]; 4]) -> f64 {
+    let span = |k: usize| {
+        let v = c.map(|p| p[k]);
+        v.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+            - v.iter().copied().fold(f64::INFINITY, f64::min)
+    };
+    span(0).max(span(1))
+}
+
 #[test]
 fn roi_result_equals_full_frame_within_half_a_pixel_and_keeps_s_p() {
     let pad = nested_visual_pad();
-    // Large pads (decimated region) and mid-size ones (full-resolution region), moved a little
-    // between the first and second frame.
+    // Large and mid-size pads (regions decimated by 4 and 2), moved a little between the
+    // first and second frame, under full-frame decimations 2 and 1.
     for (side, decimate) in [(400.0, 2.0), (240.0, 2.0), (120.0, 1.0)] {
         let mut tracker =
             Tracker::new(&pad, &settings(decimate), TrackerSettings::default(), None).expect("t");
@@ -89,9 +98,21 @@ fn roi_result_equals_full_frame_within_half_a_pixel_and_keeps_s_p() {
             panic!("side {side}: not tracked: {:?}", tracker.last_searched());
         };
         assert!(roi.width < W as u32 && roi.height < H as u32);
-        let expected_decimate = if side < 160.0 { 1.0 } else { decimate };
+        // Decimated so the pad stays about the same size in decimated pixels.
+        let box_side = box_side_px(&d0.pad.as_ref().expect("pad").corners_px);
+        let expected_decimate = TrackerSettings::default().roi_decimate(box_side);
         assert_eq!(quad_decimate, expected_decimate, "side {side}");
-        let mut reference = Detector::new(&pad, &settings(quad_decimate)).expect("d");
+        assert!(quad_decimate > 1.0, "side {side}: decimated");
+        // The same search over the whole frame: the region's settings, at its decimation.
+        let mut reference = Detector::new(
+            &pad,
+            &DetectorSettings {
+                refine_edges: true,
+                threads: 1,
+                ..settings(quad_decimate)
+            },
+        )
+        .expect("d");
         let whole = reference.detect(&second).expect("whole");
         let err = max_corner_error(&tracked, &whole);
         assert!(err < 0.5, "side {side}: corner error {err} px");
@@ -110,7 +131,12 @@ fn roi_result_equals_full_frame_within_half_a_pixel_and_keeps_s_p() {
             "side {side}: S_p {} expected {expected}",
             pt.area_fraction
         );
-        assert!((pt.psi_deg - pw.psi_deg).abs() < 0.5);
+        assert!(
+            (pt.psi_deg - pw.psi_deg).abs() < 0.5,
+            "side {side}: psi {} vs {}",
+            pt.psi_deg,
+            pw.psi_deg
+        );
         // The homographies map pad centre to the same pixel.
         let c = |d: &alight_vision::PadObservation| d.center_px;
         assert!((c(&pt)[0] - c(&pw)[0]).hypot(c(&pt)[1] - c(&pw)[1]) < 0.5);
