@@ -397,6 +397,24 @@ impl Sim {
         }
     }
 
+    /// Where the pad's corners are in the frame the streaming sensor would render now (ground
+    /// truth for the detector's corners; pixel centres at integers), or `None` when the pad is
+    /// hidden, behind the camera or out of rendering range. Corners in the pad's drawing
+    /// order, which need not be the detector's.
+    pub fn pad_corners_px(&self) -> Option<[[f64; 2]; 4]> {
+        if self.faults.pad_hidden(self.now) {
+            return None;
+        }
+        let model = self.hw.rig.sensor(self.camera.sensor());
+        render::pad_corners_px(
+            &self.camera_pose(),
+            model,
+            self.camera.stream_zoom(),
+            &self.pad,
+            self.scenario.render.max_range_m,
+        )
+    }
+
     /// The first ground contact, scored against the pad (where it is at that time).
     pub fn touchdown(&self) -> Option<Touchdown> {
         let c = self.drone.first_contact?;

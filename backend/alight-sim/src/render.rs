@@ -477,19 +477,10 @@ impl Renderer {
             (true, PadIr::None) => return Ok(()),
         };
         let pad = &scene.pad.pose;
-        let pose = &scene.pose;
-        let (fx, fy, cx, cy) = scene.model.intrinsics_px(scene.zoom);
-        let mut px = [[0.0; 2]; 4];
-        for (i, c) in pad.corners().iter().enumerate() {
-            let cam = pose.to_camera(&Vector3::new(c[0], c[1], -pad.height_m));
-            if cam.z < 0.05 {
-                return Ok(());
-            }
-            if cam.z > scene.max_range_m {
-                return Ok(());
-            }
-            px[i] = [cx + fx * cam.x / cam.z, cy + fy * cam.y / cam.z];
-        }
+        let Some(px) = pad_corners_px(&scene.pose, scene.model, scene.zoom, pad, scene.max_range_m)
+        else {
+            return Ok(());
+        };
         let (w, h) = (out.cols(), out.rows());
         let x0 = px.iter().map(|p| p[0]).fold(f64::MAX, f64::min).floor() as i64 - 1;
         let y0 = px.iter().map(|p| p[1]).fold(f64::MAX, f64::min).floor() as i64 - 1;
@@ -549,7 +540,9 @@ impl Renderer {
             1.0,
         );
         let hmat = shift
-            * pose.plane_homography(scene.model, scene.zoom, pad.height_m)
+            * scene
+                .pose
+                .plane_homography(scene.model, scene.zoom, pad.height_m)
             * pad_to_ground
             * tex_to_pad;
         let heat = if look == 2 { scene.heat } else { None };
@@ -579,6 +572,29 @@ impl Renderer {
         )?;
         Ok(())
     }
+}
+
+/// The pad's four corners (world drawing order, [`PadPose::corners`]) projected into the
+/// frame through the sensor's pinhole model at `zoom`, pixels with centres at integers (the
+/// frame the renderer draws and the detector reports in); `None` when a corner is behind the
+/// camera or past `max_range_m` (the pad is then not drawn).
+pub fn pad_corners_px(
+    pose: &CameraPose,
+    model: &SensorModel,
+    zoom: f64,
+    pad: &PadPose,
+    max_range_m: f64,
+) -> Option<[[f64; 2]; 4]> {
+    let (fx, fy, cx, cy) = model.intrinsics_px(zoom);
+    let mut px = [[0.0; 2]; 4];
+    for (i, c) in pad.corners().iter().enumerate() {
+        let cam = pose.to_camera(&Vector3::new(c[0], c[1], -pad.height_m));
+        if cam.z < 0.05 || cam.z > max_range_m {
+            return None;
+        }
+        px[i] = [cx + fx * cam.x / cam.z, cy + fy * cam.y / cam.z];
+    }
+    Some(px)
 }
 
 /// Add the mirrored drone heat to a passive pad's texture (pad space, so it stays on the pad).

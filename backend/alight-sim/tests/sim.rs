@@ -112,6 +112,47 @@ fn rendered_pads_are_detected_and_their_direction_matches_truth() {
 }
 
 #[test]
+fn true_pad_corners_match_the_detected_corners() {
+    // (sensor, zoom, distance, altitude): the pad from about 60 px to about 400 px across.
+    for (sensor, zoom, dist, alt) in [
+        ("zoom", 2.0, 45.0, 30.0f64),
+        ("zoom", 6.0, 40.0, 25.0),
+        ("wide", 1.0, 2.0, 3.0),
+    ] {
+        let pitch = -(90.0 - (dist / alt).atan().to_degrees());
+        let s = scenario(
+            "",
+            &format!(
+                "distance_m = {dist}\naltitude_m = {alt}\nbearing_deg = 30\nheading_deg = 20\ngimbal_pitch_deg = {pitch}\ngimbal_yaw_deg = 8"
+            ),
+            "id = \"visual\"\nside_m = 1.0\nyaw_deg = 40",
+            &format!("sensor = \"{sensor}\"\nzoom = {zoom}"),
+        );
+        let mut sim = sim(&s);
+        let frame = next_frame(&mut sim);
+        let truth = sim.pad_corners_px().expect("pad in view");
+        // Full resolution with refined edges: the detector's most accurate corners.
+        let settings = DetectorSettings {
+            quad_decimate: 1.0,
+            refine_edges: true,
+            ..DetectorSettings::default()
+        };
+        let mut det = Detector::new(sim.layout(), &settings).unwrap();
+        let pad = det.detect(&frame).unwrap().pad.expect("detected");
+        for c in pad.corners_px {
+            let e = truth
+                .iter()
+                .map(|t| (c[0] - t[0]).hypot(c[1] - t[1]))
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                e < 1.0,
+                "{sensor} Z={zoom}: corner {c:?} is {e:.2} px from truth {truth:?}"
+            );
+        }
+    }
+}
+
+#[test]
 fn passive_pad_is_hidden_by_the_drones_heat_when_low_and_centred() {
     let run = |alt: f64, heat: &str| {
         let s = scenario(
