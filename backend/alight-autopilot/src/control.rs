@@ -93,6 +93,8 @@ pub struct ControlLoop {
     requested_stream: Option<Sensor>,
     landing_started: bool,
     confirmation_pending: bool,
+    /// The last tick took a new detection of the selected pad.
+    took_detection: bool,
 }
 
 /// The faults and events a tick collects as it goes.
@@ -137,6 +139,7 @@ impl ControlLoop {
             requested_stream: None,
             landing_started: false,
             confirmation_pending: false,
+            took_detection: false,
         }
     }
 
@@ -152,6 +155,14 @@ impl ControlLoop {
 
     pub fn config(&self) -> &LoopConfig {
         &self.cfg
+    }
+
+    /// Whether the last tick took a new detection of the selected pad: its command is the first
+    /// computed from that frame (the service measures frame-to-command latency on such ticks).
+    /// False when the tick had no result, or one for another pad, a failed run, a frame without
+    /// the pad, or a frame older than the current detection.
+    pub fn took_new_detection(&self) -> bool {
+        self.took_detection
     }
 
     /// One control tick at `now` (the loop's clock, the same one frames and telemetry use).
@@ -187,7 +198,7 @@ impl ControlLoop {
         }
 
         self.read_vehicle(vehicle, &mut log, &mut abort_reason);
-        self.take_detection(detection, &mut log);
+        self.took_detection = self.take_detection(detection, &mut log);
         if let Some(t) = newest_frame_at {
             self.newest_frame_at = Some(self.newest_frame_at.map_or(t, |old| old.max(t)));
         }
@@ -319,17 +330,18 @@ impl ControlLoop {
     }
 
     /// Keep a new detection of the selected pad (never replace a newer one with an older one).
-    fn take_detection(&mut self, detection: Option<&Detected>, log: &mut TickLog) {
-        let Some(d) = detection else { return };
+    /// Returns whether it was kept.
+    fn take_detection(&mut self, detection: Option<&Detected>, log: &mut TickLog) -> bool {
+        let Some(d) = detection else { return false };
         if d.pad_id != self.cfg.pad.id {
-            return;
+            return false;
         }
         if let Err(e) = &d.result {
             log.faults.push(Fault::Detector { error: e.clone() });
-            return;
+            return false;
         }
         let Some((detection, tags)) = to_pad_detection(&self.cfg.camera, d) else {
-            return;
+            return false;
         };
         let newer = self
             .current
@@ -342,6 +354,7 @@ impl ControlLoop {
                 gimbal: d.meta.gimbal,
             });
         }
+        newer
     }
 
     fn observation(&self, arm: bool, abort: bool, hold: bool) -> Observation {

@@ -10,7 +10,7 @@ use alight_core::geometry::{direction_deg, offset_angles};
 use alight_core::{CameraRig, GimbalAngles, PadDetection, Sensor};
 use alight_vehicle::Frame;
 use alight_vision::FrameDetections;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// What the angle computation needs to know about the frame a detection came from.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -46,6 +46,10 @@ pub struct Detected {
     /// The id of the pad the detector was built for.
     pub pad_id: String,
     pub result: Result<FrameDetections, String>,
+    /// When the vehicle handed the frame over, wall clock: stamped by the real-time
+    /// [`crate::DetectionWorker`] as the frame is submitted, for the service's frame-to-command
+    /// latency. `None` in lock-step (the [`crate::DetectionPacer`] runs in simulated time).
+    pub arrived_at: Option<Instant>,
 }
 
 /// The selected pad's detection with every angle the policy needs, and the tags it was seen by.

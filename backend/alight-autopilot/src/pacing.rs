@@ -7,7 +7,8 @@
 //!   at most `rate_hz` times a second, so a landing sees the same delays as on the aircraft
 //!   however fast the host is.
 //! - [`DetectionWorker`] is the real-time form (onboard service): a thread owning the detector
-//!   takes frames from a single-slot mailbox and publishes results.
+//!   takes frames from a single-slot mailbox and publishes results, each stamped with the wall
+//!   clock instant its frame was submitted ([`Detected::arrived_at`]).
 
 use crate::detection::{Detected, FrameMeta};
 use alight_core::{DetectorSettings, PadLayout};
@@ -15,7 +16,7 @@ use alight_vehicle::Frame;
 use alight_vision::{Tracker, TrackerSettings, VisionError};
 use std::sync::{mpsc, Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// A detector built for one pad, producing [`Detected`] results that carry the frame's
 /// metadata and the pad's id. It tracks: once the pad is found, the next frame is searched
@@ -46,12 +47,13 @@ impl PadDetector {
         &self.pad_id
     }
 
-    /// Run the detector on `frame`.
+    /// Run the detector on `frame` (the result's `arrived_at` is left `None`).
     pub fn run(&mut self, frame: &Frame) -> Detected {
         Detected {
             meta: FrameMeta::of(frame),
             pad_id: self.pad_id.clone(),
             result: self.detector.detect(frame).map_err(|e| e.to_string()),
+            arrived_at: None,
         }
     }
 }
@@ -140,7 +142,8 @@ pub enum WorkerError {
 
 #[derive(Default)]
 struct Mailbox {
-    frame: Option<Frame>,
+    /// The newest frame not yet taken and when it was submitted.
+    frame: Option<(Frame, Instant)>,
     pad: Option<PadLayout>,
     result: Option<Detected>,
     stop: bool,
@@ -213,8 +216,11 @@ impl DetectionWorker {
     }
 
     /// Hand the newest frame to the detector; a frame not yet taken is replaced (dropped).
+    /// Submit a frame as soon as the vehicle hands it over: this call's instant is its arrival,
+    /// carried to the result as [`Detected::arrived_at`].
     pub fn submit(&self, frame: Frame) {
-        self.shared.lock().frame = Some(frame);
+        let arrived_at = Instant::now();
+        self.shared.lock().frame = Some((frame, arrived_at));
         self.shared.wake.notify_one();
     }
 
@@ -265,15 +271,17 @@ fn worker_loop(shared: &Shared, detector: &mut PadDetector) {
                 Err(e) => Some((pad.id.clone(), format!("detector for pad {}: {e}", pad.id))),
             };
         }
-        if let Some(frame) = frame {
-            let detected = match &broken {
+        if let Some((frame, arrived_at)) = frame {
+            let mut detected = match &broken {
                 None => detector.run(&frame),
                 Some((pad_id, error)) => Detected {
                     meta: FrameMeta::of(&frame),
                     pad_id: pad_id.clone(),
                     result: Err(error.clone()),
+                    arrived_at: None,
                 },
             };
+            detected.arrived_at = Some(arrived_at);
             shared.lock().result = Some(detected);
         }
     }

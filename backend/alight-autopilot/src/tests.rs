@@ -187,6 +187,7 @@ fn centred_detection(at: Duration, pad_id: &str) -> Detected {
             foreign: Vec::new(),
             elapsed: Duration::ZERO,
         }),
+        arrived_at: None,
     }
 }
 
@@ -658,6 +659,63 @@ fn detection_worker_detects_the_selected_pad_and_follows_a_new_selection() {
         found.foreign.len(),
         1,
         "tag 564 is reported as foreign, not followed"
+    );
+}
+
+#[test]
+fn detection_worker_stamps_each_result_with_its_frames_submission() {
+    let visual = pad("visual");
+    let settings = alight_core::DetectorSettings {
+        threads: 1,
+        ..alight_core::DetectorSettings::default()
+    };
+    let worker = crate::DetectionWorker::spawn(visual.clone(), settings).expect("detector");
+    let before = std::time::Instant::now();
+    worker.submit(tag_frame(&visual, 12, ms(100)));
+    let after = std::time::Instant::now();
+    let d = wait_result(&worker);
+    let arrived = d.arrived_at.expect("the worker stamps arrival");
+    assert!(before <= arrived && arrived <= after, "stamped at submit");
+    assert!(d.result.expect("detection ran").pad.is_some());
+
+    // A failed detector (a pad it cannot build) still carries its frame's arrival.
+    let mut bad = pad("bad");
+    bad.tags[0].id = 100_000;
+    worker.set_pad(bad);
+    let before = std::time::Instant::now();
+    worker.submit(tag_frame(&visual, 12, ms(200)));
+    let d = wait_result(&worker);
+    assert!(d.result.is_err());
+    assert!(d.arrived_at.is_some_and(|a| a >= before));
+}
+
+#[test]
+fn a_tick_reports_whether_it_took_a_new_detection_of_the_selected_pad() {
+    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    let mut took = |t: u64, d: Option<&Detected>| {
+        tick(&mut lp, &mut v, ms(t), d, OperatorInput::default());
+        lp.took_new_detection()
+    };
+    assert!(!took(0, None), "no result");
+    assert!(took(50, Some(&centred_detection(ms(40), "visual"))), "new");
+    assert!(!took(100, None), "the next tick has none");
+    let older = centred_detection(ms(20), "visual");
+    assert!(!took(150, Some(&older)), "older than the current one");
+    let other = centred_detection(ms(140), "other");
+    assert!(!took(200, Some(&other)), "another pad's");
+    let mut missed = centred_detection(ms(190), "visual");
+    if let Ok(found) = &mut missed.result {
+        found.pad = None;
+    }
+    assert!(!took(250, Some(&missed)), "a frame without the pad");
+    let failed = Detected {
+        result: Err("detector failed".into()),
+        ..centred_detection(ms(240), "visual")
+    };
+    assert!(!took(300, Some(&failed)), "a failed run");
+    assert!(
+        took(350, Some(&centred_detection(ms(340), "visual"))),
+        "newer"
     );
 }
 

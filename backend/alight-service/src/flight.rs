@@ -4,14 +4,24 @@
 //! Each tick: advance a simulated vehicle's clock to `now` (a real aircraft keeps its own), take
 //! the newest frame, hand it to the detector's single-slot mailbox and to the video slot, take
 //! the newest detector result, and run one [`ControlLoop::tick`] with the operator's requests.
+//!
+//! Frame-to-command latency ([`TickOutput::frame_to_command`]): from the instant the vehicle
+//! handed a frame over (its submission to the detector, right after `latest_frame` returned it)
+//! to the instant the velocity command of the tick that took that frame's detection returned
+//! from a successful `send_velocity`, wall clock. It is measured on ticks that take a new
+//! detection of the selected pad while armed; it spans the wait for the detector, the
+//! detection, the wait for the next tick and the tick up to the send.
 
 use crate::error::ServiceError;
 use crate::pilot::{OperatorActions, PadSummary, Pilot, TickOutput, VideoFrame};
-use alight_autopilot::{ControlLoop, DetectionWorker, LoopConfig, OperatorInput, TickRecord};
+use alight_autopilot::{
+    ControlLoop, Detected, DetectionWorker, LoopConfig, OperatorInput, TickRecord,
+};
 use alight_config::Config;
-use alight_core::{DetectorSettings, PadLayout};
+use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
+use alight_core::{DetectorSettings, PadLayout, Sensor};
 use alight_sim::{Hardware, Scenario, Sim};
-use alight_vehicle::Vehicle;
+use alight_vehicle::{Frame, Telemetry, Vehicle, VehicleError, VehicleEvent};
 use std::collections::{BTreeMap, VecDeque};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -118,6 +128,7 @@ impl<V: Vehicle + VehicleClock + 'static> LoopPilot<V> {
             events,
             frame: video,
             detection_time: None,
+            frame_to_command: None,
         };
         self.last = Some(record);
         out
@@ -207,11 +218,18 @@ impl<V: Vehicle + VehicleClock + 'static> Pilot for LoopPilot<V> {
             abort: operator.abort.is_some(),
             select_pad,
         };
+        let mut stamped = SendStamp {
+            vehicle: &mut self.vehicle,
+            velocity_sent_at: None,
+        };
         let record = self
             .control
-            .tick(&mut self.vehicle, now, detected.as_ref(), frame_at, input);
+            .tick(&mut stamped, now, detected.as_ref(), frame_at, input);
+        let took = self.control.took_new_detection() && record.armed;
+        let frame_to_command = frame_to_command(detected.as_ref(), took, stamped.velocity_sent_at);
         let mut out = self.output(record, frame);
         out.detection_time = detection_time;
+        out.frame_to_command = frame_to_command;
         out
     }
 
@@ -228,6 +246,67 @@ impl<V: Vehicle + VehicleClock + 'static> Pilot for LoopPilot<V> {
                 ..OperatorActions::default()
             },
         )
+    }
+}
+
+/// Frame handed over to command sent, for a tick that `took` a new detection (`detected`) and
+/// sent a velocity command at `sent_at`; `None` otherwise, or when the result carries no arrival.
+fn frame_to_command(
+    detected: Option<&Detected>,
+    took: bool,
+    sent_at: Option<Instant>,
+) -> Option<Duration> {
+    if !took {
+        return None;
+    }
+    let arrived = detected?.arrived_at?;
+    Some(sent_at?.saturating_duration_since(arrived))
+}
+
+/// The vehicle as one tick sees it: every call passed through, and the instant a velocity
+/// command was accepted kept (the end of the frame-to-command latency). Lives for one tick.
+struct SendStamp<'a, V> {
+    vehicle: &'a mut V,
+    velocity_sent_at: Option<Instant>,
+}
+
+impl<V: Vehicle> Vehicle for SendStamp<'_, V> {
+    fn telemetry(&mut self) -> Result<Telemetry, VehicleError> {
+        self.vehicle.telemetry()
+    }
+    fn latest_frame(&mut self) -> Option<Frame> {
+        self.vehicle.latest_frame()
+    }
+    fn poll_event(&mut self) -> Option<VehicleEvent> {
+        self.vehicle.poll_event()
+    }
+    fn obtain_authority(&mut self) -> Result<(), VehicleError> {
+        self.vehicle.obtain_authority()
+    }
+    fn release_authority(&mut self) -> Result<(), VehicleError> {
+        self.vehicle.release_authority()
+    }
+    fn send_velocity(&mut self, velocity: Velocity) -> Result<(), VehicleError> {
+        let sent = self.vehicle.send_velocity(velocity);
+        if sent.is_ok() {
+            self.velocity_sent_at = Some(Instant::now());
+        }
+        sent
+    }
+    fn gimbal(&mut self, command: GimbalCommand) -> Result<(), VehicleError> {
+        self.vehicle.gimbal(command)
+    }
+    fn set_stream(&mut self, sensor: Sensor) -> Result<(), VehicleError> {
+        self.vehicle.set_stream(sensor)
+    }
+    fn zoom(&mut self, action: ZoomAction) -> Result<(), VehicleError> {
+        self.vehicle.zoom(action)
+    }
+    fn start_landing(&mut self) -> Result<(), VehicleError> {
+        self.vehicle.start_landing()
+    }
+    fn confirm_landing(&mut self) -> Result<(), VehicleError> {
+        self.vehicle.confirm_landing()
     }
 }
 
@@ -279,4 +358,77 @@ pub fn psdk_pilot(
         other => ServiceError::Setup(other.to_string()),
     })?;
     LoopPilot::from_config(vehicle, config, pad)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pilot::OperatorActions;
+    use std::path::PathBuf;
+
+    fn detected(arrived_at: Option<Instant>) -> Detected {
+        Detected {
+            meta: alight_autopilot::FrameMeta {
+                captured_at: Duration::ZERO,
+                sensor: Sensor::Ir,
+                zoom: 1.0,
+                gimbal: alight_core::GimbalAngles::DOWN,
+                width: 640,
+                height: 512,
+            },
+            pad_id: "active-ir".into(),
+            result: Err("not run".into()),
+            arrived_at,
+        }
+    }
+
+    #[test]
+    fn frame_to_command_runs_from_arrival_to_the_send_of_the_tick_that_took_it() {
+        let arrived = Instant::now();
+        let sent = arrived + Duration::from_millis(37);
+        let d = detected(Some(arrived));
+        assert_eq!(
+            frame_to_command(Some(&d), true, Some(sent)),
+            Some(Duration::from_millis(37))
+        );
+        assert_eq!(frame_to_command(Some(&d), false, Some(sent)), None);
+        assert_eq!(frame_to_command(Some(&d), true, None), None, "nothing sent");
+        assert_eq!(frame_to_command(None, true, Some(sent)), None);
+        let lock_step = detected(None);
+        assert_eq!(frame_to_command(Some(&lock_step), true, Some(sent)), None);
+    }
+
+    /// The real pilot over the simulator: the arrival stamped by the detection worker reaches
+    /// the output of the tick that sends the first command computed from that frame.
+    #[test]
+    fn the_simulated_pilot_reports_frame_to_command_once_flying_on_detections() {
+        let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let config = Config::load(&root.join("config/alight.toml")).expect("configuration");
+        let scenario =
+            Scenario::load(&root.join("config/scenarios/active-ir-15m.toml")).expect("scenario");
+        let mut pilot = sim_pilot(&config, &scenario).expect("pilot");
+        let period = config.service.control_period();
+        let started = Instant::now();
+        let mut now = Duration::ZERO;
+        let first = pilot.tick(now, OperatorActions::default());
+        assert_eq!(first.frame_to_command, None, "not armed");
+        let arm = OperatorActions {
+            arm: true,
+            ..OperatorActions::default()
+        };
+        let mut operator = arm;
+        // Bounded by ticks of wall time (a slow machine only takes longer), never by speed.
+        for _ in 0..2400 {
+            std::thread::sleep(period);
+            now += period;
+            let out = pilot.tick(now, std::mem::take(&mut operator));
+            if let Some(latency) = out.frame_to_command {
+                assert!(out.armed);
+                assert!(out.record["detection"].is_object(), "{}", out.record);
+                assert!(latency > Duration::ZERO && latency <= started.elapsed());
+                return;
+            }
+        }
+        panic!("no command computed from a detection in 2400 ticks");
+    }
 }

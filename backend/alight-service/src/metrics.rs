@@ -87,6 +87,10 @@ pub struct Metrics {
     pub tick: Histogram,
     /// Detector time per processed frame.
     pub detection: Histogram,
+    /// End-to-end latency, wall clock: from the vehicle handing a frame over to the velocity
+    /// command computed from that frame's detection being sent (observed on each tick that
+    /// takes a new detection of the selected pad while armed; see `flight::LoopPilot`).
+    pub frame_to_command: Histogram,
     /// Ticks that started later than one control period after they were due.
     pub overruns: AtomicU64,
     /// Frames received from the vehicle.
@@ -116,6 +120,11 @@ impl Metrics {
             &mut out,
             "alight_detection_seconds",
             "Detector time per processed frame.",
+        );
+        self.frame_to_command.export(
+            &mut out,
+            "alight_frame_to_command_seconds",
+            "Frame handed over by the vehicle to the velocity command computed from its detection sent.",
         );
         let counters: [(&str, &str, &str, u64); 4] = [
             (
@@ -195,6 +204,7 @@ mod tests {
         assert!(text.contains("alight_loop_tick_seconds_count 2"));
         for name in [
             "alight_detection_seconds_count",
+            "alight_frame_to_command_seconds_count",
             "alight_frame_rate_hz",
             "alight_clients{endpoint=\"live\"}",
             "alight_recorder_dropped_total",

@@ -73,6 +73,9 @@ pub struct TickOutput {
     pub frame: Option<Arc<VideoFrame>>,
     /// Time the detector spent on a result that arrived this tick.
     pub detection_time: Option<Duration>,
+    /// When this tick took a new detection of the selected pad while armed: wall time from the
+    /// vehicle handing that detection's frame over to this tick's velocity command being sent.
+    pub frame_to_command: Option<Duration>,
 }
 
 /// The landing loop behind the runner. One owner (the runner's thread) calls it.

@@ -266,6 +266,9 @@ impl<P: Pilot> LoopState<P> {
         if let Some(d) = out.detection_time {
             self.metrics.detection.observe(d);
         }
+        if let Some(d) = out.frame_to_command {
+            self.metrics.frame_to_command.observe(d);
+        }
         if let Some(frame) = out.frame {
             self.metrics.frames.fetch_add(1, Ordering::Relaxed);
             self.frames_in_window += 1;
