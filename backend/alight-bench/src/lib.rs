@@ -14,6 +14,9 @@
 //! - [`BenchOptions`]: the scenario, configuration and how many frames and repetitions.
 //! - [`BenchError`]: the typed error.
 //! - `bare`: libapriltag's detector driven directly (the reference of the ratio).
+//! - [`service_load`] (`service`): the running service (`alight serve`'s router and loop
+//!   runner, in-process) under `/api/status` load, with the loop's tick time and its
+//!   frame-to-command latency.
 
 use alight_autopilot::{ControlLoop, DetectionPacer, OperatorInput, PadDetector};
 use alight_config::Config;
@@ -31,6 +34,9 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+mod service;
+pub use service::{service_load, ServiceLoad, ServiceLoadOptions};
+
 /// What `alight bench` runs on and how long.
 #[derive(Debug, Clone)]
 pub struct BenchOptions {
@@ -45,6 +51,10 @@ pub struct BenchOptions {
     pub repeats: usize,
     /// Simulated seconds of the landing at most.
     pub max_sim_s: f64,
+    /// The running service under load ([`service_load`], flying `scenario`): concurrent
+    /// `/api/status` clients (>= 1) and the length of each window, seconds (> 0).
+    pub service_clients: usize,
+    pub service_seconds: f64,
 }
 
 /// Why the bench could not run.
@@ -67,6 +77,8 @@ pub enum BenchError {
     },
     #[error("no frames with the pad along the approach (the landing found nothing to measure)")]
     NoFrames,
+    #[error("service: {0}")]
+    Service(String),
 }
 
 /// Every figure of one run; `alight bench --json` prints it as one object.
@@ -111,6 +123,9 @@ pub struct Report {
     /// The detector settings used.
     pub quad_decimate: f32,
     pub threads: u32,
+    /// The running service under `/api/status` load (fields flattened into the report).
+    #[serde(flatten)]
+    pub service: ServiceLoad,
 }
 
 /// Detections in one band of pad sizes.
@@ -143,6 +158,13 @@ pub fn run(opts: &BenchOptions) -> Result<Report, BenchError> {
             reason: format!("{} is not > 0", opts.max_sim_s),
         });
     }
+    let service_options = ServiceLoadOptions {
+        config: opts.config.clone(),
+        scenario: opts.scenario.clone(),
+        clients: opts.service_clients,
+        seconds: opts.service_seconds,
+    };
+    service_options.check()?;
     let config = Config::load(&opts.config).map_err(|e| BenchError::Config(e.to_string()))?;
     let setup = Setup::from_config(&config);
     let scenario =
@@ -164,6 +186,7 @@ pub fn run(opts: &BenchOptions) -> Result<Report, BenchError> {
         percentile(&landing.latency_ms, 0.5),
         percentile(&landing.latency_ms, 0.99),
     );
+    let service = service_load(&service_options)?;
     Ok(Report {
         full_frame_ratio_vs_c,
         photo_ratio_vs_c,
@@ -187,6 +210,7 @@ pub fn run(opts: &BenchOptions) -> Result<Report, BenchError> {
         landing_mode: landing.mode,
         quad_decimate: settings.quad_decimate,
         threads: settings.threads,
+        service,
     })
 }
 
@@ -620,6 +644,8 @@ mod tests {
             frames: 1,
             repeats: 1,
             max_sim_s: 10.0,
+            service_clients: 1,
+            service_seconds: 1.0,
         };
         assert!(matches!(
             run(&opts),

@@ -32,6 +32,12 @@ pub struct Args {
     /// Simulated seconds of the landing at most.
     #[arg(long, default_value_t = 600.0)]
     pub max_sim_s: f64,
+    /// The running service under load: concurrent keep-alive `GET /api/status` clients.
+    #[arg(long, default_value_t = 16)]
+    pub service_clients: usize,
+    /// The running service under load: seconds of each window (no load, then load).
+    #[arg(long, default_value_t = 10.0)]
+    pub service_seconds: f64,
 }
 
 pub fn run(args: Args) -> ExitCode {
@@ -42,6 +48,8 @@ pub fn run(args: Args) -> ExitCode {
         frames: args.frames,
         repeats: args.repeats,
         max_sim_s: args.max_sim_s,
+        service_clients: args.service_clients,
+        service_seconds: args.service_seconds,
     };
     match bench(&opts) {
         Ok(report) if args.json => match serde_json::to_string(&report) {
@@ -93,6 +101,40 @@ pub fn run(args: Args) -> ExitCode {
                 r.wall_detect_s,
                 r.wall_tick_s,
                 r.landing_mode.as_str()
+            );
+            let s = &r.service;
+            let ms = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.1}"));
+            println!(
+                "service, /api/status from {} clients for {:.0} s: {:.0} req/s, p50 {:.2} ms, \
+                 p99 {:.2} ms, {} non-2xx, {} failed",
+                s.status_clients,
+                s.status_window_s,
+                s.status_rps,
+                s.status_p50_ms,
+                s.status_p99_ms,
+                s.status_non_2xx,
+                s.status_errors
+            );
+            println!(
+                "service loop tick: p50 {:.0} us, p99 {:.0} us under load; p50 {:.0} us, \
+                 p99 {:.0} us without (overruns {} / {})",
+                s.loop_tick_p50_under_load_us,
+                s.loop_tick_p99_under_load_us,
+                s.loop_tick_p50_no_load_us,
+                s.loop_tick_p99_no_load_us,
+                s.loop_overruns_under_load,
+                s.loop_overruns_no_load
+            );
+            println!(
+                "service latency frame -> command: p50 {} ms, p99 {} ms under load ({} samples); \
+                 p50 {} ms, p99 {} ms without ({} samples); ended in {}",
+                ms(s.service_latency_p50_ms),
+                ms(s.service_latency_p99_ms),
+                s.service_latency_samples,
+                ms(s.service_latency_p50_no_load_ms),
+                ms(s.service_latency_p99_no_load_ms),
+                s.service_latency_samples_no_load,
+                s.service_mode_at_end.as_str()
             );
             ExitCode::SUCCESS
         }
