@@ -372,11 +372,7 @@ mod tests {
     #[test]
     fn tag_axis_angle_is_the_image_direction_at_the_centre_under_perspective() {
         // A tilted tag: a perspective term in the last row.
-        let h = [
-            [40.0, -8.0, 900.0],
-            [12.0, 38.0, 600.0],
-            [0.02, -0.01, 1.0],
-        ];
+        let h = [[40.0, -8.0, 900.0], [12.0, 38.0, 600.0], [0.02, -0.01, 1.0]];
         // The image direction of the x axis at the centre, numerically.
         let eps = 1e-6;
         let (a, b) = (project(&h, [-eps, 0.0]), project(&h, [eps, 0.0]));
