@@ -1,0 +1,394 @@
+//! Tracking figures (issue 8, item 2): the [`Tracker`] against full-frame detection on the
+//! approach frames (speed, corners against each other and against the simulator's truth,
+//! detections by pad size), and a range ladder that recedes from the pad until each detector
+//! loses it.
+
+use crate::BenchError;
+use alight_core::{DetectorSettings, PadLayout, Sensor};
+use alight_sim::{Scenario, Sim};
+use alight_trials::Setup;
+use alight_vehicle::Frame;
+use alight_vision::{Detector, FrameDetections, Searched, Tracker, TrackerSettings};
+use serde::Serialize;
+use std::time::Instant;
+
+/// A frame offered to the detector along the approach, with the pad's true corners in it
+/// (from the simulator at capture; `None` when the pad is hidden or out of range).
+#[derive(Debug, Clone)]
+pub struct TruthFrame {
+    pub frame: Frame,
+    pub truth_px: Option<[[f64; 2]; 4]>,
+}
+
+/// Consecutive detector frames per group of the approach: tracking starts afresh at each
+/// group's first frame (an acquisition, searched whole) and tracks through the rest.
+pub const GROUP: usize = 10;
+
+/// Corner error statistics, pixels: each detected pad corner against the nearest true one.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct ErrorStats {
+    pub frames: usize,
+    pub mean_px: f64,
+    pub max_px: f64,
+}
+
+impl ErrorStats {
+    fn add(&mut self, e: &[f64]) {
+        for &x in e {
+            self.mean_px += x;
+            self.max_px = self.max_px.max(x);
+        }
+        self.frames += 1;
+    }
+
+    fn finish(mut self) -> Self {
+        if self.frames > 0 {
+            self.mean_px /= (4 * self.frames) as f64;
+        }
+        self
+    }
+}
+
+/// Detections in one band of pad sizes.
+#[derive(Debug, Clone, Serialize)]
+pub struct SizeBin {
+    pub min_side_px: f64,
+    pub max_side_px: f64,
+    pub frames: usize,
+    pub full_frame_found: usize,
+    pub tracking_found: usize,
+}
+
+/// Pad-size bands of [`SizeBin`] (largest side of the pad's box, px).
+pub const SIZE_EDGES: [f64; 10] = [
+    0.0,
+    8.0,
+    16.0,
+    32.0,
+    64.0,
+    128.0,
+    256.0,
+    512.0,
+    1024.0,
+    f64::INFINITY,
+];
+
+/// Empty bins over [`SIZE_EDGES`].
+pub fn size_bins() -> Vec<SizeBin> {
+    SIZE_EDGES
+        .windows(2)
+        .map(|w| SizeBin {
+            min_side_px: w[0],
+            max_side_px: w[1],
+            frames: 0,
+            full_frame_found: 0,
+            tracking_found: 0,
+        })
+        .collect()
+}
+
+/// The tracker against full-frame detection over the approach frames.
+#[derive(Debug, Clone, Serialize)]
+pub struct TrackingFigures {
+    /// Full-frame time over tracking time on the frames the tracker searched as a region
+    /// (while tracking, acquisitions excluded).
+    pub speedup_while_tracking: f64,
+    /// The same over every frame, acquisitions (whole-frame searches) included.
+    pub speedup_with_acquisition: f64,
+    /// Frames searched as a region and found there, of `frames`.
+    pub roi_frames: usize,
+    pub frames: usize,
+    /// Region frames by the region's decimation: `[d, frames]`.
+    pub roi_decimation: Vec<[u32; 2]>,
+    /// Largest pad-corner distance between the region's detection and the whole frame
+    /// searched with the region's settings (its decimation, edge refinement): what taking a
+    /// region changes, px.
+    pub corner_error_vs_same_search_px: f64,
+    /// Largest pad-corner distance between tracking and the configured full-frame detection,
+    /// px (mostly the configured detector's own error at decimate 2 without refinement: see
+    /// the truth figures).
+    pub corner_error_vs_configured_px: f64,
+    /// Against the simulator's true corners: tracking, and the configured full frame.
+    pub truth_error_tracking: ErrorStats,
+    pub truth_error_full_frame: ErrorStats,
+    pub full_frame_found: usize,
+    pub tracking_found: usize,
+    pub found_by_size: Vec<SizeBin>,
+}
+
+/// Run the tracker over `frames` in order (reset at each group of [`GROUP`]) against
+/// full-frame detection of each. The scored tracker run continues the track from the
+/// previous frame; further repetitions time a second tracker brought to the same track by
+/// detecting the previous frame first (the minimum is kept).
+pub fn tracking(
+    pad: &PadLayout,
+    settings: &DetectorSettings,
+    frames: &[TruthFrame],
+    repeats: usize,
+) -> Result<TrackingFigures, BenchError> {
+    let tracker_settings = TrackerSettings::default();
+    let mut full = Detector::new(pad, settings)?;
+    let mut tracker = Tracker::new(pad, settings, tracker_settings, None)?;
+    let mut shadow = Tracker::new(pad, settings, tracker_settings, None)?;
+    // The whole frame searched the way the region is (one thread, refined, decimation set
+    // per frame), for the corner comparison only.
+    let mut same = Detector::new(
+        pad,
+        &DetectorSettings {
+            threads: tracker_settings.threads,
+            refine_edges: tracker_settings.refine_edges,
+            ..*settings
+        },
+    )?;
+    let (mut full_all, mut track_all, mut full_roi, mut track_roi) = (0.0, 0.0, 0.0, 0.0);
+    let (mut err_same, mut err_cfg) = (0.0_f64, 0.0_f64);
+    let (mut truth_track, mut truth_full) = (ErrorStats::default(), ErrorStats::default());
+    let (mut full_found, mut tracking_found, mut roi_frames) = (0, 0, 0);
+    let mut roi_decimation: Vec<[u32; 2]> = Vec::new();
+    let mut bins = size_bins();
+    let mut prev: Option<&Frame> = None;
+    for (i, tf) in frames.iter().enumerate() {
+        let f = &tf.frame;
+        if i % GROUP == 0 {
+            tracker.reset();
+            prev = None;
+        }
+        let mut best_full = f64::INFINITY;
+        let mut whole = None;
+        for _ in 0..repeats {
+            let t0 = Instant::now();
+            let d = full.detect(f)?;
+            best_full = best_full.min(t0.elapsed().as_secs_f64());
+            whole = Some(d);
+        }
+        let whole = whole.ok_or(BenchError::NoFrames)?;
+        let t0 = Instant::now();
+        let tracked = tracker.detect(f)?;
+        let mut best_track = t0.elapsed().as_secs_f64();
+        let searched = tracker.last_searched();
+        for _ in 1..repeats {
+            shadow.reset();
+            if let Some(p) = prev {
+                shadow.detect(p)?;
+            }
+            let t0 = Instant::now();
+            std::hint::black_box(shadow.detect(f)?);
+            best_track = best_track.min(t0.elapsed().as_secs_f64());
+        }
+        full_all += best_full;
+        track_all += best_track;
+        if let Some(Searched::Roi { quad_decimate, .. }) = searched {
+            roi_frames += 1;
+            full_roi += best_full;
+            track_roi += best_track;
+            let d = quad_decimate.round() as u32;
+            match roi_decimation.iter_mut().find(|e| e[0] == d) {
+                Some(e) => e[1] += 1,
+                None => roi_decimation.push([d, 1]),
+            }
+            same.set_quad_decimate(quad_decimate)?;
+            if let Some(e) = corner_error(&tracked, &same.detect(f)?) {
+                err_same = err_same.max(e);
+            }
+        }
+        if let Some(e) = corner_error(&tracked, &whole) {
+            err_cfg = err_cfg.max(e);
+        }
+        if let Some(truth) = &tf.truth_px {
+            if let Some(p) = &tracked.pad {
+                truth_track.add(&truth_errors(&p.corners_px, truth));
+            }
+            if let Some(p) = &whole.pad {
+                truth_full.add(&truth_errors(&p.corners_px, truth));
+            }
+        }
+        let side = whole
+            .pad
+            .as_ref()
+            .or(tracked.pad.as_ref())
+            .map(|p| box_side_px(&p.corners_px))
+            .or(tf.truth_px.as_ref().map(box_side_px));
+        if let Some(bin) = side.and_then(|s| {
+            bins.iter_mut()
+                .find(|b| s >= b.min_side_px && s < b.max_side_px)
+        }) {
+            bin.frames += 1;
+            bin.full_frame_found += usize::from(whole.pad.is_some());
+            bin.tracking_found += usize::from(tracked.pad.is_some());
+        }
+        full_found += usize::from(whole.pad.is_some());
+        tracking_found += usize::from(tracked.pad.is_some());
+        prev = Some(f);
+    }
+    bins.retain(|b| b.frames > 0);
+    roi_decimation.sort_unstable();
+    Ok(TrackingFigures {
+        speedup_while_tracking: full_roi / track_roi.max(1e-12),
+        speedup_with_acquisition: full_all / track_all.max(1e-12),
+        roi_frames,
+        frames: frames.len(),
+        roi_decimation,
+        corner_error_vs_same_search_px: err_same,
+        corner_error_vs_configured_px: err_cfg,
+        truth_error_tracking: truth_track.finish(),
+        truth_error_full_frame: truth_full.finish(),
+        full_frame_found: full_found,
+        tracking_found,
+        found_by_size: bins,
+    })
+}
+
+/// Each detected corner's distance to the nearest true corner (the detector's corner order
+/// is its own).
+fn truth_errors(detected: &[[f64; 2]; 4], truth: &[[f64; 2]; 4]) -> [f64; 4] {
+    detected.map(|d| {
+        truth
+            .iter()
+            .map(|t| (d[0] - t[0]).hypot(d[1] - t[1]))
+            .fold(f64::INFINITY, f64::min)
+    })
+}
+
+/// The larger side of the corners' bounding box, px.
+pub fn box_side_px(c: &[[f64; 2]; 4]) -> f64 {
+    let span = |k: usize| {
+        let v = c.map(|p| p[k]);
+        v.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+            - v.iter().copied().fold(f64::INFINITY, f64::min)
+    };
+    span(0).max(span(1))
+}
+
+fn corner_error(a: &FrameDetections, b: &FrameDetections) -> Option<f64> {
+    let (pa, pb) = (a.pad.as_ref()?, b.pad.as_ref()?);
+    Some(
+        pa.corners_px
+            .iter()
+            .zip(pb.corners_px.iter())
+            .map(|(x, y)| (x[0] - y[0]).hypot(x[1] - y[1]))
+            .fold(0.0, f64::max),
+    )
+}
+
+/// One step of the range ladder.
+#[derive(Debug, Clone, Serialize)]
+pub struct RangeStep {
+    /// Camera to pad centre, m.
+    pub slant_m: f64,
+    /// The pad's true box side in the frame, px.
+    pub side_px: f64,
+    pub full_frame: bool,
+    pub tracking: bool,
+}
+
+/// How far each detector keeps the pad as the drone recedes from it.
+#[derive(Debug, Clone, Serialize)]
+pub struct RangeFigures {
+    pub sensor: Sensor,
+    pub zoom: f64,
+    /// Farthest slant range (m) and pad side (px) reached before the first miss.
+    pub full_frame_max_m: f64,
+    pub full_frame_min_side_px: f64,
+    pub tracking_max_m: f64,
+    pub tracking_min_side_px: f64,
+    pub steps: Vec<RangeStep>,
+}
+
+/// Recede from the pad along the scenario's line of sight (its start's depression angle and
+/// bearing), the zoom camera at its widest and aimed at the pad, from `near_m` slant range by
+/// 6 % a step until both the full frame and the tracker (continuing its track step to step)
+/// have missed the pad, at most `far_m`. Frames are rendered by the simulator (its noise and
+/// blur) and read by the real detector.
+pub fn range_ladder(
+    setup: &Setup,
+    scenario: &Scenario,
+    pad: &PadLayout,
+    near_m: f64,
+    far_m: f64,
+) -> Result<RangeFigures, BenchError> {
+    let settings = &setup.detector;
+    let mut full = Detector::new(pad, settings)?;
+    let mut tracker = Tracker::new(pad, settings, TrackerSettings::default(), None)?;
+    let zoom = setup.hardware.rig.sensor(Sensor::Zoom).zoom_range().0;
+    let depression = scenario
+        .start
+        .altitude_m
+        .atan2(scenario.start.distance_m.max(1e-6));
+    let mut steps = Vec::new();
+    let mut slant = near_m;
+    let (mut full_lost, mut track_lost) = (false, false);
+    let (mut full_max, mut full_side, mut track_max, mut track_side) =
+        (0.0, f64::NAN, 0.0, f64::NAN);
+    while slant <= far_m && !(full_lost && track_lost) {
+        let mut s = scenario.clone();
+        s.faults.clear();
+        s.sensor = Sensor::Zoom;
+        s.zoom = zoom;
+        s.start.distance_m = slant * depression.cos();
+        s.start.altitude_m = slant * depression.sin();
+        s.start.heading_deg = s.start.bearing_deg;
+        s.start.gimbal_yaw_deg = 0.0;
+        s.start.gimbal_pitch_deg = -depression.to_degrees();
+        let mut sim = Sim::new(&s, setup.hardware.clone(), pad.clone())
+            .map_err(|e| BenchError::Scenario(e.to_string()))?;
+        let Some(truth) = sim.pad_corners_px() else {
+            break;
+        };
+        let frame = sim
+            .render_now()
+            .map_err(|e| BenchError::Scenario(e.to_string()))?;
+        let by_full = full.detect(&frame)?.pad.is_some();
+        let by_tracker = tracker.detect(&frame)?.pad.is_some();
+        let side_px = box_side_px(&truth);
+        if !by_full {
+            full_lost = true;
+        } else if !full_lost {
+            (full_max, full_side) = (slant, side_px);
+        }
+        if !by_tracker {
+            track_lost = true;
+        } else if !track_lost {
+            (track_max, track_side) = (slant, side_px);
+        }
+        steps.push(RangeStep {
+            slant_m: slant,
+            side_px,
+            full_frame: by_full,
+            tracking: by_tracker,
+        });
+        slant *= 1.06;
+    }
+    Ok(RangeFigures {
+        sensor: Sensor::Zoom,
+        zoom,
+        full_frame_max_m: full_max,
+        full_frame_min_side_px: full_side,
+        tracking_max_m: track_max,
+        tracking_min_side_px: track_side,
+        steps,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn box_side_is_the_larger_span() {
+        assert_eq!(
+            box_side_px(&[[0.0, 0.0], [10.0, 0.0], [10.0, 4.0], [0.0, 4.0]]),
+            10.0
+        );
+    }
+
+    #[test]
+    fn truth_errors_match_corners_in_any_order() {
+        let truth = [[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]];
+        let detected = [[10.0, 10.5], [0.0, 10.0], [0.3, 0.4], [10.0, 0.0]];
+        assert_eq!(truth_errors(&detected, &truth), [0.5, 0.0, 0.5, 0.0]);
+        let mut s = ErrorStats::default();
+        s.add(&truth_errors(&detected, &truth));
+        let s = s.finish();
+        assert_eq!((s.frames, s.mean_px, s.max_px), (1, 0.25, 0.5));
+    }
+}
