@@ -8,6 +8,7 @@ use alight_sim::Scenario;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use std::path::Path;
 
 /// The three pad types of the paper's table.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -253,17 +254,20 @@ impl TableBases {
     }
 }
 
-/// Run the paper's 26 landings (drawn from `seed`), calling `progress` after each.
+/// Run the paper's 26 landings (drawn from `seed`), calling `progress` after each. With
+/// `log_dir`, each landing's ticks go to `DIR/<type>-<k>-seed<seed>.jsonl` (see
+/// [`run_scenario`]), so a table's failure can be read without redrawing its start.
 pub fn run_table(
     bases: &TableBases,
     setup: &Setup,
     seed: u64,
+    log_dir: Option<&Path>,
     mut progress: impl FnMut(&TableRun),
 ) -> Result<(Table, Vec<TableRun>), TrialError> {
     let mut runs = Vec::new();
     for kind in PadType::ALL {
         for s in draw_scenarios(bases.of(kind), kind, seed) {
-            let result = run_scenario(&s, setup, s.seed, None)?;
+            let result = run_scenario(&s, setup, s.seed, log_dir)?;
             let run = TableRun {
                 kind,
                 altitude_m: s.start.altitude_m,
@@ -280,7 +284,6 @@ pub fn run_table(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::path::Path;
 
     fn base(name: &str) -> Scenario {
         let path = Path::new(env!("CARGO_MANIFEST_DIR"))

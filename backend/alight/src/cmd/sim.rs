@@ -2,8 +2,8 @@
 //!
 //! `alight sim SCENARIO.toml [--runs N] [--seed S] [--json] [--log DIR]` flies the scenario N
 //! times (seeds S, S+1, ...; S defaults to the scenario's seed) and prints each run and a
-//! summary; `alight sim --table [--json]` runs the paper's experiment design and prints
-//! alight's table beside the paper's. Configuration and scenario errors go to stderr with
+//! summary; `alight sim --table [--json] [--log DIR]` runs the paper's experiment design and
+//! prints alight's table beside the paper's. Configuration and scenario errors go to stderr with
 //! file, key and reason, exit code 2.
 
 use alight_config::Config;
@@ -181,7 +181,7 @@ fn table(args: &Args, setup: &Setup) -> Result<(), Failure> {
     };
     let seed = args.seed.unwrap_or(1);
     let json = args.json;
-    let (table, _) = run_table(&bases, setup, seed, |run| {
+    let (table, _) = run_table(&bases, setup, seed, args.log.as_deref(), |run| {
         if !json {
             println!(
                 "{} from {:.0} m up, {:.0} m away: {}",
