@@ -121,7 +121,7 @@ impl TickLog {
 
 impl ControlLoop {
     pub fn new(cfg: LoopConfig) -> Self {
-        let policy = Policy::new(cfg.policy, &cfg.camera);
+        let policy = Policy::for_pad(cfg.policy, &cfg.camera, &cfg.pad);
         ControlLoop {
             cfg,
             policy,
@@ -192,7 +192,7 @@ impl ControlLoop {
             self.current = None;
             if self.mode.is_active() {
                 // Restart from Static Search: a fresh policy, armed again this tick.
-                self.policy = Policy::new(self.cfg.policy, &self.cfg.camera);
+                self.policy = Policy::for_pad(self.cfg.policy, &self.cfg.camera, &self.cfg.pad);
                 arm = true;
             }
         }

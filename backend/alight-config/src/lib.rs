@@ -40,7 +40,7 @@ pub use error::{load_toml, parse_toml, ConfigError, ErrorKind};
 pub use gimbal::GimbalLimits;
 pub use service::{ApiConfig, ServiceConfig, TOKEN_ENV};
 
-use alight_core::{CameraRig, DetectorSettings, PadLayout, PolicyParams};
+use alight_core::{CameraRig, CommitPoints, DetectorSettings, PadLayout, PolicyParams};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -142,6 +142,7 @@ impl Config {
         let policy_file = referenced_file(&sf.policy, path, "policy", "policy file")?;
         let raw_policy: policy::RawPolicy = load_toml(&policy_file)?;
         let policy = raw_policy.validate(&policy_file, &cam.gimbal)?;
+        check_commit_reachable(&policy, &cam.rig, &policy_file)?;
 
         Ok(Config {
             root: sf.root,
@@ -169,6 +170,37 @@ impl Config {
 }
 
 /// A file named by `key` of `referenced_by`; a missing one is a reference error there.
+/// `commit.area_above` is a fraction of the wide frame, carried to the other sensors by their
+/// fields of view ([`CommitPoints`]): on a fixed-lens sensor (wide, IR) it must stay below the
+/// largest fraction a square pad wholly in that frame can fill, or landing on it never commits.
+fn check_commit_reachable(
+    policy: &PolicyParams,
+    rig: &CameraRig,
+    policy_file: &Path,
+) -> Result<(), ConfigError> {
+    let points = CommitPoints::derive(rig, &policy.commit);
+    for model in [&rig.wide, &rig.ir] {
+        let side = f64::from(model.width_px.min(model.height_px));
+        let largest = side * side / model.frame_area_px();
+        let needed = points.area_above(model.sensor, 1.0);
+        // Both finite: area_above is checked to lie in (0, 1) and the sensors' sizes positive.
+        if needed >= largest {
+            return Err(ConfigError::new(
+                ErrorKind::OutOfRange,
+                policy_file,
+                "commit.area_above",
+                format!(
+                    "is {needed:.3} of the {} frame (the same pad size as {} of the wide \
+                     frame), more than the {largest:.3} a pad wholly in that frame can fill: \
+                     landing on the {} sensor would never commit",
+                    model.sensor, policy.commit.area_above, model.sensor
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 fn referenced_file(
     file: &Path,
     referenced_by: &Path,

@@ -552,6 +552,43 @@ fn commit_zoom_must_exceed_one() {
 }
 
 #[test]
+fn only_the_passive_pad_mirrors_the_drone() {
+    let config = Config::load(&shipped_config_dir().join("alight.toml")).expect("loads");
+    let mirrors: Vec<(&str, bool)> = config
+        .pads
+        .iter()
+        .map(|(id, pad)| (id.as_str(), pad.reflects_drone_heat()))
+        .collect();
+    assert_eq!(
+        mirrors,
+        [
+            ("active-ir", false),
+            ("passive-ir", true),
+            ("visual", false)
+        ]
+    );
+}
+
+#[test]
+fn commit_area_must_be_reachable_on_every_fixed_lens_sensor() {
+    let t = Tree::new();
+    // 0.2 of the wide frame is the pad size of 1.13 of the IR frame (footprints 1.463, 0.259).
+    t.edit(
+        "config/policy.toml",
+        "area_above = 0.0325",
+        "area_above = 0.2",
+    );
+    let file = t.path("config/policy.toml");
+    assert_error(
+        &t.load_err(),
+        ErrorKind::OutOfRange,
+        &file,
+        "commit.area_above",
+        "ir sensor would never commit",
+    );
+}
+
+#[test]
 fn zoom_sensor_needs_a_zoom_range() {
     let t = Tree::new();
     let file = t.path("config/cameras/h20t.toml");

@@ -135,6 +135,17 @@ impl SensorModel {
         )
     }
 
+    /// The frame's footprint on a plane 1 m in front of the lens, facing it, in m² (the
+    /// product of the tangents of the half fields of view, times 4; from the calibration's
+    /// focal lengths where one is configured). A pad of area `P` m² at distance `d` m on the
+    /// optical axis fills `P / (d² A)` of a frame whose value here is `A`, so the ratio of two
+    /// sensors' values is the factor a stream switch scales the pad's area fraction by (H20T:
+    /// wide 1.463, zoom at Z = 2 0.221, IR 0.259).
+    pub fn frame_area_at_unit_distance(&self, zoom: f64) -> f64 {
+        let (fx, fy, _, _) = self.intrinsics_px(zoom);
+        (f64::from(self.width_px) / fx) * (f64::from(self.height_px) / fy)
+    }
+
     /// Frame area in pixels.
     pub fn frame_area_px(&self) -> f64 {
         f64::from(self.width_px) * f64::from(self.height_px)
@@ -246,5 +257,26 @@ pub(crate) mod tests {
         assert!((fx - 960.0 / (fov_u.to_radians() / 2.0).tan()).abs() < 1e-9);
         assert!((fy - 540.0 / (fov_v.to_radians() / 2.0).tan()).abs() < 1e-9);
         assert_eq!((cx, cy), (960.0, 540.0));
+    }
+
+    #[test]
+    fn frame_area_at_unit_distance_is_the_product_of_the_sensor_over_focal_ratios() {
+        let rig = h20t();
+        let cases = [
+            (&rig.wide, 1.0, (6.29 / 4.5) * (4.71 / 4.5)),
+            (&rig.ir, 1.0, (7.68 / 13.5) * (6.144 / 13.5)),
+            (&rig.zoom, 2.0, (7.41 / 13.66) * (5.56 / 13.66)),
+            (&rig.zoom, 8.0, (7.41 / 54.64) * (5.56 / 54.64)),
+        ];
+        for (model, zoom, want) in cases {
+            let got = model.frame_area_at_unit_distance(zoom);
+            assert!(
+                (got - want).abs() < 1e-12,
+                "{} Z={zoom}: {got} {want}",
+                model.sensor
+            );
+        }
+        assert!((rig.wide.frame_area_at_unit_distance(1.0) - 1.463).abs() < 0.001);
+        assert!((rig.ir.frame_area_at_unit_distance(1.0) - 0.259).abs() < 0.001);
     }
 }

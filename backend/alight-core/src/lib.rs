@@ -36,4 +36,4 @@ pub use geometry::{GimbalAngles, OffsetAngles};
 pub use mode::Mode;
 pub use observation::{Observation, PadDetection};
 pub use pad::{Inversion, PadLayout, PadTag, TagFamily};
-pub use policy::{Policy, PolicyParams};
+pub use policy::{CommitPoints, Policy, PolicyParams};

@@ -169,6 +169,15 @@ impl PadLayout {
         self.tags.iter().find(|t| t.family == family && t.id == id)
     }
 
+    /// Whether the pad mirrors the drone's own heat (SPEC §4's passive IR pad). An IR pad that
+    /// is not inverted on IR is unheated polished metal: dark because it mirrors the cold sky,
+    /// and the same mirror shows the drone's warm body under the drone, hiding the tag when the
+    /// drone is low and centred above it. (A heated pad glows and is inverted; a printed pad is
+    /// landed on in visible light.)
+    pub fn reflects_drone_heat(&self) -> bool {
+        self.sensor == Sensor::Ir && !self.invert.ir
+    }
+
     /// The families this pad uses, each once.
     pub fn families(&self) -> Vec<TagFamily> {
         let mut out: Vec<TagFamily> = Vec::new();

@@ -1,8 +1,9 @@
 //! The transition guards (SPEC §5 predicates). Each is a small named function reading its
-//! named threshold(s) from [`Thresholds`] or [`CommitCondition`]; every comparison is strict, so
+//! named threshold(s) from [`Thresholds`] or [`CommitPoints`] (derived from
+//! [`CommitCondition`] and the camera); every comparison is strict, so
 //! a NaN input never satisfies a guard (a bad measurement never moves the policy forward).
 
-use crate::camera::Sensor;
+use crate::camera::{CameraRig, Sensor};
 use crate::geometry::GimbalAngles;
 use crate::observation::{Observation, PadDetection};
 use crate::policy::params::{CommitCondition, Thresholds};
@@ -43,6 +44,12 @@ pub fn above_pad(d: &PadDetection, th: &Thresholds) -> bool {
     d.theta_deg < th.above_pad_deg
 }
 
+/// Last seen above the pad: the latest detection, however old, was within `Theta_a` of nadir
+/// (where a pad that mirrors the drone's heat disappears under the drone's reflection).
+pub fn last_seen_above_pad(obs: &Observation, th: &Thresholds) -> bool {
+    obs.detection.as_ref().is_some_and(|d| above_pad(d, th))
+}
+
 /// Yaw aligned: the pad's heading is within `Theta_y` of the drone's.
 pub fn yaw_aligned(d: &PadDetection, th: &Thresholds) -> bool {
     d.psi_deg.abs() < th.yaw_deg
@@ -68,9 +75,76 @@ pub fn policy_zoom(d: &PadDetection) -> f64 {
     }
 }
 
-/// Commit: zoomed out below `Z_min` and the pad larger than `S_max` of the frame.
-pub fn commit_condition(d: &PadDetection, c: &CommitCondition) -> bool {
-    policy_zoom(d) < c.zoom_below && d.area_fraction > c.area_above
+/// The commit condition's area threshold on every sensor, derived from the camera.
+///
+/// # A departure from SPEC §5's single `S_max`
+/// SPEC §5 (and the flight-tested code) commits when `S_p > S_max` of whatever frame is
+/// streaming. `S_p` is a fraction of the frame, so the range at which that fires depends on the
+/// sensor's field of view: a pad of area `P` at distance `d` fills `S = P / (d² A)` of a frame
+/// whose footprint at unit distance is `A`
+/// ([`SensorModel::frame_area_at_unit_distance`](crate::SensorModel::frame_area_at_unit_distance)).
+/// On the H20T (`A` = 1.463 wide, 0.259 IR) the flight-tested 0.0325 hands a 1 m pad to the
+/// flight controller at about 4.6 m on the wide sensor but at about 10.9 m on IR, and the blind
+/// landing from 11 m drifts with the wind (the paper's IR errors, 0.14 and 0.26 m, against
+/// 0.16 m on the visual pad from much farther away).
+///
+/// So `S_max` (`area_above`) is read as a fraction of the WIDE frame, and every other sensor
+/// gets the area fraction the same pad fills at the same range: `S_max A_wide / A_sensor(Z)`.
+/// The commit range is then the same on every sensor (no per-sensor number is configured), in
+/// the same way as the wide <-> zoom switch points ([`super::SwitchPoints`]) are derived. The
+/// product `S_p A` is the pad's angular area (its area over its squared distance), which is
+/// what the condition really compares; no altitude or marker size enters (SPEC §1). H20T with
+/// `S_max` = 0.0325: IR commits above 0.184 of its frame, the zoom sensor at its lowest factor
+/// (which `Z_min` = 2 never lets commit) above 0.215.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CommitPoints {
+    /// `Z_min`: commit only below this zoom factor (wide and IR count as 1).
+    pub zoom_below: f64,
+    /// Commit on the wide sensor with `S_p` above this (`S_max`, as configured).
+    pub wide_area_above: f64,
+    /// Commit on the IR sensor with `S_p` above this (`S_max A_wide / A_ir`).
+    pub ir_area_above: f64,
+    /// Commit on the zoom sensor at its lowest factor with `S_p` above this; at factor `Z` it is
+    /// this times `(Z / Zmin)²` (the footprint shrinks with the square of the focal length).
+    pub zoom_min_area_above: f64,
+    /// The zoom sensor's factor range (a reported factor outside it is clamped, as the camera
+    /// model does).
+    zoom_range: (f64, f64),
+}
+
+impl CommitPoints {
+    pub fn derive(camera: &CameraRig, c: &CommitCondition) -> CommitPoints {
+        let wide = camera.wide.frame_area_at_unit_distance(1.0);
+        let zoom_range = camera.zoom.zoom_range();
+        CommitPoints {
+            zoom_below: c.zoom_below,
+            wide_area_above: c.area_above,
+            ir_area_above: c.area_above * wide / camera.ir.frame_area_at_unit_distance(1.0),
+            zoom_min_area_above: c.area_above * wide
+                / camera.zoom.frame_area_at_unit_distance(zoom_range.0),
+            zoom_range,
+        }
+    }
+
+    /// The `S_p` above which a pad seen on `sensor` at factor `zoom` commits (NaN for a NaN
+    /// zoom on the zoom sensor, which never commits).
+    pub fn area_above(&self, sensor: Sensor, zoom: f64) -> f64 {
+        match sensor {
+            Sensor::Wide => self.wide_area_above,
+            Sensor::Ir => self.ir_area_above,
+            Sensor::Zoom => {
+                let (lo, hi) = self.zoom_range;
+                let z = zoom.clamp(lo, hi) / lo;
+                self.zoom_min_area_above * z * z
+            }
+        }
+    }
+}
+
+/// Commit: zoomed out below `Z_min` and the pad larger than `S_max` of the wide frame, carried
+/// to the detection's sensor ([`CommitPoints`]).
+pub fn commit_condition(d: &PadDetection, c: &CommitPoints) -> bool {
+    policy_zoom(d) < c.zoom_below && d.area_fraction > c.area_above(d.sensor, d.zoom)
 }
 
 #[cfg(test)]
@@ -202,11 +276,15 @@ mod tests {
         }
     }
 
+    fn h20t_commit() -> CommitPoints {
+        CommitPoints::derive(&CameraRig::h20t(), &PolicyParams::default().commit)
+    }
+
     #[test]
     fn commit_counts_wide_and_ir_as_zoom_one() {
-        let c = PolicyParams::default().commit;
+        let c = h20t_commit();
         let mut d = det(0.0, 0.0, 0.0, 0.5, 0.0);
-        d.area_fraction = 0.04;
+        d.area_fraction = 0.5; // far above the zoom sensor's 0.215 at Zmin
         d.zoom = 2.0; // zoom sensor at Z = 2 is not below Z_min = 2
         assert!(!commit_condition(&d, &c));
         d.zoom = 1.9;
@@ -214,11 +292,82 @@ mod tests {
         for sensor in [Sensor::Wide, Sensor::Ir] {
             d.sensor = sensor;
             d.zoom = 7.0; // ignored: fixed lenses count as 1
+            let above = c.area_above(sensor, 1.0);
+            d.area_fraction = above * 1.01;
             assert!(commit_condition(&d, &c), "{sensor}");
-            d.area_fraction = 0.03;
+            d.area_fraction = above * 0.99;
             assert!(!commit_condition(&d, &c), "{sensor} small");
-            d.area_fraction = 0.04;
         }
+    }
+
+    #[test]
+    fn commit_area_is_s_max_of_the_wide_frame_carried_to_each_sensor() {
+        let c = h20t_commit();
+        assert_eq!(c.area_above(Sensor::Wide, 1.0), 0.0325);
+        // 0.0325 x 1.463 / 0.2589 (frame footprints at unit distance).
+        let ir = 0.0325 * ((6.29 / 4.5) * (4.71 / 4.5)) / ((7.68 / 13.5) * (6.144 / 13.5));
+        assert!((c.area_above(Sensor::Ir, 1.0) - ir).abs() < 1e-12);
+        assert!((ir - 0.1836).abs() < 0.0005, "{ir}");
+        // Zoom: 0.215 at Z = 2, four times that at Z = 4; reported factors are clamped.
+        let z2 = c.area_above(Sensor::Zoom, 2.0);
+        assert!((z2 - 0.2153).abs() < 0.0005, "{z2}");
+        assert!((c.area_above(Sensor::Zoom, 4.0) - 4.0 * z2).abs() < 1e-12);
+        assert_eq!(c.area_above(Sensor::Zoom, 1.0), z2);
+        assert!(!commit_condition(
+            &PadDetection {
+                zoom: f64::NAN,
+                area_fraction: 0.9,
+                ..det(0.0, 0.0, 0.0, 0.5, 0.0)
+            },
+            &CommitPoints {
+                zoom_below: 30.0,
+                ..c
+            }
+        ));
+    }
+
+    /// The height (m, 1 cm steps from 30 m down) at which a 1 m pad centred below the camera
+    /// first satisfies `commit` on `sensor` at `zoom`, its `S_p` from the pinhole projection.
+    fn commit_height_m(commit: &CommitPoints, sensor: Sensor, zoom: f64) -> f64 {
+        let rig = CameraRig::h20t();
+        let model = rig.sensor(sensor);
+        let (fx, fy, _, _) = model.intrinsics_px(zoom);
+        let mut d = det(0.0, 0.0, 0.0, 0.5, 0.0);
+        d.sensor = sensor;
+        d.zoom = zoom;
+        (0..3000)
+            .map(|k| 30.0 - f64::from(k) * 0.01)
+            .find(|h| {
+                d.area_fraction = (fx / h) * (fy / h) / model.frame_area_px();
+                commit_condition(&d, commit)
+            })
+            .unwrap_or(0.0)
+    }
+
+    #[test]
+    fn commit_height_of_a_pad_is_the_same_on_wide_ir_and_zoom() {
+        // Z_min raised so the zoom sensor may commit too.
+        let c = CommitPoints {
+            zoom_below: 30.0,
+            ..h20t_commit()
+        };
+        let wide = commit_height_m(&c, Sensor::Wide, 1.0);
+        // 1 / sqrt(0.0325 x 1.463) = 4.59 m for a 1 m pad.
+        assert!((wide - 4.58).abs() < 0.02, "{wide}");
+        for (sensor, zoom) in [(Sensor::Ir, 1.0), (Sensor::Zoom, 2.0), (Sensor::Zoom, 6.5)] {
+            let h = commit_height_m(&c, sensor, zoom);
+            assert!(
+                (h - wide).abs() < 0.015,
+                "{sensor} Z={zoom}: {h} m, wide {wide} m"
+            );
+        }
+        // SPEC's single S_max of the streaming frame would hand over 10.9 m up on IR.
+        let single = CommitPoints {
+            ir_area_above: c.wide_area_above,
+            ..c
+        };
+        let ir_single = commit_height_m(&single, Sensor::Ir, 1.0);
+        assert!((ir_single - 10.9).abs() < 0.05, "{ir_single}");
     }
 
     #[test]

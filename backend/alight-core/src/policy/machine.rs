@@ -9,7 +9,8 @@
 use crate::mode::Mode;
 use crate::observation::{Observation, PadDetection};
 use crate::policy::guards::{
-    above_pad, aimed, commit_condition, drone_aimed, gimbal_down, horizontally_aligned, yaw_aligned,
+    above_pad, aimed, commit_condition, drone_aimed, gimbal_down, horizontally_aligned,
+    last_seen_above_pad, yaw_aligned, CommitPoints,
 };
 use crate::policy::params::PolicyParams;
 use std::time::Duration;
@@ -165,13 +166,17 @@ pub(crate) fn captured_after_move(moved_at: Option<Duration>, d: &PadDetection) 
     }
 }
 
-/// The state after this tick's table, or `None` to stay. `det` is the present detection.
+/// The state after this tick's table, or `None` to stay. `det` is the present detection;
+/// `commit` is `p.commit` carried to each sensor ([`CommitPoints`]); `reflecting_pad`: the pad
+/// mirrors the drone's heat (see [`super::Policy::for_pad`] for the two rules that changes).
 pub(crate) fn next(
     state: &State,
     obs: &Observation,
     det: Option<&PadDetection>,
     now: Duration,
     p: &PolicyParams,
+    commit: &CommitPoints,
+    reflecting_pad: bool,
 ) -> Option<State> {
     let t = &p.timeouts;
     let th = &p.thresholds;
@@ -229,14 +234,25 @@ pub(crate) fn next(
             det.filter(|d| psi_measured(gimbal_down_at, d) && yaw_aligned(d, th))
                 .map(|_| horizontal)
         }),
+        // A reflecting pad lost above it is under the drone's own reflection: climb (which
+        // blurs the reflection) rather than zoom out.
+        State::HorizontalAlignment { .. }
+            if det.is_none() && reflecting_pad && last_seen_above_pad(obs, th) =>
+        {
+            Some(State::Ascent { since: now })
+        }
         State::HorizontalAlignment { .. } => lost(Resume::HorizontalAlignment).or_else(|| {
             det.filter(|d| horizontally_aligned(d, &obs.gimbal, th))
                 .map(|_| State::Descent { since: now })
         }),
         State::Descent { .. } => match det {
+            // Aligned over a reflecting pad, it is lost under the drone's own reflection, which
+            // only sharpens lower: hand over here (Zoom Out 2 and Ascent would lose it again at
+            // this height, for ever).
+            None if reflecting_pad => Some(State::Commit { since: now }),
             None => Some(State::ZoomOut2 { since: now }),
             Some(d) if !horizontally_aligned(d, &obs.gimbal, th) => Some(horizontal),
-            Some(d) if commit_condition(d, &p.commit) => Some(State::Commit { since: now }),
+            Some(d) if commit_condition(d, commit) => Some(State::Commit { since: now }),
             Some(_) => None,
         },
         // Commit never leaves on loss: the flight controller is landing.

@@ -13,12 +13,19 @@
 //! gimbal once per frame captured after its previous move; Yaw Alignment reads `psi` only from
 //! frames captured with the gimbal down (and commands no yaw before); zoom and stream decisions
 //! read only detections from the streaming sensor captured after the last stream request; a zoom
-//! left running by a state with zoom policy "auto" or "out" is stopped once by the next.
+//! left running by a state with zoom policy "auto" or "out" is stopped once by the next. One
+//! departure from it: the commit condition's `S_max` is a fraction of the wide frame, carried
+//! to the IR and zoom sensors by their fields of view, so a pad commits at the same range on
+//! every sensor ([`CommitPoints`]; SPEC's single fraction of whatever frame streams commits a
+//! 1 m pad 10.9 m up on the H20T's IR sensor but 4.6 m up on the wide one). And on a pad
+//! that mirrors the drone's heat, two losses are read as the drone's own reflection
+//! ([`Policy::for_pad`]).
 //!
 //! # Layout
 //! - [`params`]: every threshold, gain, clamp, timeout and zoom band, with units and defaults.
 //! - `machine`: the states (an enum with per-state data) and the transition table.
-//! - [`guards`]: the predicates of the transitions (`aimed`, `above_pad`, ...).
+//! - [`guards`]: the predicates of the transitions (`aimed`, `above_pad`, ...) and the commit
+//!   condition's per-sensor areas ([`CommitPoints`]).
 //! - `signals`: the control-signal table and the clamps.
 //! - [`zoom`]: the zoom policies, stream switching and its hysteresis derivation.
 
@@ -31,6 +38,7 @@ pub mod zoom;
 #[cfg(test)]
 mod tests;
 
+pub use guards::CommitPoints;
 pub use params::PolicyParams;
 pub use zoom::{SwitchPoints, ZoomPolicy};
 
@@ -38,6 +46,7 @@ use crate::camera::CameraRig;
 use crate::command::{Command, GimbalCommand};
 use crate::mode::Mode;
 use crate::observation::Observation;
+use crate::pad::PadLayout;
 use machine::State;
 use std::time::Duration;
 use zoom::ZoomControl;
@@ -49,15 +58,48 @@ pub struct Policy {
     params: PolicyParams,
     state: State,
     zoom: ZoomControl,
+    commit: CommitPoints,
+    /// The pad mirrors the drone's heat ([`PadLayout::reflects_drone_heat`]).
+    reflecting_pad: bool,
 }
 
 impl Policy {
-    /// A policy in Idle. The camera's sensors fix the stream switch points ([`SwitchPoints`]).
+    /// A policy in Idle for a pad that does not mirror the drone (SPEC §5 as written). The
+    /// camera's sensors fix the stream switch points ([`SwitchPoints`]) and the commit
+    /// condition's area on each sensor ([`CommitPoints`]).
     pub fn new(params: PolicyParams, camera: &CameraRig) -> Policy {
         Policy {
             zoom: ZoomControl::new(camera, params.zoom),
+            commit: CommitPoints::derive(camera, &params.commit),
             params,
             state: State::Idle,
+            reflecting_pad: false,
+        }
+    }
+
+    /// A policy in Idle for landing on `pad`.
+    ///
+    /// # A pad that mirrors the drone's heat (SPEC §4, a departure from SPEC §5)
+    /// A flat mirror shows the drone's warm body (radius `R`, height `h`) as seen from `2h`:
+    /// on the pad a disc of radius `R / 2` under the drone, the same share of the pad at every
+    /// height, blurred by the pad's roughness in proportion to `h`, so it sharpens as the drone
+    /// descends. Where Descent holds the pad (within `Theta_h` of nadir) it covers the tag's
+    /// centre, and below some height (set by roughness and temperatures, unknown to alight) the
+    /// tag cannot be decoded near nadir: SPEC §4's "occludes the tag when the drone is low and
+    /// centred above it (seen at 13 m, 10 m, 7 m)". So on such a pad
+    /// ([`PadLayout::reflects_drone_heat`]):
+    /// - Descent, pad lost -> Commit (SPEC: Zoom Out 2, then Ascent, which finds the pad again
+    ///   higher up and loses it again on the way down, until the battery runs out). The handover
+    ///   height is then where the tag vanished, not `S_max`'s: the flight-tested code's IR commit
+    ///   at 10.9 m (see [`CommitPoints`]) was above it by accident of the IR field of view.
+    /// - Horizontal Alignment, pad lost with the last detection within `Theta_a` of nadir ->
+    ///   Ascent (SPEC: Zoom Out 1, which on IR cannot zoom and only hovers under the
+    ///   reflection); Ascent finds the pad again once the reflection blurs, and SPEC's rule 6
+    ///   resumes Horizontal Alignment.
+    pub fn for_pad(params: PolicyParams, camera: &CameraRig, pad: &PadLayout) -> Policy {
+        Policy {
+            reflecting_pad: pad.reflects_drone_heat(),
+            ..Policy::new(params, camera)
         }
     }
 
@@ -74,6 +116,11 @@ impl Policy {
     /// The wide <-> zoom switch points derived from the camera.
     pub fn switch_points(&self) -> SwitchPoints {
         self.zoom.points()
+    }
+
+    /// The commit condition's area threshold on each sensor, derived from the camera.
+    pub fn commit_points(&self) -> CommitPoints {
+        self.commit
     }
 
     pub fn params(&self) -> &PolicyParams {
@@ -98,7 +145,15 @@ impl Policy {
             self.state = State::StaticSearch { since: now };
         } else {
             self.state.observe(obs, now, &self.params);
-            if let Some(next) = machine::next(&self.state, obs, det, now, &self.params) {
+            if let Some(next) = machine::next(
+                &self.state,
+                obs,
+                det,
+                now,
+                &self.params,
+                &self.commit,
+                self.reflecting_pad,
+            ) {
                 self.state = next;
             }
         }

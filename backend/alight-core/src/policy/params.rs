@@ -128,7 +128,9 @@ pub struct ZoomBand {
 pub struct CommitCondition {
     /// `Z_min`: commit only below this zoom factor (wide and IR count as 1).
     pub zoom_below: f64,
-    /// `S_max`: commit when the pad's area fraction exceeds this.
+    /// `S_max`: commit when the pad's area fraction exceeds this fraction of the WIDE frame;
+    /// on the IR and zoom sensors the same pad size at the same range, derived from the fields
+    /// of view ([`super::CommitPoints`], a departure from SPEC §5's one fraction of any frame).
     pub area_above: f64,
 }
 

@@ -1223,7 +1223,9 @@ fn a_running_zoom_is_stopped_when_commit_is_entered() {
     let aligned = Det::at(1.0).offset(0.1, 0.1).dir(0.0, 0.5);
     let mut o = down(obs(Some(aligned.area(0.0005))));
     assert_eq!(p.step(&o, s(1.0)).zoom, ZoomAction::In);
-    o.detection = Some(aligned.area(0.05).on(Sensor::Zoom, 1.9).build());
+    // Above the zoom sensor's commit area at its lowest factor (0.215: S_max of the wide frame
+    // carried to the zoom frame), below Z_min.
+    o.detection = Some(aligned.area(0.3).on(Sensor::Zoom, 1.9).build());
     let cmd = p.step(&o, s(1.05));
     assert_eq!((cmd.mode, cmd.zoom), (Mode::Commit, ZoomAction::Stop));
     assert_eq!(p.step(&o, s(1.1)).zoom, ZoomAction::None);
@@ -1307,4 +1309,116 @@ fn stream_does_not_flip_flop_near_the_switch_points() {
     // Hovering exactly at either point with noise only.
     assert!(stream_switches(Sensor::Zoom, |_| high) <= 1);
     assert!(stream_switches(Sensor::Wide, |_| high * 0.5) <= 1);
+}
+
+fn ir_pad(inverted: bool) -> PadLayout {
+    PadLayout {
+        id: "ir".into(),
+        name: "IR".into(),
+        tags: vec![crate::pad::PadTag {
+            id: 564,
+            family: crate::pad::TagFamily::Tag36h11,
+            scale: 1.0,
+            offset: [0.0, 0.0],
+        }],
+        invert: crate::pad::Inversion {
+            wide: false,
+            zoom: false,
+            ir: inverted,
+        },
+        sensor: Sensor::Ir,
+        yaw_offset_deg: 0.0,
+    }
+}
+
+#[test]
+fn only_an_uninverted_ir_pad_mirrors_the_drone() {
+    let passive = Policy::for_pad(PolicyParams::default(), &h20t(), &ir_pad(false));
+    let heated = Policy::for_pad(PolicyParams::default(), &h20t(), &ir_pad(true));
+    let visual = PadLayout {
+        sensor: Sensor::Zoom,
+        ..ir_pad(false)
+    };
+    assert!(passive.reflecting_pad);
+    assert!(!heated.reflecting_pad);
+    assert!(!Policy::for_pad(PolicyParams::default(), &h20t(), &visual).reflecting_pad);
+    assert!(!Policy::new(PolicyParams::default(), &h20t()).reflecting_pad);
+}
+
+#[test]
+fn a_reflecting_pad_lost_in_descent_commits_and_lost_above_it_climbs() {
+    let t0 = 100.0;
+    let since = s(t0);
+    // Seen last at t0 - 2 (no longer present), on IR, above the pad or 6 deg from nadir.
+    let on_ir = |o: Observation| Observation {
+        sensor: Some(Sensor::Ir),
+        zoom: 1.0,
+        ..o
+    };
+    let above = on_ir(down(obs(Some(
+        Det::at(t0 - 2.0).dir(0.0, 1.0).on(Sensor::Ir, 1.0),
+    ))));
+    let aside = on_ir(down(obs(Some(
+        Det::at(t0 - 2.0).dir(0.0, 6.0).on(Sensor::Ir, 1.0),
+    ))));
+    let never = on_ir(down(obs(None)));
+    let descent = State::Descent { since };
+    let horizontal = State::HorizontalAlignment { since };
+    // (name, state, observation, reflecting pad, expected mode)
+    let cases = [
+        (
+            "descent lost, reflecting",
+            descent,
+            &above,
+            true,
+            Mode::Commit,
+        ),
+        ("descent lost, SPEC", descent, &above, false, Mode::ZoomOut2),
+        (
+            "horizontal lost above",
+            horizontal,
+            &above,
+            true,
+            Mode::Ascent,
+        ),
+        (
+            "horizontal lost above, SPEC",
+            horizontal,
+            &above,
+            false,
+            Mode::ZoomOut1,
+        ),
+        (
+            "horizontal lost aside",
+            horizontal,
+            &aside,
+            true,
+            Mode::ZoomOut1,
+        ),
+        (
+            "horizontal never seen",
+            horizontal,
+            &never,
+            true,
+            Mode::ZoomOut1,
+        ),
+    ];
+    for (name, state, o, reflecting, want) in cases {
+        let mut p = policy_in(state);
+        p.reflecting_pad = reflecting;
+        let cmd = p.step(o, s(t0));
+        assert_eq!(cmd.mode, want, "{name}");
+        assert_eq!(
+            cmd.land,
+            want == Mode::Commit,
+            "{name}: land on entering Commit"
+        );
+    }
+    // Ascent finds the pad again (the reflection blurred) and resumes Horizontal Alignment.
+    let mut p = policy_in(State::Ascent { since });
+    p.reflecting_pad = true;
+    let seen = on_ir(down(obs(Some(
+        Det::at(t0 + 1.0).dir(0.0, 1.0).on(Sensor::Ir, 1.0),
+    ))));
+    assert_eq!(p.step(&seen, s(t0 + 1.0)).mode, Mode::HorizontalAlignment);
 }

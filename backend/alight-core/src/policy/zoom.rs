@@ -3,7 +3,9 @@
 //! # Switch points, derived from the fields of view
 //! A pad of ground area `P` seen along the same ray fills `S = P / A` of a frame whose footprint
 //! there is `A`, and `A` is proportional to `tan(FOV_u / 2) tan(FOV_v / 2)`. So switching the
-//! stream with the pad in view scales its area fraction by a fixed factor. With
+//! stream with the pad in view scales its area fraction by a fixed factor
+//! ([`SensorModel::frame_area_at_unit_distance`](crate::SensorModel::frame_area_at_unit_distance)).
+//! With
 //!
 //! `r = tan(FOVu_zoom(Zmin)/2) tan(FOVv_zoom(Zmin)/2) / (tan(FOVu_wide/2) tan(FOVv_wide/2))`
 //!
@@ -58,9 +60,8 @@ pub struct SwitchPoints {
 impl SwitchPoints {
     pub fn derive(camera: &CameraRig, band: &ZoomBand) -> SwitchPoints {
         let (zoom_min, _) = camera.zoom.zoom_range();
-        let footprint =
-            |fov: (f64, f64)| (fov.0.to_radians() / 2.0).tan() * (fov.1.to_radians() / 2.0).tan();
-        let r = footprint(camera.zoom.fov_deg(zoom_min)) / footprint(camera.wide.fov_deg(1.0));
+        let r = camera.zoom.frame_area_at_unit_distance(zoom_min)
+            / camera.wide.frame_area_at_unit_distance(1.0);
         SwitchPoints {
             frame_area_ratio: r,
             zoom_to_wide_above: band.area_high,

@@ -2,7 +2,7 @@
 //! configuration error goes to stderr with its file, key and reason, and the exit code is 2.
 
 use alight_config::{Config, TOKEN_ENV};
-use alight_core::{FocalLength, SensorModel};
+use alight_core::{CommitPoints, FocalLength, SensorModel};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -87,10 +87,15 @@ fn summary(c: &Config) -> String {
     }
     let _ = writeln!(out, "  policy        {}", c.sources.policy.display());
     let p = &c.policy;
+    let commit = CommitPoints::derive(&c.camera, &p.commit);
     let _ = writeln!(
         out,
-        "    zoom band [{}, {}], commit below Z {} above S_p {}",
-        p.zoom.area_low, p.zoom.area_high, p.commit.zoom_below, p.commit.area_above
+        "    zoom band [{}, {}], commit below Z {} above S_p {} of the wide frame ({:.3} of the IR frame)",
+        p.zoom.area_low,
+        p.zoom.area_high,
+        p.commit.zoom_below,
+        p.commit.area_above,
+        commit.ir_area_above
     );
     let s = &c.service;
     let _ = writeln!(
