@@ -17,6 +17,8 @@
 //! - [`service_load`] (`service`): the running service (`alight serve`'s router and loop
 //!   runner, in-process) under `/api/status` load, with the loop's tick time and its
 //!   frame-to-command latency.
+//! - [`kornia`]: the pure-Rust kornia-apriltag detector beside the C library (time, detections
+//!   by pad size and range, corner agreement, the photo).
 
 use alight_autopilot::{ControlLoop, DetectionPacer, OperatorInput, PadDetector};
 use alight_config::Config;
@@ -36,6 +38,8 @@ use std::time::{Duration, Instant};
 
 mod service;
 pub use service::{service_load, ServiceLoad, ServiceLoadOptions};
+
+pub mod kornia;
 
 /// What `alight bench` runs on and how long.
 #[derive(Debug, Clone)]
@@ -70,6 +74,8 @@ pub enum BenchError {
     Vision(#[from] VisionError),
     #[error("libapriltag: {0}")]
     Bare(String),
+    #[error("kornia-apriltag: {0}")]
+    Kornia(String),
     #[error("bad option {option}: {reason}")]
     Option {
         option: &'static str,
@@ -123,6 +129,8 @@ pub struct Report {
     /// The detector settings used.
     pub quad_decimate: f32,
     pub threads: u32,
+    /// The pure-Rust kornia-apriltag detector beside the C library.
+    pub kornia: kornia::KorniaPeer,
     /// The running service under `/api/status` load (fields flattened into the report).
     #[serde(flatten)]
     pub service: ServiceLoad,
@@ -182,6 +190,7 @@ pub fn run(opts: &BenchOptions) -> Result<Report, BenchError> {
         .clone();
     let photo_ratio_vs_c = ratio_vs_c(&photo_pad, &settings, &[photo], opts.repeats)?;
     let t = tracking(&landing.pad, &settings, &frames, opts.repeats)?;
+    let peer = kornia::kornia_peer(&setup, &landing.pad, &frames, &opts.photo, opts.repeats)?;
     let (latency_p50_ms, latency_p99_ms) = (
         percentile(&landing.latency_ms, 0.5),
         percentile(&landing.latency_ms, 0.99),
@@ -210,6 +219,7 @@ pub fn run(opts: &BenchOptions) -> Result<Report, BenchError> {
         landing_mode: landing.mode,
         quad_decimate: settings.quad_decimate,
         threads: settings.threads,
+        kornia: peer,
         service,
     })
 }
