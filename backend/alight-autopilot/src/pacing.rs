@@ -151,7 +151,10 @@ struct Mailbox {
 
 struct Shared {
     mailbox: Mutex<Mailbox>,
+    /// The worker waits on it for a frame (or a pad, or stop).
     wake: Condvar,
+    /// Callers of [`DetectionWorker::wait_for`] wait on it for a result.
+    done: Condvar,
 }
 
 impl Shared {
@@ -174,6 +177,7 @@ impl DetectionWorker {
         let shared = Arc::new(Shared {
             mailbox: Mutex::new(Mailbox::default()),
             wake: Condvar::new(),
+            done: Condvar::new(),
         });
         let (ready_tx, ready_rx) = mpsc::channel();
         let thread_shared = Arc::clone(&shared);
@@ -227,6 +231,31 @@ impl DetectionWorker {
     /// The newest result not returned before, if any.
     pub fn latest(&self) -> Option<Detected> {
         self.shared.lock().result.take()
+    }
+
+    /// Wait until the result for the frame captured at `captured_at` (or a newer one) is
+    /// ready, but not past `deadline`; then the newest result not returned before, as
+    /// [`DetectionWorker::latest`] (an older one, or none, when the deadline came first). A
+    /// loop that waits here for the frame it just submitted sends the command computed from
+    /// it in the same tick, instead of one period later.
+    pub fn wait_for(&self, captured_at: Duration, deadline: Instant) -> Option<Detected> {
+        let mut m = self.shared.lock();
+        loop {
+            let fresh = m
+                .result
+                .as_ref()
+                .is_some_and(|r| r.meta.captured_at >= captured_at);
+            let now = Instant::now();
+            if fresh || now >= deadline {
+                return m.result.take();
+            }
+            m = self
+                .shared
+                .done
+                .wait_timeout(m, deadline - now)
+                .unwrap_or_else(|e| e.into_inner())
+                .0;
+        }
     }
 
     /// Follow another pad from the next frame on. A pending frame is dropped: it would be
@@ -283,6 +312,7 @@ fn worker_loop(shared: &Shared, detector: &mut PadDetector) {
             };
             detected.arrived_at = Some(arrived_at);
             shared.lock().result = Some(detected);
+            shared.done.notify_all();
         }
     }
 }

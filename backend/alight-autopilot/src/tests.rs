@@ -726,3 +726,42 @@ fn detection_worker_refuses_a_pad_it_cannot_build() {
     let err = crate::DetectionWorker::spawn(bad, alight_core::DetectorSettings::default());
     assert!(matches!(err, Err(crate::WorkerError::Detector { .. })));
 }
+
+#[test]
+fn wait_for_returns_the_submitted_frames_result_or_gives_up_at_the_deadline() {
+    let visual = pad("visual");
+    let settings = alight_core::DetectorSettings {
+        threads: 1,
+        ..alight_core::DetectorSettings::default()
+    };
+    let worker = crate::DetectionWorker::spawn(visual.clone(), settings).expect("detector");
+    // A generous deadline (a loaded machine): the result of this very frame comes back.
+    worker.submit(tag_frame(&visual, 12, ms(100)));
+    let far = std::time::Instant::now() + Duration::from_secs(30);
+    let d = worker.wait_for(ms(100), far).expect("the frame's result");
+    assert_eq!(d.meta.captured_at, ms(100));
+    assert!(d.result.expect("detection ran").pad.is_some());
+    assert!(worker.latest().is_none(), "taken once");
+
+    // Nothing submitted for a newer frame: the wait ends at the deadline with nothing.
+    let t0 = std::time::Instant::now();
+    let deadline = t0 + ms(30);
+    assert!(worker.wait_for(ms(200), deadline).is_none());
+    assert!(
+        std::time::Instant::now() >= deadline,
+        "waited to the deadline"
+    );
+
+    // A result older than asked for is not taken early, but is returned at the deadline
+    // (the newest there is, as `latest` would give it).
+    worker.submit(tag_frame(&visual, 12, ms(300)));
+    let d = wait_result(&worker);
+    assert_eq!(d.meta.captured_at, ms(300));
+    worker.submit(tag_frame(&visual, 12, ms(400)));
+    // Let it finish, then ask for a later frame with a short deadline.
+    std::thread::sleep(ms(50));
+    let got = (0..1500)
+        .find_map(|_| worker.wait_for(ms(500), std::time::Instant::now() + ms(20)))
+        .expect("the detection worker produced nothing in 30 s");
+    assert_eq!(got.meta.captured_at, ms(400));
+}

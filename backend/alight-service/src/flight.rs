@@ -58,6 +58,8 @@ pub struct LoopPilot<V: Vehicle + VehicleClock> {
     submitted: VecDeque<(Duration, Instant)>,
     /// The newest detector result for the selected pad, for the video view.
     detections: Option<Arc<alight_vision::FrameDetections>>,
+    /// How long a tick waits for the detection of the frame it just submitted (wall time).
+    detection_wait: Duration,
 }
 
 impl<V: Vehicle + VehicleClock + 'static> LoopPilot<V> {
@@ -79,7 +81,17 @@ impl<V: Vehicle + VehicleClock + 'static> LoopPilot<V> {
             last: None,
             submitted: VecDeque::new(),
             detections: None,
+            detection_wait: Duration::ZERO,
         })
+    }
+
+    /// Let each tick wait up to `wait` (wall time) for the detection of the frame it just
+    /// handed to the detector, so the command computed from a frame is sent in the tick that
+    /// fetched it rather than a period later. Zero (the default of [`LoopPilot::new`]) never
+    /// waits; keep it well under the control period so ticks stay on time.
+    pub fn with_detection_wait(mut self, wait: Duration) -> Self {
+        self.detection_wait = wait;
+        self
     }
 
     /// Fly `vehicle` with the validated configuration's policy, camera, safety limits, pads and
@@ -92,7 +104,13 @@ impl<V: Vehicle + VehicleClock + 'static> LoopPilot<V> {
             staleness_limit: config.service.staleness_limit,
             pilot_override_threshold: config.service.pilot_override_fraction,
         };
-        Self::new(vehicle, loop_config, config.pads.clone(), config.detector)
+        // Half the control period: a detection that takes longer is used by the next tick,
+        // and the tick still ends on time.
+        let wait = config.service.control_period() / 2;
+        Ok(
+            Self::new(vehicle, loop_config, config.pads.clone(), config.detector)?
+                .with_detection_wait(wait),
+        )
     }
 
     /// The vehicle (for scoring a simulated run).
@@ -189,7 +207,12 @@ impl<V: Vehicle + VehicleClock + 'static> Pilot for LoopPilot<V> {
             }
             self.worker.submit(f.clone());
         }
-        let detected = self.worker.latest();
+        let detected = match &frame {
+            Some(f) if !self.detection_wait.is_zero() => self
+                .worker
+                .wait_for(f.captured_at, Instant::now() + self.detection_wait),
+            _ => self.worker.latest(),
+        };
         // Detector time as the detector measured it; else submission to result.
         let detection_time = detected.as_ref().and_then(|d| match &d.result {
             Ok(found) => Some(found.elapsed),

@@ -89,6 +89,12 @@ pub async fn run(
                 tokio::task::spawn_blocking(move || crate::flight::sim_pilot(&cfg, &scenario))
                     .await
                     .map_err(|e| ServiceError::Setup(e.to_string()))??;
+            // The loop ticks every period / time_scale of wall time: wait as much less.
+            let wait = config
+                .service
+                .control_period()
+                .div_f64(2.0 * time_scale.max(1.0));
+            let pilot = pilot.with_detection_wait(wait);
             let settings = settings(config, listen);
             server::serve(
                 pilot,
