@@ -27,10 +27,7 @@ use alight_sim::Scenario;
 use alight_trials::run::{build_sim, loop_config};
 use alight_trials::Setup;
 use alight_vehicle::{Frame, PixelFormat, Vehicle};
-use alight_vision::{
-    ffi, load_gray, mat_gray_view, Detector, FrameDetections, Searched, Tracker, TrackerSettings,
-    VisionError,
-};
+use alight_vision::{ffi, load_gray, mat_gray_view, Detector, VisionError};
 use serde::Serialize;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -40,6 +37,10 @@ mod service;
 pub use service::{service_load, ServiceLoad, ServiceLoadOptions};
 
 pub mod kornia;
+
+pub mod tracking;
+use tracking::box_side_px;
+pub use tracking::{RangeFigures, SizeBin, TrackingFigures, TruthFrame};
 
 /// What `alight bench` runs on and how long.
 #[derive(Debug, Clone)]
@@ -95,20 +96,27 @@ pub struct Report {
     pub full_frame_ratio_vs_c: f64,
     /// The same on the real photograph.
     pub photo_ratio_vs_c: f64,
-    /// Full-frame detection time over tracking detection time, summed over the approach
-    /// frames in order.
+    /// Full-frame detection time over tracking detection time while tracking (the approach
+    /// frames searched as a region; acquisitions excluded): the "while tracking".
     pub tracking_speedup: f64,
-    /// Largest pad-corner distance between tracking and full-frame detection over the frames
-    /// where both found the pad and tracking searched a region at the same decimation, px.
+    /// The same over every approach frame, acquisitions (whole-frame searches) included.
+    pub tracking_speedup_with_acquisition: f64,
+    /// Largest pad-corner distance between a region's detection and the whole frame searched
+    /// the same way (the region's decimation and refinement): what the region changes, px.
     pub tracking_corner_error_px: f64,
-    /// The same over every frame where both found the pad (regions at decimate 1 included).
-    pub tracking_corner_error_any_decimate_px: f64,
+    /// Mean pad-corner error against the simulator's true corners, px: tracking, and the
+    /// configured full-frame detector.
+    pub tracking_truth_error_px: f64,
+    pub full_frame_truth_error_px: f64,
     /// Frames where tracking found the pad / where full-frame detection did.
     pub tracking_found: usize,
     pub full_frame_found: usize,
     pub frames: usize,
-    /// Detections by pad size (largest side of the pad's box in the frame, px).
-    pub found_by_size: Vec<SizeBin>,
+    /// Everything of the tracking comparison (per-decimation counts, maxima, size bins).
+    pub tracking: TrackingFigures,
+    /// How far full-frame detection and tracking keep the pad as the drone recedes (the zoom
+    /// camera at its widest).
+    pub range: RangeFigures,
     /// Frame arrival to command sent, wall clock, lock-step: the detector's run on the frame
     /// plus the control tick that sends the command using it, ms.
     pub latency_p50_ms: f64,
@@ -117,8 +125,18 @@ pub struct Report {
     pub loop_tick_p50_us: f64,
     pub loop_tick_p99_us: f64,
     /// Simulated seconds per wall-clock second of the lock-step landing (full rendering, real
-    /// detection, one detector thread per the configuration).
+    /// detection with the configured threads).
     pub sim_real_time_factor: f64,
+    /// Simulated seconds per CPU second of the same landing flown with one detector thread
+    /// and OpenCV single-threaded: the real-time factor on one dedicated core, whatever else
+    /// the machine runs.
+    pub sim_real_time_factor_one_core: f64,
+    pub one_core_sim_s: f64,
+    pub one_core_cpu_s: f64,
+    /// Its wall-clock split, seconds (render, detect).
+    pub one_core_render_s: f64,
+    pub one_core_detect_s: f64,
+    pub one_core_landing_mode: Mode,
     pub sim_s: f64,
     pub wall_s: f64,
     /// Wall-clock split of the landing, seconds.
@@ -134,16 +152,6 @@ pub struct Report {
     /// The running service under `/api/status` load (fields flattened into the report).
     #[serde(flatten)]
     pub service: ServiceLoad,
-}
-
-/// Detections in one band of pad sizes.
-#[derive(Debug, Clone, Serialize)]
-pub struct SizeBin {
-    pub min_side_px: f64,
-    pub max_side_px: f64,
-    pub frames: usize,
-    pub full_frame_found: usize,
-    pub tracking_found: usize,
 }
 
 /// Run every figure.
@@ -177,19 +185,29 @@ pub fn run(opts: &BenchOptions) -> Result<Report, BenchError> {
     let setup = Setup::from_config(&config);
     let scenario =
         Scenario::load(&opts.scenario).map_err(|e| BenchError::Scenario(e.to_string()))?;
-    let landing = landing(&scenario, &setup, opts)?;
     let settings = setup.detector;
+    let landing = landing(&scenario, &setup, &settings, opts)?;
+    let one_core = one_core_landing(&scenario, &setup, opts)?;
     let frames = landing.frames;
     if frames.is_empty() {
         return Err(BenchError::NoFrames);
     }
+    let truth_frames: Vec<TruthFrame> = frames
+        .iter()
+        .zip(landing.truth.iter())
+        .map(|(f, t)| TruthFrame {
+            frame: f.clone(),
+            truth_px: *t,
+        })
+        .collect();
     let full_frame_ratio_vs_c = ratio_vs_c(&landing.pad, &settings, &frames, opts.repeats)?;
     let photo = photo_frame(&opts.photo)?;
     let photo_pad = Detector::for_family(TagFamily::Tag36h11, &settings)?
         .pad()
         .clone();
     let photo_ratio_vs_c = ratio_vs_c(&photo_pad, &settings, &[photo], opts.repeats)?;
-    let t = tracking(&landing.pad, &settings, &frames, opts.repeats)?;
+    let t = tracking::tracking(&landing.pad, &settings, &truth_frames, opts.repeats)?;
+    let range = tracking::range_ladder(&setup, &scenario, &landing.pad, 40.0, 1000.0)?;
     let peer = kornia::kornia_peer(&setup, &landing.pad, &frames, &opts.photo, opts.repeats)?;
     let (latency_p50_ms, latency_p99_ms) = (
         percentile(&landing.latency_ms, 0.5),
@@ -199,18 +217,27 @@ pub fn run(opts: &BenchOptions) -> Result<Report, BenchError> {
     Ok(Report {
         full_frame_ratio_vs_c,
         photo_ratio_vs_c,
-        tracking_speedup: t.full_s / t.tracking_s.max(1e-12),
-        tracking_corner_error_px: t.corner_error_same_decimate_px,
-        tracking_corner_error_any_decimate_px: t.corner_error_px,
+        tracking_speedup: t.speedup_while_tracking,
+        tracking_speedup_with_acquisition: t.speedup_with_acquisition,
+        tracking_corner_error_px: t.corner_error_vs_same_search_px,
+        tracking_truth_error_px: t.truth_error_tracking.mean_px,
+        full_frame_truth_error_px: t.truth_error_full_frame.mean_px,
         tracking_found: t.tracking_found,
-        full_frame_found: t.full_found,
+        full_frame_found: t.full_frame_found,
         frames: frames.len(),
-        found_by_size: t.bins,
+        tracking: t,
+        range,
         latency_p50_ms,
         latency_p99_ms,
         loop_tick_p50_us: percentile(&landing.tick_us, 0.5),
         loop_tick_p99_us: percentile(&landing.tick_us, 0.99),
         sim_real_time_factor: landing.sim_s / landing.wall_s.max(1e-12),
+        sim_real_time_factor_one_core: one_core.sim_s / one_core.cpu_s.max(1e-12),
+        one_core_sim_s: one_core.sim_s,
+        one_core_cpu_s: one_core.cpu_s,
+        one_core_render_s: one_core.render_s,
+        one_core_detect_s: one_core.detect_s,
+        one_core_landing_mode: one_core.mode,
         sim_s: landing.sim_s,
         wall_s: landing.wall_s,
         wall_render_s: landing.render_s,
@@ -227,28 +254,75 @@ pub fn run(opts: &BenchOptions) -> Result<Report, BenchError> {
 struct Landing {
     pad: PadLayout,
     frames: Vec<Frame>,
+    /// The pad's true corners in each of `frames`.
+    truth: Vec<Option<[[f64; 2]; 4]>>,
     latency_ms: Vec<f64>,
     tick_us: Vec<f64>,
     sim_s: f64,
     wall_s: f64,
+    /// CPU time of the whole process over the landing, seconds.
+    cpu_s: f64,
     render_s: f64,
     detect_s: f64,
     tick_s: f64,
     mode: Mode,
 }
 
-/// One lock-step landing as `alight sim` flies it (the trials runner's loop), timed by parts;
-/// every frame the detector ran on is kept (then thinned to `opts.frames`, evenly in time).
-fn landing(scenario: &Scenario, setup: &Setup, opts: &BenchOptions) -> Result<Landing, BenchError> {
+/// The landing flown on one core: one detector thread and OpenCV single-threaded for its
+/// duration (restored after), timed in process CPU seconds.
+fn one_core_landing(
+    scenario: &Scenario,
+    setup: &Setup,
+    opts: &BenchOptions,
+) -> Result<Landing, BenchError> {
+    let settings = DetectorSettings {
+        threads: 1,
+        ..setup.detector
+    };
+    let cv = |e: opencv::Error| BenchError::Scenario(format!("OpenCV threads: {e}"));
+    let before = opencv::core::get_num_threads().map_err(cv)?;
+    opencv::core::set_num_threads(1).map_err(cv)?;
+    let landing = landing(scenario, setup, &settings, opts);
+    opencv::core::set_num_threads(before).map_err(cv)?;
+    landing
+}
+
+/// CPU time consumed by the whole process so far (every thread).
+fn process_cpu_time() -> Duration {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `t` is a valid out-pointer for the call's duration.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };
+    if rc != 0 {
+        return Duration::ZERO;
+    }
+    Duration::new(t.tv_sec as u64, t.tv_nsec as u32)
+}
+
+/// One lock-step landing as `alight sim` flies it (the trials runner's loop) with `settings`,
+/// timed by parts; every frame the detector ran on is kept with the pad's true corners (then
+/// thinned to `opts.frames`, evenly in time).
+fn landing(
+    scenario: &Scenario,
+    setup: &Setup,
+    settings: &DetectorSettings,
+    opts: &BenchOptions,
+) -> Result<Landing, BenchError> {
     let wall = Instant::now();
+    let cpu = process_cpu_time();
     let (mut sim, pad) = build_sim(scenario, setup)?;
     let mut control = ControlLoop::new(loop_config(setup, pad.clone()));
-    let mut detector = PadDetector::new(&pad, &setup.detector)?;
+    let mut detector = PadDetector::new(&pad, settings)?;
     let mut pacer = DetectionPacer::new(setup.detection_rate_hz, sim.detection_latency());
     let dt = Duration::from_secs_f64(1.0 / setup.control_rate_hz);
     let limit = Duration::from_secs_f64(opts.max_sim_s).min(scenario.time_limit);
     let (mut render, mut detect, mut tick) = (Duration::ZERO, Duration::ZERO, Duration::ZERO);
-    let mut kept: Vec<Frame> = Vec::new();
+    let mut kept: Vec<(Frame, Option<[[f64; 2]; 4]>)> = Vec::new();
+    // The true corners of the frames rendered lately, by capture time.
+    let mut rendered: std::collections::VecDeque<(Duration, Option<[[f64; 2]; 4]>)> =
+        std::collections::VecDeque::new();
     let mut latency_ms = Vec::new();
     let mut tick_us = Vec::new();
     let mut armed = false;
@@ -260,6 +334,12 @@ fn landing(scenario: &Scenario, setup: &Setup, opts: &BenchOptions) -> Result<La
             let t0 = Instant::now();
             let f = sim.latest_frame();
             render += t0.elapsed();
+            if let Some(f) = &f {
+                rendered.push_back((f.captured_at, sim.pad_corners_px()));
+                if rendered.len() > 64 {
+                    rendered.pop_front();
+                }
+            }
             if let Some(e) = sim.take_render_error() {
                 return Err(alight_trials::TrialError::from(e).into());
             }
@@ -273,7 +353,12 @@ fn landing(scenario: &Scenario, setup: &Setup, opts: &BenchOptions) -> Result<La
             let t0 = Instant::now();
             let d = detector.run(f);
             this_detect = Some(t0.elapsed());
-            kept.push(f.clone());
+            let truth = rendered
+                .iter()
+                .rev()
+                .find(|(t, _)| *t == f.captured_at)
+                .and_then(|(_, c)| *c);
+            kept.push((f.clone(), truth));
             d
         });
         if let Some(d) = this_detect {
@@ -305,9 +390,13 @@ fn landing(scenario: &Scenario, setup: &Setup, opts: &BenchOptions) -> Result<La
     };
     let sim_s = sim.now().as_secs_f64();
     let wall_s = wall.elapsed().as_secs_f64();
+    let cpu_s = process_cpu_time().saturating_sub(cpu).as_secs_f64();
+    let (frames, truth) = thin(kept, opts.frames).into_iter().unzip();
     Ok(Landing {
         pad,
-        frames: thin(kept, opts.frames),
+        frames,
+        truth,
+        cpu_s,
         latency_ms,
         tick_us,
         sim_s,
@@ -322,7 +411,7 @@ fn landing(scenario: &Scenario, setup: &Setup, opts: &BenchOptions) -> Result<La
 /// Frames kept for the detector figures: groups of [`GROUP`] consecutive detector frames
 /// spread evenly over the landing (order kept), about `n` frames in all. Tracking starts
 /// afresh at each group's first frame, as after a search.
-fn thin(frames: Vec<Frame>, n: usize) -> Vec<Frame> {
+fn thin<T>(frames: Vec<T>, n: usize) -> Vec<T> {
     let groups = n.div_ceil(GROUP).max(1);
     if frames.len() <= groups * GROUP {
         return frames;
@@ -337,8 +426,7 @@ fn thin(frames: Vec<Frame>, n: usize) -> Vec<Frame> {
         .collect()
 }
 
-/// Consecutive detector frames per group of [`thin`].
-const GROUP: usize = 4;
+use tracking::GROUP;
 
 fn photo_frame(path: &std::path::Path) -> Result<Frame, BenchError> {
     let mat = load_gray(path)?;
@@ -384,149 +472,6 @@ fn ratio_vs_c(
         b += best_b;
     }
     Ok(a / b.max(1e-12))
-}
-
-struct TrackingFigures {
-    full_s: f64,
-    tracking_s: f64,
-    corner_error_px: f64,
-    corner_error_same_decimate_px: f64,
-    full_found: usize,
-    tracking_found: usize,
-    bins: Vec<SizeBin>,
-}
-
-/// The tracker over the frames in order against full-frame detection of each. The scored
-/// tracker run continues the track from the previous frame; further repetitions time a second
-/// tracker brought to the same track by detecting the previous frame first.
-fn tracking(
-    pad: &PadLayout,
-    settings: &DetectorSettings,
-    frames: &[Frame],
-    repeats: usize,
-) -> Result<TrackingFigures, BenchError> {
-    let mut full = Detector::new(pad, settings)?;
-    let mut tracker = Tracker::new(pad, settings, TrackerSettings::default(), None)?;
-    let mut shadow = Tracker::new(pad, settings, TrackerSettings::default(), None)?;
-    let (mut full_s, mut tracking_s) = (0.0, 0.0);
-    let (mut err_any, mut err_same) = (0.0_f64, 0.0_f64);
-    let (mut full_found, mut tracking_found) = (0, 0);
-    let edges = [
-        0.0,
-        8.0,
-        16.0,
-        32.0,
-        64.0,
-        128.0,
-        256.0,
-        512.0,
-        1024.0,
-        f64::INFINITY,
-    ];
-    let mut bins: Vec<SizeBin> = edges
-        .windows(2)
-        .map(|w| SizeBin {
-            min_side_px: w[0],
-            max_side_px: w[1],
-            frames: 0,
-            full_frame_found: 0,
-            tracking_found: 0,
-        })
-        .collect();
-    let mut prev: Option<&Frame> = None;
-    for (i, f) in frames.iter().enumerate() {
-        if i % GROUP == 0 {
-            tracker.reset();
-            prev = None;
-        }
-        let mut best_full = f64::INFINITY;
-        let mut whole = None;
-        for _ in 0..repeats {
-            let t0 = Instant::now();
-            let d = full.detect(f)?;
-            best_full = best_full.min(t0.elapsed().as_secs_f64());
-            whole = Some(d);
-        }
-        // The scored tracker run: from the track left by the previous frame.
-        let t0 = Instant::now();
-        let tracked = tracker.detect(f)?;
-        let mut best_track = t0.elapsed().as_secs_f64();
-        let searched = tracker.last_searched();
-        // Further repetitions: a second tracker brought to the same track by the previous
-        // frame, then timed on this one.
-        for _ in 1..repeats {
-            shadow.reset();
-            if let Some(p) = prev {
-                shadow.detect(p)?;
-            }
-            let t0 = Instant::now();
-            std::hint::black_box(shadow.detect(f)?);
-            best_track = best_track.min(t0.elapsed().as_secs_f64());
-        }
-        full_s += best_full;
-        tracking_s += best_track;
-        let whole = whole.ok_or(BenchError::NoFrames)?;
-        let side = whole
-            .pad
-            .as_ref()
-            .or(tracked.pad.as_ref())
-            .map(|p| box_side_px(&p.corners_px));
-        if let Some(side) = side {
-            if let Some(bin) = bins
-                .iter_mut()
-                .find(|b| side >= b.min_side_px && side < b.max_side_px)
-            {
-                bin.frames += 1;
-                bin.full_frame_found += usize::from(whole.pad.is_some());
-                bin.tracking_found += usize::from(tracked.pad.is_some());
-            }
-        }
-        full_found += usize::from(whole.pad.is_some());
-        tracking_found += usize::from(tracked.pad.is_some());
-        if let Some(e) = corner_error(&tracked, &whole) {
-            err_any = err_any.max(e);
-            let same = match searched {
-                Some(Searched::Roi { quad_decimate, .. }) => {
-                    quad_decimate == settings.quad_decimate
-                }
-                _ => true,
-            };
-            if same {
-                err_same = err_same.max(e);
-            }
-        }
-        prev = Some(f);
-    }
-    bins.retain(|b| b.frames > 0);
-    Ok(TrackingFigures {
-        full_s,
-        tracking_s,
-        corner_error_px: err_any,
-        corner_error_same_decimate_px: err_same,
-        full_found,
-        tracking_found,
-        bins,
-    })
-}
-
-fn box_side_px(c: &[[f64; 2]; 4]) -> f64 {
-    let (xs, ys): (Vec<f64>, Vec<f64>) = c.iter().map(|p| (p[0], p[1])).unzip();
-    let span = |v: &[f64]| {
-        v.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-            - v.iter().copied().fold(f64::INFINITY, f64::min)
-    };
-    span(&xs).max(span(&ys))
-}
-
-fn corner_error(a: &FrameDetections, b: &FrameDetections) -> Option<f64> {
-    let (pa, pb) = (a.pad.as_ref()?, b.pad.as_ref()?);
-    Some(
-        pa.corners_px
-            .iter()
-            .zip(pb.corners_px.iter())
-            .map(|(x, y)| (x[0] - y[0]).hypot(x[1] - y[1]))
-            .fold(0.0, f64::max),
-    )
 }
 
 /// The `q` quantile (nearest rank) of `v`; 0 for no samples.
@@ -635,14 +580,6 @@ mod tests {
         assert_eq!(percentile(&v, 0.99), 99.0);
         assert_eq!(percentile(&[3.0], 0.99), 3.0);
         assert_eq!(percentile(&[], 0.5), 0.0);
-    }
-
-    #[test]
-    fn box_side_is_the_larger_span() {
-        assert_eq!(
-            box_side_px(&[[0.0, 0.0], [10.0, 0.0], [10.0, 4.0], [0.0, 4.0]]),
-            10.0
-        );
     }
 
     #[test]

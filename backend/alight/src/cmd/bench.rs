@@ -68,21 +68,35 @@ pub fn run(args: Args) -> ExitCode {
                 r.full_frame_ratio_vs_c, r.photo_ratio_vs_c
             );
             println!(
-                "tracking: {:.1}x faster, corner error {:.2} px (same decimate), {:.2} px (any); \
-                 found {}/{} frames vs full-frame {}",
+                "tracking: {:.1}x faster while tracking ({} of {} frames in a region), {:.1}x \
+                 with acquisitions; region vs whole frame searched alike: {:.2} px; mean \
+                 corner error vs truth {:.2} px tracking, {:.2} px full frame; found {} vs \
+                 full-frame {}",
                 r.tracking_speedup,
-                r.tracking_corner_error_px,
-                r.tracking_corner_error_any_decimate_px,
-                r.tracking_found,
+                r.tracking.roi_frames,
                 r.frames,
+                r.tracking_speedup_with_acquisition,
+                r.tracking_corner_error_px,
+                r.tracking_truth_error_px,
+                r.full_frame_truth_error_px,
+                r.tracking_found,
                 r.full_frame_found
             );
-            for b in &r.found_by_size {
+            for b in &r.tracking.found_by_size {
                 println!(
                     "  pad {:>5.0}..{:<5.0} px: {:>3} frames, full-frame {:>3}, tracking {:>3}",
                     b.min_side_px, b.max_side_px, b.frames, b.full_frame_found, b.tracking_found
                 );
             }
+            println!(
+                "range (zoom camera at Z = {}): full frame to {:.0} m (pad {:.0} px), tracking \
+                 to {:.0} m (pad {:.0} px)",
+                r.range.zoom,
+                r.range.full_frame_max_m,
+                r.range.full_frame_min_side_px,
+                r.range.tracking_max_m,
+                r.range.tracking_min_side_px
+            );
             println!(
                 "latency frame -> command (lock-step wall clock): p50 {:.1} ms, p99 {:.1} ms",
                 r.latency_p50_ms, r.latency_p99_ms
@@ -101,6 +115,16 @@ pub fn run(args: Args) -> ExitCode {
                 r.wall_detect_s,
                 r.wall_tick_s,
                 r.landing_mode.as_str()
+            );
+            println!(
+                "one core: {:.2} sim s per CPU s ({:.1} sim s, {:.1} CPU s: render {:.1}, \
+                 detect {:.1}; ended in {})",
+                r.sim_real_time_factor_one_core,
+                r.one_core_sim_s,
+                r.one_core_cpu_s,
+                r.one_core_render_s,
+                r.one_core_detect_s,
+                r.one_core_landing_mode.as_str()
             );
             let s = &r.service;
             let ms = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.1}"));
