@@ -21,7 +21,7 @@ PACKAGES=(
 )
 
 # Oldest Rust the workspace builds with (Cargo.toml `rust-version`).
-RUST_MIN_MINOR=80
+RUST_MIN_MINOR=89
 
 say() { printf 'install-deps: %s\n' "$*"; }
 die() { printf 'install-deps: error: %s\n' "$*" >&2; exit 1; }
