@@ -631,14 +631,19 @@ fn wait_result(worker: &crate::DetectionWorker) -> Detected {
     panic!("the detection worker produced nothing in 30 s");
 }
 
-#[test]
-fn detection_worker_detects_the_selected_pad_and_follows_a_new_selection() {
-    let visual = pad("visual");
+/// A detection worker for `pad` with one detector thread.
+fn one_thread_worker(pad: &PadLayout) -> crate::DetectionWorker {
     let settings = alight_core::DetectorSettings {
         threads: 1,
         ..alight_core::DetectorSettings::default()
     };
-    let worker = crate::DetectionWorker::spawn(visual.clone(), settings).expect("detector");
+    crate::DetectionWorker::spawn(pad.clone(), settings).expect("detector")
+}
+
+#[test]
+fn detection_worker_detects_the_selected_pad_and_follows_a_new_selection() {
+    let visual = pad("visual");
+    let worker = one_thread_worker(&visual);
     worker.submit(tag_frame(&visual, 12, ms(100)));
     let d = wait_result(&worker);
     assert_eq!((d.pad_id.as_str(), d.meta.captured_at), ("visual", ms(100)));
@@ -665,11 +670,7 @@ fn detection_worker_detects_the_selected_pad_and_follows_a_new_selection() {
 #[test]
 fn detection_worker_stamps_each_result_with_its_frames_submission() {
     let visual = pad("visual");
-    let settings = alight_core::DetectorSettings {
-        threads: 1,
-        ..alight_core::DetectorSettings::default()
-    };
-    let worker = crate::DetectionWorker::spawn(visual.clone(), settings).expect("detector");
+    let worker = one_thread_worker(&visual);
     let before = std::time::Instant::now();
     worker.submit(tag_frame(&visual, 12, ms(100)));
     let after = std::time::Instant::now();
@@ -730,11 +731,7 @@ fn detection_worker_refuses_a_pad_it_cannot_build() {
 #[test]
 fn wait_for_returns_the_submitted_frames_result_or_gives_up_at_the_deadline() {
     let visual = pad("visual");
-    let settings = alight_core::DetectorSettings {
-        threads: 1,
-        ..alight_core::DetectorSettings::default()
-    };
-    let worker = crate::DetectionWorker::spawn(visual.clone(), settings).expect("detector");
+    let worker = one_thread_worker(&visual);
     // A generous deadline (a loaded machine): the result of this very frame comes back.
     worker.submit(tag_frame(&visual, 12, ms(100)));
     let far = std::time::Instant::now() + Duration::from_secs(30);

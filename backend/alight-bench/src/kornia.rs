@@ -74,19 +74,8 @@ const LADDER_MAX_ALTITUDE_M: f64 = 450.0;
 /// Zoom factor of the ladder.
 const LADDER_ZOOM: f64 = 2.0;
 
-/// Edges of the size bins, px: the same as the tracking figures' [`crate::SizeBin`].
-const SIZE_EDGES_PX: [f64; 10] = [
-    0.0,
-    8.0,
-    16.0,
-    32.0,
-    64.0,
-    128.0,
-    256.0,
-    512.0,
-    1024.0,
-    f64::INFINITY,
-];
+/// Edges of the size bins, px: those of the tracking figures' [`crate::SizeBin`].
+use crate::tracking::SIZE_EDGES as SIZE_EDGES_PX;
 
 /// A reference detection on the photo counts as found by a detection of its id whose corners
 /// all lie within this share of the reference tag's shortest side (the same tag, not a

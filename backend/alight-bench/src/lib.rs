@@ -205,7 +205,9 @@ pub fn run(opts: &BenchOptions) -> Result<Report, BenchError> {
     let photo_pad = Detector::for_family(TagFamily::Tag36h11, &settings)?
         .pad()
         .clone();
-    let photo_ratio_vs_c = ratio_vs_c(&photo_pad, &settings, &[photo], opts.repeats)?;
+    // One small frame: its minimum over a few repetitions swung from 0.8 to 1.8 run to run.
+    let photo_repeats = opts.repeats.max(PHOTO_REPEATS);
+    let photo_ratio_vs_c = ratio_vs_c(&photo_pad, &settings, &[photo], photo_repeats)?;
     let t = tracking::tracking(&landing.pad, &settings, &truth_frames, opts.repeats)?;
     let range = tracking::range_ladder(&setup, &scenario, &landing.pad, 40.0, 1000.0)?;
     let peer = kornia::kornia_peer(&setup, &landing.pad, &frames, &opts.photo, opts.repeats)?;
@@ -427,6 +429,9 @@ fn thin<T>(frames: Vec<T>, n: usize) -> Vec<T> {
 }
 
 use tracking::GROUP;
+
+/// Timed repetitions of the photograph at least (see `run`).
+const PHOTO_REPEATS: usize = 25;
 
 fn photo_frame(path: &std::path::Path) -> Result<Frame, BenchError> {
     let mat = load_gray(path)?;
