@@ -11,7 +11,7 @@
 //!   clock instant its frame was submitted ([`Detected::arrived_at`]).
 
 use crate::detection::{Detected, FrameMeta};
-use alight_core::{DetectorSettings, PadLayout};
+use alight_core::{CameraRig, DetectorSettings, PadLayout};
 use alight_vehicle::Frame;
 use alight_vision::{Tracker, TrackerSettings, VisionError};
 use std::sync::{mpsc, Arc, Condvar, Mutex, MutexGuard};
@@ -24,21 +24,34 @@ use std::time::{Duration, Instant};
 pub struct PadDetector {
     pad_id: String,
     settings: DetectorSettings,
+    rig: CameraRig,
     detector: Tracker,
 }
 
 impl PadDetector {
-    pub fn new(pad: &PadLayout, settings: &DetectorSettings) -> Result<Self, VisionError> {
+    /// A detector for `pad`; `rig` lets the tracker move its region with the gimbal's and
+    /// the zoom's change between frames.
+    pub fn new(
+        pad: &PadLayout,
+        settings: &DetectorSettings,
+        rig: &CameraRig,
+    ) -> Result<Self, VisionError> {
         Ok(PadDetector {
             pad_id: pad.id.clone(),
             settings: *settings,
-            detector: Tracker::new(pad, settings, TrackerSettings::default(), None)?,
+            rig: rig.clone(),
+            detector: Tracker::new(pad, settings, TrackerSettings::default(), Some(rig.clone()))?,
         })
     }
 
     /// Follow another pad (rebuilds the detector).
     pub fn set_pad(&mut self, pad: &PadLayout) -> Result<(), VisionError> {
-        self.detector = Tracker::new(pad, &self.settings, TrackerSettings::default(), None)?;
+        self.detector = Tracker::new(
+            pad,
+            &self.settings,
+            TrackerSettings::default(),
+            Some(self.rig.clone()),
+        )?;
         self.pad_id = pad.id.clone();
         Ok(())
     }
@@ -173,7 +186,11 @@ pub struct DetectionWorker {
 
 impl DetectionWorker {
     /// Start the thread with a detector for `pad`. Fails if the detector cannot be built.
-    pub fn spawn(pad: PadLayout, settings: DetectorSettings) -> Result<Self, WorkerError> {
+    pub fn spawn(
+        pad: PadLayout,
+        settings: DetectorSettings,
+        rig: CameraRig,
+    ) -> Result<Self, WorkerError> {
         let shared = Arc::new(Shared {
             mailbox: Mutex::new(Mailbox::default()),
             wake: Condvar::new(),
@@ -185,7 +202,7 @@ impl DetectionWorker {
             .name("alight-detect".into())
             .spawn(move || {
                 // The detector is built on its own thread: it never crosses threads.
-                let mut detector = match PadDetector::new(&pad, &settings) {
+                let mut detector = match PadDetector::new(&pad, &settings, &rig) {
                     Ok(d) => {
                         let _ = ready_tx.send(Ok(()));
                         d

@@ -637,7 +637,7 @@ fn one_thread_worker(pad: &PadLayout) -> crate::DetectionWorker {
         threads: 1,
         ..alight_core::DetectorSettings::default()
     };
-    crate::DetectionWorker::spawn(pad.clone(), settings).expect("detector")
+    crate::DetectionWorker::spawn(pad.clone(), settings, CameraRig::h20t()).expect("detector")
 }
 
 #[test]
@@ -724,7 +724,11 @@ fn a_tick_reports_whether_it_took_a_new_detection_of_the_selected_pad() {
 fn detection_worker_refuses_a_pad_it_cannot_build() {
     let mut bad = pad("bad");
     bad.tags[0].id = 100_000;
-    let err = crate::DetectionWorker::spawn(bad, alight_core::DetectorSettings::default());
+    let err = crate::DetectionWorker::spawn(
+        bad,
+        alight_core::DetectorSettings::default(),
+        CameraRig::h20t(),
+    );
     assert!(matches!(err, Err(crate::WorkerError::Detector { .. })));
 }
 

@@ -316,7 +316,7 @@ fn landing(
     let cpu = process_cpu_time();
     let (mut sim, pad) = build_sim(scenario, setup)?;
     let mut control = ControlLoop::new(loop_config(setup, pad.clone()));
-    let mut detector = PadDetector::new(&pad, settings)?;
+    let mut detector = PadDetector::new(&pad, settings, &setup.hardware.rig)?;
     let mut pacer = DetectionPacer::new(setup.detection_rate_hz, sim.detection_latency());
     let dt = Duration::from_secs_f64(1.0 / setup.control_rate_hz);
     let limit = Duration::from_secs_f64(opts.max_sim_s).min(scenario.time_limit);

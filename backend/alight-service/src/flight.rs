@@ -70,7 +70,7 @@ impl<V: Vehicle + VehicleClock + 'static> LoopPilot<V> {
         pads: BTreeMap<String, PadLayout>,
         detector: DetectorSettings,
     ) -> Result<Self, ServiceError> {
-        let worker = DetectionWorker::spawn(config.pad.clone(), detector)
+        let worker = DetectionWorker::spawn(config.pad.clone(), detector, config.camera.clone())
             .map_err(|e| ServiceError::Setup(e.to_string()))?;
         Ok(LoopPilot {
             control: ControlLoop::new(config),

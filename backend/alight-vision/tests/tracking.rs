@@ -239,3 +239,58 @@ fn far_pad_found_by_tracking_at_decimate_1_that_full_frame_decimate_2_misses() {
     let side = found_by_tracking_only.expect("full-frame decimate 2 never missed the pad");
     assert!(side > 8.0, "{side}");
 }
+
+#[test]
+fn with_the_camera_model_the_region_follows_a_gimbal_move() {
+    use alight_core::geometry::offset_angles;
+    use alight_core::CameraRig;
+    let pad = nested_visual_pad();
+    let rig = CameraRig::h20t();
+    let model = rig.sensor(Sensor::Zoom).clone();
+    let cx = (f64::from(W) - 1.0) / 2.0;
+    let cy = (f64::from(H) - 1.0) / 2.0;
+    // The pad 500 px right of centre with the gimbal 45 deg from nadir; then the gimbal pans
+    // onto it (Aim Camera's angle move) and the pad is at the centre.
+    let tilted = GimbalAngles {
+        phi_g_deg: 0.0,
+        theta_g_deg: 45.0,
+    };
+    let before = Frame {
+        gimbal: tilted,
+        ..frame_with(&pad, at([cx + 500.0, cy], 150.0, 0.0))
+    };
+    let pan = offset_angles(&model, before.zoom, cx + 500.0, cy).phi_u_deg;
+    let after = Frame {
+        gimbal: GimbalAngles {
+            phi_g_deg: pan,
+            ..tilted
+        },
+        ..frame_with(&pad, at([cx, cy], 150.0, 0.0))
+    };
+    let mut with_rig = Tracker::new(
+        &pad,
+        &settings(2.0),
+        TrackerSettings::default(),
+        Some(rig.clone()),
+    )
+    .expect("t");
+    let mut without =
+        Tracker::new(&pad, &settings(2.0), TrackerSettings::default(), None).expect("t");
+    for t in [&mut with_rig, &mut without] {
+        assert!(t.detect(&before).expect("before").pad.is_some());
+        assert!(t.detect(&after).expect("after").pad.is_some());
+    }
+    // The model moved the region onto the pad; without it the region stayed where the pad
+    // was and came up empty.
+    let Some(Searched::Roi { roi, .. }) = with_rig.last_searched() else {
+        panic!("not tracked: {:?}", with_rig.last_searched());
+    };
+    let roi_cx = f64::from(roi.x) + f64::from(roi.width) / 2.0;
+    assert!((roi_cx - cx).abs() < 10.0, "{roi:?}");
+    assert_eq!(
+        without.last_searched(),
+        Some(Searched::FullFrame {
+            after_empty_roi: true
+        })
+    );
+}
