@@ -687,32 +687,16 @@ pub fn run_set(
     Ok(set)
 }
 
-/// `id, (u v), (u v), (u v), (u v)` per line (the format of `tests/data/apriltag-photos`).
+/// The reference detections of a photograph (tag36h11; format and parser in alight-vision).
 pub fn parse_reference(text: &str) -> Result<Vec<Found>, String> {
-    text.lines()
-        .filter(|l| !l.trim().is_empty())
-        .map(|line| {
-            let (id, rest) = line.split_once(',').ok_or(format!("no id in `{line}`"))?;
-            let nums = rest
-                .split(|c: char| c == '(' || c == ')' || c == ',' || c.is_whitespace())
-                .filter(|s| !s.is_empty())
-                .map(|s| s.parse::<f64>().map_err(|e| format!("`{line}`: {e}")))
-                .collect::<Result<Vec<f64>, String>>()?;
-            if nums.len() != 8 {
-                return Err(format!("`{line}`: {} numbers, not 8", nums.len()));
-            }
-            Ok(Found {
-                family: TagFamily::Tag36h11,
-                id: id.trim().parse().map_err(|e| format!("`{line}`: {e}"))?,
-                corners: [
-                    [nums[0], nums[1]],
-                    [nums[2], nums[3]],
-                    [nums[4], nums[5]],
-                    [nums[6], nums[7]],
-                ],
-            })
+    Ok(alight_vision::parse_reference_detections(text)?
+        .into_iter()
+        .map(|r| Found {
+            family: TagFamily::Tag36h11,
+            id: r.id,
+            corners: r.corners,
         })
-        .collect()
+        .collect())
 }
 
 /// The references found in `found` (see [`PhotoRun`]; `ms` left 0).

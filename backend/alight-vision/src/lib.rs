@@ -31,5 +31,7 @@ pub use detector::{
 pub use error::VisionError;
 pub use image::{annotate, encode_jpeg, load_bgr, load_gray};
 pub use render::{render_pad, tag_bitmap};
-pub use report::{DetectionReport, ImageDetector, ImageReport};
+pub use report::{
+    parse_reference_detections, DetectionReport, ImageDetector, ImageReport, ReferenceDetection,
+};
 pub use tracking::{Roi, Searched, Tracker, TrackerSettings};

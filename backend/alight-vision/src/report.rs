@@ -126,3 +126,54 @@ impl ImageDetector {
 fn duration_ms(d: Duration) -> f64 {
     (d.as_secs_f64() * 1e6).round() / 1e3
 }
+
+/// One line of a reference detection file (the AprilTag project's test photographs,
+/// `tests/data/apriltag-photos`): a tag id and its four corners, in the library's pixel
+/// convention.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReferenceDetection {
+    pub id: u32,
+    pub corners: [[f64; 2]; 4],
+}
+
+/// Parse a reference detection file: `id, (u v), (u v), (u v), (u v)` per line, blank lines
+/// skipped; the error names the line and what is wrong with it.
+pub fn parse_reference_detections(text: &str) -> Result<Vec<ReferenceDetection>, String> {
+    text.lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|line| {
+            let (id, rest) = line.split_once(',').ok_or(format!("no id in `{line}`"))?;
+            let nums = rest
+                .split(|c: char| c == '(' || c == ')' || c == ',' || c.is_whitespace())
+                .filter(|s| !s.is_empty())
+                .map(|s| s.parse::<f64>().map_err(|e| format!("`{line}`: {e}")))
+                .collect::<Result<Vec<f64>, String>>()?;
+            let [a, b, c, d, e, f, g, h] = nums[..] else {
+                return Err(format!("`{line}`: {} numbers, not 8", nums.len()));
+            };
+            Ok(ReferenceDetection {
+                id: id.trim().parse().map_err(|e| format!("`{line}`: {e}"))?,
+                corners: [[a, b], [c, d], [e, f], [g, h]],
+            })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod reference_tests {
+    use super::*;
+
+    #[test]
+    fn reference_lines_parse_and_bad_lines_are_named() {
+        let r = parse_reference_detections(
+            "3, (1 2), (3 4), (5 6), (7 8)\n\n12,(0 0),(1 0),(1 1),(0 1)\n",
+        )
+        .expect("parses");
+        assert_eq!(r.len(), 2);
+        assert_eq!((r[0].id, r[0].corners[3]), (3, [7.0, 8.0]));
+        assert_eq!(r[1].corners[1], [1.0, 0.0]);
+        let e = parse_reference_detections("4, (1 2), (3 4)").unwrap_err();
+        assert!(e.contains("4 numbers"), "{e}");
+        assert!(parse_reference_detections("x, (1 2), (3 4), (5 6), (7 8)").is_err());
+    }
+}

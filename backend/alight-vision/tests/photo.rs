@@ -4,7 +4,10 @@
 //! corners are converted back before comparing.
 
 use alight_core::{DetectorSettings, Inversion, PadLayout, PadTag, Sensor, TagFamily};
-use alight_vision::{load_gray, mat_gray_view, opencv_to_library_px, Detector, TagDetection};
+use alight_vision::{
+    load_gray, mat_gray_view, opencv_to_library_px, parse_reference_detections, Detector,
+    ReferenceDetection as Reference, TagDetection,
+};
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -14,35 +17,9 @@ fn data_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/apriltag-photos")
 }
 
-#[derive(Debug)]
-struct Reference {
-    id: u32,
-    corners: [[f64; 2]; 4],
-}
-
-/// `id, (u v), (u v), (u v), (u v)` per line.
+/// The C library's reference detections of the photo.
 fn parse_reference(text: &str) -> Vec<Reference> {
-    text.lines()
-        .filter(|l| !l.trim().is_empty())
-        .map(|line| {
-            let (id, rest) = line.split_once(',').expect("id,");
-            let nums: Vec<f64> = rest
-                .split(|c: char| c == '(' || c == ')' || c == ',' || c.is_whitespace())
-                .filter(|s| !s.is_empty())
-                .map(|s| s.parse().expect("number"))
-                .collect();
-            assert_eq!(nums.len(), 8, "{line}");
-            Reference {
-                id: id.trim().parse().expect("id"),
-                corners: [
-                    [nums[0], nums[1]],
-                    [nums[2], nums[3]],
-                    [nums[4], nums[5]],
-                    [nums[6], nums[7]],
-                ],
-            }
-        })
-        .collect()
+    parse_reference_detections(text).expect("reference file")
 }
 
 /// A "pad" holding every tag36h11 id: the photo test exercises the detector, not the filter.
