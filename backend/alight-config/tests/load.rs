@@ -4,7 +4,7 @@
 use alight_config::{Config, ConfigError, ErrorKind, GimbalLimits};
 use alight_core::camera::Calibration;
 use alight_core::{CameraRig, DetectorSettings, PolicyParams, Sensor};
-use alight_core::{Inversion, TagFamily};
+use alight_core::{Inversion, PadLayout, TagFamily};
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -119,6 +119,11 @@ fn shipped_config_loads_and_equals_spec_defaults() {
     assert_eq!(visual.invert, Inversion::default());
     let scales: Vec<(u32, f64)> = visual.tags.iter().map(|t| (t.id, t.scale)).collect();
     assert_eq!(scales, [(0, 1.0), (1, 0.2), (2, 0.04)]);
+    assert_eq!(
+        *visual,
+        PadLayout::nested_visual(),
+        "core's copy of the shipped pad"
+    );
     assert!(visual
         .tags
         .iter()

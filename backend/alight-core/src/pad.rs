@@ -164,6 +164,26 @@ impl PadLayout {
     /// bottom-right, bottom-left.
     pub const CORNERS: [[f64; 2]; 4] = [[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]];
 
+    /// SPEC §4's visual pad, as shipped in `config/pads/visual.toml` (a config test holds
+    /// the two equal): three nested tagCustom48h12 tags, ids 0, 1, 2, each 1/5 of the one
+    /// outside it, landed on with the zoom camera. For tests and benchmarks.
+    pub fn nested_visual() -> PadLayout {
+        let tag = |id, scale| PadTag {
+            id,
+            family: TagFamily::TagCustom48h12,
+            scale,
+            offset: [0.0, 0.0],
+        };
+        PadLayout {
+            id: "visual".into(),
+            name: "Visual: three nested tagCustom48h12".into(),
+            tags: vec![tag(0, 1.0), tag(1, 0.2), tag(2, 0.04)],
+            invert: Inversion::default(),
+            sensor: Sensor::Zoom,
+            yaw_offset_deg: 0.0,
+        }
+    }
+
     /// The tag with `family` and `id`, if it belongs to this pad.
     pub fn tag(&self, family: TagFamily, id: u32) -> Option<&PadTag> {
         self.tags.iter().find(|t| t.family == family && t.id == id)
@@ -194,26 +214,9 @@ impl PadLayout {
 mod tests {
     use super::*;
 
-    fn nested_visual() -> PadLayout {
-        let tag = |id, scale| PadTag {
-            id,
-            family: TagFamily::TagCustom48h12,
-            scale,
-            offset: [0.0, 0.0],
-        };
-        PadLayout {
-            id: "visual".into(),
-            name: "visual".into(),
-            tags: vec![tag(0, 1.0), tag(1, 0.2), tag(2, 0.04)],
-            invert: Inversion::default(),
-            sensor: Sensor::Zoom,
-            yaw_offset_deg: 0.0,
-        }
-    }
-
     #[test]
     fn nested_area_factors_differ_by_25_per_level() {
-        let pad = nested_visual();
+        let pad = PadLayout::nested_visual();
         let f: Vec<f64> = pad.tags.iter().map(PadTag::pad_area_factor).collect();
         // Outer quad is 6/10 of the pad: factor 1 / 0.36.
         assert!((f[0] - 1.0 / 0.36).abs() < 1e-12);

@@ -414,16 +414,19 @@ impl RawPsdkConfig {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    const EXAMPLE: &str = include_str!("../../../config/psdk.example.toml");
+    /// The shipped example file (also read by the recorded-call tests).
+    pub(crate) const EXAMPLE: &str = include_str!("../../../config/psdk.example.toml");
 
     fn parse(text: &str) -> Result<RawPsdkConfig, ConfigError> {
         alight_config::parse_toml(text, Path::new("psdk.toml"))
     }
 
-    fn creds(var: &str) -> Option<String> {
+    /// Credentials for every variable the example names (also used by the recorded-call
+    /// tests).
+    pub(crate) fn creds(var: &str) -> Option<String> {
         Some(
             match var {
                 "ALIGHT_PSDK_APP_NAME" => "alight",

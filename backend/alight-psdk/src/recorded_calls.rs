@@ -2,6 +2,7 @@
 //! linked against the fake SDK, which logs every call with its arguments. Each test asserts the
 //! exact sequence the aircraft would receive.
 
+use crate::config::tests::{creds, EXAMPLE};
 use crate::config::{PsdkConfig, RawPsdkConfig};
 use crate::fake;
 use crate::sys::*;
@@ -15,21 +16,6 @@ use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, MutexGuard};
 use std::time::Duration;
-
-const EXAMPLE: &str = include_str!("../../../config/psdk.example.toml");
-
-fn creds(var: &str) -> Option<String> {
-    Some(
-        match var {
-            "ALIGHT_PSDK_APP_NAME" => "alight",
-            "ALIGHT_PSDK_APP_ID" => "123456",
-            "ALIGHT_PSDK_APP_KEY" => "0123456789abcdef0123456789abcde",
-            "ALIGHT_PSDK_APP_LICENSE" => "LICENSE-TEXT",
-            _ => "pilot@example.com",
-        }
-        .to_string(),
-    )
-}
 
 fn config(uart_device: &str) -> PsdkConfig {
     let text = EXAMPLE

@@ -30,23 +30,6 @@ use std::time::{Duration, Instant};
 const W: i32 = 1920;
 const H: i32 = 1080;
 
-fn visual_pad() -> PadLayout {
-    let tag = |id, scale| PadTag {
-        id,
-        family: TagFamily::TagCustom48h12,
-        scale,
-        offset: [0.0, 0.0],
-    };
-    PadLayout {
-        id: "visual".into(),
-        name: "visual".into(),
-        tags: vec![tag(0, 1.0), tag(1, 0.2), tag(2, 0.04)],
-        invert: Inversion::default(),
-        sensor: Sensor::Zoom,
-        yaw_offset_deg: 0.0,
-    }
-}
-
 fn photo_pad() -> PadLayout {
     PadLayout {
         id: "photo".into(),
@@ -196,7 +179,11 @@ fn median(v: &mut [Duration]) -> Duration {
 fn main() {
     let quick = std::env::args().any(|a| a == "quick");
     let cases = [
-        ("rendered pad", visual_pad(), rendered_frame(&visual_pad())),
+        (
+            "rendered pad",
+            PadLayout::nested_visual(),
+            rendered_frame(&PadLayout::nested_visual()),
+        ),
         ("photo scaled", photo_pad(), photo_frame()),
     ];
     println!(

@@ -231,7 +231,7 @@ fn second_copy_of_the_pad_is_reported_foreign_not_merged() {
 /// the pad centre and `S_p` agree with the outer tag's on the same view within 5 %.
 #[test]
 fn nested_pad_inner_tag_gives_same_centre_and_area_as_outer() {
-    let pad = nested_visual_pad();
+    let pad = PadLayout::nested_visual();
     let at = Placement {
         center: [960.0, 540.0],
         side_px: 1000.0,
@@ -488,7 +488,7 @@ fn malformed_frames_and_pads_are_typed_errors() {
 
 #[test]
 fn empty_scene_has_no_pad_and_no_foreign_tags() {
-    let pad = nested_visual_pad();
+    let pad = PadLayout::nested_visual();
     let mut det = Detector::new(&pad, &settings()).expect("detector");
     let mut frame = blank(320, 240, 90);
     imgproc::rectangle(

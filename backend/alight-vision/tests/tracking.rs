@@ -7,7 +7,7 @@ mod common;
 use alight_core::{DetectorSettings, GimbalAngles, PadLayout, Sensor};
 use alight_vehicle::{Frame, PixelFormat};
 use alight_vision::{Detector, FrameDetections, Searched, Tracker, TrackerSettings};
-use common::{blank, nested_visual_pad, place_pad, Placement};
+use common::{blank, place_pad, Placement};
 use opencv::prelude::*;
 use std::sync::Arc;
 use std::time::Duration;
@@ -76,7 +76,7 @@ fn box_side_px(c: &[[f64; 2]; 4]) -> f64 {
 
 #[test]
 fn roi_result_equals_full_frame_within_half_a_pixel_and_keeps_s_p() {
-    let pad = nested_visual_pad();
+    let pad = PadLayout::nested_visual();
     // Large and mid-size pads (regions decimated by 4 and 2), moved a little between the
     // first and second frame, under full-frame decimations 2 and 1.
     for (side, decimate) in [(400.0, 2.0), (240.0, 2.0), (120.0, 1.0)] {
@@ -148,7 +148,7 @@ fn roi_result_equals_full_frame_within_half_a_pixel_and_keeps_s_p() {
 
 #[test]
 fn pad_moved_out_of_the_roi_falls_back_to_the_full_frame() {
-    let pad = nested_visual_pad();
+    let pad = PadLayout::nested_visual();
     let mut tracker =
         Tracker::new(&pad, &settings(2.0), TrackerSettings::default(), None).expect("t");
     tracker
@@ -184,7 +184,7 @@ fn pad_moved_out_of_the_roi_falls_back_to_the_full_frame() {
 
 #[test]
 fn zoom_change_moves_the_predicted_region() {
-    let pad = nested_visual_pad();
+    let pad = PadLayout::nested_visual();
     let mut tracker =
         Tracker::new(&pad, &settings(2.0), TrackerSettings::default(), None).expect("t");
     // Pad 300 px right of centre at zoom 2; at zoom 4 it is twice as far out and twice as big.
@@ -207,7 +207,7 @@ fn zoom_change_moves_the_predicted_region() {
 
 #[test]
 fn far_pad_found_by_tracking_at_decimate_1_that_full_frame_decimate_2_misses() {
-    let pad = nested_visual_pad();
+    let pad = PadLayout::nested_visual();
     let mut full = Detector::new(&pad, &settings(2.0)).expect("d");
     let mut tracker =
         Tracker::new(&pad, &settings(2.0), TrackerSettings::default(), None).expect("t");
@@ -244,7 +244,7 @@ fn far_pad_found_by_tracking_at_decimate_1_that_full_frame_decimate_2_misses() {
 fn with_the_camera_model_the_region_follows_a_gimbal_move() {
     use alight_core::geometry::offset_angles;
     use alight_core::CameraRig;
-    let pad = nested_visual_pad();
+    let pad = PadLayout::nested_visual();
     let rig = CameraRig::h20t();
     let model = rig.sensor(Sensor::Zoom).clone();
     let cx = (f64::from(W) - 1.0) / 2.0;

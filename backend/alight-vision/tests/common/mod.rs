@@ -25,24 +25,6 @@ pub fn single_tag_pad(id_name: &str, family: TagFamily, id: u32) -> PadLayout {
     }
 }
 
-/// The reference visual pad: three nested tagCustom48h12 tags, 1/5 scale per level.
-pub fn nested_visual_pad() -> PadLayout {
-    let tag = |id, scale| PadTag {
-        id,
-        family: TagFamily::TagCustom48h12,
-        scale,
-        offset: [0.0, 0.0],
-    };
-    PadLayout {
-        id: "visual".into(),
-        name: "visual".into(),
-        tags: vec![tag(0, 1.0), tag(1, 0.2), tag(2, 0.04)],
-        invert: Inversion::default(),
-        sensor: Sensor::Zoom,
-        yaw_offset_deg: 0.0,
-    }
-}
-
 /// Settings for sharp rendered frames: full resolution, one thread (tests run in parallel).
 pub fn settings() -> DetectorSettings {
     DetectorSettings {
