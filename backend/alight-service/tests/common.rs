@@ -47,6 +47,18 @@ impl Service {
         self.running.handles().status.borrow().clone()
     }
 
+    /// GET `path` without a token and read the body as JSON.
+    pub async fn get_json(&self, path: &str) -> serde_json::Value {
+        self.http
+            .get(self.url(path))
+            .send()
+            .await
+            .expect("request")
+            .json()
+            .await
+            .expect("JSON body")
+    }
+
     pub async fn post(&self, path: &str) -> reqwest::Response {
         self.http
             .post(self.url(path))

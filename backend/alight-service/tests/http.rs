@@ -280,14 +280,7 @@ async fn pads_list_and_select() {
         })
         .await;
     assert_eq!(st.mode, Mode::Idle, "selecting while idle does not arm");
-    let body: serde_json::Value = c
-        .get(s.url("/api/pads"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let body: serde_json::Value = s.get_json("/api/pads").await;
     assert_eq!(body["selected"], "visual");
     assert_eq!(body["pads"][2]["selected"], true);
     s.running.stop().await.unwrap();
@@ -297,14 +290,7 @@ async fn pads_list_and_select() {
 async fn documents_metrics_health_video_and_live_feed() {
     let s = service().await;
     let c = &s.http;
-    let doc: serde_json::Value = c
-        .get(s.url("/api/openapi.json"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let doc: serde_json::Value = s.get_json("/api/openapi.json").await;
     assert!(doc["openapi"].as_str().unwrap().starts_with("3."));
     for path in [
         "/api/status",
@@ -322,14 +308,7 @@ async fn documents_metrics_health_video_and_live_feed() {
     ] {
         assert!(doc["paths"][path].is_object(), "{path} documented");
     }
-    let status: serde_json::Value = c
-        .get(s.url("/api/status"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let status: serde_json::Value = s.get_json("/api/status").await;
     for key in [
         "time_s", "mode", "armed", "pad", "sensor", "zoom", "command", "vehicle",
     ] {
@@ -345,14 +324,7 @@ async fn documents_metrics_health_video_and_live_feed() {
         .unwrap();
     assert!(metrics.contains("alight_loop_tick_seconds_count"));
     assert!(metrics.contains("alight_clients{endpoint=\"live\"}"));
-    let health: serde_json::Value = c
-        .get(s.url("/healthz"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let health: serde_json::Value = s.get_json("/healthz").await;
     assert_eq!(health["ok"], true);
     // The dashboard is served at `/`.
     let r = c.get(s.url("/")).send().await.unwrap();
