@@ -38,7 +38,8 @@
 //! list a tag's corners in different orders).
 
 use crate::bare::Bare;
-use crate::{box_side_px, photo_frame, BenchError};
+use crate::tracking::nearest_corner_distances;
+use crate::{best_of, box_side_px, photo_frame, BenchError};
 use alight_core::{DetectorSettings, PadLayout, TagFamily};
 use alight_trials::run::build_sim;
 use alight_trials::Setup;
@@ -451,21 +452,13 @@ pub fn c_found(detector: &mut Detector, frame: &Frame) -> Result<Vec<Found>, Ben
 /// Largest distance from a corner of `a` to the nearest corner of `b`, px (the libraries'
 /// corner orders differ; for a tag over a few pixels across the nearest corner is its own).
 pub fn corner_gap(a: &[[f64; 2]; 4], b: &[[f64; 2]; 4]) -> f64 {
-    a.iter()
-        .map(|p| {
-            b.iter()
-                .map(|q| (p[0] - q[0]).hypot(p[1] - q[1]))
-                .fold(f64::INFINITY, f64::min)
-        })
+    nearest_corner_distances(a, b)
+        .into_iter()
         .fold(0.0, f64::max)
 }
 
 fn of_pad<'a>(pad: &'a PadLayout, found: &'a [Found]) -> impl Iterator<Item = &'a Found> + 'a {
-    found.iter().filter(|t| {
-        pad.tags
-            .iter()
-            .any(|p| p.family == t.family && p.id == t.id)
-    })
+    found.iter().filter(|t| pad.tag(t.family, t.id).is_some())
 }
 
 /// The pad's box side estimated from its largest detected tag (its box over its quad's share
@@ -473,29 +466,10 @@ fn of_pad<'a>(pad: &'a PadLayout, found: &'a [Found]) -> impl Iterator<Item = &'
 fn pad_side_px(pad: &PadLayout, found: &[Found]) -> Option<f64> {
     of_pad(pad, found)
         .filter_map(|t| {
-            let tag = pad
-                .tags
-                .iter()
-                .find(|p| p.family == t.family && p.id == t.id)?;
+            let tag = pad.tag(t.family, t.id)?;
             Some(box_side_px(&t.corners) / tag.quad_side())
         })
         .reduce(f64::max)
-}
-
-/// Minimum time of `repeats` runs of `f`, s, and its last result.
-fn best_of<T>(
-    repeats: usize,
-    mut f: impl FnMut() -> Result<T, BenchError>,
-) -> Result<(f64, T), BenchError> {
-    let mut best = f64::INFINITY;
-    let mut last = None;
-    for _ in 0..repeats.max(1) {
-        let t0 = Instant::now();
-        let r = f()?;
-        best = best.min(t0.elapsed().as_secs_f64());
-        last = Some(r);
-    }
-    last.map(|r| (best, r)).ok_or(BenchError::NoFrames)
 }
 
 fn settings_at(settings: &DetectorSettings, quad_decimate: f32, threads: u32) -> DetectorSettings {

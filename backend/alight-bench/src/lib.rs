@@ -479,6 +479,22 @@ fn ratio_vs_c(
     Ok(a / b.max(1e-12))
 }
 
+/// Minimum time of `repeats` runs of `f`, s, and its last result.
+pub(crate) fn best_of<T>(
+    repeats: usize,
+    mut f: impl FnMut() -> Result<T, BenchError>,
+) -> Result<(f64, T), BenchError> {
+    let mut best = f64::INFINITY;
+    let mut last = None;
+    for _ in 0..repeats.max(1) {
+        let t0 = Instant::now();
+        let r = f()?;
+        best = best.min(t0.elapsed().as_secs_f64());
+        last = Some(r);
+    }
+    last.map(|r| (best, r)).ok_or(BenchError::NoFrames)
+}
+
 /// The `q` quantile (nearest rank) of `v`; 0 for no samples.
 pub fn percentile(v: &[f64], q: f64) -> f64 {
     if v.is_empty() {

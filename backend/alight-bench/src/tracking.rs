@@ -3,7 +3,7 @@
 //! detections by pad size), and a range ladder that recedes from the pad until each detector
 //! loses it.
 
-use crate::BenchError;
+use crate::{best_of, BenchError};
 use alight_core::{DetectorSettings, PadLayout, Sensor};
 use alight_sim::{Scenario, Sim};
 use alight_trials::Setup;
@@ -153,15 +153,7 @@ pub fn tracking(
             tracker.reset();
             prev = None;
         }
-        let mut best_full = f64::INFINITY;
-        let mut whole = None;
-        for _ in 0..repeats {
-            let t0 = Instant::now();
-            let d = full.detect(f)?;
-            best_full = best_full.min(t0.elapsed().as_secs_f64());
-            whole = Some(d);
-        }
-        let whole = whole.ok_or(BenchError::NoFrames)?;
+        let (best_full, whole) = best_of(repeats, || Ok(full.detect(f)?))?;
         let t0 = Instant::now();
         let tracked = tracker.detect(f)?;
         let mut best_track = t0.elapsed().as_secs_f64();
@@ -196,10 +188,10 @@ pub fn tracking(
         }
         if let Some(truth) = &tf.truth_px {
             if let Some(p) = &tracked.pad {
-                truth_track.add(&truth_errors(&p.corners_px, truth));
+                truth_track.add(&nearest_corner_distances(&p.corners_px, truth));
             }
             if let Some(p) = &whole.pad {
-                truth_full.add(&truth_errors(&p.corners_px, truth));
+                truth_full.add(&nearest_corner_distances(&p.corners_px, truth));
             }
         }
         let side = whole
@@ -238,13 +230,12 @@ pub fn tracking(
     })
 }
 
-/// Each detected corner's distance to the nearest true corner (the detector's corner order
-/// is its own).
-fn truth_errors(detected: &[[f64; 2]; 4], truth: &[[f64; 2]; 4]) -> [f64; 4] {
-    detected.map(|d| {
-        truth
-            .iter()
-            .map(|t| (d[0] - t[0]).hypot(d[1] - t[1]))
+/// Each corner of `a`'s distance to the nearest corner of `b`, px (detectors and the
+/// simulator order corners each their own way).
+pub(crate) fn nearest_corner_distances(a: &[[f64; 2]; 4], b: &[[f64; 2]; 4]) -> [f64; 4] {
+    a.map(|p| {
+        b.iter()
+            .map(|q| (p[0] - q[0]).hypot(p[1] - q[1]))
             .fold(f64::INFINITY, f64::min)
     })
 }
@@ -385,9 +376,12 @@ mod tests {
     fn truth_errors_match_corners_in_any_order() {
         let truth = [[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]];
         let detected = [[10.0, 10.5], [0.0, 10.0], [0.3, 0.4], [10.0, 0.0]];
-        assert_eq!(truth_errors(&detected, &truth), [0.5, 0.0, 0.5, 0.0]);
+        assert_eq!(
+            nearest_corner_distances(&detected, &truth),
+            [0.5, 0.0, 0.5, 0.0]
+        );
         let mut s = ErrorStats::default();
-        s.add(&truth_errors(&detected, &truth));
+        s.add(&nearest_corner_distances(&detected, &truth));
         let s = s.finish();
         assert_eq!((s.frames, s.mean_px, s.max_px), (1, 0.25, 0.5));
     }
