@@ -68,6 +68,25 @@ impl Service {
             .expect("request")
     }
 
+    /// Wait until the server counts exactly `n` live WebSocket clients. A client's handshake
+    /// completes before the server's upgraded handler counts it, so a client that has just
+    /// connected (or dropped) is not yet counted: poll the metric, within a wall-clock limit.
+    pub async fn wait_for_clients(&self, n: u64, limit: Duration) {
+        use std::sync::atomic::Ordering;
+        let live = &self.running.handles().metrics.live_clients;
+        let counted = tokio::time::timeout(limit, async {
+            while live.load(Ordering::SeqCst) != n {
+                tokio::time::sleep(Duration::from_millis(5)).await;
+            }
+        })
+        .await;
+        assert!(
+            counted.is_ok(),
+            "{n} live clients not counted within {limit:?}; {} counted",
+            live.load(Ordering::SeqCst)
+        );
+    }
+
     /// Wait (on the loop's clock, through the status watch) until `pred` holds.
     pub async fn wait_for(
         &self,

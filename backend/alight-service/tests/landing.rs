@@ -57,16 +57,8 @@ async fn land(clients: usize) -> (f64, f64, Vec<serde_json::Value>) {
         }));
     }
     if clients > 0 {
-        s.wait_for("clients counted", Duration::from_secs(30), |_| true)
+        s.wait_for_clients(clients as u64, Duration::from_secs(30))
             .await;
-        assert_eq!(
-            s.running
-                .handles()
-                .metrics
-                .live_clients
-                .load(Ordering::SeqCst),
-            clients as u64
-        );
     }
     arm(&s).await;
     // A second arm while armed is refused with a reason.
@@ -242,7 +234,9 @@ async fn losing_the_last_dashboard_aborts_only_when_configured() {
                 .await;
             assert!(!st.armed);
         } else {
-            // The landing goes on: still armed a second of loop time after the client left.
+            // The landing goes on: still armed a second of loop time after the server saw the
+            // client leave.
+            s.wait_for_clients(0, Duration::from_secs(30)).await;
             let t0 = s.status().time_s;
             let st = s
                 .wait_for("a second later", Duration::from_secs(60), |st| {
@@ -250,14 +244,6 @@ async fn losing_the_last_dashboard_aborts_only_when_configured() {
                 })
                 .await;
             assert!(st.armed, "mode {}", st.mode);
-            assert_eq!(
-                s.running
-                    .handles()
-                    .metrics
-                    .live_clients
-                    .load(Ordering::SeqCst),
-                0
-            );
         }
         s.running.stop().await.unwrap();
         let lines = common::flight_lines(s.data.path());
