@@ -23,6 +23,8 @@ run: build
 test: deps
 	$(CARGO) test --workspace
 	$(CARGO) clippy --workspace --all-targets -- -D warnings
+	# The on-drone build's feature set (deploy/FLYING.md, less the SDK): no kornia peer.
+	$(CARGO) clippy -p alight --no-default-features --all-targets -- -D warnings
 	$(CARGO) fmt --all -- --check
 
 fmt:
@@ -30,6 +32,7 @@ fmt:
 
 clippy:
 	$(CARGO) clippy --workspace --all-targets -- -D warnings
+	$(CARGO) clippy -p alight --no-default-features --all-targets -- -D warnings
 
 bench:
 	$(CARGO) bench --workspace

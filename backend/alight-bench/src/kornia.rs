@@ -38,8 +38,8 @@
 //! list a tag's corners in different orders).
 
 use crate::bare::Bare;
-use crate::tracking::nearest_corner_distances;
-use crate::{best_of, box_side_px, photo_frame, BenchError};
+use crate::tracking::{box_side_px, nearest_corner_distances};
+use crate::{best_of, photo_frame, BenchError};
 use alight_core::{DetectorSettings, PadLayout, TagFamily};
 use alight_trials::run::build_sim;
 use alight_trials::Setup;

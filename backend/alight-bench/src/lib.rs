@@ -17,8 +17,8 @@
 //! - [`service_load`] (`service`): the running service (`alight serve`'s router and loop
 //!   runner, in-process) under `/api/status` load, with the loop's tick time and its
 //!   frame-to-command latency.
-//! - [`kornia`]: the pure-Rust kornia-apriltag detector beside the C library (time, detections
-//!   by pad size and range, corner agreement, the photo).
+//! - `kornia` (feature `kornia-peer`): the pure-Rust kornia-apriltag detector beside the C
+//!   library (time, detections by pad size and range, corner agreement, the photo).
 
 use alight_autopilot::{ControlLoop, DetectionPacer, OperatorInput, PadDetector};
 use alight_config::Config;
@@ -36,10 +36,10 @@ use std::time::{Duration, Instant};
 mod service;
 pub use service::{service_load, ServiceLoad, ServiceLoadOptions};
 
+#[cfg(feature = "kornia-peer")]
 pub mod kornia;
 
 pub mod tracking;
-use tracking::box_side_px;
 pub use tracking::{RangeFigures, SizeBin, TrackingFigures, TruthFrame};
 
 /// What `alight bench` runs on and how long.
@@ -147,7 +147,9 @@ pub struct Report {
     /// The detector settings used.
     pub quad_decimate: f32,
     pub threads: u32,
-    /// The pure-Rust kornia-apriltag detector beside the C library.
+    /// The pure-Rust kornia-apriltag detector beside the C library (feature `kornia-peer`;
+    /// without it the report has no `kornia` field).
+    #[cfg(feature = "kornia-peer")]
     pub kornia: kornia::KorniaPeer,
     /// The running service under `/api/status` load (fields flattened into the report).
     #[serde(flatten)]
@@ -210,6 +212,7 @@ pub fn run(opts: &BenchOptions) -> Result<Report, BenchError> {
     let photo_ratio_vs_c = ratio_vs_c(&photo_pad, &settings, &[photo], photo_repeats)?;
     let t = tracking::tracking(&landing.pad, &settings, &truth_frames, opts.repeats)?;
     let range = tracking::range_ladder(&setup, &scenario, &landing.pad, 40.0, 1000.0)?;
+    #[cfg(feature = "kornia-peer")]
     let peer = kornia::kornia_peer(&setup, &landing.pad, &frames, &opts.photo, opts.repeats)?;
     let (latency_p50_ms, latency_p99_ms) = (
         percentile(&landing.latency_ms, 0.5),
@@ -248,6 +251,7 @@ pub fn run(opts: &BenchOptions) -> Result<Report, BenchError> {
         landing_mode: landing.mode,
         quad_decimate: settings.quad_decimate,
         threads: settings.threads,
+        #[cfg(feature = "kornia-peer")]
         kornia: peer,
         service,
     })

@@ -126,6 +126,17 @@ pub fn run(args: Args) -> ExitCode {
                 r.one_core_detect_s,
                 r.one_core_landing_mode.as_str()
             );
+            #[cfg(feature = "kornia-peer")]
+            println!(
+                "kornia-apriltag {} / bare C time, one thread: {:.2} (decimate 2), {:.2} \
+                 (decimate 1); {:.2} with {} threads; corners within {:.2} px of C",
+                r.kornia.kornia_version,
+                r.kornia.kornia_vs_c_time_ratio_d2,
+                r.kornia.kornia_vs_c_time_ratio_d1,
+                r.kornia.kornia_vs_c_time_ratio_d2_threads,
+                r.kornia.threads,
+                r.kornia.kornia_corner_diff_px
+            );
             let s = &r.service;
             let ms = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.1}"));
             println!(
