@@ -226,14 +226,7 @@ impl Detector {
             }
         }
         // SAFETY: `td` is live and exclusively ours.
-        unsafe {
-            let d = det.td.as_ptr();
-            (*d).nthreads = settings.threads as i32;
-            (*d).quad_decimate = settings.quad_decimate;
-            (*d).quad_sigma = settings.quad_sigma;
-            (*d).refine_edges = settings.refine_edges;
-            (*d).decode_sharpening = settings.decode_sharpening;
-        }
+        unsafe { apply(det.td.as_ptr(), settings) };
         Ok(det)
     }
 
@@ -276,14 +269,34 @@ impl Detector {
     /// Change quad_decimate between detections (the tracker searches a small region at full
     /// resolution); checked like the constructor's setting.
     pub fn set_quad_decimate(&mut self, quad_decimate: f32) -> Result<(), VisionError> {
-        let settings = DetectorSettings {
+        self.retune(&DetectorSettings {
             quad_decimate,
             ..self.settings
-        };
-        check_settings(&settings)?;
-        // SAFETY: `td` is live and exclusively ours (`&mut self`).
-        unsafe { (*self.td.as_ptr()).quad_decimate = quad_decimate };
-        self.settings = settings;
+        })
+    }
+
+    /// Change the search settings between detections (decimation, blur, edge refinement,
+    /// sharpening, threads), keeping the family decode tables: the tracker searches regions
+    /// and whole frames alike with one detector, so the tables (about 95 MB for tagCustom48h12
+    /// at max_hamming 1) are built once. A change of `threads` makes the library rebuild its
+    /// worker pool at the next detection. `max_hamming` is fixed by the tables built for it:
+    /// a different value is refused. Checked like the constructor's settings.
+    pub fn retune(&mut self, settings: &DetectorSettings) -> Result<(), VisionError> {
+        check_settings(settings)?;
+        if settings.max_hamming != self.settings.max_hamming {
+            return Err(VisionError::BadSettings {
+                field: "max_hamming",
+                reason: format!(
+                    "{} differs from the {} the decode tables were built for",
+                    settings.max_hamming, self.settings.max_hamming
+                ),
+            });
+        }
+        if *settings != self.settings {
+            // SAFETY: `td` is live and exclusively ours (`&mut self`).
+            unsafe { apply(self.td.as_ptr(), settings) };
+            self.settings = *settings;
+        }
         Ok(())
     }
 
@@ -481,6 +494,21 @@ fn decode_table_bytes(fam: &Family, max_hamming: u32) -> u128 {
         capacity += n * b * b.saturating_sub(1) * b.saturating_sub(2);
     }
     capacity * 3 * 16
+}
+
+/// Write the per-detection settings into the library's detector.
+///
+/// # Safety
+/// `d` must point to a live detector that no other thread uses during the call.
+unsafe fn apply(d: *mut ApriltagDetector, s: &DetectorSettings) {
+    // SAFETY: the caller's contract.
+    unsafe {
+        (*d).nthreads = s.threads as i32;
+        (*d).quad_decimate = s.quad_decimate;
+        (*d).quad_sigma = s.quad_sigma;
+        (*d).refine_edges = s.refine_edges;
+        (*d).decode_sharpening = s.decode_sharpening;
+    }
 }
 
 /// The smallest image side the library handles: libapriltag 3.3 reads out of bounds (and

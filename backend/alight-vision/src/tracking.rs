@@ -3,11 +3,13 @@
 //! small and decimated as it grows (so the decimated pad keeps about the same size in
 //! pixels), and the whole frame is searched again when the region comes up empty.
 //!
-//! A region is searched by a second detector of its own: one thread (a region is too small
-//! to pay for the library's worker pool; each pool change would rebuild it) and edge
-//! refinement on (it snaps the decimated quad's edges to the full-resolution gradients, so a
-//! region decimated by 4 keeps the corner accuracy of full resolution for the cost of a walk
-//! along four edges).
+//! A region is searched by the same detector retuned ([`Detector::retune`]; one set of
+//! family decode tables, about 95 MB for tagCustom48h12): one thread (a region is too small
+//! to pay for the library's worker pool, which the library rebuilds when the thread count
+//! changes, so only on a switch between region and whole frame) and edge refinement on (it
+//! snaps the decimated quad's edges to the full-resolution gradients, so a region decimated
+//! by 4 keeps the corner accuracy of full resolution for the cost of a walk along four
+//! edges).
 //!
 //! The prediction moves the last detection by the change of gimbal and zoom between the two
 //! frames (each corner turned into offset angles with the sensor model at the old zoom, shifted
@@ -147,7 +149,9 @@ pub struct Tracker {
     /// The whole frame, at the configured settings.
     detector: Detector,
     /// Regions: one thread, edges refined, decimation set per region.
-    roi_detector: Detector,
+    /// The configured whole-frame search, and the region's (its decimation set per region).
+    full_settings: DetectorSettings,
+    roi_settings: DetectorSettings,
     settings: TrackerSettings,
     rig: Option<CameraRig>,
     track: Option<Track>,
@@ -171,7 +175,8 @@ impl Tracker {
         };
         Ok(Tracker {
             detector: Detector::new(pad, detector_settings)?,
-            roi_detector: Detector::new(pad, &roi_settings)?,
+            full_settings: *detector_settings,
+            roi_settings,
             settings,
             rig,
             track: None,
@@ -229,7 +234,10 @@ impl Tracker {
             }
         }
         self.last_searched = Some(Searched::FullFrame { after_empty_roi });
-        let d = self.detector.detect(frame);
+        let d = self
+            .detector
+            .retune(&self.full_settings)
+            .and_then(|()| self.detector.detect(frame));
         match &d {
             Ok(d) => self.remember(frame, d),
             Err(_) => self.track = None,
@@ -369,9 +377,12 @@ impl Tracker {
             stride: frame.stride,
             data,
         };
-        self.roi_detector.set_quad_decimate(quad_decimate)?;
+        self.detector.retune(&DetectorSettings {
+            quad_decimate,
+            ..self.roi_settings
+        })?;
         let d = self
-            .roi_detector
+            .detector
             .detect_gray(view, frame.sensor, frame.captured_at)?;
         let shift = [f64::from(roi.x), f64::from(roi.y)];
         Ok(FrameDetections {

@@ -503,3 +503,68 @@ fn empty_scene_has_no_pad_and_no_foreign_tags() {
     let out = detect(&mut det, &frame, Sensor::Zoom);
     assert!(out.pad.is_none() && out.foreign.is_empty());
 }
+
+#[test]
+fn a_retuned_detector_detects_as_a_new_one_with_those_settings() {
+    // A rotated, blurred tag, so decimation and edge refinement move the corners.
+    let pad = single_tag_pad("t", TagFamily::Tag36h11, 564);
+    let at = Placement {
+        center: [700.0, 420.0],
+        side_px: 260.0,
+        angle_deg: 23.0,
+    };
+    let mut sharp = blank(1280, 800, 128);
+    place_pad(&mut sharp, &pad, at, |v| v);
+    let mut frame = Mat::default();
+    imgproc::gaussian_blur_def(&sharp, &mut frame, opencv::core::Size::new(5, 5), 1.2)
+        .expect("blur");
+    let configured = DetectorSettings {
+        threads: 2,
+        ..settings()
+    };
+    let region = DetectorSettings {
+        quad_decimate: 4.0,
+        refine_edges: true,
+        threads: 1,
+        ..configured
+    };
+    let corners = |det: &mut Detector| {
+        detect(det, &frame, Sensor::Zoom)
+            .pad
+            .expect("pad")
+            .corners_px
+    };
+    let want_configured = corners(&mut Detector::new(&pad, &configured).expect("detector"));
+    let want_region = corners(&mut Detector::new(&pad, &region).expect("detector"));
+    assert_ne!(want_configured, want_region, "the settings matter here");
+
+    let mut det = Detector::new(&pad, &configured).expect("detector");
+    for (s, want) in [
+        (region, want_region),
+        (configured, want_configured),
+        (region, want_region),
+    ] {
+        det.retune(&s).expect("retune");
+        assert_eq!(*det.settings(), s);
+        assert_eq!(corners(&mut det), want);
+    }
+    // The decode tables were built for one max_hamming: another is refused, nothing changes.
+    let other = DetectorSettings {
+        max_hamming: configured.max_hamming + 1,
+        ..configured
+    };
+    assert!(matches!(
+        det.retune(&other),
+        Err(VisionError::BadSettings {
+            field: "max_hamming",
+            ..
+        })
+    ));
+    let bad = DetectorSettings {
+        quad_decimate: 0.0,
+        ..configured
+    };
+    assert!(det.retune(&bad).is_err());
+    assert_eq!(*det.settings(), region);
+    assert_eq!(corners(&mut det), want_region);
+}
