@@ -146,10 +146,10 @@ struct Track {
 
 /// A [`Detector`] that searches a region of interest around the pad's predicted position.
 pub struct Tracker {
-    /// The whole frame, at the configured settings.
+    /// Regions and whole frames alike, retuned before each search.
     detector: Detector,
-    /// Regions: one thread, edges refined, decimation set per region.
-    /// The configured whole-frame search, and the region's (its decimation set per region).
+    /// The whole frame's search (the configured settings), and the regions' (one thread,
+    /// edges refined; the decimation set per region).
     full_settings: DetectorSettings,
     roi_settings: DetectorSettings,
     settings: TrackerSettings,
