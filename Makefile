@@ -22,14 +22,14 @@ run: build
 
 test: deps
 	$(CARGO) test --workspace
-	$(CARGO) clippy --workspace --all-targets -- -D warnings
-	# The on-drone build's feature set (deploy/FLYING.md, less the SDK): no kornia peer.
-	$(CARGO) clippy -p alight --no-default-features --all-targets -- -D warnings
+	$(MAKE) --no-print-directory clippy
 	$(CARGO) fmt --all -- --check
 
 fmt:
 	$(CARGO) fmt --all
 
+# The workspace, then the on-drone build's feature set (deploy/FLYING.md, less the SDK):
+# no kornia peer.
 clippy:
 	$(CARGO) clippy --workspace --all-targets -- -D warnings
 	$(CARGO) clippy -p alight --no-default-features --all-targets -- -D warnings
