@@ -341,7 +341,7 @@ fn landing(
             let f = sim.latest_frame();
             render += t0.elapsed();
             if let Some(f) = &f {
-                rendered.push_back((f.captured_at, sim.pad_corners_px()));
+                rendered.push_back((f.captured_at, sim.delivered_corners_px()));
                 if rendered.len() > 64 {
                     rendered.pop_front();
                 }

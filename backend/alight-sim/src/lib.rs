@@ -195,6 +195,8 @@ pub struct Sim {
     events: VecDeque<VehicleEvent>,
     link_down: bool,
     frames_rendered: u64,
+    /// The pad's true corners in the last frame delivered (as at its capture).
+    delivered_corners_px: Option<[[f64; 2]; 4]>,
     render_error: Option<SimError>,
     /// The live-view model; `None` when it passes frames through as rendered now.
     liveview: Option<LiveView>,
@@ -314,6 +316,7 @@ impl Sim {
             events: VecDeque::new(),
             link_down: false,
             frames_rendered: 0,
+            delivered_corners_px: None,
             render_error: None,
             liveview,
             h264,
@@ -357,6 +360,14 @@ impl Sim {
     /// How many frames have been rendered (the simulator's main cost).
     pub fn frames_rendered(&self) -> u64 {
         self.frames_rendered
+    }
+
+    /// The pad's true corners in the last frame [`Vehicle::latest_frame`] delivered, as the
+    /// world was at that frame's capture (the live view's latency included), or `None` when
+    /// the pad was not in it. Ground truth for a detector that ran on that frame;
+    /// [`Sim::pad_corners_px`] is the world now, a latency later.
+    pub fn delivered_corners_px(&self) -> Option<[[f64; 2]; 4]> {
+        self.delivered_corners_px
     }
 
     /// The last rendering failure, if any (then `latest_frame` returned `None`). Taken.
@@ -732,6 +743,17 @@ impl Sim {
             return Ok(None);
         };
         let (gray, width, height) = self.render_capture(&arrival.capture)?;
+        let c = &arrival.capture;
+        self.delivered_corners_px = if c.pad.visible {
+            render::pad_corners_px(
+                &c.pose,
+                &c.camera,
+                &c.pad.pose,
+                self.scenario.render.max_range_m,
+            )
+        } else {
+            None
+        };
         let frame_rate_hz = self.hw.camera.frame_rate(arrival.capture.sensor);
         let decoded = match self.h264.as_mut() {
             Some(link) => match link.round_trip(&gray, width, height, frame_rate_hz)? {

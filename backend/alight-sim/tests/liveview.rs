@@ -78,6 +78,7 @@ fn a_frame_shows_the_world_at_capture_and_is_stamped_at_arrival_with_the_newest_
     let capture = Duration::from_millis(850);
     run_to(&mut reference, capture);
     let then = reference.render_now().unwrap();
+    let corners_then = reference.pad_corners_px().unwrap();
     run_to(&mut reference, arrival);
     let now = reference.render_now().unwrap();
 
@@ -104,6 +105,13 @@ fn a_frame_shows_the_world_at_capture_and_is_stamped_at_arrival_with_the_newest_
     assert!(
         (seen[0] - before[0]).abs() < 0.5 && (seen[0] - after[0]).abs() > 50.0,
         "pad at {seen:?}: before the move {before:?}, after {after:?}"
+    );
+    // The simulator's truth for that frame is the world at capture too.
+    assert_eq!(lv.delivered_corners_px(), Some(corners_then));
+    let corners_now = lv.pad_corners_px().unwrap();
+    assert!(
+        (corners_now[0][0] - corners_then[0][0]).abs() > 50.0,
+        "the pad has moved since: {corners_now:?} vs {corners_then:?}"
     );
 }
 
