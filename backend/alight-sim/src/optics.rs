@@ -24,7 +24,7 @@
 //! [`RealisticLens`] documents (sources in `config/scenarios/README.md`).
 //!
 //! # Layout
-//! - [`RawTruth`], [`RawLens`], [`RawZoomLens`]: the TOML tables as written.
+//! - [`RawTruth`], [`RawLens`]: the TOML tables as written.
 //! - [`TruthSpec`], [`LensSpec`]: validated values, still relative to the hardware's nominal
 //!   model where unset; [`TruthSpec::resolve`] turns them into a [`TrueCamera`].
 //! - [`TrueCamera`], [`TrueLens`]: the world's camera per sensor; [`Intrinsics`]: one sensor at
@@ -44,13 +44,15 @@ pub struct RawTruth {
     #[serde(default)]
     pub wide: RawLens,
     #[serde(default)]
-    pub zoom: RawZoomLens,
+    pub zoom: RawLens,
     #[serde(default)]
     pub ir: RawLens,
 }
 
-/// Raw `[truth.wide]` / `[truth.ir]`: a fixed lens's true intrinsics and distortion, pixels of
-/// the streamed frame. Unset keys take the conditions' defaults.
+/// Raw `[truth.wide]`, `[truth.zoom]`, `[truth.ir]`: a lens's true intrinsics and distortion,
+/// pixels of the streamed frame (the zoom lens' at its lowest factor). Unset keys take the
+/// conditions' defaults. The drift keys describe the zoom lens' travel and are refused on the
+/// fixed lenses.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawLens {
@@ -68,25 +70,10 @@ pub struct RawLens {
     /// Tangential (decentring) distortion coefficients (OpenCV), [-0.05, 0.05].
     pub p1: Option<f64>,
     pub p2: Option<f64>,
-}
-
-/// Raw `[truth.zoom]`: as [`RawLens`] at the lowest zoom factor, plus how the lens drifts
-/// over its travel (see the module doc).
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawZoomLens {
-    pub fx_px: Option<f64>,
-    pub fy_px: Option<f64>,
-    pub cx_px: Option<f64>,
-    pub cy_px: Option<f64>,
-    pub k1: Option<f64>,
-    pub k2: Option<f64>,
-    pub k3: Option<f64>,
-    pub p1: Option<f64>,
-    pub p2: Option<f64>,
-    /// Relative focal-length error at the longest factor on top of `Z / Zmin`, [-0.5, 0.5].
+    /// Zoom only: relative focal-length error at the longest factor on top of `Z / Zmin`,
+    /// [-0.5, 0.5].
     pub focal_drift: Option<f64>,
-    /// Principal-point drift from the lowest to the longest factor, px, [-500, 500].
+    /// Zoom only: principal-point drift from the lowest to the longest factor, px, [-500, 500].
     pub cx_drift_px: Option<f64>,
     pub cy_drift_px: Option<f64>,
 }
@@ -189,35 +176,59 @@ fn checked(
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn lens_spec(
-    file: &Path,
-    at: &str,
-    fx: Option<f64>,
-    fy: Option<f64>,
-    cx: Option<f64>,
-    cy: Option<f64>,
-    k: [Option<f64>; 5],
-    drift: [Option<f64>; 3],
-) -> Result<LensSpec, ConfigError> {
-    let key = |k: &str| format!("truth.{at}.{k}");
-    let names = ["k1", "k2", "p1", "p2", "k3"];
-    let mut distortion = [None; 5];
-    for i in 0..5 {
-        let lim = if i == 2 || i == 3 { 0.05 } else { 1.0 };
-        distortion[i] = checked(file, key(names[i]), k[i], -lim, lim, false)?;
+impl RawLens {
+    /// Range-check `[truth.<at>]`; `travels`: whether the lens zooms (the drift keys are its
+    /// own).
+    fn validate(&self, file: &Path, at: &str, travels: bool) -> Result<LensSpec, ConfigError> {
+        let key = |k: &str| format!("truth.{at}.{k}");
+        if !travels {
+            let drift = [
+                ("focal_drift", self.focal_drift),
+                ("cx_drift_px", self.cx_drift_px),
+                ("cy_drift_px", self.cy_drift_px),
+            ];
+            if let Some((name, _)) = drift.iter().find(|(_, v)| v.is_some()) {
+                return Err(ConfigError::new(
+                    ErrorKind::UnknownKey,
+                    PathBuf::from(file),
+                    key(name),
+                    "only the zoom lens has a travel to drift over".to_string(),
+                ));
+            }
+        }
+        let k = [self.k1, self.k2, self.p1, self.p2, self.k3];
+        let names = ["k1", "k2", "p1", "p2", "k3"];
+        let mut distortion = [None; 5];
+        for i in 0..5 {
+            let lim = if i == 2 || i == 3 { 0.05 } else { 1.0 };
+            distortion[i] = checked(file, key(names[i]), k[i], -lim, lim, false)?;
+        }
+        Ok(LensSpec {
+            fx_px: checked(file, key("fx_px"), self.fx_px, 0.0, 100_000.0, true)?,
+            fy_px: checked(file, key("fy_px"), self.fy_px, 0.0, 100_000.0, true)?,
+            // Inside the frame is checked when resolved (the frame size is the hardware's).
+            cx_px: checked(file, key("cx_px"), self.cx_px, -100_000.0, 100_000.0, false)?,
+            cy_px: checked(file, key("cy_px"), self.cy_px, -100_000.0, 100_000.0, false)?,
+            distortion,
+            focal_drift: checked(file, key("focal_drift"), self.focal_drift, -0.5, 0.5, false)?,
+            cx_drift_px: checked(
+                file,
+                key("cx_drift_px"),
+                self.cx_drift_px,
+                -500.0,
+                500.0,
+                false,
+            )?,
+            cy_drift_px: checked(
+                file,
+                key("cy_drift_px"),
+                self.cy_drift_px,
+                -500.0,
+                500.0,
+                false,
+            )?,
+        })
     }
-    Ok(LensSpec {
-        fx_px: checked(file, key("fx_px"), fx, 0.0, 100_000.0, true)?,
-        fy_px: checked(file, key("fy_px"), fy, 0.0, 100_000.0, true)?,
-        // Inside the frame is checked when resolved (the frame size is the hardware's).
-        cx_px: checked(file, key("cx_px"), cx, -100_000.0, 100_000.0, false)?,
-        cy_px: checked(file, key("cy_px"), cy, -100_000.0, 100_000.0, false)?,
-        distortion,
-        focal_drift: checked(file, key("focal_drift"), drift[0], -0.5, 0.5, false)?,
-        cx_drift_px: checked(file, key("cx_drift_px"), drift[1], -500.0, 500.0, false)?,
-        cy_drift_px: checked(file, key("cy_drift_px"), drift[2], -500.0, 500.0, false)?,
-    })
 }
 
 impl RawTruth {
@@ -227,34 +238,12 @@ impl RawTruth {
         file: &Path,
         conditions: Conditions,
     ) -> Result<TruthSpec, ConfigError> {
-        let fixed = |at: &str, l: &RawLens| {
-            lens_spec(
-                file,
-                at,
-                l.fx_px,
-                l.fy_px,
-                l.cx_px,
-                l.cy_px,
-                [l.k1, l.k2, l.p1, l.p2, l.k3],
-                [None; 3],
-            )
-        };
-        let z = &self.zoom;
         Ok(TruthSpec {
             conditions,
             file: PathBuf::from(file),
-            wide: fixed("wide", &self.wide)?,
-            ir: fixed("ir", &self.ir)?,
-            zoom: lens_spec(
-                file,
-                "zoom",
-                z.fx_px,
-                z.fy_px,
-                z.cx_px,
-                z.cy_px,
-                [z.k1, z.k2, z.p1, z.p2, z.k3],
-                [z.focal_drift, z.cx_drift_px, z.cy_drift_px],
-            )?,
+            wide: self.wide.validate(file, "wide", false)?,
+            zoom: self.zoom.validate(file, "zoom", true)?,
+            ir: self.ir.validate(file, "ir", false)?,
         })
     }
 }
@@ -652,7 +641,12 @@ mod tests {
         assert!(e.reason.contains("folds over"), "{e}");
         let e = spec(Conditions::Ideal, "[zoom]\nfocal_drift = 2\n").unwrap_err();
         assert_eq!(e.key, "truth.zoom.focal_drift");
-        assert!(toml::from_str::<RawTruth>("[ir]\nfocal_drift = 0.1\n").is_err());
+        let e = spec(Conditions::Ideal, "[ir]\nfocal_drift = 0.1\n").unwrap_err();
+        assert_eq!(
+            (e.kind, e.key.as_str()),
+            (ErrorKind::UnknownKey, "truth.ir.focal_drift")
+        );
+        assert!(e.reason.contains("zoom lens"), "{e}");
     }
 
     #[test]
