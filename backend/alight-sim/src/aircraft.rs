@@ -290,14 +290,29 @@ impl GimbalReporter {
         }
     }
 
+    /// The gimbal's own angle readings minus the true angles at `now` (DJI pitch, relative
+    /// yaw), deg: the bias and the heading offset with its drift, before deadband and noise.
+    pub fn reading_offset_deg(&self, now: Duration) -> (f64, f64) {
+        let t = &self.truth;
+        let minutes = now.as_secs_f64() / 60.0;
+        (
+            t.pitch_bias_deg,
+            t.heading_offset_deg + t.heading_drift_deg_per_min * minutes,
+        )
+    }
+
+    /// Where the gimbal truly goes when told to centre and point down: it servos on its own
+    /// readings, so it ends where those read (-90, 0), off the truth by the reading offset.
+    pub fn down_target_deg(&self, now: Duration) -> (f64, f64) {
+        let (p, y) = self.reading_offset_deg(now);
+        (-90.0 - p, -y)
+    }
+
     /// Take one report sample of the true DJI angles (pitch, relative yaw) at `now`.
     pub fn sample(&mut self, now: Duration, true_dji_deg: (f64, f64)) -> GimbalAngles {
         let t = &self.truth;
-        let minutes = now.as_secs_f64() / 60.0;
-        let biased = (
-            true_dji_deg.0 + t.pitch_bias_deg,
-            true_dji_deg.1 + t.heading_offset_deg + t.heading_drift_deg_per_min * minutes,
-        );
+        let (dp, dy) = self.reading_offset_deg(now);
+        let biased = (true_dji_deg.0 + dp, true_dji_deg.1 + dy);
         let db = t.report_deadband_deg;
         let held = match self.held {
             None => biased,

@@ -952,14 +952,19 @@ impl Vehicle for Sim {
                 reason: format!("non-finite value in {command:?}"),
             });
         }
-        let command = match command {
+        match command {
             GimbalCommand::RelativeAngle { pan_deg, tilt_deg } => {
                 let (pan_deg, tilt_deg) = self.reporter.deadbanded(pan_deg, tilt_deg);
-                GimbalCommand::RelativeAngle { pan_deg, tilt_deg }
+                self.gimbal
+                    .command(GimbalCommand::RelativeAngle { pan_deg, tilt_deg });
             }
-            other => other,
-        };
-        self.gimbal.command(command);
+            // The gimbal centres on its own readings, not on the truth.
+            GimbalCommand::Down => {
+                let (pitch_deg, yaw_deg) = self.reporter.down_target_deg(self.now);
+                self.gimbal.down_at(pitch_deg, yaw_deg);
+            }
+            other => self.gimbal.command(other),
+        }
         Ok(())
     }
 

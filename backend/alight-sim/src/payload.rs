@@ -78,6 +78,16 @@ impl Gimbal {
         }
     }
 
+    /// Centre and point down as the gimbal's own readings place it: the true target is
+    /// `(pitch_deg, yaw_deg)` (DJI pitch, relative yaw), what its readings call (-90, 0).
+    pub fn down_at(&mut self, pitch_deg: f64, yaw_deg: f64) {
+        let s = &self.spec;
+        self.mode = GimbalMode::Angle {
+            pitch_deg: pitch_deg.clamp(s.pitch_min_deg, s.pitch_max_deg),
+            yaw_deg: yaw_deg.clamp(s.yaw_min_deg, s.yaw_max_deg),
+        };
+    }
+
     /// Advance by `dt`; a stuck gimbal does not move.
     pub fn advance(&mut self, dt: Duration, stuck: bool) {
         let dts = dt.as_secs_f64();

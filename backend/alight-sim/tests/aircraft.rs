@@ -198,3 +198,39 @@ fn gusts_lean_a_hovering_airframe_a_little_and_barely_tilt_the_camera() {
     assert!(step < 0.5, "tilt step per 50 ms {step}");
     assert!(camera < 0.2, "camera tilt {camera}");
 }
+
+#[test]
+fn a_gimbal_told_to_point_down_centres_on_its_own_readings_not_on_the_truth() {
+    // The gimbal starts 30 deg off nadir and yawed; its readings are off the truth by 0.3 deg
+    // of pitch and a heading offset of 0.8 deg growing 0.3 deg a minute.
+    let gimbal = "[gimbal]\npitch_bias_deg = 0.3\nheading_offset_deg = 0.8\nheading_drift_deg_per_min = 0.3\nnoise_deg = 0\nreport_deadband_deg = 0.1";
+    let start = "distance_m = 0\naltitude_m = 20\nbearing_deg = 0\nheading_deg = 0\ngimbal_pitch_deg = -60\ngimbal_yaw_deg = 12";
+    let mut s = sim(&scenario(gimbal, start));
+    // At 60 s the heading offset is 1.1 deg.
+    while s.now() < Duration::from_secs(60) {
+        s.advance(DT);
+    }
+    s.gimbal(alight_core::GimbalCommand::Down).unwrap();
+    for _ in 0..100 {
+        s.telemetry().unwrap();
+        s.advance(DT);
+    }
+    let t = s.truth();
+    let reported = s.telemetry().unwrap().gimbal;
+    // What the gimbal reads: down and centred, within the report deadband.
+    assert!(
+        reported.theta_g_deg.abs() < 0.1 && reported.phi_g_deg.abs() < 0.1,
+        "reported {reported:?}"
+    );
+    // Where it truly points: off by the readings' offset at the time of the command.
+    assert!(
+        (t.gimbal.theta_g_deg + 0.3).abs() < 0.02,
+        "true pitch past nadir by the bias: {:?}",
+        t.gimbal
+    );
+    assert!(
+        (t.gimbal.phi_g_deg + 1.1).abs() < 0.02,
+        "true yaw off centre by the heading offset: {:?}",
+        t.gimbal
+    );
+}
