@@ -195,8 +195,8 @@ pub struct Sim {
     events: VecDeque<VehicleEvent>,
     link_down: bool,
     frames_rendered: u64,
-    /// The pad's true corners in the last frame delivered (as at its capture).
-    delivered_corners_px: Option<[[f64; 2]; 4]>,
+    /// What the last frame delivered was rendered from (the world at its capture).
+    delivered: Option<Capture>,
     render_error: Option<SimError>,
     /// The live-view model; `None` when it passes frames through as rendered now.
     liveview: Option<LiveView>,
@@ -316,7 +316,7 @@ impl Sim {
             events: VecDeque::new(),
             link_down: false,
             frames_rendered: 0,
-            delivered_corners_px: None,
+            delivered: None,
             render_error: None,
             liveview,
             h264,
@@ -367,7 +367,13 @@ impl Sim {
     /// the pad was not in it. Ground truth for a detector that ran on that frame;
     /// [`Sim::pad_corners_px`] is the world now, a latency later.
     pub fn delivered_corners_px(&self) -> Option<[[f64; 2]; 4]> {
-        self.delivered_corners_px
+        let c = self.delivered.as_ref().filter(|c| c.pad.visible)?;
+        render::pad_corners_px(
+            &c.pose,
+            &c.camera,
+            &c.pad.pose,
+            self.scenario.render.max_range_m,
+        )
     }
 
     /// The last rendering failure, if any (then `latest_frame` returned `None`). Taken.
@@ -743,17 +749,7 @@ impl Sim {
             return Ok(None);
         };
         let (gray, width, height) = self.render_capture(&arrival.capture)?;
-        let c = &arrival.capture;
-        self.delivered_corners_px = if c.pad.visible {
-            render::pad_corners_px(
-                &c.pose,
-                &c.camera,
-                &c.pad.pose,
-                self.scenario.render.max_range_m,
-            )
-        } else {
-            None
-        };
+        self.delivered = Some(arrival.capture);
         let frame_rate_hz = self.hw.camera.frame_rate(arrival.capture.sensor);
         let decoded = match self.h264.as_mut() {
             Some(link) => match link.round_trip(&gray, width, height, frame_rate_hz)? {

@@ -63,14 +63,10 @@ impl Gimbal {
                 pan_dps: pan_dps.clamp(-s.max_rate_dps, s.max_rate_dps),
                 tilt_dps: tilt_dps.clamp(-s.max_rate_dps, s.max_rate_dps),
             },
-            GimbalCommand::RelativeAngle { pan_deg, tilt_deg } => GimbalMode::Angle {
-                pitch_deg: (self.pitch_deg + tilt_deg).clamp(s.pitch_min_deg, s.pitch_max_deg),
-                yaw_deg: (self.yaw_deg + pan_deg).clamp(s.yaw_min_deg, s.yaw_max_deg),
-            },
-            GimbalCommand::Down => GimbalMode::Angle {
-                pitch_deg: -90.0,
-                yaw_deg: 0.0,
-            },
+            GimbalCommand::RelativeAngle { pan_deg, tilt_deg } => {
+                self.angle_mode(self.pitch_deg + tilt_deg, self.yaw_deg + pan_deg)
+            }
+            GimbalCommand::Down => self.angle_mode(-90.0, 0.0),
         };
         if self.mode == GimbalMode::Hold {
             self.pitch_rate_dps = 0.0;
@@ -81,11 +77,16 @@ impl Gimbal {
     /// Centre and point down as the gimbal's own readings place it: the true target is
     /// `(pitch_deg, yaw_deg)` (DJI pitch, relative yaw), what its readings call (-90, 0).
     pub fn down_at(&mut self, pitch_deg: f64, yaw_deg: f64) {
+        self.mode = self.angle_mode(pitch_deg, yaw_deg);
+    }
+
+    /// Angle mode toward `(pitch_deg, yaw_deg)` (DJI pitch, relative yaw), inside the limits.
+    fn angle_mode(&self, pitch_deg: f64, yaw_deg: f64) -> GimbalMode {
         let s = &self.spec;
-        self.mode = GimbalMode::Angle {
+        GimbalMode::Angle {
             pitch_deg: pitch_deg.clamp(s.pitch_min_deg, s.pitch_max_deg),
             yaw_deg: yaw_deg.clamp(s.yaw_min_deg, s.yaw_max_deg),
-        };
+        }
     }
 
     /// Advance by `dt`; a stuck gimbal does not move.
