@@ -17,15 +17,18 @@
 //!
 //! Vehicle errors never panic: each becomes a [`Fault`] in the tick's record.
 
-use crate::detection::{to_pad_detection, Detected};
+use crate::detection::{to_pad_detection, Detected, FrameMeta};
+use crate::history::{Pose, PoseHistory};
 use crate::record::{
     Angles, CommandRecord, DetectionRecord, Fault, LoopEvent, TagRecord, TickRecord, VehicleRecord,
 };
+use alight_core::angle::wrap_deg;
 use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
+use alight_core::policy::guards::present_detection;
 use alight_core::policy::Policy;
 use alight_core::{CameraRig, GimbalAngles, Mode, Observation, PadDetection, PadLayout};
 use alight_core::{PolicyParams, Sensor};
-use alight_vehicle::{Telemetry, Vehicle, VehicleError, VehicleEvent};
+use alight_vehicle::{FrameStamp, Telemetry, Vehicle, VehicleError, VehicleEvent};
 use std::time::Duration;
 
 /// Everything the loop needs, validated by the caller (`alight-config`).
@@ -41,6 +44,9 @@ pub struct LoopConfig {
     /// A stick deflection above this fraction of full range, [0, 1], takes autonomy away at
     /// once (SPEC §6: 0.10).
     pub pilot_override_threshold: f64,
+    /// The capture-to-arrival delay assumed for frames stamped on arrival
+    /// ([`FrameStamp::Arrival`]): their capture is estimated as the arrival minus this.
+    pub liveview_latency: Duration,
 }
 
 impl LoopConfig {
@@ -52,6 +58,7 @@ impl LoopConfig {
             pad,
             staleness_limit: Duration::from_millis(500),
             pilot_override_threshold: 0.10,
+            liveview_latency: Duration::from_millis(250),
         }
     }
 }
@@ -67,13 +74,20 @@ pub struct OperatorInput {
     pub select_pad: Option<PadLayout>,
 }
 
-/// The current detection of the selected pad.
+/// The current detection of the selected pad, as seen at its capture.
 #[derive(Debug, Clone)]
 struct Current {
     detection: PadDetection,
     tags: Vec<TagRecord>,
+    /// The gimbal pointing the detection's angles were computed with.
     gimbal: GimbalAngles,
+    /// The heading at capture, from the telemetry history (none before any telemetry).
+    heading_deg: Option<f64>,
 }
+
+/// Telemetry kept behind the newest sample, beyond the oldest capture a present detection can
+/// have (`detection_max_age` plus the live view's latency).
+const HISTORY_MARGIN: Duration = Duration::from_secs(1);
 
 /// One control loop: owns the policy, the camera rig, the selected pad, the safety monitors and
 /// the last detection. One owner calls [`ControlLoop::tick`].
@@ -82,7 +96,11 @@ pub struct ControlLoop {
     policy: Policy,
     mode: Mode,
     current: Option<Current>,
+    /// The capture time of the newest frame examined for the selected pad, found or not.
+    examined_until: Option<Duration>,
     telemetry: Option<Telemetry>,
+    /// Gimbal, heading and zoom over the last seconds, to place frames at their capture.
+    history: PoseHistory,
     newest_frame_at: Option<Duration>,
     armed_at: Option<Duration>,
     authority: bool,
@@ -124,12 +142,17 @@ impl TickLog {
 impl ControlLoop {
     pub fn new(cfg: LoopConfig) -> Self {
         let policy = Policy::for_pad(cfg.policy, &cfg.camera, &cfg.pad);
+        let history = PoseHistory::new(
+            cfg.policy.timeouts.detection_max_age + cfg.liveview_latency + HISTORY_MARGIN,
+        );
         ControlLoop {
             cfg,
             policy,
             mode: Mode::Idle,
             current: None,
+            examined_until: None,
             telemetry: None,
+            history,
             newest_frame_at: None,
             armed_at: None,
             authority: false,
@@ -192,6 +215,7 @@ impl ControlLoop {
                 .push(LoopEvent::PadSelected { id: pad.id.clone() });
             self.cfg.pad = pad;
             self.current = None;
+            self.examined_until = None;
             if self.landing_started {
                 // The flight controller is landing on the old pad: stop it before the search
                 // for the new one starts.
@@ -287,7 +311,7 @@ impl ControlLoop {
         }
         self.hold_next = log.faults.len() > before;
 
-        self.record(now, observation.zoom, sent, log)
+        self.record(now, &observation, sent, log)
     }
 
     /// Read telemetry and drain the vehicle's events.
@@ -298,7 +322,10 @@ impl ControlLoop {
         abort_reason: &mut Option<&str>,
     ) {
         match vehicle.telemetry() {
-            Ok(t) => self.telemetry = Some(t),
+            Ok(t) => {
+                self.history.push(Pose::of(&t));
+                self.telemetry = Some(t);
+            }
             Err(e) => {
                 if e == VehicleError::LinkLost && self.link {
                     self.link = false;
@@ -339,18 +366,28 @@ impl ControlLoop {
         }
     }
 
-    /// Keep a new detection of the selected pad (never replace a newer one with an older one).
-    /// Returns whether it was kept.
+    /// Keep a new detection of the selected pad (never replace a newer one with an older one),
+    /// placed at its frame's capture ([`ControlLoop::place`]). Returns whether it was kept.
+    /// Every frame examined for the selected pad, with or without it, advances
+    /// `examined_until`.
     fn take_detection(&mut self, detection: Option<&Detected>, log: &mut TickLog) -> bool {
         let Some(d) = detection else { return false };
         if d.pad_id != self.cfg.pad.id {
             return false;
         }
-        if let Err(e) = &d.result {
-            log.faults.push(Fault::Detector { error: e.clone() });
-            return false;
-        }
-        let Some((detection, tags)) = to_pad_detection(&self.cfg.camera, d) else {
+        let found = match &d.result {
+            Ok(found) => found,
+            Err(e) => {
+                log.faults.push(Fault::Detector { error: e.clone() });
+                return false;
+            }
+        };
+        let (meta, pose) = self.place(&d.meta);
+        self.examined_until = Some(
+            self.examined_until
+                .map_or(meta.captured_at, |t| t.max(meta.captured_at)),
+        );
+        let Some((detection, tags)) = to_pad_detection(&self.cfg.camera, &meta, found) else {
             return false;
         };
         let newer = self
@@ -361,16 +398,57 @@ impl ControlLoop {
             self.current = Some(Current {
                 detection,
                 tags,
-                gimbal: d.meta.gimbal,
+                gimbal: meta.gimbal,
+                heading_deg: pose.map(|p| p.heading_deg),
             });
         }
         newer
     }
 
+    /// A frame's metadata at its capture, and the telemetry's pointing there. A frame stamped
+    /// on arrival was captured `liveview_latency` earlier: its gimbal and zoom are read from the
+    /// telemetry history at that instant (kept as stamped while there is no history). A frame
+    /// stamped at capture keeps its own gimbal and zoom.
+    fn place(&self, meta: &FrameMeta) -> (FrameMeta, Option<Pose>) {
+        let captured_at = match meta.stamp {
+            FrameStamp::Capture => meta.captured_at,
+            FrameStamp::Arrival => meta.captured_at.saturating_sub(self.cfg.liveview_latency),
+        };
+        let pose = self.history.at(captured_at);
+        let mut placed = FrameMeta {
+            captured_at,
+            stamp: FrameStamp::Capture,
+            ..*meta
+        };
+        if let (FrameStamp::Arrival, Some(p)) = (meta.stamp, pose) {
+            placed.gimbal = p.gimbal;
+            if p.sensor == meta.sensor && meta.sensor == Sensor::Zoom {
+                placed.zoom = p.zoom;
+            }
+        }
+        (placed, pose)
+    }
+
+    /// The current detection carried from its capture to now: through the aircraft's turn and
+    /// the gimbal's move since ([`PadDetection::carried`]), so the policy's offsets are from
+    /// the camera axis of now. As seen at capture while there is no telemetry.
+    fn carried(&self) -> Option<PadDetection> {
+        let c = self.current.as_ref()?;
+        let now = self.history.newest();
+        Some(match (c.heading_deg, now) {
+            (Some(then), Some(now)) => {
+                c.detection
+                    .carried(c.gimbal, wrap_deg(now.heading_deg - then), now.gimbal)
+            }
+            _ => c.detection.clone(),
+        })
+    }
+
     fn observation(&self, arm: bool, abort: bool, hold: bool) -> Observation {
         let t = self.telemetry.as_ref();
         Observation {
-            detection: self.current.as_ref().map(|c| c.detection.clone()),
+            detection: self.carried(),
+            examined_until: self.examined_until,
             gimbal: t.map(|t| t.gimbal).unwrap_or_default(),
             zoom: t.map_or(1.0, |t| self.cfg.camera.sensor(t.sensor).clamp_zoom(t.zoom)),
             sensor: t.map(|t| t.sensor),
@@ -542,25 +620,28 @@ impl ControlLoop {
         self.confirmation_pending = false;
     }
 
-    fn record(&self, now: Duration, zoom: f64, command: CommandRecord, log: TickLog) -> TickRecord {
-        let present = self.current.as_ref().filter(|c| {
-            now.saturating_sub(c.detection.captured_at)
-                <= self.cfg.policy.timeouts.detection_present
-        });
+    fn record(
+        &self,
+        now: Duration,
+        observation: &Observation,
+        command: CommandRecord,
+        log: TickLog,
+    ) -> TickRecord {
+        let present = present_detection(observation, now, &self.cfg.policy.timeouts);
+        let tags = self.current.as_ref().map_or(&[][..], |c| &c.tags[..]);
         let t = self.telemetry.as_ref();
         let mut faults = self.conditions.clone();
         faults.extend(log.faults);
+        let g = observation.gimbal;
         TickRecord {
             time_s: now.as_secs_f64(),
             mode: self.mode,
             armed: self.mode.is_active(),
             pad: self.cfg.pad.id.clone(),
             sensor: t.map(|t| t.sensor),
-            zoom,
-            angles: present.map(|c| {
-                Angles::from_detection(&c.detection, c.gimbal.phi_g_deg, c.gimbal.theta_g_deg)
-            }),
-            detection: present.map(|c| DetectionRecord::from_detection(&c.detection, &c.tags, now)),
+            zoom: observation.zoom,
+            angles: present.map(|d| Angles::from_detection(d, g.phi_g_deg, g.theta_g_deg)),
+            detection: present.map(|d| DetectionRecord::from_detection(d, tags, now)),
             command,
             vehicle: VehicleRecord {
                 on_ground: t.is_some_and(|t| t.flight_status.on_ground()),

@@ -8,18 +8,21 @@
 use crate::record::TagRecord;
 use alight_core::geometry::{direction_deg, offset_angles};
 use alight_core::{CameraRig, GimbalAngles, PadDetection, Sensor};
-use alight_vehicle::Frame;
+use alight_vehicle::{Frame, FrameStamp};
 use alight_vision::FrameDetections;
 use std::time::{Duration, Instant};
 
 /// What the angle computation needs to know about the frame a detection came from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FrameMeta {
+    /// The frame's stamp: its capture or its arrival (see `stamp`).
     pub captured_at: Duration,
+    /// What `captured_at`, `zoom` and `gimbal` stand for.
+    pub stamp: FrameStamp,
     pub sensor: Sensor,
-    /// Zoom factor at capture (1 for wide and IR).
+    /// Zoom factor at capture, or arrival (1 for wide and IR).
     pub zoom: f64,
-    /// Gimbal pointing at capture.
+    /// Gimbal pointing at capture, or arrival.
     pub gimbal: GimbalAngles,
     pub width: u32,
     pub height: u32,
@@ -29,6 +32,7 @@ impl FrameMeta {
     pub fn of(frame: &Frame) -> Self {
         FrameMeta {
             captured_at: frame.captured_at,
+            stamp: frame.stamp,
             sensor: frame.sensor,
             zoom: frame.zoom,
             gimbal: frame.gimbal,
@@ -55,18 +59,23 @@ pub struct Detected {
 /// The selected pad's detection with every angle the policy needs, and the tags it was seen by.
 /// `None` when the detector failed or did not see the pad.
 ///
+/// `meta` is the frame's, placed at its capture by the loop (for a frame stamped on arrival,
+/// the estimated capture time and the gimbal and zoom read from the telemetry history there).
 /// The camera model is the frame's sensor at the frame's zoom; the pixel is rescaled to the
 /// model's resolution first when the frame was downscaled (the flight-tested Pi code detected
 /// on 800x600), so the pinhole intrinsics apply.
-pub fn to_pad_detection(rig: &CameraRig, d: &Detected) -> Option<(PadDetection, Vec<TagRecord>)> {
-    let found = d.result.as_ref().ok()?;
+pub fn to_pad_detection(
+    rig: &CameraRig,
+    meta: &FrameMeta,
+    found: &FrameDetections,
+) -> Option<(PadDetection, Vec<TagRecord>)> {
     let pad = found.pad.as_ref()?;
-    let model = rig.sensor(d.meta.sensor);
-    let zoom = model.clamp_zoom(d.meta.zoom);
-    let sx = f64::from(model.width_px) / f64::from(d.meta.width.max(1));
-    let sy = f64::from(model.height_px) / f64::from(d.meta.height.max(1));
+    let model = rig.sensor(meta.sensor);
+    let zoom = model.clamp_zoom(meta.zoom);
+    let sx = f64::from(model.width_px) / f64::from(meta.width.max(1));
+    let sy = f64::from(model.height_px) / f64::from(meta.height.max(1));
     let offset = offset_angles(model, zoom, pad.center_px[0] * sx, pad.center_px[1] * sy);
-    let (phi_deg, theta_deg) = direction_deg(d.meta.gimbal, offset);
+    let (phi_deg, theta_deg) = direction_deg(meta.gimbal, offset);
     let tags = pad
         .tags
         .iter()
@@ -76,8 +85,8 @@ pub fn to_pad_detection(rig: &CameraRig, d: &Detected) -> Option<(PadDetection, 
         })
         .collect();
     let detection = PadDetection {
-        captured_at: d.meta.captured_at,
-        sensor: d.meta.sensor,
+        captured_at: meta.captured_at,
+        sensor: meta.sensor,
         zoom,
         center_px: pad.center_px,
         corners_px: pad.corners_px,

@@ -18,6 +18,7 @@
 
 pub mod control;
 pub mod detection;
+pub mod history;
 pub mod pacing;
 pub mod record;
 

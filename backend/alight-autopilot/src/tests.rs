@@ -9,7 +9,8 @@ use alight_core::{
     CameraRig, GimbalAngles, Inversion, Mode, PadLayout, PadTag, PolicyParams, Sensor, TagFamily,
 };
 use alight_vehicle::{
-    FlightStatus, Frame, PixelFormat, Sticks, Telemetry, Vehicle, VehicleError, VehicleEvent,
+    FlightStatus, Frame, FrameStamp, PixelFormat, Sticks, Telemetry, Vehicle, VehicleError,
+    VehicleEvent,
 };
 use alight_vision::{FrameDetections, PadObservation, TagDetection};
 use std::collections::VecDeque;
@@ -184,6 +185,7 @@ fn centred_detection(at: Duration, pad_id: &str) -> Detected {
     Detected {
         meta: FrameMeta {
             captured_at: at,
+            stamp: FrameStamp::Capture,
             sensor: Sensor::Wide,
             zoom: 1.0,
             gimbal: GimbalAngles::DOWN,
@@ -566,9 +568,39 @@ fn detection_angles_and_record_use_spec_names() {
     }
     assert_eq!(json["mode"], "aim_camera");
     assert_eq!(json["detection"]["tags"][0]["family"], "tag36h11");
-    // Gone after the 1 s presence window.
+    // Kept while no newer frame was examined (the detector is slow, not blind)...
     let r = tick(&mut lp, &mut v, ms(1100), None, OperatorInput::default());
-    assert!(r.angles.is_none() && r.detection.is_none());
+    assert!(r.detection.is_some(), "{r:?}");
+    // ...gone once a frame captured over the 1 s presence window later did not show it.
+    let empty = without_pad(centred_detection(ms(1041), "visual"));
+    let r = tick(
+        &mut lp,
+        &mut v,
+        ms(1150),
+        Some(&empty),
+        OperatorInput::default(),
+    );
+    assert!(r.angles.is_none() && r.detection.is_none(), "{r:?}");
+}
+
+#[test]
+fn a_detection_nothing_newer_was_examined_after_is_gone_at_the_maximum_age() {
+    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    tick(&mut lp, &mut v, ms(0), None, arm());
+    let d = centred_detection(ms(40), "visual");
+    tick(&mut lp, &mut v, ms(50), Some(&d), OperatorInput::default());
+    let r = tick(&mut lp, &mut v, ms(2040), None, OperatorInput::default());
+    assert!(r.detection.is_some(), "{r:?}");
+    let r = tick(&mut lp, &mut v, ms(2050), None, OperatorInput::default());
+    assert!(r.detection.is_none(), "{r:?}");
+}
+
+/// The same frame examined, without the pad in it.
+fn without_pad(mut d: Detected) -> Detected {
+    if let Ok(found) = &mut d.result {
+        found.pad = None;
+    }
+    d
 }
 
 #[test]
@@ -685,6 +717,7 @@ fn zoom_and_gimbal_are_sent_only_when_they_change() {
 fn frame(at: Duration) -> Frame {
     Frame {
         captured_at: at,
+        stamp: FrameStamp::Capture,
         sensor: Sensor::Wide,
         zoom: 1.0,
         gimbal: GimbalAngles::DOWN,
@@ -780,6 +813,7 @@ fn tag_frame(pad: &PadLayout, cell_px: usize, at: Duration) -> Frame {
         }
     }
     Frame {
+        stamp: FrameStamp::Capture,
         captured_at: at,
         sensor: Sensor::Wide,
         zoom: 1.0,
@@ -937,4 +971,97 @@ fn wait_for_returns_the_submitted_frames_result_or_gives_up_at_the_deadline() {
         .find_map(|_| worker.wait_for(ms(500), std::time::Instant::now() + ms(20)))
         .expect("the detection worker produced nothing in 30 s");
     assert_eq!(got.meta.captured_at, ms(400));
+}
+
+/// Heading `deg` clockwise from north, level.
+fn heading(deg: f64) -> [f64; 4] {
+    let h = deg.to_radians() / 2.0;
+    [h.cos(), 0.0, 0.0, h.sin()]
+}
+
+#[test]
+fn a_frame_stamped_on_arrival_is_placed_at_its_capture_with_the_gimbal_then() {
+    let panning = |t: u64| GimbalAngles {
+        phi_g_deg: t as f64 / 20.0,
+        theta_g_deg: 45.0,
+    };
+    let fly_to = |lp: &mut ControlLoop, v: &mut RecordingVehicle, until: u64| {
+        tick(lp, v, ms(0), None, arm());
+        for t in (50..until).step_by(50) {
+            v.telemetry.gimbal = panning(t);
+            tick(lp, v, ms(t), None, OperatorInput::default());
+        }
+        v.telemetry.gimbal = panning(until);
+    };
+    // The pad centred in a frame that arrived at 600 ms, stamped as the PSDK backend does:
+    // arrival time, the gimbal of the newest telemetry (30 deg).
+    let frame = |stamp: FrameStamp| {
+        let mut d = centred_detection(ms(600), "visual");
+        d.meta.stamp = stamp;
+        d.meta.gimbal = panning(600);
+        d
+    };
+
+    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    fly_to(&mut lp, &mut v, 600);
+    let arrived = frame(FrameStamp::Arrival);
+    let r = tick(
+        &mut lp,
+        &mut v,
+        ms(600),
+        Some(&arrived),
+        OperatorInput::default(),
+    );
+    // Captured 250 ms earlier (the configured latency), when the gimbal pointed at 17.5 deg.
+    let det = r.detection.as_ref().expect("a present detection");
+    assert!((det.age_ms - 250.0).abs() < 1e-6, "{det:?}");
+    let a = r.angles.expect("angles");
+    assert!((a.phi - 17.5).abs() < 1e-6, "{a:?}");
+    // Read from the camera axis of now (30 deg): the pad is left of the image centre.
+    assert!(a.phi_g == 30.0 && a.phi_u < -8.0, "{a:?}");
+
+    // A frame stamped at capture keeps its own time and gimbal.
+    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    fly_to(&mut lp, &mut v, 600);
+    let captured = frame(FrameStamp::Capture);
+    let r = tick(
+        &mut lp,
+        &mut v,
+        ms(600),
+        Some(&captured),
+        OperatorInput::default(),
+    );
+    let a = r.angles.expect("angles");
+    assert!((a.phi - 30.0).abs() < 1e-6 && a.phi_u.abs() < 1e-9, "{a:?}");
+    assert!(r.detection.unwrap().age_ms.abs() < 1e-6);
+}
+
+#[test]
+fn a_detection_is_carried_through_the_aircrafts_turn_since_its_capture() {
+    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    let tilted = GimbalAngles {
+        phi_g_deg: 0.0,
+        theta_g_deg: 45.0,
+    };
+    v.telemetry.gimbal = tilted;
+    tick(&mut lp, &mut v, ms(0), None, arm());
+    let mut d = centred_detection(ms(100), "visual");
+    d.meta.gimbal = tilted;
+    tick(&mut lp, &mut v, ms(100), None, OperatorInput::default());
+    let r = tick(&mut lp, &mut v, ms(150), Some(&d), OperatorInput::default());
+    let a = r.angles.expect("angles");
+    assert!(a.phi.abs() < 1e-9 && a.phi_u.abs() < 1e-9 && a.psi.abs() < 1e-9);
+    // The aircraft turns 10 deg clockwise, the gimbal with it; no newer frame.
+    for (t, h) in [(200, 4.0), (250, 10.0)] {
+        v.telemetry.attitude_wxyz = heading(h);
+        let r = tick(&mut lp, &mut v, ms(t), None, OperatorInput::default());
+        let a = r.angles.expect("angles");
+        assert!(
+            (a.phi + h).abs() < 1e-6 && (a.psi + h).abs() < 1e-6,
+            "{a:?}"
+        );
+        assert!((a.theta - 45.0).abs() < 1e-6, "{a:?}");
+        // The pad is now left of the image centre.
+        assert!(a.phi_u < -0.5 * h, "{a:?}");
+    }
 }

@@ -447,6 +447,7 @@ fn photo_frame(path: &std::path::Path) -> Result<Frame, BenchError> {
         .collect();
     Ok(Frame {
         captured_at: Duration::ZERO,
+        stamp: alight_vehicle::FrameStamp::Capture,
         sensor: alight_core::Sensor::Zoom,
         zoom: 2.0,
         gimbal: alight_core::GimbalAngles::DOWN,

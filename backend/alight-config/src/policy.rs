@@ -38,6 +38,7 @@ pub struct RawTimeouts {
     pub ascent_s: f64,
     pub aim_camera_min_dwell_s: f64,
     pub detection_present_s: f64,
+    pub detection_max_age_s: f64,
 }
 
 /// Mirrors [`Thresholds`] field for field; see there for meaning.
@@ -138,6 +139,16 @@ impl RawPolicy {
                 Duration::from_secs_f64(t.aim_camera_min_dwell_s)
             },
             detection_present: timeout("timeouts.detection_present_s", t.detection_present_s)?,
+            detection_max_age: {
+                let key = "timeouts.detection_max_age_s";
+                c.in_range_closed(
+                    key,
+                    t.detection_max_age_s,
+                    t.detection_present_s,
+                    MAX_TIMEOUT_S,
+                )?;
+                Duration::from_secs_f64(t.detection_max_age_s)
+            },
         };
 
         let t = self.thresholds;

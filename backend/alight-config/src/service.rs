@@ -35,6 +35,7 @@ pub struct RawControl {
     pub rate_hz: f64,
     pub staleness_limit_ms: u64,
     pub pilot_override_fraction: f64,
+    pub liveview_latency_ms: u64,
 }
 
 /// Mirrors [`DetectorSettings`] field for field.
@@ -67,6 +68,10 @@ pub struct ServiceConfig {
     pub staleness_limit: Duration,
     /// A stick deflection above this fraction of its range hands control back to the pilot.
     pub pilot_override_fraction: f64,
+    /// The capture-to-arrival delay alight assumes for frames stamped on arrival
+    /// (`alight_vehicle::FrameStamp::Arrival`, the PSDK live view): their capture time is
+    /// estimated as the arrival minus this.
+    pub liveview_latency: Duration,
     /// Where flight logs go (resolved against the root).
     pub data_dir: PathBuf,
     pub api: ApiConfig,
@@ -163,6 +168,13 @@ impl RawService {
             0.0,
             1.0,
         )?;
+        c.in_range_closed(
+            "control.liveview_latency_ms",
+            k.liveview_latency_ms as f64,
+            0.0,
+            2_000.0,
+        )?;
+        let liveview_latency = Duration::from_millis(k.liveview_latency_ms);
 
         let d = self.detector;
         c.in_range_closed(
@@ -207,6 +219,7 @@ impl RawService {
                 control_rate_hz: k.rate_hz,
                 staleness_limit,
                 pilot_override_fraction: k.pilot_override_fraction,
+                liveview_latency,
                 data_dir: root.join(&self.data_dir),
                 api: ApiConfig {
                     listen,

@@ -123,17 +123,47 @@ fn undistort(d: [f64; 5], xd: f64, yd: f64) -> (f64, f64) {
     (x, y)
 }
 
-/// Unit ray toward an image offset, in the aircraft's level frame: x forward, y right, z down.
-pub fn ray_level_frame(gimbal: GimbalAngles, offset: OffsetAngles) -> Vector3<f64> {
+/// The camera's optical axis, image right and image up in the aircraft's level frame (x forward,
+/// y right, z down), for the gimbal pointing `gimbal`.
+fn camera_basis(gimbal: GimbalAngles) -> [Vector3<f64>; 3] {
     let (sp, cp) = gimbal.phi_g_deg.to_radians().sin_cos();
     let (st, ct) = gimbal.theta_g_deg.to_radians().sin_cos();
-    let axis = Vector3::new(st * cp, st * sp, ct);
-    let right = Vector3::new(-sp, cp, 0.0);
-    let up = Vector3::new(ct * cp, ct * sp, -st);
+    [
+        Vector3::new(st * cp, st * sp, ct),
+        Vector3::new(-sp, cp, 0.0),
+        Vector3::new(ct * cp, ct * sp, -st),
+    ]
+}
+
+/// Unit ray toward an image offset, in the aircraft's level frame: x forward, y right, z down.
+pub fn ray_level_frame(gimbal: GimbalAngles, offset: OffsetAngles) -> Vector3<f64> {
+    let [axis, right, up] = camera_basis(gimbal);
     let ray = axis
         + right * offset.phi_u_deg.to_radians().tan()
         + up * offset.theta_v_deg.to_radians().tan();
     ray.normalize()
+}
+
+/// The offset from the optical axis at which the camera, pointed by `gimbal`, sees a level-frame
+/// ray (the inverse of [`ray_level_frame`]); `None` when the ray is not in front of the camera.
+pub fn offset_of_ray(gimbal: GimbalAngles, ray: &Vector3<f64>) -> Option<OffsetAngles> {
+    let [axis, right, up] = camera_basis(gimbal);
+    let depth = ray.dot(&axis);
+    // NaN (a non-finite ray) is not in front either.
+    if depth.is_nan() || depth <= 1e-9 {
+        return None;
+    }
+    Some(OffsetAngles {
+        phi_u_deg: (ray.dot(&right) / depth).atan().to_degrees(),
+        theta_v_deg: (ray.dot(&up) / depth).atan().to_degrees(),
+    })
+}
+
+/// A level-frame ray as the aircraft sees it after turning `heading_change_deg` clockwise: its
+/// bearing from the heading falls by as much.
+pub fn turn_ray(ray: &Vector3<f64>, heading_change_deg: f64) -> Vector3<f64> {
+    let (s, c) = heading_change_deg.to_radians().sin_cos();
+    Vector3::new(c * ray.x + s * ray.y, -s * ray.x + c * ray.y, ray.z)
 }
 
 /// The direction to the pad: `(phi, theta)` in degrees (SPEC §3; see the module doc).
@@ -203,6 +233,60 @@ mod tests {
 
     fn close(a: f64, b: f64, tol: f64) -> bool {
         (a - b).abs() < tol
+    }
+
+    #[test]
+    fn a_ray_read_back_through_another_gimbal_pointing_is_where_that_camera_sees_it() {
+        let seen_with = GimbalAngles {
+            phi_g_deg: 20.0,
+            theta_g_deg: 50.0,
+        };
+        let offset = OffsetAngles {
+            phi_u_deg: 4.0,
+            theta_v_deg: -3.0,
+        };
+        let ray = ray_level_frame(seen_with, offset);
+        let back = offset_of_ray(seen_with, &ray).unwrap();
+        assert!(close(back.phi_u_deg, 4.0, 1e-9) && close(back.theta_v_deg, -3.0, 1e-9));
+        // A camera turned onto the ray sees it on its axis.
+        let (phi, theta) = direction_of_ray(&ray);
+        let onto = GimbalAngles {
+            phi_g_deg: phi,
+            theta_g_deg: theta,
+        };
+        let centred = offset_of_ray(onto, &ray).unwrap();
+        assert!(close(centred.phi_u_deg, 0.0, 1e-9) && close(centred.theta_v_deg, 0.0, 1e-9));
+        // Straight down, a pad ahead of the aircraft is above the image centre.
+        let ahead = turn_ray(&Vector3::new(0.1, 0.0, 1.0), 0.0);
+        let o = offset_of_ray(GimbalAngles::DOWN, &ahead).unwrap();
+        assert!(
+            close(o.theta_v_deg, 0.1f64.atan().to_degrees(), 1e-9),
+            "{o:?}"
+        );
+        // Behind the camera: nothing to see.
+        let behind = GimbalAngles {
+            phi_g_deg: 180.0,
+            theta_g_deg: 90.0,
+        };
+        assert_eq!(offset_of_ray(behind, &Vector3::new(1.0, 0.0, 0.0)), None);
+    }
+
+    #[test]
+    fn turning_the_aircraft_clockwise_lowers_the_bearing_by_as_much() {
+        let ray = ray_level_frame(
+            GimbalAngles {
+                phi_g_deg: 30.0,
+                theta_g_deg: 60.0,
+            },
+            OffsetAngles::default(),
+        );
+        let (phi, theta) = direction_of_ray(&turn_ray(&ray, 12.0));
+        assert!(
+            close(phi, 18.0, 1e-9) && close(theta, 60.0, 1e-9),
+            "{phi} {theta}"
+        );
+        let (phi, _) = direction_of_ray(&turn_ray(&ray, -200.0));
+        assert!(close(phi, -130.0, 1e-9), "{phi}");
     }
 
     #[test]

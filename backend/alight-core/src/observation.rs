@@ -1,7 +1,10 @@
 //! What the policy sees each control tick.
 
+use crate::angle::wrap_deg;
 use crate::camera::Sensor;
-use crate::geometry::{GimbalAngles, OffsetAngles};
+use crate::geometry::{
+    direction_of_ray, offset_of_ray, ray_level_frame, turn_ray, GimbalAngles, OffsetAngles,
+};
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
 
@@ -32,12 +35,47 @@ pub struct PadDetection {
     pub theta_deg: f64,
 }
 
+impl PadDetection {
+    /// The detection as the aircraft would see it now: seen with the gimbal at `gimbal_then`,
+    /// carried through the aircraft's turn since (`heading_change_deg`, clockwise) and re-read
+    /// with the gimbal at `gimbal_now`. `offset`, `phi` and `theta` then describe the pad's
+    /// direction relative to the camera and heading of now, and `psi` the pad's heading relative
+    /// to the heading of now; pixels, area and capture time stay those of the frame.
+    ///
+    /// Only rotations are carried: the aircraft's own translation since capture moves the
+    /// direction by an amount that needs the range, which alight does not know. When the pad
+    /// would be behind the camera now, the offset stays the one at capture.
+    pub fn carried(
+        &self,
+        gimbal_then: GimbalAngles,
+        heading_change_deg: f64,
+        gimbal_now: GimbalAngles,
+    ) -> PadDetection {
+        let ray = turn_ray(
+            &ray_level_frame(gimbal_then, self.offset),
+            heading_change_deg,
+        );
+        let (phi_deg, theta_deg) = direction_of_ray(&ray);
+        PadDetection {
+            offset: offset_of_ray(gimbal_now, &ray).unwrap_or(self.offset),
+            phi_deg,
+            theta_deg,
+            psi_deg: wrap_deg(self.psi_deg - heading_change_deg),
+            ..self.clone()
+        }
+    }
+}
+
 /// Everything the policy reads in one tick. Built by the loop from the vehicle's telemetry, the
 /// detector's output and the operator's requests.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Observation {
     /// The latest detection of the selected pad (however old), or none.
     pub detection: Option<PadDetection>,
+    /// The capture time of the newest frame the detector has examined for the selected pad,
+    /// whether it found the pad or not. The pad is lost when frames captured this long after
+    /// the detection did not show it; none: every frame up to now counts as examined.
+    pub examined_until: Option<Duration>,
     /// Current gimbal angles.
     pub gimbal: GimbalAngles,
     /// Current zoom factor of the streaming sensor (1 for wide and IR).

@@ -380,6 +380,7 @@ impl<'a> Sim<'a> {
         let arm = std::mem::take(&mut self.first_tick);
         Observation {
             detection: self.delivered.clone(),
+            examined_until: None,
             gimbal: self.gimbal(),
             zoom: self.streaming_zoom(),
             sensor: Some(self.sensor),

@@ -23,7 +23,9 @@ use crate::sys::*;
 use crate::{osal, Clock, PsdkError};
 use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
 use alight_core::Sensor;
-use alight_vehicle::{FlightStatus, Frame, Telemetry, Vehicle, VehicleError, VehicleEvent};
+use alight_vehicle::{
+    FlightStatus, Frame, FrameStamp, Telemetry, Vehicle, VehicleError, VehicleEvent,
+};
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::sync::{Arc, Mutex};
@@ -753,6 +755,7 @@ impl Vehicle for PsdkVehicle {
             };
             Some(Frame {
                 captured_at: f.captured_at,
+                stamp: FrameStamp::Arrival,
                 sensor: f.sensor,
                 zoom,
                 gimbal: t.gimbal,

@@ -103,6 +103,7 @@ impl<V: Vehicle + VehicleClock + 'static> LoopPilot<V> {
             pad,
             staleness_limit: config.service.staleness_limit,
             pilot_override_threshold: config.service.pilot_override_fraction,
+            liveview_latency: config.service.liveview_latency,
         };
         // Half the control period: a detection that takes longer is used by the next tick,
         // and the tick still ends on time.
@@ -396,6 +397,7 @@ mod tests {
         Detected {
             meta: alight_autopilot::FrameMeta {
                 captured_at: Duration::ZERO,
+                stamp: alight_vehicle::FrameStamp::Capture,
                 sensor: Sensor::Ir,
                 zoom: 1.0,
                 gimbal: alight_core::GimbalAngles::DOWN,

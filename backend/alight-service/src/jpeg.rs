@@ -96,6 +96,7 @@ mod tests {
         VideoFrame {
             frame: Frame {
                 captured_at: Duration::ZERO,
+                stamp: alight_vehicle::FrameStamp::Capture,
                 sensor: Sensor::Zoom,
                 zoom: 2.0,
                 gimbal: GimbalAngles::DOWN,

@@ -60,11 +60,12 @@ use alight_core::{
     GimbalAngles, GimbalCommand, OffsetAngles, PadLayout, Sensor, Velocity, ZoomAction,
 };
 use alight_vehicle::{
-    FlightStatus, Frame, PixelFormat, Sticks, Telemetry, Vehicle, VehicleError, VehicleEvent,
+    FlightStatus, Frame, FrameStamp, PixelFormat, Sticks, Telemetry, Vehicle, VehicleError,
+    VehicleEvent,
 };
 use drone::Drone;
 use faults::FaultSchedule;
-use liveview::{Capture, Decoded, H264Link, LiveView, Stamping};
+use liveview::{Capture, Decoded, H264Link, LiveView};
 use nalgebra::Vector3;
 use opencv::core::Mat;
 use opencv::prelude::*;
@@ -133,6 +134,8 @@ pub struct Truth {
 /// A frame arriving now, before rendering: its stamp and annotations, and the world it shows.
 struct Arrival {
     stamp: Duration,
+    /// What `stamp`, `gimbal` and `zoom` stand for.
+    kind: FrameStamp,
     sensor: Sensor,
     zoom: f64,
     gimbal: GimbalAngles,
@@ -690,6 +693,7 @@ impl Sim {
         let (data, width, height) = self.render_capture(&capture)?;
         Ok(Frame {
             captured_at: self.now,
+            stamp: FrameStamp::Capture,
             sensor: capture.sensor,
             zoom: capture.zoom,
             gimbal: capture.gimbal,
@@ -711,6 +715,7 @@ impl Sim {
             let capture = self.capture();
             return Some(Arrival {
                 stamp: self.now,
+                kind: FrameStamp::Capture,
                 sensor: capture.sensor,
                 zoom: capture.zoom,
                 gimbal: capture.gimbal,
@@ -724,8 +729,8 @@ impl Sim {
             return None;
         }
         let (stamp, gimbal, zoom) = match stamping {
-            Stamping::Capture => (captured_at, capture.gimbal, capture.zoom),
-            Stamping::Arrival => {
+            FrameStamp::Capture => (captured_at, capture.gimbal, capture.zoom),
+            FrameStamp::Arrival => {
                 let g = self.newest_gimbal?;
                 let zoom = match sensor_now {
                     Sensor::Zoom => self.camera.lens_zoom(),
@@ -736,6 +741,7 @@ impl Sim {
         };
         Some(Arrival {
             stamp,
+            kind: stamping,
             sensor: sensor_now,
             zoom,
             gimbal,
@@ -771,6 +777,7 @@ impl Sim {
         } = decoded;
         Ok(Some(Frame {
             captured_at: arrival.stamp,
+            stamp: arrival.kind,
             sensor: arrival.sensor,
             zoom: arrival.zoom,
             gimbal: arrival.gimbal,

@@ -33,7 +33,7 @@ use crate::scenario::Conditions;
 use alight_config::{ConfigError, ErrorKind};
 use alight_core::{GimbalAngles, Sensor};
 use alight_psdk::video::{H264Decoder, VideoError};
-use alight_vehicle::PixelFormat;
+use alight_vehicle::{FrameStamp, PixelFormat};
 use ffmpeg_next as ff;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -56,17 +56,6 @@ pub const REALISTIC_BITRATE_MBPS: f64 = 4.0;
 /// (SPEC §2); the period is an estimate (one second at 30 fps).
 pub const REALISTIC_REFRESH_FRAMES: u32 = 30;
 
-/// How delivered frames are stamped.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Stamping {
-    /// The simulator's old kindness: capture time, gimbal and zoom at capture.
-    Capture,
-    /// As the PSDK backend: arrival time, gimbal of the newest telemetry, sensor and zoom at
-    /// arrival.
-    Arrival,
-}
-
 /// Raw `[liveview]`: every key optional; unset keys take the conditions' defaults.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -81,8 +70,10 @@ pub struct RawLiveView {
     pub bitrate_mbps: Option<f64>,
     /// Intra-refresh period (GOP), frames, [1, 600].
     pub refresh_frames: Option<u32>,
-    /// `capture` or `arrival`.
-    pub stamping: Option<Stamping>,
+    /// How delivered frames are stamped: `capture` (the simulator's old kindness: capture time,
+    /// gimbal and zoom at capture) or `arrival` (as the PSDK backend: arrival time, gimbal of
+    /// the newest telemetry, sensor and zoom at arrival).
+    pub stamping: Option<FrameStamp>,
 }
 
 /// H.264 settings.
@@ -98,7 +89,7 @@ pub struct LiveViewSpec {
     pub latency: Duration,
     pub jitter: Duration,
     pub h264: Option<H264Spec>,
-    pub stamping: Stamping,
+    pub stamping: FrameStamp,
 }
 
 impl LiveViewSpec {
@@ -107,7 +98,7 @@ impl LiveViewSpec {
         self.latency.is_zero()
             && self.jitter.is_zero()
             && self.h264.is_none()
-            && self.stamping == Stamping::Capture
+            && self.stamping == FrameStamp::Capture
     }
 
     /// The longest capture-to-arrival delay.
@@ -179,9 +170,9 @@ impl RawLiveView {
             refresh_frames: refresh,
         });
         let stamping = self.stamping.unwrap_or(if realistic {
-            Stamping::Arrival
+            FrameStamp::Arrival
         } else {
-            Stamping::Capture
+            FrameStamp::Capture
         });
         Ok(LiveViewSpec {
             latency: Duration::from_secs_f64(latency_s),
@@ -412,7 +403,7 @@ mod tests {
             .validate(f, Conditions::Realistic)
             .unwrap();
         assert_eq!(real.latency, Duration::from_millis(250));
-        assert_eq!(real.stamping, Stamping::Arrival);
+        assert_eq!(real.stamping, FrameStamp::Arrival);
         assert_eq!(real.h264.map(|h| h.bitrate_bps), Some(4_000_000));
         let raw = RawLiveView {
             h264: Some(false),

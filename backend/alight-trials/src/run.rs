@@ -45,6 +45,8 @@ pub struct Setup {
     pub control_rate_hz: f64,
     pub staleness_limit: Duration,
     pub pilot_override_fraction: f64,
+    /// The live-view latency alight assumes (`control.liveview_latency_ms`).
+    pub liveview_latency: Duration,
     /// Detector runs per second at most, > 0.
     pub detection_rate_hz: f64,
 }
@@ -66,6 +68,7 @@ impl Setup {
             control_rate_hz: cfg.service.control_rate_hz,
             staleness_limit: cfg.service.staleness_limit,
             pilot_override_fraction: cfg.service.pilot_override_fraction,
+            liveview_latency: cfg.service.liveview_latency,
             detection_rate_hz: DEFAULT_DETECTION_RATE_HZ,
         }
     }
@@ -190,6 +193,7 @@ pub fn loop_config(setup: &Setup, pad: PadLayout) -> LoopConfig {
         pad,
         staleness_limit: setup.staleness_limit,
         pilot_override_threshold: setup.pilot_override_fraction,
+        liveview_latency: setup.liveview_latency,
     }
 }
 

@@ -130,15 +130,16 @@ fn pad_10m_above_takeoff_on_rough_terrain_lands() {
 fn computed_direction_matches_the_true_direction_within_0_2_deg() {
     let s = preset("active-ir-15m.toml");
     // The truth at every tick, by time; a detection's angles are compared with the truth at
-    // its frame's capture (frames are captured at tick times).
-    let mut truth_at: HashMap<u64, (f64, f64)> = HashMap::new();
+    // its frame's capture (frames are captured at tick times), turned through the aircraft's
+    // true turn since: the loop carries each detection from its capture to now by the turn.
+    let mut truth_at: HashMap<u64, (f64, f64, f64)> = HashMap::new();
     let mut compared = 0;
     let mut worst: f64 = 0.0;
     let setup = setup();
     let rig = setup.hardware.rig.clone();
     let r = run_with(&s, &setup, s.seed, None, |record, truth| {
         let key = (truth.time_s * 1000.0).round() as u64;
-        truth_at.insert(key, (truth.phi_deg, truth.theta_deg));
+        truth_at.insert(key, (truth.phi_deg, truth.theta_deg, truth.heading_deg));
         let (Some(a), Some(d)) = (&record.angles, &record.detection) else {
             return ControlFlow::Continue(());
         };
@@ -155,9 +156,10 @@ fn computed_direction_matches_the_true_direction_within_0_2_deg() {
             return ControlFlow::Continue(());
         }
         let captured = ((record.time_s - d.age_ms / 1000.0) * 1000.0).round() as u64;
-        let Some(&(phi, theta)) = truth_at.get(&captured) else {
+        let Some(&(phi_then, theta, heading_then)) = truth_at.get(&captured) else {
             return ControlFlow::Continue(());
         };
+        let phi = wrap_deg(phi_then - wrap_deg(truth.heading_deg - heading_then));
         let d_theta = (a.theta - theta).abs();
         assert!(
             d_theta < 0.2,

@@ -99,15 +99,31 @@ pub enum PixelFormat {
     I420,
 }
 
+/// What a frame's `captured_at`, `gimbal` and `zoom` stand for: the backend says, because only
+/// it knows what its video source tells.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FrameStamp {
+    /// The capture instant, with the gimbal pointing and zoom factor at it.
+    Capture,
+    /// The arrival of the frame's last bytes at the payload, with the gimbal and zoom of the
+    /// newest telemetry at that arrival. The picture was taken a link latency earlier: the PSDK
+    /// live view carries no capture time, so its backend can only stamp arrival. The control
+    /// loop estimates the capture instant and looks the gimbal up at it.
+    Arrival,
+}
+
 /// A decoded camera frame.
 #[derive(Debug, Clone)]
 pub struct Frame {
-    /// When the frame was captured, on the loop's clock.
+    /// When the frame was captured, or arrived (see `stamp`), on the loop's clock.
     pub captured_at: Duration,
+    /// What `captured_at`, `gimbal` and `zoom` stand for.
+    pub stamp: FrameStamp,
     pub sensor: Sensor,
-    /// Zoom factor at capture (1 for wide and IR).
+    /// Zoom factor at capture (1 for wide and IR), or at arrival (see `stamp`).
     pub zoom: f64,
-    /// Gimbal pointing at capture.
+    /// Gimbal pointing at capture, or at arrival (see `stamp`).
     pub gimbal: GimbalAngles,
     pub width: u32,
     pub height: u32,

@@ -194,6 +194,7 @@ fn main() {
         let bytes = mat.data_bytes().expect("bytes").to_vec();
         let frame = Frame {
             captured_at: Duration::ZERO,
+            stamp: alight_vehicle::FrameStamp::Capture,
             sensor: Sensor::Zoom,
             zoom: 2.0,
             gimbal: GimbalAngles::DOWN,

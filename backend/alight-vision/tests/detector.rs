@@ -365,6 +365,7 @@ fn frame_of(gray: &Mat, format: PixelFormat) -> Frame {
     };
     Frame {
         captured_at: Duration::from_millis(1234),
+        stamp: alight_vehicle::FrameStamp::Capture,
         sensor: Sensor::Wide,
         zoom: 1.0,
         gimbal: alight_core::GimbalAngles::DOWN,

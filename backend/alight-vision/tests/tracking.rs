@@ -20,6 +20,7 @@ fn frame_with(pad: &PadLayout, at: Placement) -> Frame {
     place_pad(&mut img, pad, at, |v| v);
     Frame {
         captured_at: Duration::ZERO,
+        stamp: alight_vehicle::FrameStamp::Capture,
         sensor: Sensor::Zoom,
         zoom: 2.0,
         gimbal: GimbalAngles::DOWN,

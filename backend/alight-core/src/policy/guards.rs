@@ -6,25 +6,37 @@
 use crate::camera::{CameraRig, Sensor};
 use crate::geometry::GimbalAngles;
 use crate::observation::{Observation, PadDetection};
-use crate::policy::params::{CommitCondition, Thresholds};
+use crate::policy::params::{CommitCondition, Thresholds, Timeouts};
 use std::time::Duration;
 
-/// The latest detection of the selected pad if it is "present": captured within `window` of
-/// `now` (SPEC §5: seen within the last 1.0 s). A detection stamped after `now` (clock skew
-/// between the detector and the loop) counts as fresh.
-pub fn present_detection(
-    obs: &Observation,
+/// The latest detection of the selected pad if it is "present" (SPEC §5: seen within the last
+/// 1.0 s), read on the frames the detector examined: the newest frame it examined was captured
+/// within `detection_present` of the detection (no examined frame known: `now` stands for it),
+/// and the detection itself is at most `detection_max_age` old.
+///
+/// # Why on the examined frames, not on the clock
+/// A pad is lost when the detector had the chance to see it and did not. Read against the
+/// clock, SPEC's 1 s window counts the pipeline's own delay as loss: on the Pi 4 a whole-frame
+/// search takes about 0.57 s, and a live-view frame arrives about 0.25 s after its capture, so
+/// a detection is 0.8 s old when it is taken and 1.4 s old before the next one lands; the pad
+/// then flickers lost while every frame shows it. The maximum age still ends a detection the
+/// detector or the stream stopped delivering frames after. A detection stamped after `now`
+/// (clock skew between the detector and the loop) counts as fresh.
+pub fn present_detection<'a>(
+    obs: &'a Observation,
     now: Duration,
-    window: Duration,
-) -> Option<&PadDetection> {
-    obs.detection
-        .as_ref()
-        .filter(|d| now.saturating_sub(d.captured_at) <= window)
+    timeouts: &Timeouts,
+) -> Option<&'a PadDetection> {
+    obs.detection.as_ref().filter(|d| {
+        let examined = obs.examined_until.unwrap_or(now);
+        examined.saturating_sub(d.captured_at) <= timeouts.detection_present
+            && now.saturating_sub(d.captured_at) <= timeouts.detection_max_age
+    })
 }
 
 /// Pad present: [`present_detection`] as a predicate.
-pub fn pad_present(obs: &Observation, now: Duration, window: Duration) -> bool {
-    present_detection(obs, now, window).is_some()
+pub fn pad_present(obs: &Observation, now: Duration, timeouts: &Timeouts) -> bool {
+    present_detection(obs, now, timeouts).is_some()
 }
 
 /// Aimed: the pad is within `Theta_c` of the image centre on both axes.
@@ -375,15 +387,36 @@ mod tests {
 
     #[test]
     fn presence_window_is_inclusive_and_tolerates_future_stamps() {
-        let w = Duration::from_secs(1);
+        let t = PolicyParams::default().timeouts;
         let mut obs = Observation {
             detection: Some(det(0.0, 0.0, 0.0, 10.0, 0.0)),
             ..Observation::default()
         };
-        assert!(pad_present(&obs, Duration::from_secs(11), w));
-        assert!(!pad_present(&obs, Duration::from_millis(11_001), w));
-        assert!(pad_present(&obs, Duration::from_secs(9), w));
+        assert!(pad_present(&obs, Duration::from_secs(11), &t));
+        assert!(!pad_present(&obs, Duration::from_millis(11_001), &t));
+        assert!(pad_present(&obs, Duration::from_secs(9), &t));
         obs.detection = None;
-        assert!(!pad_present(&obs, Duration::from_secs(10), w));
+        assert!(!pad_present(&obs, Duration::from_secs(10), &t));
+    }
+
+    #[test]
+    fn the_pad_is_lost_on_the_frames_examined_and_at_the_latest_at_the_maximum_age() {
+        let t = PolicyParams::default().timeouts;
+        assert_eq!(t.detection_present, Duration::from_secs(1));
+        assert_eq!(t.detection_max_age, Duration::from_secs(2));
+        let at = |examined_ms: u64| Observation {
+            detection: Some(det(0.0, 0.0, 0.0, 10.0, 0.0)),
+            examined_until: Some(Duration::from_millis(examined_ms)),
+            ..Observation::default()
+        };
+        // The detector is slow: 1.5 s after the capture, nothing newer was examined yet.
+        assert!(pad_present(&at(10_000), Duration::from_millis(11_500), &t));
+        // Frames captured up to 1 s after it were examined without the pad: still present...
+        assert!(pad_present(&at(11_000), Duration::from_millis(11_500), &t));
+        // ...one captured later without it: lost.
+        assert!(!pad_present(&at(11_001), Duration::from_millis(11_500), &t));
+        // No newer frame examined for over 2 s: lost, however slow the pipeline.
+        assert!(pad_present(&at(10_000), Duration::from_secs(12), &t));
+        assert!(!pad_present(&at(10_000), Duration::from_millis(12_001), &t));
     }
 }

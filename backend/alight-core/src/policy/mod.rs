@@ -19,7 +19,9 @@
 //! every sensor ([`CommitPoints`]; SPEC's single fraction of whatever frame streams commits a
 //! 1 m pad 10.9 m up on the H20T's IR sensor but 5.3 m up on the wide one). And on a pad
 //! that mirrors the drone's heat, two losses are read as the drone's own reflection
-//! ([`Policy::for_pad`]).
+//! ([`Policy::for_pad`]). One more, from issue 14: a detection is present on the frames the
+//! detector examined, not on the clock ([`guards::present_detection`]), so the pipeline's own
+//! delay is not read as a loss.
 //!
 //! # Layout
 //! - [`params`]: every threshold, gain, clamp, timeout and zoom band, with units and defaults.
@@ -140,7 +142,7 @@ impl Policy {
             return Command::hover(self.mode());
         }
         let before = self.state;
-        let det = guards::present_detection(obs, now, self.params.timeouts.detection_present);
+        let det = guards::present_detection(obs, now, &self.params.timeouts);
         if obs.arm_requested && !before.mode().is_active() {
             self.state = State::StaticSearch { since: now };
         } else {

@@ -41,8 +41,12 @@ pub struct Timeouts {
     pub ascent: Duration,
     /// Minimum time in Aim Camera before Aim Drone.
     pub aim_camera_min_dwell: Duration,
-    /// A detection is "present" when the pad was seen within this window.
+    /// A detection is "present" when the pad was seen within this window of the newest frame
+    /// the detector examined (see [`super::guards::present_detection`]).
     pub detection_present: Duration,
+    /// ...and at most this old: a stream or detector that stopped delivering loses the pad.
+    /// At least `detection_present`.
+    pub detection_max_age: Duration,
 }
 
 /// Angle thresholds of the guards, degrees.
@@ -159,6 +163,7 @@ impl Default for PolicyParams {
                 ascent: s(5.0),
                 aim_camera_min_dwell: s(2.0),
                 detection_present: s(1.0),
+                detection_max_age: s(2.0),
             },
             thresholds: Thresholds {
                 aim_camera_deg: 3.0,
