@@ -50,6 +50,7 @@ pub struct RawThresholds {
     pub above_pad_deg: f64,
     pub yaw_deg: f64,
     pub horizontal_deg: f64,
+    pub descent_cone_deg: f64,
     pub gimbal_down_deg: f64,
 }
 
@@ -158,6 +159,7 @@ impl RawPolicy {
             above_pad_deg: t.above_pad_deg,
             yaw_deg: t.yaw_deg,
             horizontal_deg: t.horizontal_deg,
+            descent_cone_deg: t.descent_cone_deg,
             gimbal_down_deg: t.gimbal_down_deg,
         };
         for (key, v) in [
@@ -170,6 +172,12 @@ impl RawPolicy {
         ] {
             c.in_range_open_open(key, v, 0.0, 90.0)?;
         }
+        c.in_range_open_open(
+            "thresholds.descent_cone_deg",
+            th.descent_cone_deg,
+            th.horizontal_deg,
+            90.0,
+        )?;
 
         let r = self.gains;
         let g = Gains {

@@ -831,3 +831,53 @@ fn a_stream_taller_than_its_sensor_is_refused() {
         "3.538 mm",
     );
 }
+
+#[test]
+fn the_live_view_latency_and_the_detection_ages_are_checked() {
+    let t = Tree::new();
+    t.edit(
+        "config/alight.toml",
+        "liveview_latency_ms = 250",
+        "liveview_latency_ms = 2500",
+    );
+    assert_error(
+        &t.load_err(),
+        ErrorKind::OutOfRange,
+        &t.main(),
+        "control.liveview_latency_ms",
+        "[0, 2000]",
+    );
+
+    let t = Tree::new();
+    t.edit(
+        "config/policy.toml",
+        "detection_max_age_s = 2.0",
+        "detection_max_age_s = 0.5",
+    );
+    let policy = t.path("config/policy.toml");
+    assert_error(
+        &t.load_err(),
+        ErrorKind::OutOfRange,
+        &policy,
+        "timeouts.detection_max_age_s",
+        "[1, 600]",
+    );
+}
+
+#[test]
+fn the_descent_cone_is_wider_than_the_alignment_cone() {
+    let t = Tree::new();
+    t.edit(
+        "config/policy.toml",
+        "descent_cone_deg = 4.0",
+        "descent_cone_deg = 2.0",
+    );
+    let policy = t.path("config/policy.toml");
+    assert_error(
+        &t.load_err(),
+        ErrorKind::OutOfRange,
+        &policy,
+        "thresholds.descent_cone_deg",
+        "(2, 90)",
+    );
+}

@@ -78,6 +78,13 @@ pub fn horizontally_aligned(d: &PadDetection, g: &GimbalAngles, th: &Thresholds)
     d.theta_deg < th.horizontal_deg && gimbal_down(g, th)
 }
 
+/// Still descending: the pad within the descent cone of nadir with the gimbal down (Descent
+/// is entered within `Theta_h`, [`horizontally_aligned`], and left outside this wider cone,
+/// so it corrects while it descends instead of stopping at every drift past `Theta_h`).
+pub fn within_descent_cone(d: &PadDetection, g: &GimbalAngles, th: &Thresholds) -> bool {
+    d.theta_deg < th.descent_cone_deg && gimbal_down(g, th)
+}
+
 /// The zoom factor the commit condition reads: the zoom sensor's factor at capture; wide and IR
 /// count as 1 (SPEC §5).
 pub fn policy_zoom(d: &PadDetection) -> f64 {

@@ -10,7 +10,7 @@ use crate::mode::Mode;
 use crate::observation::{Observation, PadDetection};
 use crate::policy::guards::{
     above_pad, aimed, commit_condition, drone_aimed, gimbal_down, horizontally_aligned,
-    last_seen_above_pad, yaw_aligned, CommitPoints,
+    last_seen_above_pad, within_descent_cone, yaw_aligned, CommitPoints,
 };
 use crate::policy::params::PolicyParams;
 use std::time::Duration;
@@ -251,8 +251,10 @@ pub(crate) fn next(
             // this height, for ever).
             None if reflecting_pad => Some(State::Commit { since: now }),
             None => Some(State::ZoomOut2 { since: now }),
-            Some(d) if !horizontally_aligned(d, &obs.gimbal, th) => Some(horizontal),
-            Some(d) if commit_condition(d, commit) => Some(State::Commit { since: now }),
+            Some(d) if !within_descent_cone(d, &obs.gimbal, th) => Some(horizontal),
+            Some(d) if horizontally_aligned(d, &obs.gimbal, th) && commit_condition(d, commit) => {
+                Some(State::Commit { since: now })
+            }
             Some(_) => None,
         },
         // Commit never leaves on loss: the flight controller is landing.

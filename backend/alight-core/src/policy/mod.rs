@@ -19,9 +19,12 @@
 //! every sensor ([`CommitPoints`]; SPEC's single fraction of whatever frame streams commits a
 //! 1 m pad 10.9 m up on the H20T's IR sensor but 5.3 m up on the wide one). And on a pad
 //! that mirrors the drone's heat, two losses are read as the drone's own reflection
-//! ([`Policy::for_pad`]). One more, from issue 14: a detection is present on the frames the
+//! ([`Policy::for_pad`]). Two more, from issue 14: a detection is present on the frames the
 //! detector examined, not on the clock ([`guards::present_detection`]), so the pipeline's own
-//! delay is not read as a loss.
+//! delay is not read as a loss; and Descent is left for Horizontal Alignment only when the pad
+//! leaves a wider cone than the one it was entered in (`descent_cone_deg`, 4 deg, against
+//! `Theta_h` = 2 deg: [`guards::within_descent_cone`]), and commits only within `Theta_h`, so it
+//! descends while correcting instead of stopping at every drift past `Theta_h`.
 //!
 //! # Layout
 //! - [`params`]: every threshold, gain, clamp, timeout and zoom band, with units and defaults.

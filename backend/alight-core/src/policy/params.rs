@@ -62,6 +62,9 @@ pub struct Thresholds {
     pub yaw_deg: f64,
     /// `Theta_h`: horizontally aligned when the pad is within it of nadir (gimbal down).
     pub horizontal_deg: f64,
+    /// Descent keeps descending (and correcting) while the pad stays within this of nadir,
+    /// gimbal down; it enters at `Theta_h` and commits only within it. At least `Theta_h`.
+    pub descent_cone_deg: f64,
     /// The gimbal counts as "down" when its axis is within this of nadir and its yaw within this
     /// of centre.
     pub gimbal_down_deg: f64,
@@ -171,6 +174,7 @@ impl Default for PolicyParams {
                 above_pad_deg: 3.0,
                 yaw_deg: 1.0,
                 horizontal_deg: 2.0,
+                descent_cone_deg: 4.0,
                 gimbal_down_deg: 1.0,
             },
             gains: Gains {

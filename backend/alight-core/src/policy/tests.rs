@@ -432,6 +432,36 @@ fn every_transition_in_rule_order() {
             Mode::HorizontalAlignment,
         ),
         (
+            "descent keeps going between Theta_h and the descent cone",
+            State::Descent { since },
+            down(obs(Some(centred.dir(0.0, 3.9).area(0.01)))),
+            t0 + 1.0,
+            Mode::Descent,
+        ),
+        (
+            "descent leaves the descent cone",
+            State::Descent { since },
+            down(obs(Some(centred.dir(0.0, 4.0).area(0.01)))),
+            t0 + 1.0,
+            Mode::HorizontalAlignment,
+        ),
+        (
+            "descent commits only within Theta_h",
+            State::Descent { since },
+            down(obs(Some(
+                centred.dir(0.0, 2.5).area(0.05).on(Sensor::Wide, 1.0),
+            ))),
+            t0 + 1.0,
+            Mode::Descent,
+        ),
+        (
+            "horizontal alignment enters descent only within Theta_h",
+            State::HorizontalAlignment { since },
+            down(obs(Some(centred.dir(0.0, 3.0)))),
+            t0 + 1.0,
+            Mode::HorizontalAlignment,
+        ),
+        (
             "descent at zoom 2 does not commit",
             State::Descent { since },
             down(obs(Some(centred.area(0.05).on(Sensor::Zoom, 2.0)))),
