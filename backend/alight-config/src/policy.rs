@@ -113,6 +113,7 @@ pub struct RawClamps {
     pub right_mps: RawLimits,
     pub up_mps: RawLimits,
     pub yaw_rate_dps: RawLimits,
+    pub accel_mps2: f64,
 }
 
 /// Longest timeout accepted, seconds: anything longer is a unit mistake (ms written as s).
@@ -247,6 +248,10 @@ impl RawPolicy {
             right_mps: limits("clamps.right_mps", self.clamps.right_mps)?,
             up_mps: limits("clamps.up_mps", self.clamps.up_mps)?,
             yaw_rate_dps: limits("clamps.yaw_rate_dps", self.clamps.yaw_rate_dps)?,
+            accel_mps2: {
+                c.in_range_open_closed("clamps.accel_mps2", self.clamps.accel_mps2, 0.0, 20.0)?;
+                self.clamps.accel_mps2
+            },
         };
 
         let s = SearchSweep {

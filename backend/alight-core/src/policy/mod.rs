@@ -7,7 +7,8 @@
 //! 3. arm requested while Idle, Landed or Aborted: start again at Static Search;
 //! 4. otherwise the transition table of `machine` (first match wins, SPEC rules 1-6);
 //! 5. the control-signal row of the (new) state from `signals`, zoom and stream from [`zoom`],
-//!    velocity clamps. `land` is set on the tick Commit is entered, and only then.
+//!    velocity clamps, then the acceleration limit (`clamps.accel_mps2`: each speed changes at
+//!    most that much per second from the last command; a hover is immediate). `land` is set on the tick Commit is entered, and only then.
 //!
 //! Refinements over the letter of SPEC §5, each documented where it lives: Aim Camera moves the
 //! gimbal once per frame captured after its previous move; Yaw Alignment reads `psi` only from
@@ -24,7 +25,10 @@
 //! delay is not read as a loss; and Descent is left for Horizontal Alignment only when the pad
 //! leaves a wider cone than the one it was entered in (`descent_cone_deg`, 4 deg, against
 //! `Theta_h` = 2 deg: [`guards::within_descent_cone`]), and commits only within `Theta_h`, so it
-//! descends while correcting instead of stopping at every drift past `Theta_h`.
+//! descends while correcting instead of stopping at every drift past `Theta_h`. And SPEC's
+//! velocity steps are ramped (`clamps.accel_mps2`): a step to 2 m/s tilts the aircraft about
+//! 27 deg at once, faster than the gimbal's stabilisation follows, and throws the pad out of a
+//! zoomed frame.
 //!
 //! # Layout
 //! - [`params`]: every threshold, gain, clamp, timeout and zoom band, with units and defaults.
@@ -48,7 +52,7 @@ pub use params::PolicyParams;
 pub use zoom::{SwitchPoints, ZoomPolicy};
 
 use crate::camera::CameraRig;
-use crate::command::{Command, GimbalCommand};
+use crate::command::{Command, GimbalCommand, Velocity};
 use crate::mode::Mode;
 use crate::observation::Observation;
 use crate::pad::PadLayout;
@@ -66,6 +70,9 @@ pub struct Policy {
     commit: CommitPoints,
     /// The pad mirrors the drone's heat ([`PadLayout::reflects_drone_heat`]).
     reflecting_pad: bool,
+    /// The last velocity commanded and when: the next one changes from it at most at
+    /// `clamps.accel_mps2` (zero after a hover).
+    last_velocity: (Duration, Velocity),
 }
 
 impl Policy {
@@ -79,6 +86,7 @@ impl Policy {
             params,
             state: State::Idle,
             reflecting_pad: false,
+            last_velocity: (Duration::ZERO, Velocity::ZERO),
         }
     }
 
@@ -132,22 +140,28 @@ impl Policy {
         &self.params
     }
 
+    /// Hover in `mode`: zero velocity at once, zoom stopped.
+    fn hover(&mut self, mode: Mode, now: Duration) -> Command {
+        self.zoom.note_stopped();
+        self.last_velocity = (now, Velocity::ZERO);
+        Command::hover(mode)
+    }
+
     /// One control tick: transition, then the new state's command. `now` is the loop's clock
     /// (any epoch; it must not run backwards, and detections are stamped on the same clock).
     pub fn step(&mut self, obs: &Observation, now: Duration) -> Command {
         if obs.abort_requested {
             self.state = State::Aborted;
-            self.zoom.note_stopped();
-            return Command::hover(Mode::Aborted);
+            return self.hover(Mode::Aborted, now);
         }
         if obs.inputs_stale {
-            self.zoom.note_stopped();
-            return Command::hover(self.mode());
+            return self.hover(self.mode(), now);
         }
         let before = self.state;
         let det = guards::present_detection(obs, now, &self.params.timeouts);
         if obs.arm_requested && !before.mode().is_active() {
             self.state = State::StaticSearch { since: now };
+            self.last_velocity = (now, Velocity::ZERO);
         } else {
             self.state.observe(obs, now, &self.params);
             if let Some(next) = machine::next(
@@ -164,8 +178,7 @@ impl Policy {
         }
         let mode = self.mode();
         if !mode.is_active() {
-            self.zoom.note_stopped();
-            return Command::hover(mode);
+            return self.hover(mode, now);
         }
         let row = signals::signals(&self.state, obs, det, &self.params);
         if let (State::AimCamera { moved_at, .. }, GimbalCommand::RelativeAngle { .. }) =
@@ -174,9 +187,18 @@ impl Policy {
             *moved_at = Some(now);
         }
         let (zoom, stream) = self.zoom.decide(row.zoom, obs, det, now);
+        let clamps = &self.params.clamps;
+        let (then, last) = self.last_velocity;
+        let velocity = signals::slew(
+            last,
+            signals::clamp(row.velocity, clamps),
+            clamps.accel_mps2,
+            now.saturating_sub(then),
+        );
+        self.last_velocity = (now, velocity);
         Command {
             mode,
-            velocity: signals::clamp(row.velocity, &self.params.clamps),
+            velocity,
             gimbal: row.gimbal,
             zoom,
             stream,

@@ -108,6 +108,9 @@ pub struct Clamps {
     pub right_mps: Limits,
     pub up_mps: Limits,
     pub yaw_rate_dps: Limits,
+    /// The most a commanded speed (forward, right, up) changes per second while alight flies,
+    /// m/s². Stops (hover on abort, stale inputs, leaving autonomy) are immediate.
+    pub accel_mps2: f64,
 }
 
 /// Search sweep range of the gimbal axis, `theta_g` degrees from nadir (DJI pitch [-90, 0]).
@@ -197,6 +200,7 @@ impl Default for PolicyParams {
                 right_mps: Limits::new(-1.0, 1.0),
                 up_mps: Limits::new(-0.5, 1.0),
                 yaw_rate_dps: Limits::new(-10.0, 10.0),
+                accel_mps2: 1.0,
             },
             search: SearchSweep {
                 min_theta_g_deg: 0.0,

@@ -7,6 +7,7 @@ use crate::observation::{Observation, PadDetection};
 use crate::policy::machine::{captured_after_move, psi_measured, State};
 use crate::policy::params::{Clamps, Gains, PolicyParams};
 use crate::policy::zoom::ZoomPolicy;
+use std::time::Duration;
 
 /// One row of the table, before clamping and zoom control.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -183,6 +184,19 @@ fn finite_gimbal(cmd: GimbalCommand) -> GimbalCommand {
         cmd
     } else {
         GimbalCommand::Hold
+    }
+}
+
+/// Move `from` toward `to` by at most `accel_mps2 * dt` on each speed axis (the yaw rate is not
+/// limited: its clamp is small).
+pub(crate) fn slew(from: Velocity, to: Velocity, accel_mps2: f64, dt: Duration) -> Velocity {
+    let step = accel_mps2 * dt.as_secs_f64();
+    let toward = |a: f64, b: f64| a + (b - a).clamp(-step, step);
+    Velocity {
+        forward_mps: toward(from.forward_mps, to.forward_mps),
+        right_mps: toward(from.right_mps, to.right_mps),
+        up_mps: toward(from.up_mps, to.up_mps),
+        yaw_rate_dps: to.yaw_rate_dps,
     }
 }
 

@@ -1453,3 +1453,36 @@ fn a_reflecting_pad_lost_in_descent_commits_and_lost_above_it_climbs() {
     ))));
     assert_eq!(p.step(&seen, s(t0 + 1.0)).mode, Mode::HorizontalAlignment);
 }
+
+#[test]
+fn speeds_ramp_at_the_acceleration_limit_and_stops_are_immediate() {
+    let far = obs(Some(Det::at(10.0).offset(0.0, 0.0).dir(0.0, 45.0)));
+    let mut p = policy_in(State::Approach { since: s(10.0) });
+    p.last_velocity = (s(10.0), Velocity::ZERO);
+    // SPEC's Approach asks 2 m/s forward at 45 deg; 1 m/s² lets 0.05 m/s through per 50 ms.
+    let mut forward = Vec::new();
+    for k in 1..=4 {
+        let cmd = p.step(&far, s(10.0 + 0.05 * f64::from(k)));
+        assert_eq!(cmd.mode, Mode::Approach);
+        forward.push(cmd.velocity.forward_mps);
+    }
+    for (k, v) in forward.iter().enumerate() {
+        assert!((v - 0.05 * (k + 1) as f64).abs() < 1e-9, "{forward:?}");
+    }
+    // An abort stops at once.
+    let abort = Observation {
+        abort_requested: true,
+        ..far.clone()
+    };
+    assert_eq!(p.step(&abort, s(10.25)).velocity, Velocity::ZERO);
+    // Armed again, the ramp starts from zero.
+    let arm = Observation {
+        arm_requested: true,
+        ..far.clone()
+    };
+    p.step(&arm, s(20.0));
+    p.state = State::Approach { since: s(20.0) };
+    let again = obs(Some(Det::at(20.0).offset(0.0, 0.0).dir(0.0, 45.0)));
+    let cmd = p.step(&again, s(20.05));
+    assert!((cmd.velocity.forward_mps - 0.05).abs() < 1e-9, "{cmd:?}");
+}
