@@ -62,6 +62,13 @@ pub fn last_seen_above_pad(obs: &Observation, th: &Thresholds) -> bool {
     obs.detection.as_ref().is_some_and(|d| above_pad(d, th))
 }
 
+/// Last seen aligned: the latest detection, however old, was within `Theta_h` of nadir.
+pub fn last_seen_aligned(obs: &Observation, th: &Thresholds) -> bool {
+    obs.detection
+        .as_ref()
+        .is_some_and(|d| d.theta_deg < th.horizontal_deg)
+}
+
 /// Yaw aligned: the pad's heading is within `Theta_y` of the drone's.
 pub fn yaw_aligned(d: &PadDetection, th: &Thresholds) -> bool {
     d.psi_deg.abs() < th.yaw_deg

@@ -10,7 +10,7 @@ use crate::mode::Mode;
 use crate::observation::{Observation, PadDetection};
 use crate::policy::guards::{
     above_pad, aimed, commit_condition, drone_aimed, gimbal_down, horizontally_aligned,
-    last_seen_above_pad, within_descent_cone, yaw_aligned, CommitPoints,
+    last_seen_above_pad, last_seen_aligned, within_descent_cone, yaw_aligned, CommitPoints,
 };
 use crate::policy::params::PolicyParams;
 use std::time::Duration;
@@ -248,8 +248,13 @@ pub(crate) fn next(
         State::Descent { .. } => match det {
             // Aligned over a reflecting pad, it is lost under the drone's own reflection, which
             // only sharpens lower: hand over here (Zoom Out 2 and Ascent would lose it again at
-            // this height, for ever).
-            None if reflecting_pad => Some(State::Commit { since: now }),
+            // this height, for ever). Only when it was last seen within Theta_h: the descent
+            // cone lets the pad drift wider, and a handover there lands that far off; climb
+            // instead, which blurs the reflection, and align again.
+            None if reflecting_pad && last_seen_aligned(obs, th) => {
+                Some(State::Commit { since: now })
+            }
+            None if reflecting_pad => Some(State::Ascent { since: now }),
             None => Some(State::ZoomOut2 { since: now }),
             Some(d) if !within_descent_cone(d, &obs.gimbal, th) => Some(horizontal),
             Some(d) if horizontally_aligned(d, &obs.gimbal, th) && commit_condition(d, commit) => {

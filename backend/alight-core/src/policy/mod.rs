@@ -101,7 +101,9 @@ impl Policy {
     /// tag cannot be decoded near nadir: SPEC §4's "occludes the tag when the drone is low and
     /// centred above it (seen at 13 m, 10 m, 7 m)". So on such a pad
     /// ([`PadLayout::reflects_drone_heat`]):
-    /// - Descent, pad lost -> Commit (SPEC: Zoom Out 2, then Ascent, which finds the pad again
+    /// - Descent, pad lost with the last detection within `Theta_h` of nadir -> Commit, lost
+    ///   wider (the descent cone lets it drift to `descent_cone_deg`) -> Ascent, which blurs the
+    ///   reflection and aligns again (SPEC: Zoom Out 2, then Ascent, which finds the pad again
     ///   higher up and loses it again on the way down, until the battery runs out). The handover
     ///   height is then where the tag vanished, not `S_max`'s: the flight-tested code's IR commit
     ///   at 10.9 m (see [`CommitPoints`]) was above it by accident of the IR field of view.

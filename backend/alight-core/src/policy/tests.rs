@@ -1392,6 +1392,9 @@ fn a_reflecting_pad_lost_in_descent_commits_and_lost_above_it_climbs() {
     let aside = on_ir(down(obs(Some(
         Det::at(t0 - 2.0).dir(0.0, 6.0).on(Sensor::Ir, 1.0),
     ))));
+    let drifted = on_ir(down(obs(Some(
+        Det::at(t0 - 2.0).dir(0.0, 3.0).on(Sensor::Ir, 1.0),
+    ))));
     let never = on_ir(down(obs(None)));
     let descent = State::Descent { since };
     let horizontal = State::HorizontalAlignment { since };
@@ -1405,6 +1408,13 @@ fn a_reflecting_pad_lost_in_descent_commits_and_lost_above_it_climbs() {
             Mode::Commit,
         ),
         ("descent lost, SPEC", descent, &above, false, Mode::ZoomOut2),
+        (
+            "descent lost outside Theta_h, reflecting",
+            descent,
+            &drifted,
+            true,
+            Mode::Ascent,
+        ),
         (
             "horizontal lost above",
             horizontal,
