@@ -985,33 +985,24 @@ fn a_frame_stamped_on_arrival_is_placed_at_its_capture_with_the_gimbal_then() {
         phi_g_deg: t as f64 / 20.0,
         theta_g_deg: 45.0,
     };
-    let fly_to = |lp: &mut ControlLoop, v: &mut RecordingVehicle, until: u64| {
-        tick(lp, v, ms(0), None, arm());
-        for t in (50..until).step_by(50) {
+    // Arm, pan the gimbal for 600 ms, then take the pad centred in a frame that arrived at
+    // 600 ms carrying the gimbal of the newest telemetry (30 deg), stamped `stamp`.
+    let seen = |stamp: FrameStamp| {
+        let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+        tick(&mut lp, &mut v, ms(0), None, arm());
+        for t in (50..600).step_by(50) {
             v.telemetry.gimbal = panning(t);
-            tick(lp, v, ms(t), None, OperatorInput::default());
+            tick(&mut lp, &mut v, ms(t), None, OperatorInput::default());
         }
-        v.telemetry.gimbal = panning(until);
-    };
-    // The pad centred in a frame that arrived at 600 ms, stamped as the PSDK backend does:
-    // arrival time, the gimbal of the newest telemetry (30 deg).
-    let frame = |stamp: FrameStamp| {
+        v.telemetry.gimbal = panning(600);
         let mut d = centred_detection(ms(600), "visual");
         d.meta.stamp = stamp;
         d.meta.gimbal = panning(600);
-        d
+        tick(&mut lp, &mut v, ms(600), Some(&d), OperatorInput::default())
     };
 
-    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
-    fly_to(&mut lp, &mut v, 600);
-    let arrived = frame(FrameStamp::Arrival);
-    let r = tick(
-        &mut lp,
-        &mut v,
-        ms(600),
-        Some(&arrived),
-        OperatorInput::default(),
-    );
+    // Stamped as the PSDK backend does: on arrival.
+    let r = seen(FrameStamp::Arrival);
     // Captured 250 ms earlier (the configured latency), when the gimbal pointed at 17.5 deg.
     let det = r.detection.as_ref().expect("a present detection");
     assert!((det.age_ms - 250.0).abs() < 1e-6, "{det:?}");
@@ -1021,16 +1012,7 @@ fn a_frame_stamped_on_arrival_is_placed_at_its_capture_with_the_gimbal_then() {
     assert!(a.phi_g == 30.0 && a.phi_u < -8.0, "{a:?}");
 
     // A frame stamped at capture keeps its own time and gimbal.
-    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
-    fly_to(&mut lp, &mut v, 600);
-    let captured = frame(FrameStamp::Capture);
-    let r = tick(
-        &mut lp,
-        &mut v,
-        ms(600),
-        Some(&captured),
-        OperatorInput::default(),
-    );
+    let r = seen(FrameStamp::Capture);
     let a = r.angles.expect("angles");
     assert!((a.phi - 30.0).abs() < 1e-6 && a.phi_u.abs() < 1e-9, "{a:?}");
     assert!(r.detection.unwrap().age_ms.abs() < 1e-6);

@@ -82,14 +82,19 @@ pub fn gimbal_down(g: &GimbalAngles, th: &Thresholds) -> bool {
 
 /// Horizontally aligned: the pad within `Theta_h` of nadir with the gimbal down.
 pub fn horizontally_aligned(d: &PadDetection, g: &GimbalAngles, th: &Thresholds) -> bool {
-    d.theta_deg < th.horizontal_deg && gimbal_down(g, th)
+    below_down_gimbal(d, g, th, th.horizontal_deg)
 }
 
 /// Still descending: the pad within the descent cone of nadir with the gimbal down (Descent
 /// is entered within `Theta_h`, [`horizontally_aligned`], and left outside this wider cone,
 /// so it corrects while it descends instead of stopping at every drift past `Theta_h`).
 pub fn within_descent_cone(d: &PadDetection, g: &GimbalAngles, th: &Thresholds) -> bool {
-    d.theta_deg < th.descent_cone_deg && gimbal_down(g, th)
+    below_down_gimbal(d, g, th, th.descent_cone_deg)
+}
+
+/// The pad within `cone_deg` of nadir, with the gimbal down.
+fn below_down_gimbal(d: &PadDetection, g: &GimbalAngles, th: &Thresholds, cone_deg: f64) -> bool {
+    d.theta_deg < cone_deg && gimbal_down(g, th)
 }
 
 /// The zoom factor the commit condition reads: the zoom sensor's factor at capture; wide and IR

@@ -8,7 +8,8 @@
 //! 4. otherwise the transition table of `machine` (first match wins, SPEC rules 1-6);
 //! 5. the control-signal row of the (new) state from `signals`, zoom and stream from [`zoom`],
 //!    velocity clamps, then the acceleration limit (`clamps.accel_mps2`: each speed changes at
-//!    most that much per second from the last command; a hover is immediate). `land` is set on the tick Commit is entered, and only then.
+//!    most that much per second from the last command; a hover is immediate). `land` is set on
+//!    the tick Commit is entered, and only then.
 //!
 //! Refinements over the letter of SPEC §5, each documented where it lives: Aim Camera moves the
 //! gimbal once per frame captured after its previous move; Yaw Alignment reads `psi` only from
@@ -71,7 +72,8 @@ pub struct Policy {
     /// The pad mirrors the drone's heat ([`PadLayout::reflects_drone_heat`]).
     reflecting_pad: bool,
     /// The last velocity commanded and when: the next one changes from it at most at
-    /// `clamps.accel_mps2` (zero after a hover).
+    /// `clamps.accel_mps2`. Every inactive tick hovers, so a landing armed again ramps from
+    /// zero.
     last_velocity: (Duration, Velocity),
 }
 
@@ -163,7 +165,6 @@ impl Policy {
         let det = guards::present_detection(obs, now, &self.params.timeouts);
         if obs.arm_requested && !before.mode().is_active() {
             self.state = State::StaticSearch { since: now };
-            self.last_velocity = (now, Velocity::ZERO);
         } else {
             self.state.observe(obs, now, &self.params);
             if let Some(next) = machine::next(
