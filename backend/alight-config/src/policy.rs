@@ -88,6 +88,8 @@ pub struct RawZoomBand {
     pub area_low: f64,
     pub area_high: f64,
     pub switch_margin: f64,
+    pub zoom_in_within: f64,
+    pub zoom_out_beyond: f64,
 }
 
 /// Mirrors [`CommitCondition`].
@@ -273,11 +275,22 @@ impl RawPolicy {
             area_low: self.zoom.area_low,
             area_high: self.zoom.area_high,
             switch_margin: self.zoom.switch_margin,
+            zoom_in_within: self.zoom.zoom_in_within,
+            zoom_out_beyond: self.zoom.zoom_out_beyond,
         };
         c.in_range_open_open("zoom.area_low", z.area_low, 0.0, 1.0)?;
         c.in_range_open_open("zoom.area_high", z.area_high, 0.0, 1.0)?;
         c.ordered("zoom", "area_low", z.area_low, "area_high", z.area_high)?;
         c.in_range_open_open("zoom.switch_margin", z.switch_margin, 0.0, 1.0)?;
+        c.in_range_open_closed("zoom.zoom_in_within", z.zoom_in_within, 0.0, 1.0)?;
+        c.in_range_open_closed("zoom.zoom_out_beyond", z.zoom_out_beyond, 0.0, 1.0)?;
+        c.ordered(
+            "zoom",
+            "zoom_in_within",
+            z.zoom_in_within,
+            "zoom_out_beyond",
+            z.zoom_out_beyond,
+        )?;
 
         let k = CommitCondition {
             zoom_below: self.commit.zoom_below,

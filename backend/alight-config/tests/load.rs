@@ -502,6 +502,34 @@ fn zoom_band_must_be_ordered_inside_zero_one() {
         "zoom.switch_margin",
         "(0, 1)",
     );
+    let t = Tree::new();
+    t.edit(
+        "config/policy.toml",
+        "zoom_in_within = 0.5",
+        "zoom_in_within = 0.9",
+    );
+    let file = t.path("config/policy.toml");
+    assert_error(
+        &t.load_err(),
+        ErrorKind::OutOfRange,
+        &file,
+        "zoom",
+        "zoom_in_within must be < zoom_out_beyond",
+    );
+    let t = Tree::new();
+    t.edit(
+        "config/policy.toml",
+        "zoom_out_beyond = 0.8",
+        "zoom_out_beyond = 1.5",
+    );
+    let file = t.path("config/policy.toml");
+    assert_error(
+        &t.load_err(),
+        ErrorKind::OutOfRange,
+        &file,
+        "zoom.zoom_out_beyond",
+        "(0, 1]",
+    );
 }
 
 #[test]

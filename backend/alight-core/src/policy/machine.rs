@@ -13,6 +13,7 @@ use crate::policy::guards::{
     last_seen_above_pad, last_seen_aligned, within_descent_cone, yaw_aligned, CommitPoints,
 };
 use crate::policy::params::PolicyParams;
+use crate::policy::zoom::ZoomControl;
 use std::time::Duration;
 
 /// The policy's state, with the data each state needs.
@@ -166,18 +167,33 @@ pub(crate) fn captured_after_move(moved_at: Option<Duration>, d: &PadDetection) 
     }
 }
 
-/// The state after this tick's table, or `None` to stay. `det` is the present detection;
-/// `commit` is `p.commit` carried to each sensor ([`CommitPoints`]); `reflecting_pad`: the pad
-/// mirrors the drone's heat (see [`super::Policy::for_pad`] for the two rules that changes).
+/// What the table reads besides the state and this tick's inputs: the parameters and what the
+/// policy derived from them and the camera.
+pub(crate) struct Rules<'a> {
+    pub params: &'a PolicyParams,
+    /// `params.commit` carried to each sensor ([`CommitPoints`]).
+    pub commit: &'a CommitPoints,
+    /// Whether the gimbal may turn down over the pad ([`ZoomControl::may_turn_down`]).
+    pub zoom: &'a ZoomControl,
+    /// The pad mirrors the drone's heat (see [`super::Policy::for_pad`] for the two rules that
+    /// changes).
+    pub reflecting_pad: bool,
+}
+
+/// The state after this tick's table, or `None` to stay. `det` is the present detection.
 pub(crate) fn next(
     state: &State,
     obs: &Observation,
     det: Option<&PadDetection>,
     now: Duration,
-    p: &PolicyParams,
-    commit: &CommitPoints,
-    reflecting_pad: bool,
+    rules: &Rules,
 ) -> Option<State> {
+    let Rules {
+        params: p,
+        commit,
+        zoom,
+        reflecting_pad,
+    } = *rules;
     let t = &p.timeouts;
     let th = &p.thresholds;
     let timed_out = |since: Duration, limit: Duration| now.saturating_sub(since) >= limit;
@@ -223,8 +239,9 @@ pub(crate) fn next(
             det.filter(|d| drone_aimed(d, th))
                 .map(|_| State::Approach { since: now })
         }),
+        // Above the pad, and the pad will stay in a readable frame once the gimbal turns down.
         State::Approach { .. } => lost(Resume::Approach).or_else(|| {
-            det.filter(|d| above_pad(d, th))
+            det.filter(|d| above_pad(d, th) && zoom.may_turn_down(obs, d))
                 .map(|_| State::YawAlignment {
                     since: now,
                     gimbal_down_at: None,

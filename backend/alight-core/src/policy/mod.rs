@@ -29,7 +29,10 @@
 //! descends while correcting instead of stopping at every drift past `Theta_h`. And SPEC's
 //! velocity steps are ramped (`clamps.accel_mps2`): a step to 2 m/s tilts the aircraft about
 //! 27 deg at once, faster than the gimbal's stabilisation follows, and throws the pad out of a
-//! zoomed frame.
+//! zoomed frame. And auto zoom keeps the pad inside the frame, not only its area inside the band
+//! (`zoom_in_within`, `zoom_out_beyond`); Approach hands over to Yaw Alignment only where the
+//! pad, once the gimbal points down, fits a frame in which it is still large enough to read,
+//! and Yaw Alignment zooms out to that frame before it turns the gimbal down (see [`zoom`]).
 //!
 //! # Layout
 //! - [`params`]: every threshold, gain, clamp, timeout and zoom band, with units and defaults.
@@ -50,7 +53,7 @@ mod tests;
 
 pub use guards::CommitPoints;
 pub use params::PolicyParams;
-pub use zoom::{SwitchPoints, ZoomPolicy};
+pub use zoom::{FrameEdges, SwitchPoints, ZoomPolicy};
 
 use crate::camera::CameraRig;
 use crate::command::{Command, GimbalCommand, Velocity};
@@ -167,15 +170,13 @@ impl Policy {
             self.state = State::StaticSearch { since: now };
         } else {
             self.state.observe(obs, now, &self.params);
-            if let Some(next) = machine::next(
-                &self.state,
-                obs,
-                det,
-                now,
-                &self.params,
-                &self.commit,
-                self.reflecting_pad,
-            ) {
+            let rules = machine::Rules {
+                params: &self.params,
+                commit: &self.commit,
+                zoom: &self.zoom,
+                reflecting_pad: self.reflecting_pad,
+            };
+            if let Some(next) = machine::next(&self.state, obs, det, now, &rules) {
                 self.state = next;
             }
         }
@@ -183,7 +184,7 @@ impl Policy {
         if !mode.is_active() {
             return self.hover(mode, now);
         }
-        let row = signals::signals(&self.state, obs, det, &self.params);
+        let row = signals::signals(&self.state, obs, det, &self.params, &self.zoom);
         if let (State::AimCamera { moved_at, .. }, GimbalCommand::RelativeAngle { .. }) =
             (&mut self.state, row.gimbal)
         {

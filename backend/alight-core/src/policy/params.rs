@@ -131,6 +131,14 @@ pub struct ZoomBand {
     /// fraction sits this far inside the band's far edge (0.5 = half way), so the stream does not
     /// flip back.
     pub switch_margin: f64,
+    /// Zoom in (or switch wide -> zoom) only while the pad sits within this fraction of the
+    /// way from the image centre to the frame's edge at the narrower field; zooming in moves
+    /// the pad toward the edge in proportion to the zoom factor.
+    pub zoom_in_within: f64,
+    /// Zoom out (or, at the lowest factor, switch zoom -> wide) when the pad sits farther than
+    /// this fraction toward the edge, whatever its area: a pad leaving the frame is lost. More
+    /// than `zoom_in_within`, which sets the hysteresis.
+    pub zoom_out_beyond: f64,
 }
 
 /// Commit condition (SPEC §5).
@@ -210,6 +218,8 @@ impl Default for PolicyParams {
                 area_low: 0.002,
                 area_high: 0.0325,
                 switch_margin: 0.5,
+                zoom_in_within: 0.5,
+                zoom_out_beyond: 0.8,
             },
             commit: CommitCondition {
                 zoom_below: 2.0,

@@ -6,7 +6,7 @@ use crate::command::{GimbalCommand, Velocity};
 use crate::observation::{Observation, PadDetection};
 use crate::policy::machine::{captured_after_move, psi_measured, State};
 use crate::policy::params::{Clamps, Gains, PolicyParams};
-use crate::policy::zoom::ZoomPolicy;
+use crate::policy::zoom::{ZoomControl, ZoomPolicy};
 use std::time::Duration;
 
 /// One row of the table, before clamping and zoom control.
@@ -29,12 +29,14 @@ impl Signals {
 
 /// The table row of `state`. `det` is the present detection (every tracked state has one: the
 /// table moves a state without it to Zoom Out before this runs; should one be missing anyway the
-/// row degrades to zero motion with the gimbal held).
+/// row degrades to zero motion with the gimbal held). `zoom` tells whether the pad will be in
+/// the frame when the gimbal turns down.
 pub(crate) fn signals(
     state: &State,
     obs: &Observation,
     det: Option<&PadDetection>,
     p: &PolicyParams,
+    zoom: &ZoomControl,
 ) -> Signals {
     let g = &p.gains;
     let zero = Velocity::ZERO;
@@ -90,6 +92,19 @@ pub(crate) fn signals(
             gimbal: track(det, g),
             zoom: ZoomPolicy::Auto,
         }),
+        // Before the gimbal turns down, zoom out (still tracking) until the pad will be inside
+        // the frame it turns to; hold the zoom while it turns (the pad moves across the frame).
+        State::YawAlignment {
+            gimbal_down_at: None,
+            ..
+        } => match det {
+            Some(d) if !zoom.nadir_in_frame(obs, d) => Signals {
+                velocity: zero,
+                gimbal: track(det, g),
+                zoom: ZoomPolicy::Out,
+            },
+            _ => Signals::still(GimbalCommand::Down, ZoomPolicy::None),
+        },
         State::YawAlignment { gimbal_down_at, .. } => Signals {
             velocity: Velocity {
                 yaw_rate_dps: det

@@ -1086,6 +1086,161 @@ fn yaw_alignment_ignores_psi_until_the_gimbal_is_down() {
 }
 
 #[test]
+fn yaw_alignment_zooms_out_before_the_gimbal_turns_down_until_the_pad_will_be_in_frame() {
+    // The zoom sensor's half field (vertical, the narrower) is 1.46 deg at Z = 12 and 6.96 deg
+    // at Z = 2.5: a pad 2.8 deg from nadir is off the frame at 12 once the gimbal points down,
+    // and 0.40 of the way to the edge at 2.5 (within zoom_in_within = 0.5).
+    let mut p = policy_in(State::YawAlignment {
+        since: s(10.0),
+        gimbal_down_at: None,
+    });
+    let d = Det::at(10.1).offset(0.3, -0.2).dir(0.0, 2.8).psi(0.3);
+    let at_zoom = |z: f64| {
+        let mut o = obs(Some(d));
+        o.zoom = z;
+        o
+    };
+    let cmd = p.step(&at_zoom(12.0), s(10.2));
+    assert_eq!(cmd.mode, Mode::YawAlignment);
+    assert_eq!(cmd.zoom, ZoomAction::Out);
+    assert!(
+        matches!(cmd.gimbal, GimbalCommand::Speed { .. }),
+        "the gimbal keeps tracking while the zoom runs out: {:?}",
+        cmd.gimbal
+    );
+    assert_eq!(cmd.velocity, Velocity::ZERO);
+    assert_eq!(p.step(&at_zoom(4.0), s(10.25)).zoom, ZoomAction::Out);
+    // Wide enough: stop the zoom and turn down, zoom held while the gimbal turns.
+    let cmd = p.step(&at_zoom(2.5), s(10.3));
+    assert_eq!(
+        (cmd.zoom, cmd.gimbal),
+        (ZoomAction::Stop, GimbalCommand::Down)
+    );
+    assert_eq!(p.step(&at_zoom(2.5), s(10.35)).zoom, ZoomAction::None);
+    // Already near nadir: straight down, no zoom change.
+    let mut near = policy_in(State::YawAlignment {
+        since: s(10.0),
+        gimbal_down_at: None,
+    });
+    let cmd = near.step(&obs(Some(d.dir(0.0, 0.5))), s(10.2));
+    assert_eq!(
+        (cmd.zoom, cmd.gimbal),
+        (ZoomAction::None, GimbalCommand::Down)
+    );
+    // At the lowest factor nothing is left to zoom out: down.
+    let cmd = near.step(&at_zoom(2.0), s(10.25));
+    assert_eq!(cmd.gimbal, GimbalCommand::Down);
+}
+
+#[test]
+fn approach_turns_the_gimbal_down_only_where_the_pad_stays_readable() {
+    // Zoom sensor at Z = 12 (vertical half field 1.46 deg), the pad 2.1 % of the frame, as at
+    // 100 m. Straight down, a pad 2.8 deg from nadir fits (within zoom_in_within = 0.5) only
+    // at Z = 3.1, where it would fill 0.14 % of the frame, below area_low / switch_margin =
+    // 0.4 %: approach on. At 1.5 deg it fits at Z = 5.8, filling 0.50 %: align.
+    let tracked = |theta: f64| {
+        let det = Det::at(10.0)
+            .offset(0.1, -0.1)
+            .dir(0.0, theta)
+            .area(0.0211)
+            .on(Sensor::Zoom, 12.0);
+        let mut o = obs(Some(det));
+        o.zoom = 12.0;
+        o
+    };
+    let mut p = policy_in(State::Approach { since: s(0.0) });
+    assert_eq!(p.step(&tracked(2.8), s(10.05)).mode, Mode::Approach);
+    assert_eq!(p.step(&tracked(1.5), s(10.1)).mode, Mode::YawAlignment);
+    // On the wide sensor a pad within Theta_a always fits.
+    let mut p = policy_in(State::Approach { since: s(0.0) });
+    let mut wide = obs(Some(
+        Det::at(10.0)
+            .offset(0.1, -0.1)
+            .dir(0.0, 2.8)
+            .area(0.0005)
+            .on(Sensor::Wide, 1.0),
+    ));
+    (wide.sensor, wide.zoom) = (Some(Sensor::Wide), 1.0);
+    assert_eq!(p.step(&wide, s(10.05)).mode, Mode::YawAlignment);
+}
+
+#[test]
+fn auto_zoom_keeps_an_off_centre_pad_inside_the_frame() {
+    // A small pad (S_p below area_low: the band alone would zoom in), off the image centre as
+    // it is under a gimbal pointing down (the gimbal is reported tilted here only so that
+    // Horizontal Alignment does not move on to Descent). On the
+    // zoom sensor at Z = 5 the vertical half field is 3.49 deg: 1.0 deg off is 0.29 of the way
+    // to the edge, 2.3 deg is 0.66, 3.0 deg is 0.86 (zoom_in_within 0.5, zoom_out_beyond 0.8).
+    let mut p = policy_in(State::HorizontalAlignment { since: s(0.0) });
+    let mut step = |t: f64, theta_v: f64, zoom: f64, sensor: Sensor| {
+        let shown = if sensor == Sensor::Zoom { zoom } else { 1.0 };
+        let det = Det::at(t).offset(0.0, theta_v).area(0.001);
+        let mut o = obs(Some(det.on(sensor, shown)));
+        o.zoom = zoom;
+        o.sensor = Some(sensor);
+        let cmd = p.step(&o, s(t));
+        assert_eq!(cmd.mode, Mode::HorizontalAlignment, "t={t}");
+        (cmd.zoom, cmd.stream)
+    };
+    assert_eq!(step(1.0, 1.0, 5.0, Sensor::Zoom), (ZoomAction::In, None));
+    assert_eq!(step(1.1, -2.3, 5.0, Sensor::Zoom), (ZoomAction::Stop, None));
+    assert_eq!(step(1.2, -2.3, 5.0, Sensor::Zoom), (ZoomAction::None, None));
+    assert_eq!(step(1.3, 3.0, 5.0, Sensor::Zoom), (ZoomAction::Out, None));
+    // At the lowest factor (half field 8.68 deg), 8 deg off: to the wide stream.
+    assert_eq!(
+        step(1.4, 8.0, 2.0, Sensor::Zoom),
+        (ZoomAction::Stop, Some(StreamSwitch { to: Sensor::Wide }))
+    );
+    // On wide, small enough for the zoom sensor but 5 deg off (0.57 of its half field at its
+    // lowest factor): stay on wide; 3 deg off (0.34): switch.
+    assert_eq!(step(1.5, 5.0, 1.0, Sensor::Wide), (ZoomAction::None, None));
+    assert_eq!(
+        step(1.6, 3.0, 1.0, Sensor::Wide),
+        (ZoomAction::None, Some(StreamSwitch { to: Sensor::Zoom }))
+    );
+}
+
+#[test]
+fn frame_reach_is_zero_at_the_centre_and_one_at_the_nearer_edge() {
+    let rig = h20t();
+    let edges = FrameEdges::new(&rig);
+    let centre = OffsetAngles::default();
+    assert_eq!(edges.reach(Sensor::Wide, 1.0, centre), 0.0);
+    let (fov_u, fov_v) = rig.wide.fov_deg(1.0);
+    let on = |phi_u_deg: f64, theta_v_deg: f64| {
+        edges.reach(
+            Sensor::Wide,
+            1.0,
+            OffsetAngles {
+                phi_u_deg,
+                theta_v_deg,
+            },
+        )
+    };
+    assert!((on(fov_u / 2.0, 0.0) - 1.0).abs() < 1e-9);
+    assert!((on(0.0, -fov_v / 2.0) - 1.0).abs() < 1e-9);
+    // The farther of the two axes counts.
+    assert!((on(fov_u / 4.0, -fov_v / 2.0) - 1.0).abs() < 1e-9);
+    assert!(on(0.0, fov_v) > 1.0);
+    assert!(on(f64::NAN, 0.0).is_nan());
+    // Zooming in by 2 doubles the reach of a small offset (the tangent is nearly linear).
+    let zoomed = |z: f64| {
+        edges.reach(
+            Sensor::Zoom,
+            z,
+            OffsetAngles {
+                phi_u_deg: 0.0,
+                theta_v_deg: 0.5,
+            },
+        )
+    };
+    assert!((zoomed(8.0) / zoomed(4.0) - 2.0).abs() < 1e-3);
+    // Nadir fit looks along the narrower field.
+    assert!(edges.nadir_fits(Sensor::Wide, 1.0, 0.45 * fov_v / 2.0, 0.5));
+    assert!(!edges.nadir_fits(Sensor::Wide, 1.0, 0.55 * fov_v / 2.0, 0.5));
+}
+
+#[test]
 fn land_is_sent_on_the_tick_commit_is_entered_only() {
     let mut p = policy_in(State::Descent { since: s(10.0) });
     let d = Det::at(11.0)
@@ -1155,9 +1310,11 @@ fn stale_inputs_hover_without_transition_in_every_state() {
 #[test]
 fn auto_zoom_keeps_the_pad_in_the_band_preferring_no_change() {
     // Horizontal Alignment with the gimbal tilted never transitions, so the zoom is all we see.
+    // The pad is near the centre: only its area decides.
     let mut p = policy_in(State::HorizontalAlignment { since: s(0.0) });
     let step = |p: &mut Policy, t: f64, area: f64, zoom: f64, sensor: Sensor| {
-        let mut o = obs(Some(Det::at(t).area(area).on(sensor, zoom)));
+        let det = Det::at(t).offset(0.05, -0.05).area(area).on(sensor, zoom);
+        let mut o = obs(Some(det));
         o.zoom = zoom;
         o.sensor = Some(sensor);
         let cmd = p.step(&o, s(t));
@@ -1308,7 +1465,8 @@ fn stream_switches(start: Sensor, k: impl Fn(f64) -> f64) -> usize {
             Sensor::Wide | Sensor::Ir => k(t) * r,
         } * noise;
         let shown_zoom = if sensor == Sensor::Zoom { zoom } else { 1.0 };
-        let mut o = obs(Some(Det::at(t).area(area).on(sensor, shown_zoom)));
+        let det = Det::at(t).offset(0.05, -0.05).area(area);
+        let mut o = obs(Some(det.on(sensor, shown_zoom)));
         o.sensor = Some(sensor);
         o.zoom = shown_zoom;
         let cmd = p.step(&o, s(t));

@@ -24,9 +24,27 @@
 //!
 //! The derivation assumes the zoom sensor is at `Zmin` when switched to, which holds when
 //! alight left it there; were it not, auto zoom corrects it from the first detection.
+//!
+//! # Keeping the pad in the frame (a departure from SPEC §5's area-only band)
+//! SPEC's auto zoom reads only the pad's area. With the gimbal tracking the pad that is enough,
+//! as the pad stays near the centre. With the gimbal pointing straight down (Yaw and Horizontal
+//! Alignment, Descent) the pad sits up to `Theta_a` = 3 deg off the axis, and the zoom sensor's
+//! half field is 1.4 deg at Z = 12: area-only zoom puts the pad out of the frame, and the
+//! realistic table lost 5 of 11 visual landings there. So the pad's position in the frame
+//! ([`FrameEdges::reach`], 0 at the centre, 1 at the edge of the narrower field, read at the
+//! zoom factor of now) also bounds the zoom: in only while it is within `zoom_in_within`, out
+//! once it is beyond `zoom_out_beyond` (at the lowest factor: to the wide stream), and Yaw
+//! Alignment zooms out before it turns the gimbal down until the pad will be inside the frame
+//! it turns to ([`FrameEdges::nadir_fits`]). Zooming out that far can shrink a distant pad below
+//! what the detector reads (at 100 m, a pad 2.8 deg from nadir fits the zoom frame only at
+//! Z = 3.1, where a 1 m pad is 54 px across and was lost on the realistic table), so Approach
+//! hands over to Yaw Alignment only where the pad will fill at least `area_low /
+//! switch_margin` of the frame it fits in; until then the aircraft approaches on, which
+//! brings the pad nearer nadir.
 
 use crate::camera::{CameraRig, Sensor};
 use crate::command::{StreamSwitch, ZoomAction};
+use crate::geometry::{pixel_of_offset, OffsetAngles};
 use crate::observation::{Observation, PadDetection};
 use crate::policy::params::ZoomBand;
 use std::time::Duration;
@@ -70,6 +88,61 @@ impl SwitchPoints {
     }
 }
 
+/// Where a direction falls in each sensor's frame, from the camera's intrinsics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameEdges {
+    camera: CameraRig,
+}
+
+impl FrameEdges {
+    pub fn new(camera: &CameraRig) -> FrameEdges {
+        FrameEdges {
+            camera: camera.clone(),
+        }
+    }
+
+    /// How far toward the frame's edge a direction at `offset` from the axis lands on `sensor`
+    /// at factor `zoom`: 0 at the centre, 1 on the edge (on the axis whose edge is nearer, in
+    /// pixels, distortion included), above 1 outside the frame. NaN for a NaN offset.
+    pub fn reach(&self, sensor: Sensor, zoom: f64, offset: OffsetAngles) -> f64 {
+        let model = self.camera.sensor(sensor);
+        let (u, v) = pixel_of_offset(model, zoom, offset);
+        let (half_w, half_h) = (
+            f64::from(model.width_px) / 2.0,
+            f64::from(model.height_px) / 2.0,
+        );
+        let (ru, rv) = ((u - half_w).abs() / half_w, (v - half_h).abs() / half_h);
+        if ru.is_nan() || rv.is_nan() {
+            f64::NAN
+        } else {
+            ru.max(rv)
+        }
+    }
+
+    /// Whether a pad `theta_deg` from nadir, in any direction, lands within `within` of the way
+    /// to the edge of `sensor`'s frame at `zoom` once the camera points straight down (the
+    /// worst direction is along the narrower field, and a diagonal one reaches no farther).
+    pub fn nadir_fits(&self, sensor: Sensor, zoom: f64, theta_deg: f64, within: f64) -> bool {
+        self.nadir_reach(sensor, zoom, theta_deg) < within
+    }
+
+    /// The reach ([`FrameEdges::reach`]) of a pad `theta_deg` from nadir, in the worst
+    /// direction, once the camera points straight down.
+    pub fn nadir_reach(&self, sensor: Sensor, zoom: f64, theta_deg: f64) -> f64 {
+        let along = |phi_u_deg: f64, theta_v_deg: f64| {
+            self.reach(
+                sensor,
+                zoom,
+                OffsetAngles {
+                    phi_u_deg,
+                    theta_v_deg,
+                },
+            )
+        };
+        along(theta_deg, 0.0).max(along(0.0, theta_deg))
+    }
+}
+
 /// The zoom and stream part of the policy: remembers whether a continuous zoom is running (so it
 /// can be stopped exactly once) and when a stream switch was last requested (so detections from
 /// before it are not acted on again).
@@ -83,6 +156,7 @@ pub(crate) struct ZoomControl {
     zooming: bool,
     /// When the last stream switch was requested.
     switch_requested_at: Option<Duration>,
+    edges: FrameEdges,
 }
 
 impl ZoomControl {
@@ -95,11 +169,58 @@ impl ZoomControl {
             zoom_max,
             zooming: false,
             switch_requested_at: None,
+            edges: FrameEdges::new(camera),
         }
     }
 
     pub(crate) fn points(&self) -> SwitchPoints {
         self.points
+    }
+
+    /// Whether the zoom sensor is at its lowest factor.
+    fn at_min(&self, zoom: f64) -> bool {
+        zoom <= self.zoom_min + ZOOM_LIMIT_TOLERANCE
+    }
+
+    /// Whether the pad of `d` will be inside the streaming frame, within `zoom_in_within` of
+    /// the way to its edge, once the gimbal points straight down; also when zooming out can do
+    /// no more (a fixed lens, or the zoom sensor at its lowest factor).
+    pub(crate) fn nadir_in_frame(&self, obs: &Observation, d: &PadDetection) -> bool {
+        match obs.sensor {
+            Some(Sensor::Zoom) if !self.at_min(obs.zoom) => self.edges.nadir_fits(
+                Sensor::Zoom,
+                obs.zoom,
+                d.theta_deg,
+                self.band.zoom_in_within,
+            ),
+            _ => true,
+        }
+    }
+
+    /// Whether the gimbal may turn down over the pad of `d`: once it points down, the pad will
+    /// be inside the streaming frame (within `zoom_in_within` of the way to its edge) at the
+    /// zoom factor of now, or at a lower one that still leaves the pad `area_low /
+    /// switch_margin` of the frame (inside the band by the margin a stream switch keeps).
+    /// Zooming out further would shrink a distant pad below what the detector reads; the
+    /// aircraft approaches on instead, and the pad comes nearer nadir. The focal length a
+    /// direction's reach scales with is proportional to the factor (distortion aside).
+    pub(crate) fn may_turn_down(&self, obs: &Observation, d: &PadDetection) -> bool {
+        let within = self.band.zoom_in_within;
+        let Some(sensor) = obs.sensor else {
+            return false;
+        };
+        let zoom = obs.zoom;
+        if self.edges.nadir_fits(sensor, zoom, d.theta_deg, within) {
+            return true;
+        }
+        if sensor != Sensor::Zoom || d.sensor != Sensor::Zoom {
+            return false;
+        }
+        let reach = |z: f64| self.edges.nadir_reach(Sensor::Zoom, z, d.theta_deg);
+        let fit_zoom = zoom * within / reach(zoom);
+        // S_p scales with the square of the factor; the detection's own factor is its base.
+        let area_then = d.area_fraction * (fit_zoom / d.zoom).powi(2);
+        fit_zoom >= self.zoom_min && area_then >= self.band.area_low / self.band.switch_margin
     }
 
     /// The caller sent `ZoomAction::Stop` itself (hover).
@@ -117,24 +238,37 @@ impl ZoomControl {
         now: Duration,
     ) -> (ZoomAction, Option<StreamSwitch>) {
         let zoom = obs.zoom;
-        let at_min = zoom <= self.zoom_min + ZOOM_LIMIT_TOLERANCE;
+        let at_min = self.at_min(zoom);
         let at_max = zoom >= self.zoom_max - ZOOM_LIMIT_TOLERANCE;
+        let band = self.band;
         match (policy, obs.sensor) {
             (ZoomPolicy::None, _) => (self.stop(), None),
             (ZoomPolicy::Out, Some(Sensor::Zoom)) if !at_min => (self.drive(ZoomAction::Out), None),
             (ZoomPolicy::Out, _) => (self.stop(), None),
             (ZoomPolicy::Auto, Some(Sensor::Zoom)) => match self.current(obs, det) {
-                Some(s) if s < self.band.area_low && !at_max => (self.drive(ZoomAction::In), None),
-                Some(s) if s > self.band.area_high && !at_min => {
-                    (self.drive(ZoomAction::Out), None)
+                // Where the pad is now on the frame of now (its offset is carried to the
+                // camera axis of now, and the factor is the one reported now).
+                Some((s, d)) => {
+                    let reach = self.edges.reach(Sensor::Zoom, zoom, d.offset);
+                    let leaving = reach > band.zoom_out_beyond;
+                    if s < band.area_low && reach < band.zoom_in_within && !at_max {
+                        (self.drive(ZoomAction::In), None)
+                    } else if (s > band.area_high || leaving) && !at_min {
+                        (self.drive(ZoomAction::Out), None)
+                    } else if s > self.points.zoom_to_wide_above || leaving {
+                        (self.stop(), self.request(Sensor::Wide, now))
+                    } else {
+                        (self.stop(), None)
+                    }
                 }
-                Some(s) if s > self.points.zoom_to_wide_above => {
-                    (self.stop(), self.request(Sensor::Wide, now))
-                }
-                _ => (self.stop(), None),
+                None => (self.stop(), None),
             },
             (ZoomPolicy::Auto, Some(Sensor::Wide)) => match self.current(obs, det) {
-                Some(s) if s < self.points.wide_to_zoom_below => {
+                Some((s, d))
+                    if s < self.points.wide_to_zoom_below
+                        && self.edges.reach(Sensor::Zoom, self.zoom_min, d.offset)
+                            < band.zoom_in_within =>
+                {
                     (self.stop(), self.request(Sensor::Zoom, now))
                 }
                 _ => (self.stop(), None),
@@ -144,15 +278,20 @@ impl ZoomControl {
         }
     }
 
-    /// `S_p` of the present detection if it comes from the streaming sensor and was captured
-    /// after the last stream request (a frame from before a switch says nothing about after it).
-    fn current(&self, obs: &Observation, det: Option<&PadDetection>) -> Option<f64> {
+    /// `S_p` of the present detection, and the detection, if it comes from the streaming sensor
+    /// and was captured after the last stream request (a frame from before a switch says
+    /// nothing about after it).
+    fn current<'a>(
+        &self,
+        obs: &Observation,
+        det: Option<&'a PadDetection>,
+    ) -> Option<(f64, &'a PadDetection)> {
         let d = det?;
         let after_switch = match self.switch_requested_at {
             Some(t) => d.captured_at > t,
             None => true,
         };
-        (Some(d.sensor) == obs.sensor && after_switch).then_some(d.area_fraction)
+        (Some(d.sensor) == obs.sensor && after_switch).then_some((d.area_fraction, d))
     }
 
     fn drive(&mut self, action: ZoomAction) -> ZoomAction {
