@@ -304,6 +304,16 @@ impl Detector {
     /// BGR frames are converted to gray first. Inverted per `pad.invert` for the frame's
     /// sensor.
     pub fn detect(&mut self, frame: &Frame) -> Result<FrameDetections, VisionError> {
+        self.detect_near(frame, None)
+    }
+
+    /// [`Detector::detect`], taking the copy of the pad nearest `prefer` (frame pixels) when
+    /// several copies of its tags are in view; the others' tags are foreign.
+    pub fn detect_near(
+        &mut self,
+        frame: &Frame,
+        prefer: Option<[f64; 2]>,
+    ) -> Result<FrameDetections, VisionError> {
         let start = Instant::now();
         let mut out = match frame.format {
             PixelFormat::Gray8 | PixelFormat::I420 => {
@@ -323,13 +333,13 @@ impl Detector {
                     stride: frame.stride,
                     data,
                 };
-                self.detect_gray(view, frame.sensor, frame.captured_at)?
+                self.detect_gray_near(view, frame.sensor, frame.captured_at, prefer)?
             }
             PixelFormat::Bgr8 => {
                 let mut gray = std::mem::take(&mut self.gray);
                 let result = bgr_to_gray(frame, &mut gray).and_then(|()| {
                     let view = mat_gray_view(&gray)?;
-                    self.detect_gray(view, frame.sensor, frame.captured_at)
+                    self.detect_gray_near(view, frame.sensor, frame.captured_at, prefer)
                 });
                 self.gray = gray;
                 result?
@@ -346,9 +356,21 @@ impl Detector {
         sensor: Sensor,
         captured_at: Duration,
     ) -> Result<FrameDetections, VisionError> {
+        self.detect_gray_near(gray, sensor, captured_at, None)
+    }
+
+    /// [`Detector::detect_gray`], taking the copy of the pad nearest `prefer` (pixels of
+    /// `gray`) when several copies of its tags are in view; the others' tags are foreign.
+    pub fn detect_gray_near(
+        &mut self,
+        gray: GrayView<'_>,
+        sensor: Sensor,
+        captured_at: Duration,
+        prefer: Option<[f64; 2]>,
+    ) -> Result<FrameDetections, VisionError> {
         let start = Instant::now();
         let tags = self.detect_tags(gray, self.pad.invert.for_sensor(sensor))?;
-        let (pad, foreign) = observe(&self.pad, tags, gray.width, gray.height);
+        let (pad, foreign) = observe(&self.pad, tags, gray.width, gray.height, prefer);
         Ok(FrameDetections {
             captured_at,
             sensor,
@@ -617,51 +639,107 @@ pub fn mat_gray_view(mat: &Mat) -> Result<GrayView<'_>, VisionError> {
     })
 }
 
+/// Two tags belong to the same copy of the pad when the pad centres they place lie within this
+/// fraction of the pad's side (from the larger tag) of each other: two printed copies cannot lie
+/// closer, and one tag's placement error is a few per cent of the side.
+const SAME_COPY_SIDE_FRACTION: f64 = 0.25;
+
+/// One copy of the pad in view: its tags (each of the layout's at most once, with their index
+/// in the library's order) and where its largest tag places the pad's centre.
+struct PadCopy {
+    tags: Vec<(usize, TagDetection)>,
+    center_px: [f64; 2],
+    side_px: f64,
+}
+
 /// Split detections into the selected pad's and foreign ones, and place the pad.
 ///
-/// Each tag of the layout is taken once: if a tag appears several times (two copies of the
-/// pad in view), the copy with the largest quad is the pad's and the others are foreign. The
-/// pad is placed through the homography of its largest tag in view (the one with the most
-/// pixels, hence the most accurate; for the nested pad the outer tag while it is readable).
+/// # Copies of the pad
+/// The tags of the layout are grouped into copies: a tag joins the copy whose centre it places
+/// within [`SAME_COPY_SIDE_FRACTION`] of the pad's side, if that copy lacks its id, and starts a
+/// new copy otherwise (tags taken largest first, so each copy is seeded by its best-placed
+/// tag). The pad is the copy nearest `prefer` (the followed pad's predicted centre, pixels)
+/// when given, else the one holding the largest tag; every other copy's tags are foreign. So a
+/// second copy of the pad's tags in view (a decoy, or a pad for another aircraft) is never
+/// mixed into the followed one, and is taken only when nothing is followed.
+///
+/// The pad is placed through the homography of its copy's largest tag in view (the one with
+/// the most pixels, hence the most accurate; for the nested pad the outer tag while it is
+/// readable).
 fn observe(
     pad: &PadLayout,
     tags: Vec<TagDetection>,
     width: u32,
     height: u32,
+    prefer: Option<[f64; 2]>,
 ) -> (Option<PadObservation>, Vec<TagDetection>) {
-    let mut mine: Vec<TagDetection> = Vec::new();
     let mut foreign = Vec::new();
-    for tag in tags {
-        if pad.tag(tag.family, tag.id).is_none() {
-            foreign.push(tag);
-            continue;
-        }
-        match mine
-            .iter_mut()
-            .find(|t| t.family == tag.family && t.id == tag.id)
-        {
-            Some(existing) if existing.quad_area_px() < tag.quad_area_px() => {
-                foreign.push(std::mem::replace(existing, tag));
-            }
-            Some(_) => foreign.push(tag),
-            None => mine.push(tag),
+    let mut mine = Vec::new();
+    for (index, tag) in tags.into_iter().enumerate() {
+        match pad.tag(tag.family, tag.id) {
+            Some(layout) => mine.push((index, tag, layout)),
+            None => foreign.push(tag),
         }
     }
-    let reference = mine
-        .iter()
-        .max_by(|a, b| a.quad_area_px().total_cmp(&b.quad_area_px()))
-        .and_then(|t| pad.tag(t.family, t.id).map(|layout| (t.homography, layout)));
-    let Some((h, layout)) = reference else {
+    mine.sort_by(|a, b| b.1.quad_area_px().total_cmp(&a.1.quad_area_px()));
+    let mut copies: Vec<PadCopy> = Vec::new();
+    for (index, tag, layout) in mine {
+        let to_px = |p: [f64; 2]| project(&tag.homography, layout.pad_to_tag(p));
+        let center_px = to_px([0.0, 0.0]);
+        let home = copies.iter_mut().find(|c| {
+            let apart = (c.center_px[0] - center_px[0]).hypot(c.center_px[1] - center_px[1]);
+            apart < SAME_COPY_SIDE_FRACTION * c.side_px
+                && !c
+                    .tags
+                    .iter()
+                    .any(|(_, t)| t.family == tag.family && t.id == tag.id)
+        });
+        match home {
+            Some(copy) => copy.tags.push((index, tag)),
+            None => {
+                let corners = PadLayout::CORNERS.map(to_px);
+                copies.push(PadCopy {
+                    tags: vec![(index, tag)],
+                    center_px,
+                    side_px: shoelace_area(&corners).sqrt(),
+                });
+            }
+        }
+    }
+    let chosen = match prefer {
+        Some(p) => copies
+            .iter()
+            .enumerate()
+            .min_by(|(_, a), (_, b)| {
+                let d = |c: &PadCopy| (c.center_px[0] - p[0]).hypot(c.center_px[1] - p[1]);
+                d(a).total_cmp(&d(b))
+            })
+            .map(|(k, _)| k),
+        // The first copy holds the largest tag.
+        None => (!copies.is_empty()).then_some(0),
+    };
+    let Some(chosen) = chosen else {
         return (None, foreign);
     };
+    let mut copy = copies.swap_remove(chosen);
+    for other in copies {
+        foreign.extend(other.tags.into_iter().map(|(_, t)| t));
+    }
+    // The copy's first tag is its largest.
+    let Some(layout) = copy.tags.first().and_then(|(_, t)| pad.tag(t.family, t.id)) else {
+        return (None, foreign);
+    };
+    let h = copy.tags[0].1.homography;
     let to_px = |p: [f64; 2]| project(&h, layout.pad_to_tag(p));
     let corners_px = PadLayout::CORNERS.map(to_px);
+    // Back to the library's order.
+    copy.tags.sort_by_key(|(index, _)| *index);
     let observation = PadObservation {
         center_px: to_px([0.0, 0.0]),
         corners_px,
         area_fraction: pixel_area_fraction(&corners_px, width, height),
         psi_deg: wrap_deg(tag_x_axis_angle_deg(&h) + pad.yaw_offset_deg),
-        tags: mine,
+        tags: copy.tags.into_iter().map(|(_, t)| t).collect(),
     };
     (Some(observation), foreign)
 }

@@ -17,6 +17,15 @@
 //! corners are scaled about the image centre by the zoom ratio. The drone's own motion is left
 //! to the margin.
 //!
+//! # Copies of the pad
+//! Two copies of the pad's tags in view (a decoy, another aircraft's pad) look the same; only
+//! where they are tells them apart. The tracker remembers where it last saw the pad (after a
+//! loss too) and asks the detector for the copy nearest its predicted place, so the followed
+//! pad is kept when a larger copy comes into view. A lone copy elsewhere is still reported as
+//! the pad: telling it from the pad itself needs the aircraft's own motion (a turn of the
+//! heading moves the pad across a zoomed frame by more than a decoy two pad sides away), which
+//! frames do not carry; that is the loop's part.
+
 //! The library reads the region in place: the `image_u8_t` points into the frame's buffer at
 //! the region's offset with the frame's stride (no copy). Detections are mapped back to
 //! full-frame pixels (corners, centres, homographies) and `S_p` is relative to the full frame.
@@ -155,6 +164,9 @@ pub struct Tracker {
     settings: TrackerSettings,
     rig: Option<CameraRig>,
     track: Option<Track>,
+    /// The last frame the pad was found in, kept after a loss: when several copies of the
+    /// pad's tags are in view, the one nearest its predicted place is the pad.
+    last_seen: Option<Track>,
     last_searched: Option<Searched>,
 }
 
@@ -180,6 +192,7 @@ impl Tracker {
             settings,
             rig,
             track: None,
+            last_seen: None,
             last_searched: None,
         })
     }
@@ -197,9 +210,11 @@ impl Tracker {
         self.last_searched
     }
 
-    /// Forget the track: the next frame is searched whole.
+    /// Forget the track and the pad's last place: the next frame is searched whole, and the
+    /// largest copy of the pad in it is taken.
     pub fn reset(&mut self) {
         self.track = None;
+        self.last_seen = None;
     }
 
     /// Detect the pad in `frame`: in the predicted region when tracking, else (or when the
@@ -208,9 +223,10 @@ impl Tracker {
     pub fn detect(&mut self, frame: &Frame) -> Result<FrameDetections, VisionError> {
         let start = Instant::now();
         let roi = self.track.and_then(|t| self.plan(&t, frame));
+        let prefer = self.preferred_centre(frame);
         let mut after_empty_roi = false;
         if let (Some((roi, quad_decimate)), Some(plane)) = (roi, frame.gray_plane()) {
-            let found = self.detect_roi(frame, plane, roi, quad_decimate);
+            let found = self.detect_roi(frame, plane, roi, quad_decimate, prefer);
             match found {
                 // A pad cut by the region's edge may be placed from an inner tag alone (its
                 // corners extrapolated): only a pad wholly inside the region is taken.
@@ -237,7 +253,7 @@ impl Tracker {
         let d = self
             .detector
             .retune(&self.full_settings)
-            .and_then(|()| self.detector.detect(frame));
+            .and_then(|()| self.detector.detect_near(frame, prefer));
         match &d {
             Ok(d) => self.remember(frame, d),
             Err(_) => self.track = None,
@@ -257,6 +273,16 @@ impl Tracker {
             width: frame.width,
             height: frame.height,
         });
+        if self.track.is_some() {
+            self.last_seen = self.track;
+        }
+    }
+
+    /// Where the pad last seen should be in `frame`, if its place can be predicted.
+    fn preferred_centre(&self, frame: &Frame) -> Option<[f64; 2]> {
+        let corners = self.predict(&self.last_seen?, frame)?;
+        let mean = |k: usize| corners.iter().map(|c| c[k]).sum::<f64>() / 4.0;
+        Some([mean(0), mean(1)])
     }
 
     /// The region and decimation for `frame`, or `None` to search it whole.
@@ -313,22 +339,29 @@ impl Tracker {
         ))
     }
 
-    /// The last pad corners moved to `frame`'s gimbal and zoom.
+    /// The last pad corners moved to `frame`'s gimbal and zoom (and sensor: the three share
+    /// the gimbal's axis).
     fn predict(&self, track: &Track, frame: &Frame) -> Option<[[f64; 2]; 4]> {
-        let model = self
-            .rig
-            .as_ref()
-            .map(|rig| rig.sensor(frame.sensor))
-            .filter(|m| m.width_px == frame.width && m.height_px == frame.height);
+        let model_of = |sensor: Sensor, width: u32, height: u32| {
+            self.rig
+                .as_ref()
+                .map(|rig| rig.sensor(sensor))
+                .filter(|m| m.width_px == width && m.height_px == height)
+        };
+        let models = model_of(track.sensor, track.width, track.height).zip(model_of(
+            frame.sensor,
+            frame.width,
+            frame.height,
+        ));
         let ok = |p: [f64; 2]| p.iter().all(|v| v.is_finite());
-        let corners = match model {
-            Some(model) => {
+        let corners = match models {
+            Some((old, model)) => {
                 let (dphi, dtheta) = (
                     frame.gimbal.phi_g_deg - track.gimbal.phi_g_deg,
                     frame.gimbal.theta_g_deg - track.gimbal.theta_g_deg,
                 );
                 track.corners_px.map(|c| {
-                    let o = offset_angles(model, track.zoom, c[0], c[1]);
+                    let o = offset_angles(old, track.zoom, c[0], c[1]);
                     let moved = OffsetAngles {
                         phi_u_deg: o.phi_u_deg - dphi,
                         theta_v_deg: o.theta_v_deg - dtheta,
@@ -340,6 +373,12 @@ impl Tracker {
                     let (u, v) = pixel_of_offset(model, frame.zoom, moved);
                     [u, v]
                 })
+            }
+            None if track.sensor != frame.sensor
+                || track.width != frame.width
+                || track.height != frame.height =>
+            {
+                return None;
             }
             None => {
                 let k = if track.zoom > 0.0 && frame.zoom > 0.0 {
@@ -366,6 +405,7 @@ impl Tracker {
         plane: &[u8],
         roi: Roi,
         quad_decimate: f32,
+        prefer: Option<[f64; 2]>,
     ) -> Result<FrameDetections, VisionError> {
         let offset = roi.y as usize * frame.stride + roi.x as usize;
         let data = plane.get(offset..).ok_or_else(|| {
@@ -381,10 +421,11 @@ impl Tracker {
             quad_decimate,
             ..self.roi_settings
         })?;
+        let shift = [f64::from(roi.x), f64::from(roi.y)];
+        let prefer = prefer.map(|p| [p[0] - shift[0], p[1] - shift[1]]);
         let d = self
             .detector
-            .detect_gray(view, frame.sensor, frame.captured_at)?;
-        let shift = [f64::from(roi.x), f64::from(roi.y)];
+            .detect_gray_near(view, frame.sensor, frame.captured_at, prefer)?;
         Ok(FrameDetections {
             captured_at: d.captured_at,
             sensor: d.sensor,

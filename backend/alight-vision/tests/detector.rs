@@ -227,6 +227,63 @@ fn second_copy_of_the_pad_is_reported_foreign_not_merged() {
     assert!(dist(out.foreign[0].center_px, small.center) < 0.5);
 }
 
+#[test]
+fn the_copy_nearest_the_preferred_place_is_the_pad_and_copies_are_never_mixed() {
+    // Two copies of the nested pad: the big one's outer tag is the largest in view, the small
+    // one is whole. Without a preference the big copy is the pad; preferring a point near the
+    // small one makes it the pad, with its own three tags only, and the big copy's tags foreign.
+    let pad = PadLayout::nested_visual();
+    let big = Placement {
+        center: [500.0, 400.0],
+        side_px: 500.0,
+        angle_deg: 10.0,
+    };
+    let small = Placement {
+        center: [1300.0, 450.0],
+        side_px: 320.0,
+        angle_deg: -30.0,
+    };
+    let mut frame = blank(1600, 800, 128);
+    place_pad(&mut frame, &pad, big, |v| v);
+    place_pad(&mut frame, &pad, small, |v| v);
+    let mut det = Detector::new(&pad, &settings()).expect("detector");
+    let view = mat_gray_view(&frame).expect("view");
+    let at = Duration::from_millis(40);
+    let largest = det.detect_gray(view, Sensor::Zoom, at).expect("detect");
+    let big_obs = largest.pad.as_ref().expect("pad");
+    assert!(
+        dist(big_obs.center_px, big.center) < 1.0,
+        "{:?}",
+        big_obs.center_px
+    );
+    let near = det
+        .detect_gray_near(view, Sensor::Zoom, at, Some([1250.0, 500.0]))
+        .expect("detect");
+    let obs = near.pad.expect("pad");
+    assert!(
+        dist(obs.center_px, small.center) < 1.0,
+        "{:?}",
+        obs.center_px
+    );
+    assert!(
+        obs.tags
+            .iter()
+            .all(|t| dist(t.center_px, small.center) < 2.0),
+        "only the small copy's tags: {:?}",
+        obs.tags.iter().map(|t| t.center_px).collect::<Vec<_>>()
+    );
+    assert!((obs.psi_deg - big_obs.psi_deg).abs() > 20.0);
+    assert!(!near.foreign.is_empty());
+    assert!(near
+        .foreign
+        .iter()
+        .all(|t| dist(t.center_px, big.center) < 2.0));
+    assert_eq!(
+        near.foreign.len() + obs.tags.len(),
+        largest.foreign.len() + big_obs.tags.len()
+    );
+}
+
 /// The nested visual pad: with the outer tag's data covered, only the inner tags are read, and
 /// the pad centre and `S_p` agree with the outer tag's on the same view within 5 %.
 #[test]

@@ -183,6 +183,57 @@ fn pad_moved_out_of_the_roi_falls_back_to_the_full_frame() {
     );
 }
 
+/// A frame with two copies of `pad`.
+fn frame_with_two(pad: &PadLayout, a: Placement, b: Placement) -> Frame {
+    let mut img = blank(W, H, 128);
+    place_pad(&mut img, pad, a, |v| v);
+    place_pad(&mut img, pad, b, |v| v);
+    Frame {
+        data: Arc::new(img.data_bytes().expect("bytes").to_vec()),
+        ..frame_with(pad, a)
+    }
+}
+
+#[test]
+fn the_followed_copy_is_kept_when_a_larger_one_comes_into_view_and_after_a_loss() {
+    let pad = PadLayout::nested_visual();
+    let mut tracker =
+        Tracker::new(&pad, &settings(2.0), TrackerSettings::default(), None).expect("t");
+    let followed = at([500.0, 500.0], 180.0, 0.0);
+    let decoy = at([1400.0, 500.0], 400.0, 20.0);
+    let near = |d: &FrameDetections, p: [f64; 2]| {
+        let c = d.pad.as_ref().expect("pad").center_px;
+        (c[0] - p[0]).hypot(c[1] - p[1]) < 2.0
+    };
+    let d = tracker.detect(&frame_with(&pad, followed)).expect("first");
+    assert!(near(&d, followed.center));
+    // A larger copy appears: the region keeps the followed one.
+    let both = frame_with_two(&pad, followed, decoy);
+    assert!(near(&tracker.detect(&both).expect("both"), followed.center));
+    // The followed copy moves out of its region (1.1 sides: the drone moved): the whole frame
+    // is searched, and the copy nearest the followed one's place is taken, not the largest.
+    let moved = at([700.0, 500.0], 180.0, 0.0);
+    let d = tracker
+        .detect(&frame_with_two(&pad, moved, decoy))
+        .expect("moved");
+    assert_eq!(
+        tracker.last_searched(),
+        Some(Searched::FullFrame {
+            after_empty_roi: true
+        })
+    );
+    assert!(near(&d, moved.center));
+    // Neither copy in view for a frame (the track is dropped), then both again: the pad's last
+    // place still picks it, not the larger copy.
+    let empty = frame_with(&pad, at([-5000.0, -5000.0], 10.0, 0.0));
+    assert!(tracker.detect(&empty).expect("empty").pad.is_none());
+    let back = frame_with_two(&pad, moved, decoy);
+    assert!(near(&tracker.detect(&back).expect("back"), moved.center));
+    // Forgetting everything takes the largest copy.
+    tracker.reset();
+    assert!(near(&tracker.detect(&both).expect("reset"), decoy.center));
+}
+
 #[test]
 fn zoom_change_moves_the_predicted_region() {
     let pad = PadLayout::nested_visual();
