@@ -293,7 +293,19 @@ impl Sim {
         let mut sim = Sim {
             wind: Wind::new(scenario.wind, scenario.seed),
             faults: FaultSchedule::new(scenario.faults.clone()),
-            renderer: Renderer::new(pad_texture, scenario.seed)?,
+            renderer: Renderer::new(pad_texture, scenario.seed)?.with_decoys(
+                scenario
+                    .decoys
+                    .iter()
+                    .map(|d| PadPose {
+                        north_m: pad.north_m + d.north_m,
+                        east_m: pad.east_m + d.east_m,
+                        yaw_deg: wrap_deg(d.yaw_deg),
+                        side_m: d.side_m,
+                        ..pad
+                    })
+                    .collect(),
+            ),
             effects: effects::Effects::new(scenario.seed)?,
             camera_motion: (Vector3::zeros(), Vector3::zeros()),
             last_zoom_change: None,

@@ -138,6 +138,8 @@ pub struct Renderer {
     /// when a lens's intrinsics change, e.g. a distorted zoom lens while it zooms).
     lens_maps: Vec<LensMap>,
     canvas: Mat,
+    /// Copies of the pad lying in the scene ([`Renderer::with_decoys`]).
+    decoys: Vec<PadPose>,
 }
 
 /// The pinhole canvas of a distorted lens and the remap from it to the frame.
@@ -336,7 +338,15 @@ impl Renderer {
             rng: opencv::core::RNG::new((seed ^ 0x006e_6f69_7365) | 1)?,
             lens_maps: Vec::new(),
             canvas: Mat::default(),
+            decoys: Vec::new(),
         })
+    }
+
+    /// Also draw a copy of the pad at each of `decoys` in every frame (the same texture and IR
+    /// look; a `pad_hidden` fault does not cover them, and the drone's heat is mirrored only on
+    /// the pad it flies over).
+    pub fn with_decoys(self, decoys: Vec<PadPose>) -> Renderer {
+        Renderer { decoys, ..self }
     }
 
     /// The map of `lens`, built when first seen (the oldest map is dropped beyond
@@ -433,8 +443,12 @@ impl Renderer {
             level::SKY_VISIBLE
         };
         self.draw_ground(scene, camera, out, Size::new(w, h), sky, ir)?;
+        for k in 0..self.decoys.len() {
+            let decoy = self.decoys[k];
+            self.draw_pad(scene, &decoy, None, camera, out, ir)?;
+        }
         if scene.pad.visible {
-            self.draw_pad(scene, camera, out, ir)?;
+            self.draw_pad(scene, &scene.pad.pose, scene.heat, camera, out, ir)?;
         }
         Ok(())
     }
@@ -603,9 +617,12 @@ impl Renderer {
             .ok_or_else(|| SimError::PadTexture("cache".into()))
     }
 
+    /// The pad's texture at `pad` (the scene's pad or a decoy), with `heat` mirrored on it.
     fn draw_pad(
         &mut self,
         scene: &Scene,
+        pad: &PadPose,
+        heat: Option<HeatReflection>,
         camera: &Intrinsics,
         out: &mut Mat,
         ir: bool,
@@ -617,7 +634,6 @@ impl Renderer {
             // A printed pad is at ambient temperature: invisible in IR.
             (true, PadIr::None) => return Ok(()),
         };
-        let pad = &scene.pad.pose;
         let Some(px) = pad_corners_px(&scene.pose, camera, pad, scene.max_range_m) else {
             return Ok(());
         };
@@ -681,7 +697,7 @@ impl Renderer {
         );
         let hmat =
             shift * scene.pose.plane_homography(camera, pad.height_m) * pad_to_ground * tex_to_pad;
-        let heat = if look == 2 { scene.heat } else { None };
+        let heat = if look == 2 { heat } else { None };
         let roi_rect = Rect::new(x0 as i32, y0 as i32, (x1 - x0) as i32, (y1 - y0) as i32);
         let cached = self.pad_texture(k, look)?;
         // The heat reflection changes every frame: paint it on a copy.

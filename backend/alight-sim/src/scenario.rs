@@ -58,6 +58,34 @@ pub struct RawPad {
     pub ir: PadIr,
 }
 
+/// Raw `[[decoys]]`: a copy of the pad's tags lying in the scene (a pad for another aircraft,
+/// a decoy), level at the pad's height. alight must keep the pad it follows.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawDecoy {
+    /// Where its centre lies from the pad's, m north and east, each in [-1000, 1000].
+    pub north_m: f64,
+    pub east_m: f64,
+    /// Its heading, degrees clockwise from north. Default: the pad's.
+    #[serde(default)]
+    pub yaw_deg: Option<f64>,
+    /// Its side, m, (0, 100]. Default: the pad's.
+    #[serde(default)]
+    pub side_m: Option<f64>,
+}
+
+/// The most decoys a scenario may lay.
+pub const MAX_DECOYS: usize = 8;
+
+/// A validated decoy: a copy of the pad, placed relative to the pad at the start.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Decoy {
+    pub north_m: f64,
+    pub east_m: f64,
+    pub yaw_deg: f64,
+    pub side_m: f64,
+}
+
 /// The pad's infrared appearance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -281,6 +309,9 @@ pub struct RawScenario {
     pub effects: crate::effects::RawEffects,
     #[serde(default)]
     pub faults: Vec<RawFault>,
+    /// Copies of the pad lying in the scene.
+    #[serde(default)]
+    pub decoys: Vec<RawDecoy>,
     /// How the true gimbal reports and holds (`aircraft`).
     #[serde(default)]
     pub gimbal: RawGimbalTruth,
@@ -405,6 +436,8 @@ pub struct Scenario {
     pub truth: crate::optics::TruthSpec,
     pub effects: crate::effects::EffectsSpec,
     pub faults: Vec<Fault>,
+    /// Copies of the pad in the scene, apart from it and from each other.
+    pub decoys: Vec<Decoy>,
     pub gimbal: GimbalTruth,
     pub landing: LandingTruth,
 }
@@ -444,6 +477,59 @@ impl Scenario {
             ..self.clone()
         }
     }
+}
+
+/// The decoys in range, at most [`MAX_DECOYS`], none overlapping the pad or another decoy
+/// (their centres at least the sum of their half diagonals apart).
+fn validate_decoys(
+    c: &Check,
+    raw: &[RawDecoy],
+    pad: &PadPlacement,
+) -> Result<Vec<Decoy>, ConfigError> {
+    if raw.len() > MAX_DECOYS {
+        return Err(c.err(
+            "decoys",
+            format!("{} decoys, at most {MAX_DECOYS}", raw.len()),
+        ));
+    }
+    let half_diagonal = |side_m: f64| side_m * std::f64::consts::FRAC_1_SQRT_2;
+    let mut decoys: Vec<Decoy> = Vec::with_capacity(raw.len());
+    for (i, d) in raw.iter().enumerate() {
+        let at = format!("decoys[{i}]");
+        let decoy = Decoy {
+            north_m: c.range(&format!("{at}.north_m"), d.north_m, -1000.0, 1000.0, "m")?,
+            east_m: c.range(&format!("{at}.east_m"), d.east_m, -1000.0, 1000.0, "m")?,
+            yaw_deg: match d.yaw_deg {
+                Some(y) => c.range(&format!("{at}.yaw_deg"), y, -360.0, 360.0, "deg")?,
+                None => pad.yaw_deg,
+            },
+            side_m: match d.side_m {
+                Some(side) => c.above(&format!("{at}.side_m"), side, 0.0, 100.0, "m")?,
+                None => pad.side_m,
+            },
+        };
+        let clear = |north_m: f64, east_m: f64, side_m: f64| {
+            (decoy.north_m - north_m).hypot(decoy.east_m - east_m)
+                >= half_diagonal(decoy.side_m) + half_diagonal(side_m)
+        };
+        if !clear(0.0, 0.0, pad.side_m) {
+            return Err(c.err(
+                format!("{at}.north_m"),
+                "the decoy overlaps the pad: its centre must be at least the sum of their half diagonals from the pad's",
+            ));
+        }
+        if let Some(k) = decoys
+            .iter()
+            .position(|o| !clear(o.north_m, o.east_m, o.side_m))
+        {
+            return Err(c.err(
+                format!("{at}.north_m"),
+                format!("the decoy overlaps decoys[{k}]"),
+            ));
+        }
+        decoys.push(decoy);
+    }
+    Ok(decoys)
 }
 
 /// Range checks that name the file, the key and the reason (shared by the scenario's tables).
@@ -696,6 +782,7 @@ impl RawScenario {
             };
             faults.push(fault);
         }
+        let decoys = validate_decoys(&c, &self.decoys, &pad)?;
         Ok(Scenario {
             name: self.name,
             conditions,
@@ -714,6 +801,7 @@ impl RawScenario {
             truth,
             effects,
             faults,
+            decoys,
             gimbal: self.gimbal.validate(file, conditions)?,
             landing: self.landing.validate(file, conditions)?,
         })

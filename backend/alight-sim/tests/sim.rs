@@ -156,6 +156,85 @@ fn true_pad_corners_match_the_detected_corners() {
     }
 }
 
+#[test]
+fn decoys_are_copies_of_the_pad_drawn_where_the_scenario_lays_them() {
+    // Straight down from 8 m on the wide sensor: the pad, and a copy 2.5 m east of it turned
+    // 30 deg. The outer tag is read twice: once at the true pad, once 2.5 m east.
+    let s = scenario(
+        "[[decoys]]\nnorth_m = 0.0\neast_m = 2.5\nyaw_deg = 70.0",
+        "distance_m = 0\naltitude_m = 8\nbearing_deg = 0\nheading_deg = 0\ngimbal_pitch_deg = -90",
+        "id = \"visual\"\nside_m = 1.0\nyaw_deg = 40",
+        "sensor = \"wide\"",
+    );
+    assert_eq!(s.decoys.len(), 1);
+    assert_eq!((s.decoys[0].side_m, s.decoys[0].yaw_deg), (1.0, 70.0));
+    let mut sim = sim(&s);
+    let frame = next_frame(&mut sim);
+    let truth = sim.pad_corners_px().expect("pad in view");
+    let centre = [0, 1].map(|k| truth.iter().map(|c| c[k]).sum::<f64>() / 4.0);
+    let side_px = (truth[0][0] - truth[1][0]).hypot(truth[0][1] - truth[1][1]);
+    let mut det = Detector::new(sim.layout(), &DetectorSettings::default()).unwrap();
+    let found = det.detect_near(&frame, Some(centre)).unwrap();
+    let pad = found.pad.expect("the pad");
+    assert!(
+        (pad.center_px[0] - centre[0]).hypot(pad.center_px[1] - centre[1]) < 2.0,
+        "{:?} vs {centre:?}",
+        pad.center_px
+    );
+    let outer: Vec<_> = found.foreign.iter().filter(|t| t.id == 0).collect();
+    assert_eq!(
+        outer.len(),
+        1,
+        "one copy of the outer tag besides the pad's"
+    );
+    // 2.5 m east, 2.5 pad sides away (the camera looks down with heading north: east is
+    // right in the image).
+    let apart = [
+        outer[0].center_px[0] - centre[0],
+        outer[0].center_px[1] - centre[1],
+    ];
+    assert!(
+        (apart[0] / side_px - 2.5).abs() < 0.1 && (apart[1] / side_px).abs() < 0.1,
+        "{apart:?} with the pad {side_px:.0} px across"
+    );
+    // Without a preference the larger copy (either: they are as large) is taken, and the
+    // other is foreign: never mixed.
+    let either = det.detect(&frame).unwrap();
+    assert_eq!(
+        either.pad.expect("a copy").tags.len(),
+        pad.tags.len(),
+        "one copy's tags"
+    );
+}
+
+#[test]
+fn decoys_must_not_overlap_the_pad_or_each_other() {
+    let text = |decoys: &str| {
+        format!(
+            "name = \"t\"\ntime_limit_s = 10\n{decoys}\n[start]\ndistance_m = 5\naltitude_m = 5\nbearing_deg = 0\nheading_deg = 0\n[pad]\nid = \"visual\"\nside_m = 1.0\n[camera]\nsensor = \"wide\"\n"
+        )
+    };
+    let err = |decoys: &str| {
+        Scenario::parse(&text(decoys), Path::new("d.toml"))
+            .expect_err("rejected")
+            .to_string()
+    };
+    let e = err("[[decoys]]\nnorth_m = 0.5\neast_m = 0.0");
+    assert!(
+        e.contains("d.toml") && e.contains("decoys[0].north_m") && e.contains("overlaps the pad"),
+        "{e}"
+    );
+    let e = err("[[decoys]]\nnorth_m = 5.0\neast_m = 0.0\n[[decoys]]\nnorth_m = 5.5\neast_m = 0.2");
+    assert!(
+        e.contains("decoys[1]") && e.contains("overlaps decoys[0]"),
+        "{e}"
+    );
+    let e = err("[[decoys]]\nnorth_m = 5.0\neast_m = 0.0\nside_m = 0.0");
+    assert!(e.contains("decoys[0].side_m"), "{e}");
+    let e = err("[[decoys]]\nnorth_m = 5.0\neast_m = 0.0\ncolour = 3");
+    assert!(e.contains("colour"), "{e}");
+}
+
 /// The pad's corners in the world (NED m), computed here from the truth record.
 fn pad_corners_ned(t: &alight_sim::Truth, side_m: f64) -> Vec<nalgebra::Vector3<f64>> {
     let (s, c) = t.pad_yaw_deg.to_radians().sin_cos();
