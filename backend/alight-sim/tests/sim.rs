@@ -750,6 +750,7 @@ fn every_preset_parses_and_builds() {
             "rough-terrain",
             "visual-168m",
             "visual-168m-realistic",
+            "visual-300m",
         ]
     );
 }
@@ -759,6 +760,7 @@ fn preset_starts_see_the_pad() {
     // Presets that start looking at the pad: the first frame already shows it.
     for name in [
         "visual-168m",
+        "visual-300m",
         "active-ir-15m",
         "passive-ir-14m",
         "rough-terrain",
