@@ -478,58 +478,33 @@ fn clamp_min_must_be_below_max_and_contain_hover() {
 
 #[test]
 fn zoom_band_must_be_ordered_inside_zero_one() {
-    let t = Tree::new();
-    t.edit("config/policy.toml", "area_low = 0.002", "area_low = 0.05");
-    let file = t.path("config/policy.toml");
-    assert_error(
-        &t.load_err(),
-        ErrorKind::OutOfRange,
-        &file,
-        "zoom",
-        "area_low must be <",
-    );
-    let t = Tree::new();
-    t.edit(
-        "config/policy.toml",
-        "switch_margin = 0.5",
-        "switch_margin = 1.0",
-    );
-    let file = t.path("config/policy.toml");
-    assert_error(
-        &t.load_err(),
-        ErrorKind::OutOfRange,
-        &file,
-        "zoom.switch_margin",
-        "(0, 1)",
-    );
-    let t = Tree::new();
-    t.edit(
-        "config/policy.toml",
-        "zoom_in_within = 0.5",
-        "zoom_in_within = 0.9",
-    );
-    let file = t.path("config/policy.toml");
-    assert_error(
-        &t.load_err(),
-        ErrorKind::OutOfRange,
-        &file,
-        "zoom",
-        "zoom_in_within must be < zoom_out_beyond",
-    );
-    let t = Tree::new();
-    t.edit(
-        "config/policy.toml",
-        "zoom_out_beyond = 0.8",
-        "zoom_out_beyond = 1.5",
-    );
-    let file = t.path("config/policy.toml");
-    assert_error(
-        &t.load_err(),
-        ErrorKind::OutOfRange,
-        &file,
-        "zoom.zoom_out_beyond",
-        "(0, 1]",
-    );
+    // (shipped text, edited text, key named, reason)
+    for (from, to, key, reason) in [
+        ("area_low = 0.002", "area_low = 0.05", "zoom", "area_low must be <"),
+        (
+            "switch_margin = 0.5",
+            "switch_margin = 1.0",
+            "zoom.switch_margin",
+            "(0, 1)",
+        ),
+        (
+            "zoom_in_within = 0.5",
+            "zoom_in_within = 0.9",
+            "zoom",
+            "zoom_in_within must be < zoom_out_beyond",
+        ),
+        (
+            "zoom_out_beyond = 0.8",
+            "zoom_out_beyond = 1.5",
+            "zoom.zoom_out_beyond",
+            "(0, 1]",
+        ),
+    ] {
+        let t = Tree::new();
+        t.edit("config/policy.toml", from, to);
+        let file = t.path("config/policy.toml");
+        assert_error(&t.load_err(), ErrorKind::OutOfRange, &file, key, reason);
+    }
 }
 
 #[test]

@@ -197,6 +197,16 @@ pub(crate) fn next(
     let t = &p.timeouts;
     let th = &p.thresholds;
     let timed_out = |since: Duration, limit: Duration| now.saturating_sub(since) >= limit;
+    // A state that waits to see the pad gives up once the detector has examined `limit` of
+    // frames captured since it began, not `limit` of the clock: the stream's latency and the
+    // detector's own time (about 0.8 s on the Pi) would otherwise eat a 2 s Static Search. A
+    // detector that stops examining frames still times the state out, `detection_max_age`
+    // late.
+    let looked_for = |since: Duration, limit: Duration| {
+        obs.examined_until
+            .is_some_and(|e| e.saturating_sub(since) >= limit)
+            || timed_out(since, limit + t.detection_max_age)
+    };
     let lost = |resume: Resume| {
         det.is_none()
             .then_some(State::ZoomOut1 { since: now, resume })
@@ -210,7 +220,7 @@ pub(crate) fn next(
         // Left only by the operator's arm or abort, handled before the table.
         State::Idle | State::Landed | State::Aborted => None,
         State::StaticSearch { since } => {
-            if timed_out(since, t.static_search) {
+            if looked_for(since, t.static_search) {
                 Some(State::SearchDown { since: now })
             } else {
                 det.map(|_| aim_camera)
@@ -282,7 +292,7 @@ pub(crate) fn next(
         // Commit never leaves on loss: the flight controller is landing.
         State::Commit { .. } => obs.on_ground.then_some(State::Landed),
         State::ZoomOut1 { since, resume } => {
-            if timed_out(since, t.zoom_out_1) {
+            if looked_for(since, t.zoom_out_1) {
                 Some(State::StaticSearch { since: now })
             } else {
                 det.map(|_| resume.enter(now))

@@ -33,6 +33,8 @@
 //! (`zoom_in_within`, `zoom_out_beyond`); Approach hands over to Yaw Alignment only where the
 //! pad, once the gimbal points down, fits a frame in which it is still large enough to read,
 //! and Yaw Alignment zooms out to that frame before it turns the gimbal down (see [`zoom`]).
+//! Static Search and Zoom Out 1 time out once the detector has examined their timeout's worth
+//! of frames, not on the clock (a stalled detector still ends them, `detection_max_age` late).
 //!
 //! # Layout
 //! - [`params`]: every threshold, gain, clamp, timeout and zoom band, with units and defaults.

@@ -165,6 +165,11 @@ fn every_transition_in_rule_order() {
     let mut arm = obs(None);
     arm.arm_requested = true;
     let pad = |at: f64| obs(Some(Det::at(at)));
+    // The detector has examined frames captured up to `at`.
+    let examined = |mut o: Observation, at: f64| {
+        o.examined_until = Some(s(at));
+        o
+    };
     // (name, state, observation, now, expected mode)
     let cases: Vec<(&str, State, Observation, f64, Mode)> = vec![
         ("idle stays idle", State::Idle, pad(t0), t0, Mode::Idle),
@@ -206,8 +211,22 @@ fn every_transition_in_rule_order() {
         (
             "static search timeout",
             State::StaticSearch { since },
-            obs(None),
+            examined(obs(None), t0 + 2.0),
             t0 + 2.0,
+            Mode::SearchDown,
+        ),
+        (
+            "static search waits for the detector to examine 2 s of frames",
+            State::StaticSearch { since },
+            examined(obs(None), t0 + 1.99),
+            t0 + 3.5,
+            Mode::StaticSearch,
+        ),
+        (
+            "static search timeout with no frame examined",
+            State::StaticSearch { since },
+            obs(None),
+            t0 + 4.0,
             Mode::SearchDown,
         ),
         (
@@ -220,7 +239,7 @@ fn every_transition_in_rule_order() {
         (
             "static search timeout beats pad",
             State::StaticSearch { since },
-            pad(t0 + 2.0),
+            examined(pad(t0 + 2.0), t0 + 2.0),
             t0 + 2.0,
             Mode::SearchDown,
         ),
@@ -505,8 +524,28 @@ fn every_transition_in_rule_order() {
                 since,
                 resume: Resume::Approach,
             },
-            obs(None),
+            examined(obs(None), t0 + 5.0),
             t0 + 5.0,
+            Mode::StaticSearch,
+        ),
+        (
+            "zoom out 1 waits for the detector to examine 5 s of frames",
+            State::ZoomOut1 {
+                since,
+                resume: Resume::Approach,
+            },
+            examined(obs(None), t0 + 4.9),
+            t0 + 6.5,
+            Mode::ZoomOut1,
+        ),
+        (
+            "zoom out 1 timeout with no frame examined",
+            State::ZoomOut1 {
+                since,
+                resume: Resume::Approach,
+            },
+            obs(None),
+            t0 + 7.0,
             Mode::StaticSearch,
         ),
         (
@@ -515,7 +554,7 @@ fn every_transition_in_rule_order() {
                 since,
                 resume: Resume::Approach,
             },
-            pad(t0 + 5.0),
+            examined(pad(t0 + 5.0), t0 + 5.0),
             t0 + 5.0,
             Mode::StaticSearch,
         ),
