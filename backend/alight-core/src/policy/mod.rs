@@ -35,6 +35,8 @@
 //! and Yaw Alignment zooms out to that frame before it turns the gimbal down (see [`zoom`]).
 //! Static Search and Zoom Out 1 time out once the detector has examined their timeout's worth
 //! of frames, not on the clock (a stalled detector still ends them, `detection_max_age` late).
+//! And zooming out stops where the pad last seen would still fill `area_low` of the frame,
+//! not at the lowest factor, where a distant pad is too small to read.
 //!
 //! # Layout
 //! - [`params`]: every threshold, gain, clamp, timeout and zoom band, with units and defaults.

@@ -1444,6 +1444,38 @@ fn zoom_out_states_zoom_to_the_lowest_factor_then_stop() {
 }
 
 #[test]
+fn zoom_out_stops_where_the_pad_last_seen_would_fill_area_low() {
+    // Lost at Z = 8 filling 0.8 % of the frame: at Z = 4 it would fill 0.2 % (area_low), and
+    // at Z = 2 0.05 %, too small to read. Zoom Out 1 stops at 4.
+    let mut p = policy_in(State::ZoomOut1 {
+        since: s(0.0),
+        resume: Resume::AimDrone,
+    });
+    let mut o = obs(Some(Det::at(0.0).area(0.008).on(Sensor::Zoom, 8.0)));
+    for (zoom, want) in [
+        (8.0, ZoomAction::Out),
+        (5.0, ZoomAction::Out),
+        (4.0, ZoomAction::Stop),
+        (4.0, ZoomAction::None),
+    ] {
+        o.zoom = zoom;
+        assert_eq!(p.step(&o, s(1.5)).zoom, want, "Z={zoom}");
+    }
+    // A large pad: all the way to the lowest factor.
+    let mut p = policy_in(State::ZoomOut1 {
+        since: s(0.0),
+        resume: Resume::AimDrone,
+    });
+    let mut o = obs(Some(Det::at(0.0).area(0.05).on(Sensor::Zoom, 6.0)));
+    o.zoom = 2.5;
+    assert_eq!(p.step(&o, s(1.5)).zoom, ZoomAction::Out);
+    // Last seen on the wide sensor: the zoom sensor's area says nothing.
+    let mut o = obs(Some(Det::at(0.0).area(0.0001).on(Sensor::Wide, 1.0)));
+    o.zoom = 2.5;
+    assert_eq!(p.step(&o, s(1.55)).zoom, ZoomAction::Out);
+}
+
+#[test]
 fn a_running_zoom_is_stopped_when_commit_is_entered() {
     let mut p = policy_in(State::Descent { since: s(0.0) });
     let aligned = Det::at(1.0).offset(0.1, 0.1).dir(0.0, 0.5);

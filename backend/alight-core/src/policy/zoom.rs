@@ -41,6 +41,13 @@
 //! hands over to Yaw Alignment only where the pad will fill at least `area_low /
 //! switch_margin` of the frame it fits in; until then the aircraft approaches on, which
 //! brings the pad nearer nadir.
+//!
+//! # How far to zoom out (a departure from SPEC §5's "to the lowest factor")
+//! Zoom Out 1 and 2 zoom out to find a pad that left the frame. At long range the lowest factor
+//! shrinks the pad below what the detector reads (a 1 m pad 100 m away is 36 px across at
+//! Z = 2), and the search that follows at that factor never finds it (the realistic table's
+//! visual failures). So zooming out stops where the pad last seen on the zoom sensor would
+//! still fill `area_low` of the frame; a large pad still goes to the lowest factor.
 
 use crate::camera::{CameraRig, Sensor};
 use crate::command::{StreamSwitch, ZoomAction};
@@ -58,7 +65,8 @@ pub const ZOOM_LIMIT_TOLERANCE: f64 = 0.01;
 pub enum ZoomPolicy {
     /// Leave the zoom unchanged (a zoom still moving is stopped once).
     None,
-    /// Zoom out to the zoom sensor's lowest factor, then stop.
+    /// Zoom out toward the zoom sensor's lowest factor, then stop; no wider than leaves the
+    /// pad last seen on it `area_low` of the frame (see the module doc).
     Out,
     /// Keep `S_p` inside the band, preferring no change; switch wide <-> zoom at the edges.
     Auto,
@@ -177,6 +185,18 @@ impl ZoomControl {
         self.points
     }
 
+    /// How far zooming out goes: the factor at which the pad last seen on the zoom sensor
+    /// (however long ago) would fill `area_low` of the frame, not below the lowest factor; the
+    /// lowest factor when the pad was not last seen on the zoom sensor (see the module doc).
+    pub(crate) fn out_floor(&self, obs: &Observation) -> f64 {
+        match &obs.detection {
+            Some(d) if d.sensor == Sensor::Zoom && d.area_fraction > 0.0 => (d.zoom
+                * (self.band.area_low / d.area_fraction).sqrt())
+            .clamp(self.zoom_min, self.zoom_max),
+            _ => self.zoom_min,
+        }
+    }
+
     /// Whether the zoom sensor is at its lowest factor.
     fn at_min(&self, zoom: f64) -> bool {
         zoom <= self.zoom_min + ZOOM_LIMIT_TOLERANCE
@@ -243,7 +263,11 @@ impl ZoomControl {
         let band = self.band;
         match (policy, obs.sensor) {
             (ZoomPolicy::None, _) => (self.stop(), None),
-            (ZoomPolicy::Out, Some(Sensor::Zoom)) if !at_min => (self.drive(ZoomAction::Out), None),
+            (ZoomPolicy::Out, Some(Sensor::Zoom))
+                if !at_min && zoom > self.out_floor(obs) + ZOOM_LIMIT_TOLERANCE =>
+            {
+                (self.drive(ZoomAction::Out), None)
+            }
             (ZoomPolicy::Out, _) => (self.stop(), None),
             (ZoomPolicy::Auto, Some(Sensor::Zoom)) => match self.current(obs, det) {
                 // Where the pad is now on the frame of now (its offset is carried to the
