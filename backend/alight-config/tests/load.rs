@@ -480,7 +480,12 @@ fn clamp_min_must_be_below_max_and_contain_hover() {
 fn zoom_band_must_be_ordered_inside_zero_one() {
     // (shipped text, edited text, key named, reason)
     for (from, to, key, reason) in [
-        ("area_low = 0.002", "area_low = 0.05", "zoom", "area_low must be <"),
+        (
+            "area_low = 0.002",
+            "area_low = 0.05",
+            "zoom",
+            "area_low must be <",
+        ),
         (
             "switch_margin = 0.5",
             "switch_margin = 1.0",
