@@ -17,6 +17,10 @@
 //! corners are scaled about the image centre by the zoom ratio. The drone's own motion is left
 //! to the margin.
 //!
+//! The library reads the region in place: the `image_u8_t` points into the frame's buffer at
+//! the region's offset with the frame's stride (no copy). Detections are mapped back to
+//! full-frame pixels (corners, centres, homographies) and `S_p` is relative to the full frame.
+//!
 //! # Copies of the pad
 //! Two copies of the pad's tags in view (a decoy, another aircraft's pad) look the same; only
 //! where they are tells them apart. The tracker remembers where it last saw the pad (after a
@@ -25,10 +29,6 @@
 //! the pad: telling it from the pad itself needs the aircraft's own motion (a turn of the
 //! heading moves the pad across a zoomed frame by more than a decoy two pad sides away), which
 //! frames do not carry; that is the loop's part.
-
-//! The library reads the region in place: the `image_u8_t` points into the frame's buffer at
-//! the region's offset with the frame's stride (no copy). Detections are mapped back to
-//! full-frame pixels (corners, centres, homographies) and `S_p` is relative to the full frame.
 
 use crate::detector::{Detector, FrameDetections, GrayView, PadObservation, TagDetection};
 use crate::VisionError;

@@ -236,8 +236,7 @@ impl ZoomControl {
         if sensor != Sensor::Zoom || d.sensor != Sensor::Zoom {
             return false;
         }
-        let reach = |z: f64| self.edges.nadir_reach(Sensor::Zoom, z, d.theta_deg);
-        let fit_zoom = zoom * within / reach(zoom);
+        let fit_zoom = zoom * within / self.edges.nadir_reach(Sensor::Zoom, zoom, d.theta_deg);
         // S_p scales with the square of the factor; the detection's own factor is its base.
         let area_then = d.area_fraction * (fit_zoom / d.zoom).powi(2);
         fit_zoom >= self.zoom_min && area_then >= self.band.area_low / self.band.switch_margin
@@ -272,7 +271,8 @@ impl ZoomControl {
             (ZoomPolicy::Auto, Some(Sensor::Zoom)) => match self.current(obs, det) {
                 // Where the pad is now on the frame of now (its offset is carried to the
                 // camera axis of now, and the factor is the one reported now).
-                Some((s, d)) => {
+                Some(d) => {
+                    let s = d.area_fraction;
                     let reach = self.edges.reach(Sensor::Zoom, zoom, d.offset);
                     let leaving = reach > band.zoom_out_beyond;
                     if s < band.area_low && reach < band.zoom_in_within && !at_max {
@@ -288,8 +288,8 @@ impl ZoomControl {
                 None => (self.stop(), None),
             },
             (ZoomPolicy::Auto, Some(Sensor::Wide)) => match self.current(obs, det) {
-                Some((s, d))
-                    if s < self.points.wide_to_zoom_below
+                Some(d)
+                    if d.area_fraction < self.points.wide_to_zoom_below
                         && self.edges.reach(Sensor::Zoom, self.zoom_min, d.offset)
                             < band.zoom_in_within =>
                 {
@@ -302,20 +302,19 @@ impl ZoomControl {
         }
     }
 
-    /// `S_p` of the present detection, and the detection, if it comes from the streaming sensor
-    /// and was captured after the last stream request (a frame from before a switch says
-    /// nothing about after it).
+    /// The present detection if it comes from the streaming sensor and was captured after the
+    /// last stream request (a frame from before a switch says nothing about after it).
     fn current<'a>(
         &self,
         obs: &Observation,
         det: Option<&'a PadDetection>,
-    ) -> Option<(f64, &'a PadDetection)> {
+    ) -> Option<&'a PadDetection> {
         let d = det?;
         let after_switch = match self.switch_requested_at {
             Some(t) => d.captured_at > t,
             None => true,
         };
-        (Some(d.sensor) == obs.sensor && after_switch).then_some((d.area_fraction, d))
+        (Some(d.sensor) == obs.sensor && after_switch).then_some(d)
     }
 
     fn drive(&mut self, action: ZoomAction) -> ZoomAction {
