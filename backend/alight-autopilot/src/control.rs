@@ -17,18 +17,23 @@
 //!
 //! Vehicle errors never panic: each becomes a [`Fault`] in the tick's record.
 
-use crate::detection::{to_pad_detection, Detected, FrameMeta};
+use crate::detection::{frame_pixel_deg, to_pad_detection, Detected, FrameMeta};
 use crate::history::{Pose, PoseHistory};
 use crate::record::{
-    Angles, CommandRecord, DetectionRecord, Fault, LoopEvent, TagRecord, TickRecord, VehicleRecord,
+    Angles, CommandRecord, DetectionRecord, EstimateRecord, Fault, LoopEvent, TagRecord,
+    TickRecord, VehicleRecord,
 };
 use alight_core::angle::wrap_deg;
 use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
+use alight_core::estimate::{EstimateUpdate, PadEstimate, PadEstimator, RayObservation};
+use alight_core::geometry::{
+    direction_of_ray, offset_of_ray, pixel_of_offset, ray_level_frame, turn_ray,
+};
 use alight_core::policy::guards::present_detection;
 use alight_core::policy::Policy;
 use alight_core::{CameraRig, GimbalAngles, Mode, Observation, PadDetection, PadLayout};
 use alight_core::{PolicyParams, Sensor};
-use alight_vehicle::{FrameStamp, Telemetry, Vehicle, VehicleError, VehicleEvent};
+use alight_vehicle::{Frame, FrameStamp, Telemetry, Vehicle, VehicleError, VehicleEvent};
 use std::time::Duration;
 
 /// Everything the loop needs, validated by the caller (`alight-config`).
@@ -83,7 +88,14 @@ struct Current {
     gimbal: GimbalAngles,
     /// The heading at capture, from the telemetry history (none before any telemetry).
     heading_deg: Option<f64>,
+    /// The pad estimator took this detection: the policy reads the estimate, not the frame's
+    /// direction carried through rotations.
+    estimated: bool,
 }
+
+/// An estimate more uncertain than this, degrees (1 sigma), does not tell the detector where
+/// to expect the pad: it would pick among copies of the pad on a guess.
+pub const EXPECTATION_MAX_SIGMA_DEG: f64 = 3.0;
 
 /// Telemetry kept behind the newest sample, beyond the oldest capture a present detection can
 /// have (`detection_max_age` plus the live view's latency).
@@ -101,6 +113,10 @@ pub struct ControlLoop {
     telemetry: Option<Telemetry>,
     /// Gimbal, heading and zoom over the last seconds, to place frames at their capture.
     history: PoseHistory,
+    /// The pad's direction from the detections taken and the aircraft's motion since.
+    estimator: PadEstimator,
+    /// What the estimator did with this tick's detection.
+    estimate_update: Option<EstimateUpdate>,
     newest_frame_at: Option<Duration>,
     armed_at: Option<Duration>,
     authority: bool,
@@ -145,9 +161,12 @@ impl ControlLoop {
         let history = PoseHistory::new(
             cfg.policy.timeouts.detection_max_age + cfg.liveview_latency + HISTORY_MARGIN,
         );
+        let estimator = PadEstimator::new(cfg.policy.estimator);
         ControlLoop {
             cfg,
             policy,
+            estimator,
+            estimate_update: None,
             mode: Mode::Idle,
             current: None,
             examined_until: None,
@@ -216,6 +235,7 @@ impl ControlLoop {
             self.cfg.pad = pad;
             self.current = None;
             self.examined_until = None;
+            self.estimator.reset();
             if self.landing_started {
                 // The flight controller is landing on the old pad: stop it before the search
                 // for the new one starts.
@@ -229,6 +249,7 @@ impl ControlLoop {
         }
 
         self.read_vehicle(vehicle, &mut log, &mut abort_reason);
+        self.estimate_update = None;
         self.took_detection = self.take_detection(detection, &mut log);
         if let Some(t) = newest_frame_at {
             self.newest_frame_at = Some(self.newest_frame_at.map_or(t, |old| old.max(t)));
@@ -394,15 +415,71 @@ impl ControlLoop {
             .current
             .as_ref()
             .is_none_or(|c| c.detection.captured_at <= detection.captured_at);
-        if newer {
-            self.current = Some(Current {
-                detection,
-                tags,
-                gimbal: meta.gimbal,
-                heading_deg: pose.map(|p| p.heading_deg),
-            });
+        if !newer {
+            return false;
         }
-        newer
+        let estimated = match pose {
+            Some(p) => {
+                let ray = ray_level_frame(meta.gimbal, detection.offset);
+                let update = self.estimator.update(&RayObservation {
+                    captured_at: meta.captured_at,
+                    ray_ned: turn_ray(&ray, -p.heading_deg),
+                    odometry_ned_m: p.odometry_ned_m.into(),
+                    sigma_deg: self.cfg.policy.estimator.center_sigma_px
+                        * frame_pixel_deg(&self.cfg.camera, &meta),
+                });
+                self.estimate_update = Some(update);
+                if let EstimateUpdate::Rejected { .. } = update {
+                    // A jump no motion explains: as if the frame had not shown the pad.
+                    return false;
+                }
+                update.taken()
+            }
+            None => false,
+        };
+        self.current = Some(Current {
+            detection,
+            tags,
+            gimbal: meta.gimbal,
+            heading_deg: pose.map(|p| p.heading_deg),
+            estimated,
+        });
+        true
+    }
+
+    /// Where the pad estimator expects the pad in `frame`, pixels of the frame: for the
+    /// detector to take the copy of the pad there, and so never to hand over a decoy while the
+    /// pad is in view. Read at the frame's capture (placed as [`ControlLoop::place`] places it).
+    /// `None` while the current detection is not part of an estimate, the estimate is more
+    /// uncertain than [`EXPECTATION_MAX_SIGMA_DEG`], or the pad would be outside the frame.
+    pub fn expected_pad_px(&self, frame: &Frame) -> Option<[f64; 2]> {
+        self.current.as_ref().filter(|c| c.estimated)?;
+        let (meta, pose) = self.place(&FrameMeta::of(frame));
+        let pose = pose?;
+        let e = self
+            .estimator
+            .estimate(meta.captured_at, pose.odometry_ned_m.into())?;
+        if e.sigma_deg > EXPECTATION_MAX_SIGMA_DEG {
+            return None;
+        }
+        let offset = offset_of_ray(meta.gimbal, &turn_ray(&e.ray_ned, pose.heading_deg))?;
+        let model = self.cfg.camera.sensor(meta.sensor);
+        let (u, v) = pixel_of_offset(model, model.clamp_zoom(meta.zoom), offset);
+        let px = [
+            u * f64::from(meta.width) / f64::from(model.width_px),
+            v * f64::from(meta.height) / f64::from(model.height_px),
+        ];
+        let inside = (0.0..f64::from(meta.width)).contains(&px[0])
+            && (0.0..f64::from(meta.height)).contains(&px[1]);
+        inside.then_some(px)
+    }
+
+    /// The estimate now (at the newest telemetry sample), while the current detection is part
+    /// of it.
+    fn estimate_now(&self) -> Option<PadEstimate> {
+        let now = self.history.newest()?;
+        self.current.as_ref().filter(|c| c.estimated)?;
+        self.estimator.estimate(now.time, now.odometry_ned_m.into())
     }
 
     /// A frame's metadata at its capture, and the telemetry's pointing there. A frame stamped
@@ -429,12 +506,27 @@ impl ControlLoop {
         (placed, pose)
     }
 
-    /// The current detection carried from its capture to now: through the aircraft's turn and
-    /// the gimbal's move since ([`PadDetection::carried`]), so the policy's offsets are from
-    /// the camera axis of now. As seen at capture while there is no telemetry.
+    /// The current detection carried from its capture to now, so the policy's offsets are from
+    /// the camera axis of now. Its direction is the pad estimator's, read in the heading and
+    /// camera axis of now, when the estimator took it; otherwise the frame's, carried through
+    /// the aircraft's turn and the gimbal's move since ([`PadDetection::carried`]). As seen at
+    /// capture while there is no telemetry.
     fn carried(&self) -> Option<PadDetection> {
         let c = self.current.as_ref()?;
         let now = self.history.newest();
+        if let (Some(e), Some(now), Some(then)) = (self.estimate_now(), now, c.heading_deg) {
+            let ray = turn_ray(&e.ray_ned, now.heading_deg);
+            let (phi_deg, theta_deg) = direction_of_ray(&ray);
+            let carried =
+                c.detection
+                    .carried(c.gimbal, wrap_deg(now.heading_deg - then), now.gimbal);
+            return Some(PadDetection {
+                offset: offset_of_ray(now.gimbal, &ray).unwrap_or(carried.offset),
+                phi_deg,
+                theta_deg,
+                ..carried
+            });
+        }
         Some(match (c.heading_deg, now) {
             (Some(then), Some(now)) => {
                 c.detection
@@ -642,6 +734,11 @@ impl ControlLoop {
             zoom: observation.zoom,
             angles: present.map(|d| Angles::from_detection(d, g.phi_g_deg, g.theta_g_deg)),
             detection: present.map(|d| DetectionRecord::from_detection(d, tags, now)),
+            estimate: self.estimate_now().map(|e| EstimateRecord {
+                sigma_deg: e.sigma_deg,
+                height_m: e.height_m,
+            }),
+            estimate_update: self.estimate_update,
             command,
             vehicle: VehicleRecord {
                 on_ground: t.is_some_and(|t| t.flight_status.on_ground()),

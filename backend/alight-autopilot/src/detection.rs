@@ -98,3 +98,13 @@ pub fn to_pad_detection(
     };
     Some((detection, tags))
 }
+
+/// The angle one pixel of the detected frame spans at its centre, degrees: the scale of a
+/// detection's error in the pad's direction (a frame downscaled from the model's resolution has
+/// wider pixels).
+pub fn frame_pixel_deg(rig: &CameraRig, meta: &FrameMeta) -> f64 {
+    let model = rig.sensor(meta.sensor);
+    let (fx, _, _, _) = model.intrinsics_px(model.clamp_zoom(meta.zoom));
+    let scale = f64::from(model.width_px) / f64::from(meta.width.max(1));
+    (scale / fx).atan().to_degrees()
+}

@@ -7,6 +7,10 @@
 //! and a detection taken now was computed from a frame the aircraft has turned away from since.
 //! [`PoseHistory::at`] gives the pointing at the capture (interpolated between the two samples
 //! around it), so the loop can place the frame there and carry it forward to now.
+//!
+//! It also integrates the telemetry's velocity into an odometry (the aircraft's displacement
+//! from its first sample), so the pad estimator can tell how far the aircraft moved between a
+//! capture and now.
 
 use alight_core::angle::wrap_deg;
 use alight_core::{GimbalAngles, Sensor};
@@ -25,6 +29,11 @@ pub struct Pose {
     pub sensor: Sensor,
     /// The zoom sensor's factor (1 while wide or IR stream).
     pub zoom: f64,
+    /// Velocity, north-east-down, m/s.
+    pub velocity_ned_mps: [f64; 3],
+    /// Displacement since the history's first sample, north-east-down, m: the velocity
+    /// integrated by [`PoseHistory::push`] (trapezoids), whatever a sample brings in.
+    pub odometry_ned_m: [f64; 3],
 }
 
 impl Pose {
@@ -35,6 +44,8 @@ impl Pose {
             heading_deg: t.heading_deg(),
             sensor: t.sensor,
             zoom: t.zoom,
+            velocity_ned_mps: t.velocity_ned_mps,
+            odometry_ned_m: [0.0; 3],
         }
     }
 }
@@ -56,10 +67,19 @@ impl PoseHistory {
     }
 
     /// Add a sample. One not newer than the newest (the same sample read again, or a clock that
-    /// ran back) is ignored; samples older than `span` behind it are dropped.
-    pub fn push(&mut self, pose: Pose) {
-        if self.poses.back().is_some_and(|b| pose.time <= b.time) {
-            return;
+    /// ran back) is ignored; samples older than `span` behind it are dropped. The sample's
+    /// odometry is the newest one's plus the mean velocity of the two over the time between.
+    pub fn push(&mut self, mut pose: Pose) {
+        match self.poses.back() {
+            Some(b) if pose.time <= b.time => return,
+            Some(b) => {
+                let dt = (pose.time - b.time).as_secs_f64();
+                pose.odometry_ned_m = std::array::from_fn(|i| {
+                    b.odometry_ned_m[i]
+                        + 0.5 * (b.velocity_ned_mps[i] + pose.velocity_ned_mps[i]) * dt
+                });
+            }
+            None => pose.odometry_ned_m = [0.0; 3],
         }
         self.poses.push_back(pose);
         while self
@@ -92,6 +112,7 @@ impl PoseHistory {
         let f = (time - a.time).as_secs_f64() / (b.time - a.time).as_secs_f64();
         let angle = |x: f64, y: f64| wrap_deg(x + f * wrap_deg(y - x));
         let nearer = if f < 0.5 { a } else { b };
+        let mix = |x: [f64; 3], y: [f64; 3]| std::array::from_fn(|i| x[i] + f * (y[i] - x[i]));
         Some(Pose {
             time,
             gimbal: GimbalAngles {
@@ -106,6 +127,8 @@ impl PoseHistory {
             } else {
                 nearer.zoom
             },
+            velocity_ned_mps: mix(a.velocity_ned_mps, b.velocity_ned_mps),
+            odometry_ned_m: mix(a.odometry_ned_m, b.odometry_ned_m),
         })
     }
 }
@@ -124,6 +147,8 @@ mod tests {
             heading_deg: heading,
             sensor,
             zoom,
+            velocity_ned_mps: [0.0; 3],
+            odometry_ned_m: [0.0; 3],
         }
     }
 
@@ -167,5 +192,27 @@ mod tests {
         let times: Vec<u64> = h.poses.iter().map(|p| p.time.as_millis() as u64).collect();
         assert_eq!(times, [500, 1000, 1500]);
         assert_eq!(h.newest().unwrap().gimbal.phi_g_deg, 1500.0);
+    }
+
+    #[test]
+    fn integrates_the_velocity_into_an_odometry_read_between_samples() {
+        let mut h = PoseHistory::new(Duration::from_secs(10));
+        let moving = |ms, v: [f64; 3]| Pose {
+            velocity_ned_mps: v,
+            // Whatever a sample brings in is replaced.
+            odometry_ned_m: [99.0; 3],
+            ..pose(ms, 0.0, 0.0, 0.0, Sensor::Wide, 1.0)
+        };
+        h.push(moving(1000, [0.0, 0.0, 0.0]));
+        h.push(moving(2000, [2.0, -1.0, 0.5]));
+        h.push(moving(3000, [2.0, -1.0, 0.5]));
+        assert_eq!(
+            h.at(Duration::from_millis(1000)).unwrap().odometry_ned_m,
+            [0.0; 3]
+        );
+        assert_eq!(h.newest().unwrap().odometry_ned_m, [3.0, -1.5, 0.75]);
+        let mid = h.at(Duration::from_millis(2500)).unwrap();
+        assert_eq!(mid.odometry_ned_m, [2.0, -1.0, 0.5]);
+        assert_eq!(mid.velocity_ned_mps, [2.0, -1.0, 0.5]);
     }
 }

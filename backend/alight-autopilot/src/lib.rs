@@ -25,7 +25,9 @@ pub mod record;
 pub use control::{ControlLoop, LoopConfig, OperatorInput};
 pub use detection::{to_pad_detection, Detected, FrameMeta};
 pub use pacing::{DetectionPacer, DetectionWorker, PadDetector, WorkerError};
-pub use record::{Angles, CommandRecord, DetectionRecord, Fault, LoopEvent, TickRecord};
+pub use record::{
+    Angles, CommandRecord, DetectionRecord, EstimateRecord, Fault, LoopEvent, TickRecord,
+};
 
 #[cfg(test)]
 mod tests;

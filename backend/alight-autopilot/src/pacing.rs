@@ -72,10 +72,19 @@ impl PadDetector {
 
     /// Run the detector on `frame` (the result's `arrived_at` is left `None`).
     pub fn run(&mut self, frame: &Frame) -> Detected {
+        self.run_expecting(frame, None)
+    }
+
+    /// Run the detector on `frame`, told where the loop expects the pad in it
+    /// ([`crate::ControlLoop::expected_pad_px`]; see [`Tracker::detect_expecting`]).
+    pub fn run_expecting(&mut self, frame: &Frame, expected: Option<[f64; 2]>) -> Detected {
         Detected {
             meta: FrameMeta::of(frame),
             pad_id: self.pad_id.clone(),
-            result: self.detector.detect(frame).map_err(|e| e.to_string()),
+            result: self
+                .detector
+                .detect_expecting(frame, expected)
+                .map_err(|e| e.to_string()),
             arrived_at: None,
         }
     }
@@ -177,8 +186,9 @@ pub enum WorkerError {
 
 #[derive(Default)]
 struct Mailbox {
-    /// The newest frame not yet taken and when it was submitted.
-    frame: Option<(Frame, Instant)>,
+    /// The newest frame not yet taken, when it was submitted, and where the loop expects the
+    /// pad in it.
+    frame: Option<(Frame, Instant, Option<[f64; 2]>)>,
     pad: Option<PadLayout>,
     result: Option<Detected>,
     stop: bool,
@@ -260,10 +270,11 @@ impl DetectionWorker {
 
     /// Hand the newest frame to the detector; a frame not yet taken is replaced (dropped).
     /// Submit a frame as soon as the vehicle hands it over: this call's instant is its arrival,
-    /// carried to the result as [`Detected::arrived_at`].
-    pub fn submit(&self, frame: Frame) {
+    /// carried to the result as [`Detected::arrived_at`]. `expected`: where the loop expects
+    /// the pad in it ([`crate::ControlLoop::expected_pad_px`]), if anywhere.
+    pub fn submit(&self, frame: Frame, expected: Option<[f64; 2]>) {
         let arrived_at = Instant::now();
-        self.shared.lock().frame = Some((frame, arrived_at));
+        self.shared.lock().frame = Some((frame, arrived_at, expected));
         self.shared.wake.notify_one();
     }
 
@@ -339,9 +350,9 @@ fn worker_loop(shared: &Shared, detector: &mut PadDetector) {
                 Err(e) => Some((pad.id.clone(), format!("detector for pad {}: {e}", pad.id))),
             };
         }
-        if let Some((frame, arrived_at)) = frame {
+        if let Some((frame, arrived_at, expected)) = frame {
             let mut detected = match &broken {
-                None => detector.run(&frame),
+                None => detector.run_expecting(&frame, expected),
                 Some((pad_id, error)) => Detected {
                     meta: FrameMeta::of(&frame),
                     pad_id: pad_id.clone(),

@@ -3,6 +3,7 @@
 //! `theta_g`, `phi_u`, `theta_v`; `S_p` is `area_fraction`; modes by wire name).
 
 use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
+use alight_core::estimate::EstimateUpdate;
 use alight_core::{Mode, PadDetection, Sensor, TagFamily};
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
@@ -26,6 +27,10 @@ pub struct TickRecord {
     pub angles: Option<Angles>,
     /// The current detection; `None` when the pad is not present.
     pub detection: Option<DetectionRecord>,
+    /// The pad estimator's estimate now, while the current detection is part of it.
+    pub estimate: Option<EstimateRecord>,
+    /// What the estimator did with this tick's detection, if one came.
+    pub estimate_update: Option<EstimateUpdate>,
     /// What was sent to the vehicle this tick.
     pub command: CommandRecord,
     pub vehicle: VehicleRecord,
@@ -46,6 +51,15 @@ pub struct Angles {
     pub theta_g: f64,
     pub phi_u: f64,
     pub theta_v: f64,
+}
+
+/// The pad estimator's state as the policy reads it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EstimateRecord {
+    /// Uncertainty of the pad's direction now, degrees (1 sigma).
+    pub sigma_deg: f64,
+    /// The height above the pad the aircraft's motion implies, m (none until it does).
+    pub height_m: Option<f64>,
 }
 
 /// A tag seen as part of the selected pad.

@@ -850,7 +850,7 @@ fn one_thread_worker(pad: &PadLayout) -> crate::DetectionWorker {
 fn detection_worker_detects_the_selected_pad_and_follows_a_new_selection() {
     let visual = pad("visual");
     let worker = one_thread_worker(&visual);
-    worker.submit(tag_frame(&visual, 12, ms(100)));
+    worker.submit(tag_frame(&visual, 12, ms(100)), None);
     let d = wait_result(&worker);
     assert_eq!((d.pad_id.as_str(), d.meta.captured_at), ("visual", ms(100)));
     let seen = d.result.expect("detection ran").pad.expect("pad seen");
@@ -861,7 +861,7 @@ fn detection_worker_detects_the_selected_pad_and_follows_a_new_selection() {
     let mut other = pad("other");
     other.tags[0].id = 7;
     worker.set_pad(other);
-    worker.submit(tag_frame(&visual, 12, ms(200)));
+    worker.submit(tag_frame(&visual, 12, ms(200)), None);
     let d = wait_result(&worker);
     assert_eq!(d.pad_id, "other");
     let found = d.result.expect("detection ran");
@@ -878,7 +878,7 @@ fn detection_worker_stamps_each_result_with_its_frames_submission() {
     let visual = pad("visual");
     let worker = one_thread_worker(&visual);
     let before = std::time::Instant::now();
-    worker.submit(tag_frame(&visual, 12, ms(100)));
+    worker.submit(tag_frame(&visual, 12, ms(100)), None);
     let after = std::time::Instant::now();
     let d = wait_result(&worker);
     let arrived = d.arrived_at.expect("the worker stamps arrival");
@@ -890,7 +890,7 @@ fn detection_worker_stamps_each_result_with_its_frames_submission() {
     bad.tags[0].id = 100_000;
     worker.set_pad(bad);
     let before = std::time::Instant::now();
-    worker.submit(tag_frame(&visual, 12, ms(200)));
+    worker.submit(tag_frame(&visual, 12, ms(200)), None);
     let d = wait_result(&worker);
     assert!(d.result.is_err());
     assert!(d.arrived_at.is_some_and(|a| a >= before));
@@ -943,7 +943,7 @@ fn wait_for_returns_the_submitted_frames_result_or_gives_up_at_the_deadline() {
     let visual = pad("visual");
     let worker = one_thread_worker(&visual);
     // A generous deadline (a loaded machine): the result of this very frame comes back.
-    worker.submit(tag_frame(&visual, 12, ms(100)));
+    worker.submit(tag_frame(&visual, 12, ms(100)), None);
     let far = std::time::Instant::now() + Duration::from_secs(30);
     let d = worker.wait_for(ms(100), far).expect("the frame's result");
     assert_eq!(d.meta.captured_at, ms(100));
@@ -961,10 +961,10 @@ fn wait_for_returns_the_submitted_frames_result_or_gives_up_at_the_deadline() {
 
     // A result older than asked for is not taken early, but is returned at the deadline
     // (the newest there is, as `latest` would give it).
-    worker.submit(tag_frame(&visual, 12, ms(300)));
+    worker.submit(tag_frame(&visual, 12, ms(300)), None);
     let d = wait_result(&worker);
     assert_eq!(d.meta.captured_at, ms(300));
-    worker.submit(tag_frame(&visual, 12, ms(400)));
+    worker.submit(tag_frame(&visual, 12, ms(400)), None);
     // Let it finish, then ask for a later frame with a short deadline.
     std::thread::sleep(ms(50));
     let got = (0..1500)

@@ -1,10 +1,11 @@
 //! `config/policy.toml` -> [`PolicyParams`]: every threshold, gain, clamp, timeout, search
-//! sweep, zoom band and the commit condition of SPEC §5. Timeouts are written in seconds,
+//! sweep, zoom band and the commit condition of SPEC §5, and the pad estimator's noise model. Timeouts are written in seconds,
 //! angles in degrees; the validated form uses `Duration`.
 
 use crate::check::Checker;
 use crate::error::ConfigError;
 use crate::gimbal::GimbalLimits;
+use alight_core::estimate::EstimatorParams;
 use alight_core::policy::params::{
     Clamps, CommitCondition, Gains, Limits, SearchSweep, Thresholds, Timeouts, ZoomBand,
 };
@@ -24,6 +25,7 @@ pub struct RawPolicy {
     pub search: RawSearchSweep,
     pub zoom: RawZoomBand,
     pub commit: RawCommitCondition,
+    pub estimator: RawEstimator,
 }
 
 /// Timeouts in seconds.
@@ -98,6 +100,19 @@ pub struct RawZoomBand {
 pub struct RawCommitCondition {
     pub zoom_below: f64,
     pub area_above: f64,
+}
+
+/// Mirrors [`EstimatorParams`], the reset time in seconds.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawEstimator {
+    pub center_sigma_px: f64,
+    pub direction_floor_deg: f64,
+    pub drift_deg_per_sqrt_s: f64,
+    pub velocity_sigma_mps: f64,
+    pub inverse_height_sigma_per_m: f64,
+    pub gate_sigma: f64,
+    pub reset_after_s: f64,
 }
 
 /// A `{ min = .., max = .. }` table.
@@ -300,6 +315,31 @@ impl RawPolicy {
         c.greater_than("commit.zoom_below", k.zoom_below, 1.0)?;
         c.in_range_open_open("commit.area_above", k.area_above, 0.0, 1.0)?;
 
+        let e = self.estimator;
+        for (key, v) in [
+            ("estimator.center_sigma_px", e.center_sigma_px),
+            ("estimator.direction_floor_deg", e.direction_floor_deg),
+            ("estimator.drift_deg_per_sqrt_s", e.drift_deg_per_sqrt_s),
+            ("estimator.velocity_sigma_mps", e.velocity_sigma_mps),
+            (
+                "estimator.inverse_height_sigma_per_m",
+                e.inverse_height_sigma_per_m,
+            ),
+        ] {
+            c.positive(key, v)?;
+        }
+        // Below 3 sigmas the gate rejects good detections every few seconds.
+        c.in_range_closed("estimator.gate_sigma", e.gate_sigma, 3.0, 100.0)?;
+        let estimator = EstimatorParams {
+            center_sigma_px: e.center_sigma_px,
+            direction_floor_deg: e.direction_floor_deg,
+            drift_deg_per_sqrt_s: e.drift_deg_per_sqrt_s,
+            velocity_sigma_mps: e.velocity_sigma_mps,
+            inverse_height_sigma_per_m: e.inverse_height_sigma_per_m,
+            gate_sigma: e.gate_sigma,
+            reset_after: timeout("estimator.reset_after_s", e.reset_after_s)?,
+        };
+
         Ok(PolicyParams {
             timeouts,
             thresholds: th,
@@ -308,6 +348,7 @@ impl RawPolicy {
             search: s,
             zoom: z,
             commit: k,
+            estimator,
         })
     }
 }

@@ -513,6 +513,42 @@ fn zoom_band_must_be_ordered_inside_zero_one() {
 }
 
 #[test]
+fn estimator_noise_must_be_positive_and_its_gate_not_too_tight() {
+    // (shipped text, edited text, key named, reason)
+    for (from, to, key, reason) in [
+        (
+            "center_sigma_px = 1.0",
+            "center_sigma_px = 0.0",
+            "estimator.center_sigma_px",
+            "> 0",
+        ),
+        (
+            "velocity_sigma_mps = 0.1",
+            "velocity_sigma_mps = -0.1",
+            "estimator.velocity_sigma_mps",
+            "> 0",
+        ),
+        (
+            "gate_sigma = 5.0",
+            "gate_sigma = 2.0",
+            "estimator.gate_sigma",
+            "[3, 100]",
+        ),
+        (
+            "reset_after_s = 2.0",
+            "reset_after_s = 0.0",
+            "estimator.reset_after_s",
+            "(0, 600]",
+        ),
+    ] {
+        let t = Tree::new();
+        t.edit("config/policy.toml", from, to);
+        let file = t.path("config/policy.toml");
+        assert_error(&t.load_err(), ErrorKind::OutOfRange, &file, key, reason);
+    }
+}
+
+#[test]
 fn timeouts_must_be_positive() {
     let t = Tree::new();
     t.edit(

@@ -13,6 +13,8 @@
 //! - [`observation`]: what the policy sees each tick ([`Observation`], [`PadDetection`]).
 //! - [`command`]: what the policy asks for each tick ([`Command`]).
 //! - [`detector`]: AprilTag detector settings.
+//! - [`estimate`]: the pad estimator: the direction to the pad now, from detections made at
+//!   their capture and the aircraft's motion since.
 //! - [`mode`]: the state names and their wire names (SPEC §5).
 //! - [`policy`]: the search / aim / approach / align / descend / commit state machine.
 //! - [`pointmass`]: a closed-loop demo world without images (point-mass drone, ideal gimbal,
@@ -22,6 +24,7 @@ pub mod angle;
 pub mod camera;
 pub mod command;
 pub mod detector;
+pub mod estimate;
 pub mod geometry;
 pub mod mode;
 pub mod observation;

@@ -206,7 +206,8 @@ impl<V: Vehicle + VehicleClock + 'static> Pilot for LoopPilot<V> {
             while self.submitted.len() > SUBMITTED_KEPT {
                 self.submitted.pop_front();
             }
-            self.worker.submit(f.clone());
+            self.worker
+                .submit(f.clone(), self.control.expected_pad_px(f));
         }
         let detected = match &frame {
             Some(f) if !self.detection_wait.is_zero() => self

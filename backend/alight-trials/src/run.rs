@@ -262,8 +262,9 @@ pub fn run_with(
         } else {
             (None, None)
         };
+        let expected = frame.as_ref().and_then(|f| control.expected_pad_px(f));
         let detected = pacer.step_costed(now, frame, |f| {
-            let d = detector.run(f);
+            let d = detector.run_expecting(f, expected);
             let cost = detection_cost(&scenario, &detector, f, &d);
             (d, cost)
         });

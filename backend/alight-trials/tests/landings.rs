@@ -4,9 +4,10 @@
 
 use alight_config::Config;
 use alight_core::angle::wrap_deg;
+use alight_core::estimate::EstimateUpdate;
 use alight_core::Mode;
 use alight_sim::scenario::Fault as SimFault;
-use alight_sim::scenario::TerrainSpec;
+use alight_sim::scenario::{Decoy, TerrainSpec};
 use alight_sim::Scenario;
 use alight_trials::{run_scenario, run_with, Outcome, RunResult, Setup};
 use std::collections::HashMap;
@@ -117,6 +118,63 @@ fn pad_lost_in_descent_zooms_out_ascends_searches_again_and_still_lands() {
         modes[ascent..].contains(&Mode::StaticSearch),
         "a restarted search after the ascent: {modes:?}"
     );
+}
+
+#[test]
+fn a_decoy_alone_in_view_while_the_pad_is_hidden_is_never_followed() {
+    // A copy of the pad 2.2 m west of it, beyond the pad from the start (which sees the pad
+    // first, the larger): in the IR frame with the pad from about 9 m up. In
+    // Descent the pad is hidden for 1.5 s, leaving the decoy the only copy in view: a jump no
+    // motion explains, which the pad estimator rejects. Followed, it would be 15 deg and more
+    // off the pad's direction.
+    let mut s = preset("active-ir-15m.toml");
+    s.decoys.push(Decoy {
+        north_m: 0.0,
+        east_m: -2.2,
+        yaw_deg: s.pad.yaw_deg,
+        side_m: s.pad.side_m,
+    });
+    let mut descent_at = None;
+    run_with(&s, &setup(), s.seed, None, |record, truth| {
+        if record.mode == Mode::Descent && truth.height_above_pad_m < 9.0 {
+            descent_at = Some(record.time_s);
+            return ControlFlow::Break(());
+        }
+        ControlFlow::Continue(())
+    })
+    .expect("the run is carried out");
+    let t = descent_at.expect("the preset descends below 9 m");
+    let secs = Duration::from_secs_f64;
+    s.faults.push(SimFault::PadHidden {
+        from: secs(t + 0.5),
+        to: secs(t + 2.0),
+    });
+    s.name = "active-ir-15m-decoy".into();
+    let mut worst: f64 = 0.0;
+    let mut rejected = 0;
+    let r = run_with(&s, &setup(), s.seed, None, |record, truth| {
+        if let Some(EstimateUpdate::Rejected { .. }) = record.estimate_update {
+            rejected += 1;
+        }
+        if let Some(a) = &record.angles {
+            if truth.height_above_pad_m > 3.0 {
+                worst = worst.max((a.theta - truth.theta_deg).abs());
+            }
+        }
+        ControlFlow::Continue(())
+    })
+    .expect("the run is carried out");
+    println!(
+        "{}: {:?}, worst theta error {worst:.2} deg",
+        s.name, r.error_m
+    );
+    assert_landed_on_pad(&r);
+    assert!(
+        worst < 2.0,
+        "followed something else than the pad: {worst} deg"
+    );
+    // The decoy was in view and seen: the check above is not passed by a decoy out of sight.
+    assert!(rejected >= 1, "{rejected} detections rejected");
 }
 
 #[test]

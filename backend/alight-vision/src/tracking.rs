@@ -130,6 +130,15 @@ pub struct Roi {
     pub height: u32,
 }
 
+impl Roi {
+    /// Whether the pixel `p` lies inside the region.
+    pub fn contains(&self, p: [f64; 2]) -> bool {
+        let (x, y) = (f64::from(self.x), f64::from(self.y));
+        (x..x + f64::from(self.width)).contains(&p[0])
+            && (y..y + f64::from(self.height)).contains(&p[1])
+    }
+}
+
 /// Where the last detection ran.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Searched {
@@ -221,9 +230,24 @@ impl Tracker {
     /// region comes up empty) in the whole frame. BGR frames are always searched whole (they
     /// need a colour conversion of the full frame anyway).
     pub fn detect(&mut self, frame: &Frame) -> Result<FrameDetections, VisionError> {
+        self.detect_expecting(frame, None)
+    }
+
+    /// [`Tracker::detect`], told where the pad is expected in `frame` (pixels; the caller's
+    /// estimate, which knows more than the tracker: which detections were the pad). Of several
+    /// copies of the pad the one nearest `expected` is taken, and a region that does not hold
+    /// `expected` is not searched (the track had followed something else): the whole frame is.
+    pub fn detect_expecting(
+        &mut self,
+        frame: &Frame,
+        expected: Option<[f64; 2]>,
+    ) -> Result<FrameDetections, VisionError> {
         let start = Instant::now();
-        let roi = self.track.and_then(|t| self.plan(&t, frame));
-        let prefer = self.preferred_centre(frame);
+        let roi = self
+            .track
+            .and_then(|t| self.plan(&t, frame))
+            .filter(|(roi, _)| expected.is_none_or(|e| roi.contains(e)));
+        let prefer = expected.or_else(|| self.preferred_centre(frame));
         let mut after_empty_roi = false;
         if let (Some((roi, quad_decimate)), Some(plane)) = (roi, frame.gray_plane()) {
             let found = self.detect_roi(frame, plane, roi, quad_decimate, prefer);

@@ -2,6 +2,7 @@
 //! Defaults are SPEC's; `config/policy.toml` states each one again with a sentence of meaning,
 //! and `alight-config` checks their ranges.
 
+use crate::estimate::EstimatorParams;
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
 
@@ -162,6 +163,9 @@ pub struct PolicyParams {
     pub search: SearchSweep,
     pub zoom: ZoomBand,
     pub commit: CommitCondition,
+    /// The pad estimator's noise model and gate. The policy does not read it: the loop runs
+    /// the estimator and hands the policy its estimate.
+    pub estimator: EstimatorParams,
 }
 
 impl Default for PolicyParams {
@@ -225,6 +229,7 @@ impl Default for PolicyParams {
                 zoom_below: 2.0,
                 area_above: 0.0325,
             },
+            estimator: EstimatorParams::default(),
         }
     }
 }

@@ -1,0 +1,431 @@
+//! The pad estimator (issue 14, item 2): where the pad is now, from detections that were made
+//! at their frames' capture, a fraction of a second to a second ago.
+//!
+//! # What it estimates
+//! The pad is a fixed point below the aircraft. Its direction is kept in the aircraft's level
+//! frame aligned with north (`x` north, `y` east, `z` down, so neither the gimbal's nor the
+//! heading's motion moves it) as the point `(u, v)` where the ray to the pad meets the plane one
+//! unit below the camera: `u = tan(theta) cos(bearing)`, `v = tan(theta) sin(bearing)`. The
+//! third state is `rho`, the inverse of the aircraft's height above the pad. A height is never
+//! measured and never needed: `rho` is what relates the aircraft's own motion to the change of
+//! the direction, and the filter learns it from that change. While it knows nothing
+//! (`rho = 0`, far away), the direction is carried through rotations only, as before the
+//! estimator.
+//!
+//! # Motion
+//! Between two instants the aircraft moves by `d` (north, east, down), integrated from the
+//! telemetry's velocity. The pad stays, so with `g = 1 - rho d_down`:
+//! `u' = (u - rho d_north) / g`, `v' = (v - rho d_east) / g`, `rho' = rho / g`.
+//! An extended Kalman filter carries the state and its covariance through this, with process
+//! noise for the velocity's error (it moves the direction by `rho` times the displacement's
+//! error) and for a slow drift of the direction (attitude and timing errors).
+//!
+//! # Observations
+//! A detection gives the ray at its capture, placed with the gimbal and heading read there. The
+//! filter, which stands at the last capture it took, is moved to the new capture and updated
+//! with it. A detection whose innovation lies outside the gate (a jump no motion explains: a
+//! decoy, a misread tag) is rejected and leaves the estimate as it was; when every detection
+//! has been rejected for `reset_after`, the estimate was the one that was wrong, and it starts
+//! again from the newest detection. Captures older than the filter's are not taken.
+//!
+//! Rays within `MAX_THETA_DEG` of the horizon are not estimated (the plane is too far along
+//! them): the estimate is dropped, and the loop carries such detections through rotations only.
+
+use nalgebra::{Matrix2, Matrix2x3, Matrix3, Vector2, Vector3};
+use serde::{Deserialize, Serialize};
+use std::time::Duration;
+
+/// Rays further than this from nadir are not estimated, degrees.
+pub const MAX_THETA_DEG: f64 = 85.0;
+
+/// The estimator's noise model and gate. Checked by `alight-config`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EstimatorParams {
+    /// Error of a detected pad centre, pixels of the detected frame (1 sigma).
+    pub center_sigma_px: f64,
+    /// Least error of a detection's direction, degrees (1 sigma): the gimbal's and attitude's
+    /// reporting and the capture time's uncertainty, whatever the pixel scale.
+    pub direction_floor_deg: f64,
+    /// Drift of the direction the motion model does not explain, degrees per square root of a
+    /// second.
+    pub drift_deg_per_sqrt_s: f64,
+    /// Error of the telemetry's velocity, m/s (1 sigma, each axis).
+    pub velocity_sigma_mps: f64,
+    /// Uncertainty of the inverse height before any motion was seen, 1/m (1 sigma).
+    pub inverse_height_sigma_per_m: f64,
+    /// A detection further than this many sigmas (Mahalanobis) from the prediction is rejected.
+    pub gate_sigma: f64,
+    /// Every detection rejected for this long: start again from the newest.
+    pub reset_after: Duration,
+}
+
+impl Default for EstimatorParams {
+    fn default() -> Self {
+        EstimatorParams {
+            center_sigma_px: 1.0,
+            direction_floor_deg: 0.05,
+            drift_deg_per_sqrt_s: 0.3,
+            velocity_sigma_mps: 0.1,
+            inverse_height_sigma_per_m: 0.1,
+            gate_sigma: 5.0,
+            reset_after: Duration::from_secs(2),
+        }
+    }
+}
+
+/// One detection as the estimator takes it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RayObservation {
+    /// The frame's capture.
+    pub captured_at: Duration,
+    /// Unit ray to the pad at capture, level frame aligned with north (x north, y east, z down).
+    pub ray_ned: Vector3<f64>,
+    /// The aircraft's integrated displacement at capture, m, north-east-down (any fixed origin:
+    /// only differences are used).
+    pub odometry_ned_m: Vector3<f64>,
+    /// The direction's error, degrees (1 sigma), before the floor.
+    pub sigma_deg: f64,
+}
+
+/// What the estimator did with a detection.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum EstimateUpdate {
+    /// The estimate started (again) from this detection.
+    Started,
+    /// The detection was taken.
+    Accepted,
+    /// The detection was rejected: it lies this many sigmas from the prediction.
+    Rejected { sigmas: f64 },
+    /// Captured before the estimate's newest detection, or along a ray too near the horizon:
+    /// not taken, not judged.
+    Skipped,
+}
+
+impl EstimateUpdate {
+    /// Whether the detection is now part of the estimate.
+    pub fn taken(self) -> bool {
+        matches!(self, EstimateUpdate::Started | EstimateUpdate::Accepted)
+    }
+}
+
+/// The estimated direction to the pad at some instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PadEstimate {
+    /// Unit ray to the pad, level frame aligned with north (x north, y east, z down).
+    pub ray_ned: Vector3<f64>,
+    /// The direction's uncertainty, degrees (1 sigma, the larger axis).
+    pub sigma_deg: f64,
+    /// The height above the pad the motion implies, m; none while the motion has not told it
+    /// apart from far away (its inverse within two sigmas of zero).
+    pub height_m: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct State {
+    /// The last capture taken.
+    time: Duration,
+    /// The aircraft's odometry there.
+    odometry: Vector3<f64>,
+    /// `(u, v, rho)`.
+    x: Vector3<f64>,
+    p: Matrix3<f64>,
+}
+
+/// The filter (see the module doc). Pure: time and motion are passed in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PadEstimator {
+    params: EstimatorParams,
+    state: Option<State>,
+    /// Since when every detection has been rejected.
+    rejecting_since: Option<Duration>,
+}
+
+/// `g = 1 - rho d_down` is kept at least this (the aircraft cannot pass below the pad).
+const MIN_GAIN_DENOMINATOR: f64 = 0.1;
+
+impl PadEstimator {
+    pub fn new(params: EstimatorParams) -> PadEstimator {
+        PadEstimator {
+            params,
+            state: None,
+            rejecting_since: None,
+        }
+    }
+
+    /// Forget the pad (another pad selected).
+    pub fn reset(&mut self) {
+        self.state = None;
+        self.rejecting_since = None;
+    }
+
+    /// Whether there is an estimate.
+    pub fn is_started(&self) -> bool {
+        self.state.is_some()
+    }
+
+    /// Take a detection.
+    pub fn update(&mut self, obs: &RayObservation) -> EstimateUpdate {
+        let Some(z) = plane_point(&obs.ray_ned) else {
+            self.reset();
+            return EstimateUpdate::Skipped;
+        };
+        let sigma = self.measurement_sigma(obs.sigma_deg, &z);
+        let r = Matrix2::identity() * sigma * sigma;
+        let Some(state) = self.state else {
+            self.start(obs, z, r);
+            return EstimateUpdate::Started;
+        };
+        if obs.captured_at < state.time {
+            return EstimateUpdate::Skipped;
+        }
+        let predicted =
+            self.predicted(&state, obs.captured_at, obs.odometry_ned_m - state.odometry);
+        let h = Matrix2x3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
+        let innovation = z - Vector2::new(predicted.x.x, predicted.x.y);
+        let s = h * predicted.p * h.transpose() + r;
+        let Some(s_inv) = s.try_inverse() else {
+            self.start(obs, z, r);
+            return EstimateUpdate::Started;
+        };
+        let sigmas = (innovation.transpose() * s_inv * innovation)[(0, 0)]
+            .max(0.0)
+            .sqrt();
+        if sigmas > self.params.gate_sigma {
+            let since = *self.rejecting_since.get_or_insert(obs.captured_at);
+            if obs.captured_at.saturating_sub(since) >= self.params.reset_after {
+                self.start(obs, z, r);
+                return EstimateUpdate::Started;
+            }
+            return EstimateUpdate::Rejected { sigmas };
+        }
+        self.rejecting_since = None;
+        let k = predicted.p * h.transpose() * s_inv;
+        let mut x = predicted.x + k * innovation;
+        // Joseph form: stays symmetric and positive.
+        let a = Matrix3::identity() - k * h;
+        let mut p = a * predicted.p * a.transpose() + k * r * k.transpose();
+        p = (p + p.transpose()) * 0.5;
+        if x.z < 0.0 {
+            // Beyond the horizon is no height: the nearest physical value.
+            x.z = 0.0;
+        }
+        self.state = Some(State {
+            time: obs.captured_at,
+            odometry: obs.odometry_ned_m,
+            x,
+            p,
+        });
+        EstimateUpdate::Accepted
+    }
+
+    /// The estimate at `time`, the aircraft's odometry there being `odometry_ned_m`; none before
+    /// the first detection.
+    pub fn estimate(&self, time: Duration, odometry_ned_m: Vector3<f64>) -> Option<PadEstimate> {
+        let state = self.state?;
+        let at = self.predicted(
+            &state,
+            time.max(state.time),
+            odometry_ned_m - state.odometry,
+        );
+        let (u, v, rho) = (at.x.x, at.x.y, at.x.z);
+        let ray_ned = Vector3::new(u, v, 1.0).normalize();
+        // Back from the plane to angles: d(tan theta) = d theta / cos^2 theta.
+        let cos2 = ray_ned.z * ray_ned.z;
+        let plane_sigma = at.p.fixed_view::<2, 2>(0, 0).symmetric_eigenvalues().max();
+        let sigma_deg = (plane_sigma.max(0.0).sqrt() * cos2).to_degrees();
+        let rho_sigma = at.p[(2, 2)].max(0.0).sqrt();
+        let height_m = (rho > 2.0 * rho_sigma && rho > 0.0).then(|| 1.0 / rho);
+        Some(PadEstimate {
+            ray_ned,
+            sigma_deg,
+            height_m,
+        })
+    }
+
+    fn start(&mut self, obs: &RayObservation, z: Vector2<f64>, r: Matrix2<f64>) {
+        let rho_sigma = self.params.inverse_height_sigma_per_m;
+        let mut p = Matrix3::zeros();
+        p.fixed_view_mut::<2, 2>(0, 0).copy_from(&r);
+        p[(2, 2)] = rho_sigma * rho_sigma;
+        self.state = Some(State {
+            time: obs.captured_at,
+            odometry: obs.odometry_ned_m,
+            x: Vector3::new(z.x, z.y, 0.0),
+            p,
+        });
+        self.rejecting_since = None;
+    }
+
+    /// The direction's error on the unit plane for a detection of `sigma_deg` at `z`.
+    fn measurement_sigma(&self, sigma_deg: f64, z: &Vector2<f64>) -> f64 {
+        let deg = sigma_deg.max(self.params.direction_floor_deg);
+        // d(tan theta) = d theta (1 + tan^2 theta): the radial axis, the larger one.
+        deg.to_radians() * (1.0 + z.norm_squared())
+    }
+
+    /// `state` moved to `time` through the aircraft's displacement `d` since its capture.
+    fn predicted(&self, state: &State, time: Duration, d: Vector3<f64>) -> State {
+        let (u, v, rho) = (state.x.x, state.x.y, state.x.z);
+        let g = (1.0 - rho * d.z).max(MIN_GAIN_DENOMINATOR);
+        let x = Vector3::new((u - rho * d.x) / g, (v - rho * d.y) / g, rho / g);
+        let f = Matrix3::new(
+            1.0 / g,
+            0.0,
+            (-d.x + x.x * d.z) / g,
+            0.0,
+            1.0 / g,
+            (-d.y + x.y * d.z) / g,
+            0.0,
+            0.0,
+            1.0 / (g * g),
+        );
+        let dt = time.saturating_sub(state.time).as_secs_f64();
+        let drift = self.params.drift_deg_per_sqrt_s.to_radians() * (1.0 + x.x * x.x + x.y * x.y);
+        let moved = self.params.velocity_sigma_mps * x.z;
+        let q_plane = (drift * drift + moved * moved) * dt;
+        let q_rho = (self.params.velocity_sigma_mps * x.z * x.z).powi(2) * dt;
+        let q = Matrix3::from_diagonal(&Vector3::new(q_plane, q_plane, q_rho));
+        State {
+            time,
+            odometry: state.odometry + d,
+            x,
+            p: f * state.p * f.transpose() + q,
+        }
+    }
+}
+
+/// Where a ray meets the plane one unit below: `(x / z, y / z)`; none for rays within
+/// `90 - MAX_THETA_DEG` of the horizon or above it.
+fn plane_point(ray: &Vector3<f64>) -> Option<Vector2<f64>> {
+    let n = ray.norm();
+    if !(n.is_finite() && n > 0.0) || ray.z / n < MAX_THETA_DEG.to_radians().cos() {
+        return None;
+    }
+    Some(Vector2::new(ray.x / ray.z, ray.y / ray.z))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The ray from an aircraft at `aircraft` (NED, m) to a pad at `pad`.
+    fn ray(aircraft: Vector3<f64>, pad: Vector3<f64>) -> Vector3<f64> {
+        (pad - aircraft).normalize()
+    }
+
+    fn obs(ms: u64, aircraft: Vector3<f64>, pad: Vector3<f64>) -> RayObservation {
+        RayObservation {
+            captured_at: Duration::from_millis(ms),
+            ray_ned: ray(aircraft, pad),
+            odometry_ned_m: aircraft,
+            sigma_deg: 0.05,
+        }
+    }
+
+    fn angle_deg(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+        a.normalize()
+            .dot(&b.normalize())
+            .clamp(-1.0, 1.0)
+            .acos()
+            .to_degrees()
+    }
+
+    #[test]
+    fn learns_the_height_from_motion_and_carries_the_direction_through_translation() {
+        // A pad 20 m below; the aircraft flies north at 1 m/s while descending at 0.5 m/s.
+        let pad = Vector3::new(5.0, -3.0, 20.0);
+        let mut est = PadEstimator::new(EstimatorParams::default());
+        let at = |t: f64| Vector3::new(t, 0.0, 0.5 * t);
+        for i in 0..=60u32 {
+            let t = f64::from(i) * 0.1;
+            let taken = est.update(&obs(u64::from(i) * 100, at(t), pad));
+            assert!(taken.taken(), "{i}: {taken:?}");
+        }
+        // One second after the last detection the aircraft is elsewhere; the estimate says
+        // where the pad is from there, which a rotation-only carry would miss by degrees.
+        let later = at(7.0);
+        let e = est.estimate(Duration::from_secs(7), later).unwrap();
+        let truth = ray(later, pad);
+        let stale = ray(at(6.0), pad);
+        assert!(angle_deg(&stale, &truth) > 2.0);
+        assert!(angle_deg(&e.ray_ned, &truth) < 0.1, "{e:?}");
+        let h = e.height_m.expect("the height is learnt");
+        assert!((h - (20.0 - 3.5)).abs() < 0.5, "{h}");
+        // Its uncertainty is the detections' at the last capture, and grows with the drift and
+        // the velocity's error over the second since.
+        let at_capture = est.estimate(Duration::from_secs(6), at(6.0)).unwrap();
+        assert!(at_capture.sigma_deg < 0.1, "{at_capture:?}");
+        assert!(
+            e.sigma_deg > at_capture.sigma_deg && e.sigma_deg < 1.0,
+            "{e:?}"
+        );
+    }
+
+    #[test]
+    fn without_motion_it_knows_no_height_and_keeps_the_direction() {
+        let pad = Vector3::new(2.0, 1.0, 30.0);
+        let mut est = PadEstimator::new(EstimatorParams::default());
+        for i in 0..20 {
+            assert!(est.update(&obs(i * 100, Vector3::zeros(), pad)).taken());
+        }
+        let e = est
+            .estimate(Duration::from_secs(3), Vector3::zeros())
+            .unwrap();
+        assert_eq!(e.height_m, None);
+        assert!(angle_deg(&e.ray_ned, &ray(Vector3::zeros(), pad)) < 0.05);
+    }
+
+    #[test]
+    fn rejects_a_jump_no_motion_explains_and_starts_again_when_it_persists() {
+        let pad = Vector3::new(0.0, 0.0, 10.0);
+        let decoy = Vector3::new(3.0, 0.0, 10.0);
+        let mut est = PadEstimator::new(EstimatorParams::default());
+        for i in 0..10 {
+            est.update(&obs(i * 100, Vector3::zeros(), pad));
+        }
+        let jump = est.update(&obs(1000, Vector3::zeros(), decoy));
+        assert!(
+            matches!(jump, EstimateUpdate::Rejected { sigmas } if sigmas > 5.0),
+            "{jump:?}"
+        );
+        // The estimate still points at the pad...
+        let e = est
+            .estimate(Duration::from_millis(1000), Vector3::zeros())
+            .unwrap();
+        assert!(angle_deg(&e.ray_ned, &ray(Vector3::zeros(), pad)) < 0.1);
+        // ...and the pad itself is taken again between the rejections.
+        assert!(est.update(&obs(1100, Vector3::zeros(), pad)).taken());
+        // Only the decoy for `reset_after`: the estimate starts again from it.
+        let mut last = EstimateUpdate::Skipped;
+        for i in 12..=40 {
+            last = est.update(&obs(i * 100, Vector3::zeros(), decoy));
+            if last.taken() {
+                assert_eq!(last, EstimateUpdate::Started);
+                assert!(i * 100 >= 1200 + 2000, "{i}");
+                break;
+            }
+        }
+        assert_eq!(last, EstimateUpdate::Started);
+    }
+
+    #[test]
+    fn skips_old_captures_and_rays_near_the_horizon() {
+        let pad = Vector3::new(0.0, 0.0, 10.0);
+        let mut est = PadEstimator::new(EstimatorParams::default());
+        assert_eq!(
+            est.update(&obs(500, Vector3::zeros(), pad)),
+            EstimateUpdate::Started
+        );
+        assert_eq!(
+            est.update(&obs(400, Vector3::zeros(), pad)),
+            EstimateUpdate::Skipped
+        );
+        let horizon = RayObservation {
+            ray_ned: Vector3::new(1.0, 0.0, 0.01),
+            ..obs(600, Vector3::zeros(), pad)
+        };
+        assert_eq!(est.update(&horizon), EstimateUpdate::Skipped);
+        assert!(!est.is_started());
+    }
+}
