@@ -459,6 +459,12 @@ impl LandingDrift {
         self.truth.gust_share
     }
 
+    /// The position hold's own wander now, NE m/s (without the downwash): the error of the
+    /// flight controller's position estimate, which its telemetry does not show.
+    pub fn hold_ne(&self) -> [f64; 2] {
+        self.hold_ne
+    }
+
     /// Advance the error processes by `dt` at `height_m` above the ground; returns the drift
     /// velocity, NE m/s.
     pub fn advance(&mut self, dt: Duration, height_m: f64) -> [f64; 2] {

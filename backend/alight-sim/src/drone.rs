@@ -9,7 +9,8 @@
 //!
 //! Landing (`start_landing`): the flight controller holds horizontal position (a share of the
 //! gusts still drifts it, and its position hold wanders and is stirred by its own downwash
-//! near the ground: [`LandingDrift`]), descends at its landing speed, stops at the
+//! near the ground: [`LandingDrift`]) unless the joystick's horizontal command moves it,
+//! descends at its landing speed, stops at the
 //! confirmation height and asks; after `confirm_landing` it descends to the ground, reports
 //! on-ground, and stops the motors after a delay.
 
@@ -60,6 +61,11 @@ pub struct Drone {
     pub velocity_ned: Vector3<f64>,
     /// The velocity loop's own (lagged) velocity, NED m/s, before wind.
     loop_velocity_ned: Vector3<f64>,
+    /// What the flight controller's own velocity estimate misses, NE m/s: the aircraft
+    /// wanders because its estimate does, so that wander is not in its telemetry (the
+    /// downwash's stirring near the ground and the gusts are: they move the aircraft against
+    /// its estimate, which sees them).
+    unseen_ne: [f64; 2],
     pub heading_deg: f64,
     yaw_rate_dps: f64,
     wind_estimate_ne: [f64; 2],
@@ -87,6 +93,7 @@ impl Drone {
             position_ned,
             velocity_ned: Vector3::zeros(),
             loop_velocity_ned: Vector3::zeros(),
+            unseen_ne: [0.0; 2],
             heading_deg: alight_core::angle::wrap_deg(heading_deg),
             yaw_rate_dps: 0.0,
             wind_estimate_ne: [0.0; 2],
@@ -172,19 +179,19 @@ impl Drone {
             return;
         }
         let height = self.height_above(ground_m);
+        // The joystick command in NED: the whole of it outside a landing; during one, its
+        // horizontal part (the flight controller descends at its own speed, and the pilot's or
+        // the payload's horizontal sticks still move it, as on DJI's auto-landing).
+        let c = self.clamp(command);
+        let (s, co) = self.heading_deg.to_radians().sin_cos();
+        let commanded = Vector3::new(
+            c.forward_mps * co - c.right_mps * s,
+            c.forward_mps * s + c.right_mps * co,
+            -c.up_mps,
+        );
+        let horizontal = |down_mps: f64| Vector3::new(commanded.x, commanded.y, down_mps);
         let (target, yaw_rate) = match self.landing {
-            Landing::Off => {
-                let c = self.clamp(command);
-                let (s, co) = self.heading_deg.to_radians().sin_cos();
-                (
-                    Vector3::new(
-                        c.forward_mps * co - c.right_mps * s,
-                        c.forward_mps * s + c.right_mps * co,
-                        -c.up_mps,
-                    ),
-                    c.yaw_rate_dps,
-                )
-            }
+            Landing::Off => (commanded, c.yaw_rate_dps),
             Landing::Descending => {
                 // Brake one lag time early so the descent stops at the confirmation height.
                 let braking =
@@ -192,13 +199,13 @@ impl Drone {
                 if height <= self.flight.landing_confirm_height_m + braking {
                     self.landing = Landing::AwaitingConfirmation;
                     self.confirmation_requested = true;
-                    (Vector3::zeros(), 0.0)
+                    (horizontal(0.0), 0.0)
                 } else {
-                    (Vector3::new(0.0, 0.0, self.flight.landing_speed_mps), 0.0)
+                    (horizontal(self.flight.landing_speed_mps), 0.0)
                 }
             }
-            Landing::AwaitingConfirmation => (Vector3::zeros(), 0.0),
-            Landing::Confirmed => (Vector3::new(0.0, 0.0, self.flight.landing_speed_mps), 0.0),
+            Landing::AwaitingConfirmation => (horizontal(0.0), 0.0),
+            Landing::Confirmed => (horizontal(self.flight.landing_speed_mps), 0.0),
         };
         // On the ground with motors running, only a climb command lifts off.
         if self.status == FlightStatus::OnGround {
@@ -222,17 +229,19 @@ impl Drone {
             wind_ne[0] - self.wind_estimate_ne[0],
             wind_ne[1] - self.wind_estimate_ne[1],
         ];
+        // The flight controller's velocity estimate errs (it wanders), in velocity mode and
+        // in its landing's position hold alike; it does not see its own error.
+        let wander = self.drift.advance(dt, height);
+        self.unseen_ne = self.drift.hold_ne();
         let push = if self.landing == Landing::Off {
             let g = self.spec.wind_rejection;
             [
-                (1.0 - g) * wind_ne[0] + g * transient[0],
-                (1.0 - g) * wind_ne[1] + g * transient[1],
+                (1.0 - g) * wind_ne[0] + g * transient[0] + wander[0],
+                (1.0 - g) * wind_ne[1] + g * transient[1] + wander[1],
             ]
         } else {
-            // The flight controller's position hold: a share of the gusts drifts it, and the
-            // hold itself wanders.
+            // The landing's position hold: a share of the gusts drifts it.
             let k = self.drift.gust_share();
-            let wander = self.drift.advance(dt, height);
             [k * transient[0] + wander[0], k * transient[1] + wander[1]]
         };
         self.velocity_ned = self.loop_velocity_ned + Vector3::new(push[0], push[1], 0.0);
@@ -262,6 +271,12 @@ impl Drone {
                 self.motors_stop_at = Some(now + dt + self.flight.motor_stop_delay);
             }
         }
+    }
+
+    /// The velocity the flight controller reports, NED m/s: the ground velocity less what its
+    /// own estimate misses (the landing's position-hold wander).
+    pub fn reported_velocity_ned(&self) -> Vector3<f64> {
+        self.velocity_ned - Vector3::new(self.unseen_ne[0], self.unseen_ne[1], 0.0)
     }
 
     /// The velocity loop's own velocity, NED m/s: what the thrust accelerates (the wind's push
@@ -395,8 +410,12 @@ mod tests {
         let mut d = drone(5.0, 0.0);
         let mut t = Duration::ZERO;
         d.start_landing();
-        // Joystick commands are ignored during the landing.
-        run(&mut d, 10.0, fwd(2.0), [0.0, 3.0], 0.0, &mut t);
+        // The landing descends at its own speed whatever the joystick's vertical command.
+        let climb = Velocity {
+            up_mps: 2.0,
+            ..Velocity::ZERO
+        };
+        run(&mut d, 10.0, climb, [0.0, 3.0], 0.0, &mut t);
         assert_eq!(d.landing, Landing::AwaitingConfirmation);
         assert!(d.confirmation_requested);
         let h = d.height_above(0.0);
@@ -413,6 +432,53 @@ mod tests {
         let p = d.position_ned;
         run(&mut d, 2.0, fwd(2.0), [0.0, 5.0], 0.0, &mut t);
         assert_eq!(d.position_ned, p, "stopped motors: nothing moves");
+    }
+
+    #[test]
+    fn the_joystick_moves_the_landing_aircraft_horizontally_only() {
+        let mut d = drone(5.0, 90.0);
+        let mut t = Duration::ZERO;
+        d.start_landing();
+        // Heading east, 0.5 m/s forward for 2 s: about 1 m east (less the lag), while the
+        // descent goes on at the landing speed.
+        run(&mut d, 2.0, fwd(0.5), [0.0, 0.0], 0.0, &mut t);
+        let p = d.position_ned;
+        assert!(p.x.abs() < 0.05 && (0.6..1.0).contains(&p.y), "{p:?}");
+        assert!(d.height_above(0.0) < 4.0, "{}", d.height_above(0.0));
+        assert_eq!(d.landing, Landing::Descending);
+        // With the stick centred, the position holds again.
+        run(&mut d, 2.0, Velocity::ZERO, [0.0, 0.0], 0.0, &mut t);
+        let q = d.position_ned;
+        assert!((q.y - p.y) < 0.3, "{q:?}");
+        run(&mut d, 1.0, Velocity::ZERO, [0.0, 0.0], 0.0, &mut t);
+        assert!((d.position_ned.y - q.y).abs() < 0.01);
+    }
+
+    #[test]
+    fn the_flight_controllers_wander_is_not_in_the_reported_velocity() {
+        let truth = LandingTruth {
+            ground_effect_height_m: 0.0,
+            ..LandingTruth::of(Conditions::Realistic)
+        };
+        let mut d = Drone::new(
+            spec(),
+            Hardware::h20t().flight,
+            LandingDrift::new(truth, 7),
+            Vector3::new(0.0, 0.0, -20.0),
+            0.0,
+        );
+        let mut t = Duration::ZERO;
+        // No wind, no command: in velocity mode and in the landing alike the aircraft wanders,
+        // and its telemetry says it is still.
+        for landing in [false, true] {
+            if landing {
+                d.start_landing();
+            }
+            run(&mut d, 5.0, Velocity::ZERO, [0.0, 0.0], 0.0, &mut t);
+            assert!(d.velocity_ned.xy().norm() > 1e-3, "{:?}", d.velocity_ned);
+            assert!(d.reported_velocity_ned().xy().norm() < 1e-6);
+        }
+        assert!(d.position_ned.xy().norm() > 1e-3);
     }
 
     #[test]

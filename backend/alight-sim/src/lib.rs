@@ -877,7 +877,7 @@ impl Vehicle for Sim {
     fn telemetry(&mut self) -> Result<Telemetry, VehicleError> {
         self.check_link()?;
         self.newest_gimbal = Some(self.reporter.report());
-        let v = self.drone.velocity_ned;
+        let v = self.drone.reported_velocity_ned();
         Ok(Telemetry {
             time: self.now,
             attitude_wxyz: self.attitude.quaternion(self.drone.heading_deg),

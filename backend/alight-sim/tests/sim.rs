@@ -276,9 +276,10 @@ fn detected_corners_follow_the_true_camera_not_alights_model() {
     for (sensor, zoom, dist, alt, off, pad_id, ir) in cases {
         let pitch = -(90.0 - (dist / alt).atan().to_degrees()) + off;
         // The lens alone: without the codec, whose effect on the corners has its own test
-        // (tests/liveview.rs).
+        // (tests/liveview.rs), and without the flight controller's wander (the truth read after
+        // the frame would have moved since its capture).
         let s = scenario(
-            "conditions = \"realistic\"\n[liveview]\nh264 = false",
+            "conditions = \"realistic\"\n[liveview]\nh264 = false\n[landing]\ndrift_speed_mps = 0.0",
             &format!(
                 "distance_m = {dist}\naltitude_m = {alt}\nbearing_deg = 30\nheading_deg = 20\ngimbal_pitch_deg = {pitch}\ngimbal_yaw_deg = 8"
             ),

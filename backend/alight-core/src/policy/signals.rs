@@ -134,10 +134,16 @@ pub(crate) fn signals(
             gimbal: GimbalCommand::Down,
             zoom: ZoomPolicy::Auto,
         },
+        // The flight controller lands; while the pad is in view, keep correcting horizontally
+        // (issue 14 item 3: most of the landing error was made in the blind descent).
         State::Commit { .. } => Signals {
             velocity: Velocity {
                 up_mps: -g.commit_descent_mps,
-                ..zero
+                ..det.map_or(zero, |d| Velocity {
+                    forward_mps: g.descent_horizontal_mps_per_deg * d.offset.theta_v_deg,
+                    right_mps: g.descent_horizontal_mps_per_deg * d.offset.phi_u_deg,
+                    ..zero
+                })
             },
             gimbal: GimbalCommand::Down,
             zoom: ZoomPolicy::None,

@@ -829,6 +829,14 @@ fn each_state_sends_its_row_of_the_signal_table() {
             ZoomAction::None,
         ),
         (
+            "commit, correcting while the pad is in view",
+            State::Commit { since },
+            down(obs(Some(aligned))),
+            vel(0.05 * 0.8, -0.05, -0.5, 0.0),
+            GimbalCommand::Down,
+            ZoomAction::None,
+        ),
+        (
             "zoom out 1",
             State::ZoomOut1 {
                 since,
