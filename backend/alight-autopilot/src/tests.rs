@@ -1047,3 +1047,64 @@ fn a_detection_is_carried_through_the_aircrafts_turn_since_its_capture() {
         assert!(a.phi_u < -0.5 * h, "{a:?}");
     }
 }
+
+/// A detection of a pad seen along the level-frame `ray` with the gimbal at `gimbal`, in a
+/// frame of the wide sensor at its model's resolution (what the pad estimator takes).
+fn detection_along(at: Duration, gimbal: GimbalAngles, ray: nalgebra::Vector3<f64>) -> Detected {
+    let rig = CameraRig::h20t();
+    let model = rig.sensor(Sensor::Wide);
+    let offset = alight_core::geometry::offset_of_ray(gimbal, &ray).expect("in front");
+    let (u, v) = alight_core::geometry::pixel_of_offset(model, 1.0, offset);
+    let mut d = centred_detection(at, "visual");
+    let (w, h) = (model.width_px, model.height_px);
+    let [cx, cy] = [f64::from(w) / 2.0, f64::from(h) / 2.0];
+    let shift = |p: [f64; 2]| [p[0] - cx + u, p[1] - cy + v];
+    d.meta.gimbal = gimbal;
+    d.meta.width = w;
+    d.meta.height = h;
+    if let Ok(found) = &mut d.result {
+        found.width = w;
+        found.height = h;
+        let pad = found.pad.as_mut().expect("a pad");
+        pad.center_px = [u, v];
+        pad.corners_px = pad.corners_px.map(shift);
+        for t in &mut pad.tags {
+            t.center_px = [u, v];
+            t.corners_px = t.corners_px.map(shift);
+        }
+    }
+    d
+}
+
+#[test]
+fn a_detection_is_carried_through_the_aircrafts_translation_once_the_motion_told_the_height() {
+    // The aircraft flies north at 1 m/s toward a pad 10 m below it and 10 m ahead; the gimbal
+    // looks 45 deg down the heading. Detections for 3 s, then none for 1 s.
+    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    let gimbal = GimbalAngles {
+        phi_g_deg: 0.0,
+        theta_g_deg: 45.0,
+    };
+    v.telemetry.gimbal = gimbal;
+    v.telemetry.velocity_ned_mps = [1.0, 0.0, 0.0];
+    let ahead = |t: u64| 10.0 - t as f64 / 1000.0;
+    let ray = |t: u64| nalgebra::Vector3::new(ahead(t), 0.0, 10.0).normalize();
+    let theta = |t: u64| ahead(t).atan2(10.0).to_degrees();
+    tick(&mut lp, &mut v, ms(0), None, arm());
+    for t in (50..=3000).step_by(50) {
+        let d = (t % 100 == 0).then(|| detection_along(ms(t), gimbal, ray(t)));
+        tick(&mut lp, &mut v, ms(t), d.as_ref(), OperatorInput::default());
+    }
+    let r = tick(&mut lp, &mut v, ms(4000), None, OperatorInput::default());
+    let a = r.angles.expect("the pad is still present");
+    // Carried through rotations only, theta would stay the last frame's: 4 deg off.
+    assert!((theta(3000) - theta(4000)) > 3.5);
+    assert!(
+        (a.theta - theta(4000)).abs() < 0.3,
+        "{a:?} vs {}",
+        theta(4000)
+    );
+    let e = r.estimate.expect("an estimate");
+    let h = e.height_m.expect("the height is learnt from the motion");
+    assert!((h - 10.0).abs() < 1.0, "{h}");
+}
