@@ -524,6 +524,7 @@ impl ControlLoop {
                 offset: offset_of_ray(now.gimbal, &ray).unwrap_or(carried.offset),
                 phi_deg,
                 theta_deg,
+                estimate_sigma_deg: Some(e.sigma_deg),
                 ..carried
             });
         }

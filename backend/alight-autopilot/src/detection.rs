@@ -95,6 +95,7 @@ pub fn to_pad_detection(
         offset,
         phi_deg,
         theta_deg,
+        estimate_sigma_deg: None,
     };
     Some((detection, tags))
 }

@@ -33,6 +33,11 @@ pub struct PadDetection {
     pub phi_deg: f64,
     /// Direction to the pad: degrees from straight down.
     pub theta_deg: f64,
+    /// When `offset`, `phi` and `theta` are the pad estimator's estimate for now: its
+    /// uncertainty, degrees (1 sigma). `None`: the frame's own direction (carried through
+    /// rotations only).
+    #[serde(default)]
+    pub estimate_sigma_deg: Option<f64>,
 }
 
 impl PadDetection {

@@ -567,6 +567,7 @@ impl<'a> Sim<'a> {
             offset,
             phi_deg,
             theta_deg,
+            estimate_sigma_deg: None,
         })
     }
 

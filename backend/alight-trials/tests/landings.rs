@@ -185,13 +185,16 @@ fn pad_10m_above_takeoff_on_rough_terrain_lands() {
 }
 
 #[test]
-fn computed_direction_matches_the_true_direction_within_0_2_deg() {
+fn computed_direction_matches_the_true_direction_within_0_2_deg_at_capture_0_3_now() {
     let s = preset("active-ir-15m.toml");
-    // The truth at every tick, by time; a detection's angles are compared with the truth at
-    // its frame's capture (frames are captured at tick times), turned through the aircraft's
-    // true turn since: the loop carries each detection from its capture to now by the turn.
+    // The truth at every tick, by time. Once the pad estimator has learnt the height from the
+    // aircraft's motion, the loop's angles are the pad's direction now, and are compared with
+    // the truth now. Before, it can carry a detection only through the aircraft's turn: its
+    // angles are compared with the truth at the frame's capture (frames are captured at tick
+    // times), turned through the aircraft's true turn since.
     let mut truth_at: HashMap<u64, (f64, f64, f64)> = HashMap::new();
     let mut compared = 0;
+    let mut now_compared = 0;
     let mut worst: f64 = 0.0;
     let setup = setup();
     let rig = setup.hardware.rig.clone();
@@ -213,14 +216,23 @@ fn computed_direction_matches_the_true_direction_within_0_2_deg() {
         if !inside {
             return ControlFlow::Continue(());
         }
-        let captured = ((record.time_s - d.age_ms / 1000.0) * 1000.0).round() as u64;
+        let learnt = record.estimate.is_some_and(|e| e.height_m.is_some());
+        let captured = if learnt {
+            key
+        } else {
+            ((record.time_s - d.age_ms / 1000.0) * 1000.0).round() as u64
+        };
         let Some(&(phi_then, theta, heading_then)) = truth_at.get(&captured) else {
             return ControlFlow::Continue(());
         };
         let phi = wrap_deg(phi_then - wrap_deg(truth.heading_deg - heading_then));
+        now_compared += usize::from(learnt);
+        // The direction now is read through the estimate's prediction (its learnt height and
+        // the telemetry's odometry since the frame): a little less exact than at the capture.
+        let limit = if learnt { 0.3 } else { 0.2 };
         let d_theta = (a.theta - theta).abs();
         assert!(
-            d_theta < 0.2,
+            d_theta < limit,
             "t={}: theta {} vs true {theta}",
             record.time_s,
             a.theta
@@ -230,7 +242,7 @@ fn computed_direction_matches_the_true_direction_within_0_2_deg() {
         if theta > 10.0 {
             let d_phi = wrap_deg(a.phi - phi).abs();
             assert!(
-                d_phi < 0.2,
+                d_phi < limit,
                 "t={}: phi {} vs true {phi}",
                 record.time_s,
                 a.phi
@@ -241,10 +253,13 @@ fn computed_direction_matches_the_true_direction_within_0_2_deg() {
         ControlFlow::Continue(())
     })
     .expect("the run is carried out");
-    println!("compared {compared} detections, worst error {worst:.3} deg");
+    println!(
+        "compared {compared} detections ({now_compared} with the truth now), worst error \
+         {worst:.3} deg"
+    );
     assert!(
-        compared > 50,
-        "only {compared} detections compared: {:?}",
+        compared > 50 && now_compared > compared / 2,
+        "only {compared} detections compared ({now_compared} now): {:?}",
         r.modes
     );
 }

@@ -198,6 +198,7 @@ mod tests {
                 theta_v_deg: theta_v,
             },
             phi_deg: phi,
+            estimate_sigma_deg: None,
             theta_deg: theta,
         }
     }

@@ -36,7 +36,12 @@
 //! Static Search and Zoom Out 1 time out once the detector has examined their timeout's worth
 //! of frames, not on the clock (a stalled detector still ends them, `detection_max_age` late).
 //! And zooming out stops where the pad last seen would still fill `area_low` of the frame,
-//! not at the lowest factor, where a distant pad is too small to read.
+//! not at the lowest factor, where a distant pad is too small to read. And Commit keeps
+//! correcting horizontally during the flight controller's landing (SPEC's Commit sends only the
+//! descent): toward the pad while it is in view, then toward the pad estimator's estimate while
+//! that stays within [`signals::DEAD_RECKONING_MAX_SIGMA_DEG`]. The detection the policy reads
+//! is the pad estimator's estimate for now when there is one (`crate::estimate`), not the frame's
+//! direction at its capture.
 //!
 //! # Layout
 //! - [`params`]: every threshold, gain, clamp, timeout and zoom band, with units and defaults.
@@ -49,7 +54,7 @@
 pub mod guards;
 mod machine;
 pub mod params;
-mod signals;
+pub mod signals;
 pub mod zoom;
 
 #[cfg(test)]

@@ -134,16 +134,21 @@ pub(crate) fn signals(
             gimbal: GimbalCommand::Down,
             zoom: ZoomPolicy::Auto,
         },
-        // The flight controller lands; while the pad is in view, keep correcting horizontally
-        // (issue 14 item 3: most of the landing error was made in the blind descent).
+        // The flight controller lands; keep correcting horizontally (issue 14 item 3: most of
+        // the landing error was made in the blind descent): toward the pad while it is in view,
+        // and after it left the view (too large, or under the aircraft's own reflection)
+        // toward the pad estimator's estimate, carried with the aircraft's motion, while that
+        // stays certain.
         State::Commit { .. } => Signals {
             velocity: Velocity {
                 up_mps: -g.commit_descent_mps,
-                ..det.map_or(zero, |d| Velocity {
-                    forward_mps: g.descent_horizontal_mps_per_deg * d.offset.theta_v_deg,
-                    right_mps: g.descent_horizontal_mps_per_deg * d.offset.phi_u_deg,
-                    ..zero
-                })
+                ..det
+                    .or_else(|| dead_reckoned(obs))
+                    .map_or(zero, |d| Velocity {
+                        forward_mps: g.descent_horizontal_mps_per_deg * d.offset.theta_v_deg,
+                        right_mps: g.descent_horizontal_mps_per_deg * d.offset.phi_u_deg,
+                        ..zero
+                    })
             },
             gimbal: GimbalCommand::Down,
             zoom: ZoomPolicy::None,
@@ -160,6 +165,19 @@ pub(crate) fn signals(
             zoom: ZoomPolicy::None,
         },
     }
+}
+
+/// An estimate more uncertain than this, degrees (1 sigma), no longer steers the landing once
+/// the pad has left the view.
+pub const DEAD_RECKONING_MAX_SIGMA_DEG: f64 = 3.0;
+
+/// The observation's detection when it is the pad estimator's, certain enough to steer by
+/// however old the frame it started from ([`DEAD_RECKONING_MAX_SIGMA_DEG`]).
+fn dead_reckoned(obs: &Observation) -> Option<&PadDetection> {
+    obs.detection.as_ref().filter(|d| {
+        d.estimate_sigma_deg
+            .is_some_and(|s| s <= DEAD_RECKONING_MAX_SIGMA_DEG)
+    })
 }
 
 /// Search sweep: tilt at the search rate in `direction` (-1 toward nadir, +1 toward the

@@ -24,6 +24,7 @@ struct Det {
     area: f64,
     sensor: Sensor,
     zoom: f64,
+    estimate_sigma: Option<f64>,
 }
 
 impl Det {
@@ -38,6 +39,14 @@ impl Det {
             area: 0.01,
             sensor: Sensor::Zoom,
             zoom: 5.0,
+            estimate_sigma: None,
+        }
+    }
+    /// The pad estimator's estimate, of this uncertainty (degrees).
+    fn estimated(self, sigma_deg: f64) -> Det {
+        Det {
+            estimate_sigma: Some(sigma_deg),
+            ..self
         }
     }
     fn offset(self, phi_u: f64, theta_v: f64) -> Det {
@@ -78,6 +87,7 @@ impl Det {
             },
             phi_deg: self.phi,
             theta_deg: self.theta,
+            estimate_sigma_deg: self.estimate_sigma,
         }
     }
 }
@@ -833,6 +843,34 @@ fn each_state_sends_its_row_of_the_signal_table() {
             State::Commit { since },
             down(obs(Some(aligned))),
             vel(0.05 * 0.8, -0.05, -0.5, 0.0),
+            GimbalCommand::Down,
+            ZoomAction::None,
+        ),
+        (
+            "commit, steering by a certain estimate after the pad left the view",
+            State::Commit { since },
+            down(obs(Some(
+                Det::at(t0 - 30.0)
+                    .offset(-1.0, 0.8)
+                    .dir(90.0, 1.2)
+                    .area(0.01)
+                    .estimated(0.5),
+            ))),
+            vel(0.05 * 0.8, -0.05, -0.5, 0.0),
+            GimbalCommand::Down,
+            ZoomAction::None,
+        ),
+        (
+            "commit, not steering by an uncertain one",
+            State::Commit { since },
+            down(obs(Some(
+                Det::at(t0 - 30.0)
+                    .offset(-1.0, 0.8)
+                    .dir(90.0, 1.2)
+                    .area(0.01)
+                    .estimated(3.5),
+            ))),
+            vel(0.0, 0.0, -0.5, 0.0),
             GimbalCommand::Down,
             ZoomAction::None,
         ),
