@@ -739,6 +739,11 @@ fn each_state_sends_its_row_of_the_signal_table() {
         .psi(5.0)
         .area(0.01);
     let aligned = Det::at(now).offset(-1.0, 0.8).dir(90.0, 1.2).area(0.01);
+    // The aligned pad's estimate, carried on from a frame 30 s old, of this uncertainty.
+    let left_the_view = |sigma_deg: f64| Det {
+        at: t0 - 30.0,
+        ..aligned.estimated(sigma_deg)
+    };
     let speed = |pan_dps: f64, tilt_dps: f64| GimbalCommand::Speed { pan_dps, tilt_dps };
     // (name, state, observation, velocity, gimbal, zoom)
     let cases: Vec<(
@@ -849,13 +854,7 @@ fn each_state_sends_its_row_of_the_signal_table() {
         (
             "commit, steering by a certain estimate after the pad left the view",
             State::Commit { since },
-            down(obs(Some(
-                Det::at(t0 - 30.0)
-                    .offset(-1.0, 0.8)
-                    .dir(90.0, 1.2)
-                    .area(0.01)
-                    .estimated(0.5),
-            ))),
+            down(obs(Some(left_the_view(0.5)))),
             vel(0.05 * 0.8, -0.05, -0.5, 0.0),
             GimbalCommand::Down,
             ZoomAction::None,
@@ -863,13 +862,7 @@ fn each_state_sends_its_row_of_the_signal_table() {
         (
             "commit, not steering by an uncertain one",
             State::Commit { since },
-            down(obs(Some(
-                Det::at(t0 - 30.0)
-                    .offset(-1.0, 0.8)
-                    .dir(90.0, 1.2)
-                    .area(0.01)
-                    .estimated(3.5),
-            ))),
+            down(obs(Some(left_the_view(3.5)))),
             vel(0.0, 0.0, -0.5, 0.0),
             GimbalCommand::Down,
             ZoomAction::None,
