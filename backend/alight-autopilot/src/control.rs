@@ -29,7 +29,7 @@ use alight_core::estimate::{EstimateUpdate, PadEstimate, PadEstimator, RayObserv
 use alight_core::geometry::{
     direction_of_ray, offset_of_ray, pixel_of_offset, ray_level_frame, turn_ray,
 };
-use alight_core::policy::guards::present_detection;
+use alight_core::policy::guards::{gimbal_down, present_detection};
 use alight_core::policy::Policy;
 use alight_core::{CameraRig, GimbalAngles, Mode, Observation, PadDetection, PadLayout};
 use alight_core::{PolicyParams, Sensor};
@@ -97,6 +97,9 @@ struct Current {
 /// to expect the pad: it would pick among copies of the pad on a guess.
 pub const EXPECTATION_MAX_SIGMA_DEG: f64 = 3.0;
 
+/// `Down` is sent again after this while the gimbal does not read down.
+const DOWN_RESEND_AFTER: Duration = Duration::from_secs(1);
+
 /// Telemetry kept behind the newest sample, beyond the oldest capture a present detection can
 /// have (`detection_max_age` plus the live view's latency).
 const HISTORY_MARGIN: Duration = Duration::from_secs(1);
@@ -125,6 +128,8 @@ pub struct ControlLoop {
     /// A vehicle call failed on the previous tick: hold position this tick.
     hold_next: bool,
     sent_gimbal: Option<GimbalCommand>,
+    /// When (telemetry clock) `sent_gimbal` was sent.
+    gimbal_sent_at: Option<Duration>,
     sent_zoom: ZoomAction,
     requested_stream: Option<Sensor>,
     landing_started: bool,
@@ -179,6 +184,7 @@ impl ControlLoop {
             conditions: Vec::new(),
             hold_next: false,
             sent_gimbal: None,
+            gimbal_sent_at: None,
             sent_zoom: ZoomAction::Stop,
             requested_stream: None,
             landing_started: false,
@@ -626,7 +632,10 @@ impl ControlLoop {
     }
 
     /// Gimbal commands are sent when they change (a relative move is sent once per new value,
-    /// so a detection is not acted on twice).
+    /// so a detection is not acted on twice). `Down` is sent again, at most every
+    /// [`DOWN_RESEND_AFTER`], while the telemetry says the gimbal is not down: its yaw reading
+    /// drifts against the aircraft's during a long descent, and the policy's "gimbal down"
+    /// guard reads that reading.
     fn send_gimbal(
         &mut self,
         vehicle: &mut dyn Vehicle,
@@ -634,8 +643,21 @@ impl ControlLoop {
         sent: &mut CommandRecord,
         log: &mut TickLog,
     ) {
-        if self.sent_gimbal != Some(gimbal) && log.call("gimbal", vehicle.gimbal(gimbal)) {
+        let clock = self.telemetry.as_ref().map(|t| t.time);
+        let not_down = self
+            .telemetry
+            .as_ref()
+            .is_some_and(|t| !gimbal_down(&t.gimbal, &self.cfg.policy.thresholds));
+        let again = gimbal == GimbalCommand::Down
+            && not_down
+            && match (clock, self.gimbal_sent_at) {
+                (Some(now), Some(at)) => now.saturating_sub(at) >= DOWN_RESEND_AFTER,
+                _ => false,
+            };
+        if (self.sent_gimbal != Some(gimbal) || again) && log.call("gimbal", vehicle.gimbal(gimbal))
+        {
             self.sent_gimbal = Some(gimbal);
+            self.gimbal_sent_at = clock;
             sent.gimbal = Some(gimbal);
         }
     }
@@ -693,6 +715,7 @@ impl ControlLoop {
         }
         if log.call("gimbal", vehicle.gimbal(GimbalCommand::Down)) {
             self.sent_gimbal = Some(GimbalCommand::Down);
+            self.gimbal_sent_at = self.telemetry.as_ref().map(|t| t.time);
             sent.gimbal = Some(GimbalCommand::Down);
         }
         // A switch still pending would change the pilot's view after the hand-back: the

@@ -1108,3 +1108,31 @@ fn a_detection_is_carried_through_the_aircrafts_translation_once_the_motion_told
     let h = e.height_m.expect("the height is learnt from the motion");
     assert!((h - 10.0).abs() < 1.0, "{h}");
 }
+
+#[test]
+fn down_is_sent_again_while_the_gimbal_does_not_read_down_but_not_more_than_once_a_second() {
+    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    let t = fly_to_commit(&mut lp, &mut v);
+    let downs = |v: &RecordingVehicle| v.count(|c| *c == Call::Gimbal(GimbalCommand::Down));
+    let before = downs(&v);
+    // Reading down: Down is not repeated.
+    for i in 1..=30 {
+        let now = t + ms(50 * i);
+        let d = centred_detection(now, "visual");
+        tick(&mut lp, &mut v, now, Some(&d), OperatorInput::default());
+    }
+    assert_eq!(downs(&v), before);
+    // The yaw reading drifts 1.5 deg off centre (past gimbal_down_deg): Down again, once a
+    // second at most, for as long as it reads so.
+    v.telemetry.gimbal = GimbalAngles {
+        phi_g_deg: 1.5,
+        ..GimbalAngles::DOWN
+    };
+    let t = t + ms(1500);
+    for i in 1..=50 {
+        let now = t + ms(50 * i);
+        tick(&mut lp, &mut v, now, None, OperatorInput::default());
+    }
+    let resent = downs(&v) - before;
+    assert!((2..=3).contains(&resent), "{resent}");
+}

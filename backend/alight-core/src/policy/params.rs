@@ -88,7 +88,8 @@ pub struct Gains {
     pub yaw_alignment_dps_per_deg: f64,
     /// Horizontal Alignment: speed per degree of offset, m/s per deg (0.10).
     pub horizontal_mps_per_deg: f64,
-    /// Descent: horizontal speed per degree of offset, m/s per deg (0.05).
+    /// Descent and Commit: horizontal speed per degree of offset, m/s per deg (SPEC: 0.05; 0.10
+    /// since the pad estimator, see `config/policy.toml`).
     pub descent_horizontal_mps_per_deg: f64,
     /// Descent: sink rate, m/s (0.5).
     pub descent_mps: f64,
@@ -200,7 +201,7 @@ impl Default for PolicyParams {
                 approach_right_mps: 1.41,
                 yaw_alignment_dps_per_deg: 1.0,
                 horizontal_mps_per_deg: 0.10,
-                descent_horizontal_mps_per_deg: 0.05,
+                descent_horizontal_mps_per_deg: 0.10,
                 descent_mps: 0.5,
                 commit_descent_mps: 0.5,
                 ascent_mps: 0.5,
