@@ -123,10 +123,10 @@ fn pad_lost_in_descent_zooms_out_ascends_searches_again_and_still_lands() {
 #[test]
 fn a_decoy_alone_in_view_while_the_pad_is_hidden_is_never_followed() {
     // A copy of the pad 2.2 m west of it, beyond the pad from the start (which sees the pad
-    // first, the larger): in the IR frame with the pad from about 9 m up. In
-    // Descent the pad is hidden for 1.5 s, leaving the decoy the only copy in view: a jump no
-    // motion explains, which the pad estimator rejects. Followed, it would be 15 deg and more
-    // off the pad's direction.
+    // first, the larger). In Descent below 12 m, where the decoy lies wholly inside the IR
+    // frame (10 deg off nadir, the frame's half height 16 deg), the pad is hidden for 1.5 s,
+    // leaving the decoy the only copy in view: a jump no motion explains, which the pad
+    // estimator rejects. Followed, it would be 10 deg and more off the pad's direction.
     let mut s = preset("active-ir-15m.toml");
     s.decoys.push(Decoy {
         north_m: 0.0,
@@ -136,14 +136,14 @@ fn a_decoy_alone_in_view_while_the_pad_is_hidden_is_never_followed() {
     });
     let mut descent_at = None;
     run_with(&s, &setup(), s.seed, None, |record, truth| {
-        if record.mode == Mode::Descent && truth.height_above_pad_m < 9.0 {
+        if record.mode == Mode::Descent && truth.height_above_pad_m < 12.0 {
             descent_at = Some(record.time_s);
             return ControlFlow::Break(());
         }
         ControlFlow::Continue(())
     })
     .expect("the run is carried out");
-    let t = descent_at.expect("the preset descends below 9 m");
+    let t = descent_at.expect("the preset descends below 12 m");
     let secs = Duration::from_secs_f64;
     s.faults.push(SimFault::PadHidden {
         from: secs(t + 0.5),
