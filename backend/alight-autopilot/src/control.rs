@@ -17,7 +17,9 @@
 //!
 //! Vehicle errors never panic: each becomes a [`Fault`] in the tick's record.
 
-use crate::detection::{frame_pixel_deg, to_pad_detection, Detected, FrameMeta};
+use crate::detection::{
+    frame_pixel_deg, model_px_per_frame_px, to_pad_detection, Detected, FrameMeta,
+};
 use crate::history::{Pose, PoseHistory};
 use crate::record::{
     Angles, CommandRecord, DetectionRecord, EstimateRecord, Fault, LoopEvent, TagRecord,
@@ -304,7 +306,9 @@ impl ControlLoop {
         self.conditions = conditions;
         let hold = !self.conditions.is_empty() || self.hold_next;
 
-        let observation = self.observation(arm, abort_reason.is_some(), hold);
+        // Read once a tick: the policy's detection and the tick's record both show it.
+        let estimate = self.estimate_now();
+        let observation = self.observation(arm, abort_reason.is_some(), hold, estimate);
         let command = self.policy.step(&observation, now);
         if let Some(reason) = abort_reason {
             log.events.push(LoopEvent::Abort {
@@ -338,7 +342,7 @@ impl ControlLoop {
         }
         self.hold_next = log.faults.len() > before;
 
-        self.record(now, &observation, sent, log)
+        self.record(now, &observation, estimate, sent, log)
     }
 
     /// Read telemetry and drain the vehicle's events.
@@ -471,10 +475,8 @@ impl ControlLoop {
         let offset = offset_of_ray(meta.gimbal, &turn_ray(&e.ray_ned, pose.heading_deg))?;
         let model = self.cfg.camera.sensor(meta.sensor);
         let (u, v) = pixel_of_offset(model, model.clamp_zoom(meta.zoom), offset);
-        let px = [
-            u * f64::from(meta.width) / f64::from(model.width_px),
-            v * f64::from(meta.height) / f64::from(model.height_px),
-        ];
+        let [sx, sy] = model_px_per_frame_px(&self.cfg.camera, &meta);
+        let px = [u / sx, v / sy];
         let inside = (0.0..f64::from(meta.width)).contains(&px[0])
             && (0.0..f64::from(meta.height)).contains(&px[1]);
         inside.then_some(px)
@@ -516,11 +518,11 @@ impl ControlLoop {
     /// the camera axis of now. Its direction is the pad estimator's, read in the heading and
     /// camera axis of now, when the estimator took it; otherwise the frame's, carried through
     /// the aircraft's turn and the gimbal's move since ([`PadDetection::carried`]). As seen at
-    /// capture while there is no telemetry.
-    fn carried(&self) -> Option<PadDetection> {
+    /// capture while there is no telemetry. `estimate`: [`ControlLoop::estimate_now`].
+    fn carried(&self, estimate: Option<PadEstimate>) -> Option<PadDetection> {
         let c = self.current.as_ref()?;
         let now = self.history.newest();
-        if let (Some(e), Some(now), Some(then)) = (self.estimate_now(), now, c.heading_deg) {
+        if let (Some(e), Some(now), Some(then)) = (estimate, now, c.heading_deg) {
             let ray = turn_ray(&e.ray_ned, now.heading_deg);
             let (phi_deg, theta_deg) = direction_of_ray(&ray);
             let carried =
@@ -543,10 +545,16 @@ impl ControlLoop {
         })
     }
 
-    fn observation(&self, arm: bool, abort: bool, hold: bool) -> Observation {
+    fn observation(
+        &self,
+        arm: bool,
+        abort: bool,
+        hold: bool,
+        estimate: Option<PadEstimate>,
+    ) -> Observation {
         let t = self.telemetry.as_ref();
         Observation {
-            detection: self.carried(),
+            detection: self.carried(estimate),
             examined_until: self.examined_until,
             gimbal: t.map(|t| t.gimbal).unwrap_or_default(),
             zoom: t.map_or(1.0, |t| self.cfg.camera.sensor(t.sensor).clamp_zoom(t.zoom)),
@@ -740,6 +748,7 @@ impl ControlLoop {
         &self,
         now: Duration,
         observation: &Observation,
+        estimate: Option<PadEstimate>,
         command: CommandRecord,
         log: TickLog,
     ) -> TickRecord {
@@ -758,7 +767,7 @@ impl ControlLoop {
             zoom: observation.zoom,
             angles: present.map(|d| Angles::from_detection(d, g.phi_g_deg, g.theta_g_deg)),
             detection: present.map(|d| DetectionRecord::from_detection(d, tags, now)),
-            estimate: self.estimate_now().map(|e| EstimateRecord {
+            estimate: estimate.map(|e| EstimateRecord {
                 sigma_deg: e.sigma_deg,
                 height_m: e.height_m,
             }),

@@ -72,8 +72,7 @@ pub fn to_pad_detection(
     let pad = found.pad.as_ref()?;
     let model = rig.sensor(meta.sensor);
     let zoom = model.clamp_zoom(meta.zoom);
-    let sx = f64::from(model.width_px) / f64::from(meta.width.max(1));
-    let sy = f64::from(model.height_px) / f64::from(meta.height.max(1));
+    let [sx, sy] = model_px_per_frame_px(rig, meta);
     let offset = offset_angles(model, zoom, pad.center_px[0] * sx, pad.center_px[1] * sy);
     let (phi_deg, theta_deg) = direction_deg(meta.gimbal, offset);
     let tags = pad
@@ -106,6 +105,17 @@ pub fn to_pad_detection(
 pub fn frame_pixel_deg(rig: &CameraRig, meta: &FrameMeta) -> f64 {
     let model = rig.sensor(meta.sensor);
     let (fx, _, _, _) = model.intrinsics_px(model.clamp_zoom(meta.zoom));
-    let scale = f64::from(model.width_px) / f64::from(meta.width.max(1));
-    (scale / fx).atan().to_degrees()
+    (model_px_per_frame_px(rig, meta)[0] / fx)
+        .atan()
+        .to_degrees()
+}
+
+/// How many pixels of the frame's sensor model one pixel of the frame spans, across and down
+/// (above 1 for a frame downscaled from the model's resolution).
+pub fn model_px_per_frame_px(rig: &CameraRig, meta: &FrameMeta) -> [f64; 2] {
+    let model = rig.sensor(meta.sensor);
+    [
+        f64::from(model.width_px) / f64::from(meta.width.max(1)),
+        f64::from(model.height_px) / f64::from(meta.height.max(1)),
+    ]
 }
