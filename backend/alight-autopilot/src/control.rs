@@ -31,6 +31,7 @@ use alight_core::estimate::{EstimateUpdate, PadEstimate, PadEstimator, RayObserv
 use alight_core::geometry::{
     direction_of_ray, offset_of_ray, pixel_of_offset, ray_level_frame, turn_ray,
 };
+use alight_core::observation::GroundOffset;
 use alight_core::policy::guards::{gimbal_down, present_detection};
 use alight_core::policy::Policy;
 use alight_core::{CameraRig, GimbalAngles, Mode, Observation, PadDetection, PadLayout};
@@ -528,11 +529,21 @@ impl ControlLoop {
             let carried =
                 c.detection
                     .carried(c.gimbal, wrap_deg(now.heading_deg - then), now.gimbal);
+            let ground = e.ground.map(|g| {
+                // North-east to the heading's frame of now, as the ray.
+                let along = turn_ray(&[g.north_m, g.east_m, 0.0].into(), now.heading_deg);
+                GroundOffset {
+                    forward_m: along.x,
+                    right_m: along.y,
+                    sigma_m: g.sigma_m,
+                }
+            });
             return Some(PadDetection {
                 offset: offset_of_ray(now.gimbal, &ray).unwrap_or(carried.offset),
                 phi_deg,
                 theta_deg,
                 estimate_sigma_deg: Some(e.sigma_deg),
+                ground,
                 ..carried
             });
         }
@@ -770,6 +781,7 @@ impl ControlLoop {
             estimate: estimate.map(|e| EstimateRecord {
                 sigma_deg: e.sigma_deg,
                 height_m: e.height_m,
+                ground: observation.detection.as_ref().and_then(|d| d.ground),
             }),
             estimate_update: self.estimate_update,
             command,

@@ -95,6 +95,7 @@ pub fn to_pad_detection(
         phi_deg,
         theta_deg,
         estimate_sigma_deg: None,
+        ground: None,
     };
     Some((detection, tags))
 }

@@ -4,6 +4,7 @@
 
 use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
 use alight_core::estimate::EstimateUpdate;
+use alight_core::observation::GroundOffset;
 use alight_core::{Mode, PadDetection, Sensor, TagFamily};
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
@@ -60,6 +61,10 @@ pub struct EstimateRecord {
     pub sigma_deg: f64,
     /// The height above the pad the aircraft's motion implies, m (none until it does).
     pub height_m: Option<f64>,
+    /// The pad's ground position relative to the aircraft, along the heading (none until the
+    /// height was learnt).
+    #[serde(default)]
+    pub ground: Option<GroundOffset>,
 }
 
 /// A tag seen as part of the selected pad.

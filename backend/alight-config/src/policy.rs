@@ -53,6 +53,7 @@ pub struct RawThresholds {
     pub yaw_deg: f64,
     pub horizontal_deg: f64,
     pub descent_cone_deg: f64,
+    pub reflecting_standoff_sides: f64,
     pub gimbal_down_deg: f64,
 }
 
@@ -68,6 +69,7 @@ pub struct RawGains {
     pub yaw_alignment_dps_per_deg: f64,
     pub horizontal_mps_per_deg: f64,
     pub descent_horizontal_mps_per_deg: f64,
+    pub commit_ground_mps_per_m: f64,
     pub descent_mps: f64,
     pub commit_descent_mps: f64,
     pub ascent_mps: f64,
@@ -179,6 +181,7 @@ impl RawPolicy {
             horizontal_deg: t.horizontal_deg,
             descent_cone_deg: t.descent_cone_deg,
             gimbal_down_deg: t.gimbal_down_deg,
+            reflecting_standoff_sides: t.reflecting_standoff_sides,
         };
         for (key, v) in [
             ("thresholds.aim_camera_deg", th.aim_camera_deg),
@@ -196,6 +199,12 @@ impl RawPolicy {
             th.horizontal_deg,
             90.0,
         )?;
+        c.in_range_closed(
+            "thresholds.reflecting_standoff_sides",
+            th.reflecting_standoff_sides,
+            0.0,
+            2.0,
+        )?;
 
         let r = self.gains;
         let g = Gains {
@@ -207,6 +216,7 @@ impl RawPolicy {
             yaw_alignment_dps_per_deg: r.yaw_alignment_dps_per_deg,
             horizontal_mps_per_deg: r.horizontal_mps_per_deg,
             descent_horizontal_mps_per_deg: r.descent_horizontal_mps_per_deg,
+            commit_ground_mps_per_m: r.commit_ground_mps_per_m,
             descent_mps: r.descent_mps,
             commit_descent_mps: r.commit_descent_mps,
             ascent_mps: r.ascent_mps,
@@ -231,6 +241,7 @@ impl RawPolicy {
                 "gains.descent_horizontal_mps_per_deg",
                 g.descent_horizontal_mps_per_deg,
             ),
+            ("gains.commit_ground_mps_per_m", g.commit_ground_mps_per_m),
             ("gains.descent_mps", g.descent_mps),
             ("gains.commit_descent_mps", g.commit_descent_mps),
             ("gains.ascent_mps", g.ascent_mps),
@@ -241,6 +252,11 @@ impl RawPolicy {
         }
         // A gain of 2 or more on a relative aim overshoots and oscillates.
         c.in_range_open_open("gains.aim_camera", g.aim_camera, 0.0, 2.0)?;
+        c.at_most(
+            "gains.commit_ground_mps_per_m",
+            g.commit_ground_mps_per_m,
+            2.0,
+        )?;
         c.at_most(
             "gains.search_tilt_dps",
             g.search_tilt_dps,

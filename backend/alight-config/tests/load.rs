@@ -549,6 +549,53 @@ fn estimator_noise_must_be_positive_and_its_gate_not_too_tight() {
 }
 
 #[test]
+fn commit_ground_gain_must_be_positive_and_at_most_two() {
+    for (to, reason) in [("0.0", "> 0"), ("2.5", "<= 2")] {
+        let t = Tree::new();
+        t.edit(
+            "config/policy.toml",
+            "commit_ground_mps_per_m = 1.0",
+            &format!("commit_ground_mps_per_m = {to}"),
+        );
+        let file = t.path("config/policy.toml");
+        assert_error(
+            &t.load_err(),
+            ErrorKind::OutOfRange,
+            &file,
+            "gains.commit_ground_mps_per_m",
+            reason,
+        );
+    }
+}
+
+#[test]
+fn reflecting_standoff_is_between_zero_and_two_pad_sides() {
+    let t = Tree::new();
+    t.edit(
+        "config/policy.toml",
+        "reflecting_standoff_sides = 0.8",
+        "reflecting_standoff_sides = -0.1",
+    );
+    let file = t.path("config/policy.toml");
+    assert_error(
+        &t.load_err(),
+        ErrorKind::OutOfRange,
+        &file,
+        "thresholds.reflecting_standoff_sides",
+        "[0, 2]",
+    );
+    // 0 is SPEC's hold at nadir.
+    let t = Tree::new();
+    t.edit(
+        "config/policy.toml",
+        "reflecting_standoff_sides = 0.8",
+        "reflecting_standoff_sides = 0",
+    );
+    let config = Config::load(&t.main()).expect("0 is valid");
+    assert_eq!(config.policy.thresholds.reflecting_standoff_sides, 0.0);
+}
+
+#[test]
 fn timeouts_must_be_positive() {
     let t = Tree::new();
     t.edit(
@@ -913,7 +960,7 @@ fn the_descent_cone_is_wider_than_the_alignment_cone() {
     let t = Tree::new();
     t.edit(
         "config/policy.toml",
-        "descent_cone_deg = 4.0",
+        "descent_cone_deg = 8.0",
         "descent_cone_deg = 2.0",
     );
     let policy = t.path("config/policy.toml");

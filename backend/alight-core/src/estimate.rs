@@ -119,6 +119,21 @@ pub struct PadEstimate {
     /// The height above the pad the motion implies, m; none while the motion has not told it
     /// apart from far away (its inverse within two sigmas of zero).
     pub height_m: Option<f64>,
+    /// Where the pad is on the ground relative to the point below the aircraft; known with the
+    /// height.
+    pub ground: Option<GroundPosition>,
+}
+
+/// The pad's horizontal position relative to the point below the aircraft, m. The filter's
+/// motion model moves it by exactly the aircraft's displacement (`u / rho - d_north`), so it
+/// stays right however wrong the learnt height becomes near the ground; only its scale at the
+/// last detection carries the height's error.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GroundPosition {
+    pub north_m: f64,
+    pub east_m: f64,
+    /// Its uncertainty, m (1 sigma, the larger axis).
+    pub sigma_m: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -235,11 +250,41 @@ impl PadEstimator {
         let plane_sigma = at.p.fixed_view::<2, 2>(0, 0).symmetric_eigenvalues().max();
         let sigma_deg = (plane_sigma.max(0.0).sqrt() * cos2).to_degrees();
         let rho_sigma = at.p[(2, 2)].max(0.0).sqrt();
-        let height_m = (rho > 2.0 * rho_sigma && rho > 0.0).then(|| 1.0 / rho);
+        let known = rho > 2.0 * rho_sigma && rho > 0.0;
+        let ground = self.ground(&state, time, odometry_ned_m - state.odometry);
         Some(PadEstimate {
             ray_ned,
             sigma_deg,
-            height_m,
+            height_m: known.then(|| 1.0 / rho),
+            ground,
+        })
+    }
+
+    /// The pad's ground position at `time`, the aircraft having moved by `d` since `state`'s
+    /// capture: the position there, less the displacement. Read from the state at the capture,
+    /// where the height was learnt, not from the prediction, whose height the displacement's
+    /// error can carry past the pad. Its uncertainty grows with the velocity's error.
+    fn ground(&self, state: &State, time: Duration, d: Vector3<f64>) -> Option<GroundPosition> {
+        let (u, v, rho) = (state.x.x, state.x.y, state.x.z);
+        if !(rho > 0.0 && rho > 2.0 * state.p[(2, 2)].max(0.0).sqrt()) {
+            return None;
+        }
+        // (u / rho, v / rho) and its Jacobian in (u, v, rho).
+        let j = Matrix2x3::new(
+            1.0 / rho,
+            0.0,
+            -u / (rho * rho),
+            0.0,
+            1.0 / rho,
+            -v / (rho * rho),
+        );
+        let dt = time.saturating_sub(state.time).as_secs_f64();
+        let moved = self.params.velocity_sigma_mps.powi(2) * dt;
+        let at_capture = (j * state.p * j.transpose()).symmetric_eigenvalues().max();
+        Some(GroundPosition {
+            north_m: u / rho - d.x,
+            east_m: v / rho - d.y,
+            sigma_m: (at_capture.max(0.0) + moved).sqrt(),
         })
     }
 
@@ -352,6 +397,11 @@ mod tests {
         assert!(angle_deg(&e.ray_ned, &truth) < 0.1, "{e:?}");
         let h = e.height_m.expect("the height is learnt");
         assert!((h - (20.0 - 3.5)).abs() < 0.5, "{h}");
+        // On the ground, the pad is where it is: 5 m north of the start, 3 m west.
+        let g = e.ground.expect("known with the height");
+        assert!((g.north_m - (5.0 - 7.0)).abs() < 0.1, "{g:?}");
+        assert!((g.east_m - -3.0).abs() < 0.1, "{g:?}");
+        assert!(g.sigma_m > 0.0 && g.sigma_m < 0.5, "{g:?}");
         // Its uncertainty is the detections' at the last capture, and grows with the drift and
         // the velocity's error over the second since.
         let at_capture = est.estimate(Duration::from_secs(6), at(6.0)).unwrap();
@@ -360,6 +410,34 @@ mod tests {
             e.sigma_deg > at_capture.sigma_deg && e.sigma_deg < 1.0,
             "{e:?}"
         );
+    }
+
+    #[test]
+    fn the_ground_position_follows_the_aircraft_down_past_a_wrong_height() {
+        // Learn the height flying east 10 m above the pad, then descend blind to the ground
+        // and slide 0.4 m north: the pad's ground position moves by exactly that, even after
+        // the descent passed the height the filter had learnt (an odometry that reads 10 %
+        // long is what a low learnt height looks like).
+        let pad = Vector3::new(1.0, 4.0, 10.0);
+        let mut est = PadEstimator::new(EstimatorParams::default());
+        let at = |t: f64| Vector3::new(0.0, 0.5 * t, 0.0);
+        for i in 0..=40u32 {
+            let t = f64::from(i) * 0.1;
+            assert!(est.update(&obs(u64::from(i) * 100, at(t), pad)).taken());
+        }
+        let last = at(4.0);
+        let before = est
+            .estimate(Duration::from_secs(4), last)
+            .and_then(|e| e.ground)
+            .expect("the height is learnt");
+        assert!((before.north_m - 1.0).abs() < 0.05, "{before:?}");
+        assert!((before.east_m - 2.0).abs() < 0.05, "{before:?}");
+        let down = last + Vector3::new(0.4, 0.0, 11.0);
+        let e = est.estimate(Duration::from_secs(20), down).unwrap();
+        let g = e.ground.unwrap();
+        assert!((g.north_m - 0.6).abs() < 0.05, "{g:?}");
+        assert!((g.east_m - 2.0).abs() < 0.05, "{g:?}");
+        assert!(g.sigma_m > before.sigma_m, "{g:?} {before:?}");
     }
 
     #[test]
@@ -373,6 +451,7 @@ mod tests {
             .estimate(Duration::from_secs(3), Vector3::zeros())
             .unwrap();
         assert_eq!(e.height_m, None);
+        assert_eq!(e.ground, None);
         assert!(angle_deg(&e.ray_ned, &ray(Vector3::zeros(), pad)) < 0.05);
     }
 

@@ -38,6 +38,20 @@ pub struct PadDetection {
     /// rotations only).
     #[serde(default)]
     pub estimate_sigma_deg: Option<f64>,
+    /// The pad estimator's ground position of the pad, once it has learnt the height.
+    #[serde(default)]
+    pub ground: Option<GroundOffset>,
+}
+
+/// Where the pad is on the ground relative to the point below the aircraft, m, along the
+/// heading of now: what the pad estimator makes of the aircraft's motion since it last saw the
+/// pad (see `estimate::GroundPosition`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GroundOffset {
+    pub forward_m: f64,
+    pub right_m: f64,
+    /// Its uncertainty, m (1 sigma).
+    pub sigma_m: f64,
 }
 
 impl PadDetection {

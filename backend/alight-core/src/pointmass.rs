@@ -568,6 +568,7 @@ impl<'a> Sim<'a> {
             phi_deg,
             theta_deg,
             estimate_sigma_deg: None,
+            ground: None,
         })
     }
 

@@ -4,7 +4,7 @@
 //! a NaN input never satisfies a guard (a bad measurement never moves the policy forward).
 
 use crate::camera::{CameraRig, Sensor};
-use crate::geometry::GimbalAngles;
+use crate::geometry::{GimbalAngles, OffsetAngles};
 use crate::observation::{Observation, PadDetection};
 use crate::policy::params::{CommitCondition, Thresholds, Timeouts};
 use std::time::Duration;
@@ -62,11 +62,12 @@ pub fn last_seen_above_pad(obs: &Observation, th: &Thresholds) -> bool {
     obs.detection.as_ref().is_some_and(|d| above_pad(d, th))
 }
 
-/// Last seen aligned: the latest detection, however old, was within `Theta_h` of nadir.
-pub fn last_seen_aligned(obs: &Observation, th: &Thresholds) -> bool {
+/// Last seen aligned: the latest detection, however old, was within `Theta_h` of where it is
+/// held (nadir, or the [`Standoff`]).
+pub fn last_seen_aligned(obs: &Observation, th: &Thresholds, standoff: Option<&Standoff>) -> bool {
     obs.detection
         .as_ref()
-        .is_some_and(|d| d.theta_deg < th.horizontal_deg)
+        .is_some_and(|d| from_hold_deg(d, standoff) < th.horizontal_deg)
 }
 
 /// Yaw aligned: the pad's heading is within `Theta_y` of the drone's.
@@ -80,21 +81,121 @@ pub fn gimbal_down(g: &GimbalAngles, th: &Thresholds) -> bool {
     g.theta_g_deg.abs() < th.gimbal_down_deg && g.phi_g_deg.abs() < th.gimbal_down_deg
 }
 
-/// Horizontally aligned: the pad within `Theta_h` of nadir with the gimbal down.
-pub fn horizontally_aligned(d: &PadDetection, g: &GimbalAngles, th: &Thresholds) -> bool {
-    below_down_gimbal(d, g, th, th.horizontal_deg)
+/// Horizontally aligned: the pad within `Theta_h` of where it is held (nadir, or the
+/// [`Standoff`]) with the gimbal down.
+pub fn horizontally_aligned(
+    d: &PadDetection,
+    g: &GimbalAngles,
+    th: &Thresholds,
+    standoff: Option<&Standoff>,
+) -> bool {
+    held_down(d, g, th, standoff, th.horizontal_deg)
 }
 
-/// Still descending: the pad within the descent cone of nadir with the gimbal down (Descent
-/// is entered within `Theta_h`, [`horizontally_aligned`], and left outside this wider cone,
-/// so it corrects while it descends instead of stopping at every drift past `Theta_h`).
-pub fn within_descent_cone(d: &PadDetection, g: &GimbalAngles, th: &Thresholds) -> bool {
-    below_down_gimbal(d, g, th, th.descent_cone_deg)
+/// Still descending: the pad within the descent cone of where it is held with the gimbal down
+/// (Descent is entered within `Theta_h`, [`horizontally_aligned`], and left outside this wider
+/// cone, so it corrects while it descends instead of stopping at every drift past `Theta_h`).
+pub fn within_descent_cone(
+    d: &PadDetection,
+    g: &GimbalAngles,
+    th: &Thresholds,
+    standoff: Option<&Standoff>,
+) -> bool {
+    held_down(d, g, th, standoff, th.descent_cone_deg)
 }
 
-/// The pad within `cone_deg` of nadir, with the gimbal down.
-fn below_down_gimbal(d: &PadDetection, g: &GimbalAngles, th: &Thresholds, cone_deg: f64) -> bool {
-    d.theta_deg < cone_deg && gimbal_down(g, th)
+/// The pad within `cone_deg` of where it is held, with the gimbal down.
+fn held_down(
+    d: &PadDetection,
+    g: &GimbalAngles,
+    th: &Thresholds,
+    standoff: Option<&Standoff>,
+    cone_deg: f64,
+) -> bool {
+    from_hold_deg(d, standoff) < cone_deg && gimbal_down(g, th)
+}
+
+/// How far the pad is from where Horizontal Alignment and Descent hold it, degrees: from nadir
+/// (`theta`), or, with a [`Standoff`] that applies, from the standoff's point.
+fn from_hold_deg(d: &PadDetection, standoff: Option<&Standoff>) -> f64 {
+    match standoff.and_then(|s| s.target(d)) {
+        Some(t) => {
+            let e = off_target(d, t);
+            e.phi_u_deg.hypot(e.theta_v_deg)
+        }
+        None => d.theta_deg,
+    }
+}
+
+/// `d`'s offset from the camera axis less `target`.
+fn off_target(d: &PadDetection, target: OffsetAngles) -> OffsetAngles {
+    OffsetAngles {
+        phi_u_deg: d.offset.phi_u_deg - target.phi_u_deg,
+        theta_v_deg: d.offset.theta_v_deg - target.theta_v_deg,
+    }
+}
+
+/// The offset Horizontal Alignment and Descent steer to zero: the pad's offset from the camera
+/// axis, less the [`Standoff`]'s where one applies.
+pub fn held_offset(d: &PadDetection, standoff: Option<&Standoff>) -> OffsetAngles {
+    match standoff.and_then(|s| s.target(d)) {
+        Some(t) => off_target(d, t),
+        None => d.offset,
+    }
+}
+
+/// Where Horizontal Alignment and Descent hold a pad that mirrors the drone's heat (a
+/// departure from SPEC §5, which holds every pad at nadir).
+///
+/// The mirrored heat is a blob on the pad at the point under the drone, sharpening as the
+/// drone descends: held at nadir, the tag vanishes under it about 10 m up (SPEC §4), and the
+/// flight controller's blind landing from there drifts with its own unseen velocity error.
+/// Held beside nadir by `sides` of its own side, the pad stays clear of the blob; the commit
+/// condition then hands over where it would on any pad (`S_max`, about 5 m on the H20T's IR
+/// sensor for a 1 m pad), and Commit slides over the pad.
+///
+/// The pad's side is read from its angular size, `sqrt(S_p A_ir)` on the plane one unit
+/// below the level camera (the pad is level and the camera points down, so the pad's image
+/// there has its true shape wherever it lies in the frame): no height or marker size enters.
+/// The pad is held to the right, along the frame's wider axis, and never so far that its far
+/// edge passes [`STANDOFF_PAD_WITHIN`] of the way to the frame's edge (lower than the commit
+/// height the standoff shrinks). Only on the IR sensor: the reflection is the drone's heat.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Standoff {
+    sides: f64,
+    /// `A_ir`: the IR frame's footprint at unit distance
+    /// ([`SensorModel::frame_area_at_unit_distance`](crate::SensorModel::frame_area_at_unit_distance)).
+    ir_area: f64,
+    /// The tangent of the IR frame's half horizontal field of view.
+    ir_half_width: f64,
+}
+
+/// A pad held beside nadir keeps its far edge within this of the way from the frame's centre to
+/// its edge, so that aligned there (within `Theta_h`) it stays inside Descent's frame
+/// ([`super::zoom::DESCENT_PAD_WITHIN`]).
+pub const STANDOFF_PAD_WITHIN: f64 = 0.8;
+
+impl Standoff {
+    /// The standoff of `sides` pad sides on `camera`'s IR sensor; none for 0 (at nadir).
+    pub fn derive(camera: &CameraRig, sides: f64) -> Option<Standoff> {
+        (sides > 0.0).then(|| Standoff {
+            sides,
+            ir_area: camera.ir.frame_area_at_unit_distance(1.0),
+            ir_half_width: (camera.ir.fov_deg(1.0).0 / 2.0).to_radians().tan(),
+        })
+    }
+
+    /// The offset from the camera axis at which `d` is held; none off the IR sensor.
+    pub fn target(&self, d: &PadDetection) -> Option<OffsetAngles> {
+        (d.sensor == Sensor::Ir).then(|| {
+            let side = (d.area_fraction.max(0.0) * self.ir_area).sqrt();
+            let widest = STANDOFF_PAD_WITHIN * self.ir_half_width - side / 2.0;
+            OffsetAngles {
+                phi_u_deg: (self.sides * side).min(widest).max(0.0).atan().to_degrees(),
+                theta_v_deg: 0.0,
+            }
+        })
+    }
 }
 
 /// The zoom factor the commit condition reads: the zoom sensor's factor at capture; wide and IR
@@ -199,6 +300,7 @@ mod tests {
             },
             phi_deg: phi,
             estimate_sigma_deg: None,
+            ground: None,
             theta_deg: theta,
         }
     }
@@ -260,12 +362,22 @@ mod tests {
             ),
             (
                 "horizontal",
-                horizontally_aligned(&det(0.0, 0.0, 0.0, 1.9, 0.0), &GimbalAngles::DOWN, &th),
+                horizontally_aligned(
+                    &det(0.0, 0.0, 0.0, 1.9, 0.0),
+                    &GimbalAngles::DOWN,
+                    &th,
+                    None,
+                ),
                 true,
             ),
             (
                 "horizontal theta out",
-                horizontally_aligned(&det(0.0, 0.0, 0.0, 2.0, 0.0), &GimbalAngles::DOWN, &th),
+                horizontally_aligned(
+                    &det(0.0, 0.0, 0.0, 2.0, 0.0),
+                    &GimbalAngles::DOWN,
+                    &th,
+                    None,
+                ),
                 false,
             ),
             (
@@ -277,6 +389,7 @@ mod tests {
                         theta_g_deg: 1.5,
                     },
                     &th,
+                    None,
                 ),
                 false,
             ),
@@ -289,6 +402,7 @@ mod tests {
                         theta_g_deg: 0.0,
                     },
                     &th,
+                    None,
                 ),
                 false,
             ),

@@ -11,6 +11,7 @@ use crate::observation::{Observation, PadDetection};
 use crate::policy::guards::{
     above_pad, aimed, commit_condition, drone_aimed, gimbal_down, horizontally_aligned,
     last_seen_above_pad, last_seen_aligned, within_descent_cone, yaw_aligned, CommitPoints,
+    Standoff,
 };
 use crate::policy::params::PolicyParams;
 use crate::policy::zoom::ZoomControl;
@@ -178,6 +179,8 @@ pub(crate) struct Rules<'a> {
     /// The pad mirrors the drone's heat (see [`super::Policy::for_pad`] for the two rules that
     /// changes).
     pub reflecting_pad: bool,
+    /// Where Horizontal Alignment and Descent hold a reflecting pad; none: at nadir.
+    pub standoff: Option<&'a Standoff>,
 }
 
 /// The state after this tick's table, or `None` to stay. `det` is the present detection.
@@ -193,6 +196,7 @@ pub(crate) fn next(
         commit,
         zoom,
         reflecting_pad,
+        standoff,
     } = *rules;
     let t = &p.timeouts;
     let th = &p.thresholds;
@@ -269,8 +273,10 @@ pub(crate) fn next(
             Some(State::Ascent { since: now })
         }
         State::HorizontalAlignment { .. } => lost(Resume::HorizontalAlignment).or_else(|| {
-            det.filter(|d| horizontally_aligned(d, &obs.gimbal, th))
-                .map(|_| State::Descent { since: now })
+            det.filter(|d| {
+                horizontally_aligned(d, &obs.gimbal, th, standoff) && zoom.pad_in_frame(d)
+            })
+            .map(|_| State::Descent { since: now })
         }),
         State::Descent { .. } => match det {
             // Aligned over a reflecting pad, it is lost under the drone's own reflection, which
@@ -278,14 +284,21 @@ pub(crate) fn next(
             // this height, for ever). Only when it was last seen within Theta_h: the descent
             // cone lets the pad drift wider, and a handover there lands that far off; climb
             // instead, which blurs the reflection, and align again.
-            None if reflecting_pad && last_seen_aligned(obs, th) => {
+            None if reflecting_pad && last_seen_aligned(obs, th, standoff) => {
                 Some(State::Commit { since: now })
             }
             None if reflecting_pad => Some(State::Ascent { since: now }),
             None => Some(State::ZoomOut2 { since: now }),
-            Some(d) if !within_descent_cone(d, &obs.gimbal, th) => Some(horizontal),
-            Some(d) if horizontally_aligned(d, &obs.gimbal, th) && commit_condition(d, commit) => {
+            Some(d)
+                if horizontally_aligned(d, &obs.gimbal, th, standoff)
+                    && commit_condition(d, commit) =>
+            {
                 Some(State::Commit { since: now })
+            }
+            Some(d)
+                if !within_descent_cone(d, &obs.gimbal, th, standoff) || !zoom.pad_in_frame(d) =>
+            {
+                Some(horizontal)
             }
             Some(_) => None,
         },

@@ -20,13 +20,14 @@
 //! to the IR and zoom sensors by their fields of view, so a pad commits at the same range on
 //! every sensor ([`CommitPoints`]; SPEC's single fraction of whatever frame streams commits a
 //! 1 m pad 10.9 m up on the H20T's IR sensor but 5.3 m up on the wide one). And on a pad
-//! that mirrors the drone's heat, two losses are read as the drone's own reflection
-//! ([`Policy::for_pad`]). Two more, from issue 14: a detection is present on the frames the
+//! that mirrors the drone's heat, two losses are read as the drone's own reflection, and the
+//! pad is held beside nadir, clear of that reflection ([`Policy::for_pad`], [`Standoff`]). Two more, from issue 14: a detection is present on the frames the
 //! detector examined, not on the clock ([`guards::present_detection`]), so the pipeline's own
 //! delay is not read as a loss; and Descent is left for Horizontal Alignment only when the pad
-//! leaves a wider cone than the one it was entered in (`descent_cone_deg`, 4 deg, against
-//! `Theta_h` = 2 deg: [`guards::within_descent_cone`]), and commits only within `Theta_h`, so it
-//! descends while correcting instead of stopping at every drift past `Theta_h`. And SPEC's
+//! leaves a wider cone than the one it was entered in (`descent_cone_deg`, 8 deg, against
+//! `Theta_h` = 2 deg: [`guards::within_descent_cone`]) or the pad's corner nears the frame's edge
+//! (`zoom::DESCENT_PAD_WITHIN`), and commits only within `Theta_h`, so it descends while
+//! correcting instead of stopping at every drift past `Theta_h`. And SPEC's
 //! velocity steps are ramped (`clamps.accel_mps2`): a step to 2 m/s tilts the aircraft about
 //! 27 deg at once, faster than the gimbal's stabilisation follows, and throws the pad out of a
 //! zoomed frame. And auto zoom keeps the pad inside the frame, not only its area inside the band
@@ -38,8 +39,10 @@
 //! And zooming out stops where the pad last seen would still fill `area_low` of the frame,
 //! not at the lowest factor, where a distant pad is too small to read. And Commit keeps
 //! correcting horizontally during the flight controller's landing (SPEC's Commit sends only the
-//! descent): toward the pad while it is in view, then toward the pad estimator's estimate while
-//! that stays within [`signals::DEAD_RECKONING_MAX_SIGMA_DEG`]. The detection the policy reads
+//! descent): toward the pad while it is in view, then toward the pad estimator's ground position
+//! of the pad, in metres, while that stays within [`signals::DEAD_RECKONING_MAX_SIGMA_M`] (or,
+//! before the height is learnt, toward its direction while that stays within
+//! [`signals::DEAD_RECKONING_MAX_SIGMA_DEG`]). The detection the policy reads
 //! is the pad estimator's estimate for now when there is one (`crate::estimate`), not the frame's
 //! direction at its capture.
 //!
@@ -60,7 +63,7 @@ pub mod zoom;
 #[cfg(test)]
 mod tests;
 
-pub use guards::CommitPoints;
+pub use guards::{CommitPoints, Standoff};
 pub use params::PolicyParams;
 pub use zoom::{FrameEdges, SwitchPoints, ZoomPolicy};
 
@@ -83,6 +86,8 @@ pub struct Policy {
     commit: CommitPoints,
     /// The pad mirrors the drone's heat ([`PadLayout::reflects_drone_heat`]).
     reflecting_pad: bool,
+    /// Where Horizontal Alignment and Descent hold it then (`reflecting_standoff_sides`).
+    standoff: Option<Standoff>,
     /// The last velocity commanded and when: the next one changes from it at most at
     /// `clamps.accel_mps2`. Every inactive tick hovers, so a landing armed again ramps from
     /// zero.
@@ -100,6 +105,7 @@ impl Policy {
             params,
             state: State::Idle,
             reflecting_pad: false,
+            standoff: None,
             last_velocity: (Duration::ZERO, Velocity::ZERO),
         }
     }
@@ -125,9 +131,18 @@ impl Policy {
     ///   Ascent (SPEC: Zoom Out 1, which on IR cannot zoom and only hovers under the
     ///   reflection); Ascent finds the pad again once the reflection blurs, and SPEC's rule 6
     ///   resumes Horizontal Alignment.
+    /// - Horizontal Alignment and Descent hold it beside nadir on IR, clear of the reflection
+    ///   ([`Standoff`], `reflecting_standoff_sides`), so that it stays readable down to the
+    ///   commit condition's height instead of vanishing about 10 m up; "aligned" and the
+    ///   descent cone are then read around the standoff's point, and Commit slides over the
+    ///   pad. The two rules above remain for a pad lost anyway.
     pub fn for_pad(params: PolicyParams, camera: &CameraRig, pad: &PadLayout) -> Policy {
+        let reflecting_pad = pad.reflects_drone_heat();
         Policy {
-            reflecting_pad: pad.reflects_drone_heat(),
+            reflecting_pad,
+            standoff: reflecting_pad
+                .then(|| Standoff::derive(camera, params.thresholds.reflecting_standoff_sides))
+                .flatten(),
             ..Policy::new(params, camera)
         }
     }
@@ -184,6 +199,7 @@ impl Policy {
                 commit: &self.commit,
                 zoom: &self.zoom,
                 reflecting_pad: self.reflecting_pad,
+                standoff: self.standoff.as_ref(),
             };
             if let Some(next) = machine::next(&self.state, obs, det, now, &rules) {
                 self.state = next;
@@ -193,7 +209,14 @@ impl Policy {
         if !mode.is_active() {
             return self.hover(mode, now);
         }
-        let row = signals::signals(&self.state, obs, det, &self.params, &self.zoom);
+        let row = signals::signals(
+            &self.state,
+            obs,
+            det,
+            &self.params,
+            &self.zoom,
+            self.standoff.as_ref(),
+        );
         if let (State::AimCamera { moved_at, .. }, GimbalCommand::RelativeAngle { .. }) =
             (&mut self.state, row.gimbal)
         {

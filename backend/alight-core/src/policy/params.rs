@@ -64,11 +64,16 @@ pub struct Thresholds {
     /// `Theta_h`: horizontally aligned when the pad is within it of nadir (gimbal down).
     pub horizontal_deg: f64,
     /// Descent keeps descending (and correcting) while the pad stays within this of nadir,
-    /// gimbal down; it enters at `Theta_h` and commits only within it. At least `Theta_h`.
+    /// gimbal down, and wholly inside the frame; it enters at `Theta_h` and commits only within
+    /// it. More than `Theta_h` (8).
     pub descent_cone_deg: f64,
     /// The gimbal counts as "down" when its axis is within this of nadir and its yaw within this
     /// of centre.
     pub gimbal_down_deg: f64,
+    /// A pad that mirrors the drone's heat: Horizontal Alignment and Descent hold it this many
+    /// of its own sides to the right of nadir on IR, clear of the drone's mirrored heat
+    /// ([`super::guards::Standoff`]); 0 holds it at nadir (SPEC §5). Pad sides (0.8).
+    pub reflecting_standoff_sides: f64,
 }
 
 /// Gains of the control-signal table (SPEC §5).
@@ -91,6 +96,9 @@ pub struct Gains {
     /// Descent and Commit: horizontal speed per degree of offset, m/s per deg (SPEC: 0.05; 0.10
     /// since the pad estimator, see `config/policy.toml`).
     pub descent_horizontal_mps_per_deg: f64,
+    /// Commit, after the pad left the view: horizontal speed per metre of the pad estimator's
+    /// ground position, m/s per m (1.0; not in SPEC).
+    pub commit_ground_mps_per_m: f64,
     /// Descent: sink rate, m/s (0.5).
     pub descent_mps: f64,
     /// Commit: sink rate, m/s (0.5).
@@ -190,8 +198,9 @@ impl Default for PolicyParams {
                 above_pad_deg: 3.0,
                 yaw_deg: 1.0,
                 horizontal_deg: 2.0,
-                descent_cone_deg: 4.0,
+                descent_cone_deg: 8.0,
                 gimbal_down_deg: 1.0,
+                reflecting_standoff_sides: 0.8,
             },
             gains: Gains {
                 aim_camera: 1.2,
@@ -202,6 +211,7 @@ impl Default for PolicyParams {
                 yaw_alignment_dps_per_deg: 1.0,
                 horizontal_mps_per_deg: 0.10,
                 descent_horizontal_mps_per_deg: 0.10,
+                commit_ground_mps_per_m: 1.0,
                 descent_mps: 0.5,
                 commit_descent_mps: 0.5,
                 ascent_mps: 0.5,

@@ -3,7 +3,9 @@
 //! produces.
 
 use crate::command::{GimbalCommand, Velocity};
+use crate::geometry::OffsetAngles;
 use crate::observation::{Observation, PadDetection};
+use crate::policy::guards::{held_offset, Standoff};
 use crate::policy::machine::{captured_after_move, psi_measured, State};
 use crate::policy::params::{Clamps, Gains, PolicyParams};
 use crate::policy::zoom::{ZoomControl, ZoomPolicy};
@@ -37,6 +39,7 @@ pub(crate) fn signals(
     det: Option<&PadDetection>,
     p: &PolicyParams,
     zoom: &ZoomControl,
+    standoff: Option<&Standoff>,
 ) -> Signals {
     let g = &p.gains;
     let zero = Velocity::ZERO;
@@ -116,39 +119,32 @@ pub(crate) fn signals(
             zoom: ZoomPolicy::Auto,
         },
         State::HorizontalAlignment { .. } => Signals {
-            velocity: det.map_or(zero, |d| Velocity {
-                forward_mps: g.horizontal_mps_per_deg * d.offset.theta_v_deg,
-                right_mps: g.horizontal_mps_per_deg * d.offset.phi_u_deg,
-                ..zero
+            velocity: det.map_or(zero, |d| {
+                toward(held_offset(d, standoff), g.horizontal_mps_per_deg)
             }),
             gimbal: GimbalCommand::Down,
             zoom: ZoomPolicy::Auto,
         },
         State::Descent { .. } => Signals {
             velocity: det.map_or(zero, |d| Velocity {
-                forward_mps: g.descent_horizontal_mps_per_deg * d.offset.theta_v_deg,
-                right_mps: g.descent_horizontal_mps_per_deg * d.offset.phi_u_deg,
                 up_mps: -g.descent_mps,
-                ..zero
+                ..toward(held_offset(d, standoff), g.descent_horizontal_mps_per_deg)
             }),
             gimbal: GimbalCommand::Down,
             zoom: ZoomPolicy::Auto,
         },
-        // The flight controller lands; keep correcting horizontally (issue 14 item 3: most of
-        // the landing error was made in the blind descent): toward the pad while it is in view,
-        // and after it left the view (too large, or under the aircraft's own reflection)
-        // toward the pad estimator's estimate, carried with the aircraft's motion, while that
-        // stays certain.
+        // The flight controller lands; keep correcting horizontally (most of the landing
+        // error was made in the blind descent): toward the pad while it is in view, and after
+        // it left the view (too large, or under the aircraft's own reflection) toward the pad
+        // estimator's ground position of the pad, carried with the aircraft's motion; before
+        // the estimator knows the height, toward its direction while that stays certain.
         State::Commit { .. } => Signals {
             velocity: Velocity {
                 up_mps: -g.commit_descent_mps,
-                ..det
-                    .or_else(|| dead_reckoned(obs))
-                    .map_or(zero, |d| Velocity {
-                        forward_mps: g.descent_horizontal_mps_per_deg * d.offset.theta_v_deg,
-                        right_mps: g.descent_horizontal_mps_per_deg * d.offset.phi_u_deg,
-                        ..zero
-                    })
+                ..match det {
+                    Some(d) => toward(d.offset, g.descent_horizontal_mps_per_deg),
+                    None => dead_reckoned(obs, g),
+                }
             },
             gimbal: GimbalCommand::Down,
             zoom: ZoomPolicy::None,
@@ -171,13 +167,39 @@ pub(crate) fn signals(
 /// the pad has left the view.
 pub const DEAD_RECKONING_MAX_SIGMA_DEG: f64 = 3.0;
 
-/// The observation's detection when it is the pad estimator's, certain enough to steer by
-/// however old the frame it started from ([`DEAD_RECKONING_MAX_SIGMA_DEG`]).
-fn dead_reckoned(obs: &Observation) -> Option<&PadDetection> {
-    obs.detection.as_ref().filter(|d| {
-        d.estimate_sigma_deg
-            .is_some_and(|s| s <= DEAD_RECKONING_MAX_SIGMA_DEG)
-    })
+/// A ground position more uncertain than this, m (1 sigma: about the pad's own size), no longer
+/// steers the landing once the pad has left the view.
+pub const DEAD_RECKONING_MAX_SIGMA_M: f64 = 1.0;
+
+/// Horizontal speed that moves a pad seen `offset` off the camera axis (pointing down) to the
+/// axis, at `gain` m/s per degree.
+fn toward(offset: OffsetAngles, gain: f64) -> Velocity {
+    Velocity {
+        forward_mps: gain * offset.theta_v_deg,
+        right_mps: gain * offset.phi_u_deg,
+        ..Velocity::ZERO
+    }
+}
+
+/// Horizontal speed toward the pad after it left the view: by the pad estimator's ground
+/// position while that is certain enough ([`DEAD_RECKONING_MAX_SIGMA_M`]), at the same gain
+/// whatever the height; before the estimator knows the height, by its direction while that is
+/// ([`DEAD_RECKONING_MAX_SIGMA_DEG`]); otherwise none.
+fn dead_reckoned(obs: &Observation, g: &Gains) -> Velocity {
+    let Some(d) = obs.detection.as_ref() else {
+        return Velocity::ZERO;
+    };
+    match (d.ground, d.estimate_sigma_deg) {
+        (Some(at), _) if at.sigma_m <= DEAD_RECKONING_MAX_SIGMA_M => Velocity {
+            forward_mps: g.commit_ground_mps_per_m * at.forward_m,
+            right_mps: g.commit_ground_mps_per_m * at.right_m,
+            ..Velocity::ZERO
+        },
+        (None, Some(sigma)) if sigma <= DEAD_RECKONING_MAX_SIGMA_DEG => {
+            toward(d.offset, g.descent_horizontal_mps_per_deg)
+        }
+        _ => Velocity::ZERO,
+    }
 }
 
 /// Search sweep: tilt at the search rate in `direction` (-1 toward nadir, +1 toward the

@@ -6,7 +6,7 @@ use crate::camera::tests::h20t;
 use crate::camera::Sensor;
 use crate::command::{StreamSwitch, Velocity, ZoomAction};
 use crate::geometry::{GimbalAngles, OffsetAngles};
-use crate::observation::PadDetection;
+use crate::observation::{GroundOffset, PadDetection};
 
 fn s(secs: f64) -> Duration {
     Duration::from_secs_f64(secs)
@@ -25,6 +25,7 @@ struct Det {
     sensor: Sensor,
     zoom: f64,
     estimate_sigma: Option<f64>,
+    ground: Option<GroundOffset>,
 }
 
 impl Det {
@@ -40,12 +41,24 @@ impl Det {
             sensor: Sensor::Zoom,
             zoom: 5.0,
             estimate_sigma: None,
+            ground: None,
         }
     }
     /// The pad estimator's estimate, of this uncertainty (degrees).
     fn estimated(self, sigma_deg: f64) -> Det {
         Det {
             estimate_sigma: Some(sigma_deg),
+            ..self
+        }
+    }
+    /// The pad estimator's ground position of the pad (forward, right, sigma; m).
+    fn on_ground_at(self, forward_m: f64, right_m: f64, sigma_m: f64) -> Det {
+        Det {
+            ground: Some(GroundOffset {
+                forward_m,
+                right_m,
+                sigma_m,
+            }),
             ..self
         }
     }
@@ -88,6 +101,7 @@ impl Det {
             phi_deg: self.phi,
             theta_deg: self.theta,
             estimate_sigma_deg: self.estimate_sigma,
+            ground: self.ground,
         }
     }
 }
@@ -463,14 +477,40 @@ fn every_transition_in_rule_order() {
         (
             "descent keeps going between Theta_h and the descent cone",
             State::Descent { since },
-            down(obs(Some(centred.dir(0.0, 3.9).area(0.01)))),
+            down(obs(Some(centred.dir(0.0, 7.9).area(0.01)))),
             t0 + 1.0,
             Mode::Descent,
         ),
         (
             "descent leaves the descent cone",
             State::Descent { since },
-            down(obs(Some(centred.dir(0.0, 4.0).area(0.01)))),
+            down(obs(Some(centred.dir(0.0, 8.0).area(0.01)))),
+            t0 + 1.0,
+            Mode::HorizontalAlignment,
+        ),
+        (
+            "descent keeps going with a large pad inside the frame",
+            State::Descent { since },
+            down(obs(Some(
+                centred
+                    .offset(7.0, 0.0)
+                    .dir(90.0, 7.0)
+                    .area(0.15)
+                    .on(Sensor::Ir, 1.0),
+            ))),
+            t0 + 1.0,
+            Mode::Descent,
+        ),
+        (
+            "descent leaves when the pad's corner nears the frame's edge",
+            State::Descent { since },
+            down(obs(Some(
+                centred
+                    .offset(7.5, 0.0)
+                    .dir(90.0, 7.5)
+                    .area(0.30)
+                    .on(Sensor::Ir, 1.0),
+            ))),
             t0 + 1.0,
             Mode::HorizontalAlignment,
         ),
@@ -864,6 +904,30 @@ fn each_state_sends_its_row_of_the_signal_table() {
             State::Commit { since },
             down(obs(Some(left_the_view(3.5)))),
             vel(0.0, 0.0, -0.5, 0.0),
+            GimbalCommand::Down,
+            ZoomAction::None,
+        ),
+        (
+            "commit, steering by the ground position once the height is learnt",
+            State::Commit { since },
+            down(obs(Some(left_the_view(8.0).on_ground_at(0.2, -0.1, 0.3)))),
+            vel(1.0 * 0.2, 1.0 * -0.1, -0.5, 0.0),
+            GimbalCommand::Down,
+            ZoomAction::None,
+        ),
+        (
+            "commit, not steering by an uncertain ground position",
+            State::Commit { since },
+            down(obs(Some(left_the_view(0.5).on_ground_at(0.2, -0.1, 1.5)))),
+            vel(0.0, 0.0, -0.5, 0.0),
+            GimbalCommand::Down,
+            ZoomAction::None,
+        ),
+        (
+            "commit, steering by the pad in view, not its ground position",
+            State::Commit { since },
+            down(obs(Some(aligned.on_ground_at(2.0, 2.0, 0.1)))),
+            vel(0.10 * 0.8, -0.10, -0.5, 0.0),
             GimbalCommand::Down,
             ZoomAction::None,
         ),
@@ -1730,6 +1794,123 @@ fn a_reflecting_pad_lost_in_descent_commits_and_lost_above_it_climbs() {
         Det::at(t0 + 1.0).dir(0.0, 1.0).on(Sensor::Ir, 1.0),
     ))));
     assert_eq!(p.step(&seen, s(t0 + 1.0)).mode, Mode::HorizontalAlignment);
+}
+
+#[test]
+fn a_reflecting_pad_is_held_beside_nadir_on_ir_and_commit_slides_over_it() {
+    let t0 = 100.0;
+    let since = s(t0);
+    let camera = h20t();
+    let ir_area = camera.ir.frame_area_at_unit_distance(1.0);
+    let params = PolicyParams::default();
+    let sides = params.thresholds.reflecting_standoff_sides;
+    assert!(sides > 0.0);
+    // A 1 m pad 8 m below: its side spans 1/8 of the unit plane. Held `sides` of it to the
+    // right of nadir.
+    let side = 1.0 / 8.0;
+    let area = side * side / ir_area;
+    let standoff_deg = (sides * side).atan().to_degrees();
+    let on_ir = |phi_u: f64, area: f64| {
+        let o = down(obs(Some(
+            Det::at(t0)
+                .offset(phi_u, 0.0)
+                .dir(90.0, phi_u.abs())
+                .psi(0.0)
+                .area(area)
+                .on(Sensor::Ir, 1.0),
+        )));
+        Observation {
+            sensor: Some(Sensor::Ir),
+            zoom: 1.0,
+            ..o
+        }
+    };
+    let reflecting = |state: State| {
+        let mut p = Policy::for_pad(params, &camera, &ir_pad(false));
+        p.state = state;
+        p
+    };
+    let horizontal = State::HorizontalAlignment { since };
+    let gain = params.gains.horizontal_mps_per_deg;
+
+    // At nadir: Horizontal Alignment moves the aircraft left, so the pad moves right; SPEC's
+    // policy (a heated pad) is aligned already and descends.
+    let at_nadir = on_ir(0.0, area);
+    let cmd = reflecting(horizontal).step(&at_nadir, s(t0));
+    assert_eq!(cmd.mode, Mode::HorizontalAlignment);
+    assert!(
+        (cmd.velocity.right_mps - -gain * standoff_deg).abs() < 0.05,
+        "{cmd:?}"
+    );
+    let mut heated = Policy::for_pad(params, &camera, &ir_pad(true));
+    heated.state = horizontal;
+    assert_eq!(heated.step(&at_nadir, s(t0)).mode, Mode::Descent);
+
+    // At the standoff it is aligned, and descends there with no sideways correction.
+    let held = on_ir(standoff_deg, area);
+    let mut p = reflecting(horizontal);
+    assert_eq!(p.step(&held, s(t0)).mode, Mode::Descent);
+    let cmd = p.step(&held, s(t0 + 0.05));
+    assert_eq!(cmd.mode, Mode::Descent);
+    assert!(cmd.velocity.right_mps.abs() < 1e-9, "{cmd:?}");
+    assert!(cmd.velocity.up_mps < 0.0, "{cmd:?}");
+    // Drifted across nadir to the other side, it leaves the descent cone around the standoff.
+    assert!(2.0 * standoff_deg > params.thresholds.descent_cone_deg);
+    let mut p = reflecting(State::Descent { since });
+    assert_eq!(
+        p.step(&on_ir(-standoff_deg, area), s(t0)).mode,
+        Mode::HorizontalAlignment
+    );
+    // 3 m up the standoff shrinks: the pad's far edge stays within 0.8 of the way to the
+    // frame's edge.
+    let standoff = Standoff::derive(&camera, sides).unwrap();
+    let low_side = 1.0 / 3.0;
+    let low = on_ir(0.0, low_side * low_side / ir_area);
+    let target = standoff.target(low.detection.as_ref().unwrap()).unwrap();
+    let half_width = (camera.ir.fov_deg(1.0).0 / 2.0).to_radians().tan();
+    let far_edge = target.phi_u_deg.to_radians().tan() + low_side / 2.0;
+    assert!(target.phi_u_deg < (sides * low_side).atan().to_degrees());
+    assert!((far_edge / half_width - guards::STANDOFF_PAD_WITHIN).abs() < 1e-9);
+
+    // Large enough to commit (S_max of the wide frame, carried to IR) and held: Commit,
+    // which steers toward the pad itself.
+    let commit_area = p.commit_points().ir_area_above * 1.05;
+    let commit_side = (commit_area * ir_area).sqrt();
+    let commit_deg = (sides * commit_side).atan().to_degrees();
+    let mut p = reflecting(State::Descent { since });
+    let cmd = p.step(&on_ir(commit_deg, commit_area), s(t0));
+    assert_eq!((cmd.mode, cmd.land), (Mode::Commit, true));
+    let cmd = p.step(&on_ir(commit_deg, commit_area), s(t0 + 1.0));
+    assert!(cmd.velocity.right_mps > 0.5, "{cmd:?}");
+
+    // Lost at the standoff in Descent (it left the frame, or the reflection reached it): the
+    // handover, as when lost at nadir without a standoff.
+    let lost_at_standoff = {
+        let mut o = held.clone();
+        o.detection.as_mut().unwrap().captured_at = s(t0 - 2.0);
+        o
+    };
+    let cmd = reflecting(State::Descent { since }).step(&lost_at_standoff, s(t0));
+    assert_eq!(cmd.mode, Mode::Commit);
+
+    // Not on the wide sensor, where the pad shows no reflection; none with 0 sides.
+    let wide = Observation {
+        sensor: Some(Sensor::Wide),
+        detection: at_nadir.detection.clone().map(|d| PadDetection {
+            sensor: Sensor::Wide,
+            ..d
+        }),
+        ..at_nadir.clone()
+    };
+    assert_eq!(
+        reflecting(horizontal).step(&wide, s(t0)).mode,
+        Mode::Descent
+    );
+    let mut none = params;
+    none.thresholds.reflecting_standoff_sides = 0.0;
+    let mut p = Policy::for_pad(none, &camera, &ir_pad(false));
+    p.state = horizontal;
+    assert_eq!(p.step(&at_nadir, s(t0)).mode, Mode::Descent);
 }
 
 #[test]

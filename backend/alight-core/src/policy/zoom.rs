@@ -127,6 +127,42 @@ impl FrameEdges {
         }
     }
 
+    /// The reach ([`FrameEdges::reach`]) of the farthest corner of a level pad seen `offset`
+    /// from the axis of a camera pointing down, filling `area_fraction` of `sensor`'s frame at
+    /// `zoom` (its side on the plane one unit below is `sqrt(S_p A)`, its edges along the
+    /// frame's after Yaw Alignment). NaN for NaN inputs.
+    pub fn pad_reach(
+        &self,
+        sensor: Sensor,
+        zoom: f64,
+        offset: OffsetAngles,
+        area_fraction: f64,
+    ) -> f64 {
+        let area = self.camera.sensor(sensor).frame_area_at_unit_distance(zoom);
+        let half = 0.5 * (area_fraction * area).sqrt();
+        let (u, v) = (
+            offset.phi_u_deg.to_radians().tan(),
+            offset.theta_v_deg.to_radians().tan(),
+        );
+        let corner = |du: f64, dv: f64| {
+            self.reach(
+                sensor,
+                zoom,
+                OffsetAngles {
+                    phi_u_deg: (u + du).atan().to_degrees(),
+                    theta_v_deg: (v + dv).atan().to_degrees(),
+                },
+            )
+        };
+        [(-half, -half), (-half, half), (half, -half), (half, half)]
+            .into_iter()
+            .map(|(du, dv)| corner(du, dv))
+            .fold(
+                0.0,
+                |worst: f64, r| if r.is_nan() { f64::NAN } else { worst.max(r) },
+            )
+    }
+
     /// Whether a pad `theta_deg` from nadir, in any direction, lands within `within` of the way
     /// to the edge of `sensor`'s frame at `zoom` once the camera points straight down (the
     /// worst direction is along the narrower field, and a diagonal one reaches no farther).
@@ -150,6 +186,10 @@ impl FrameEdges {
         along(theta_deg, 0.0).max(along(0.0, theta_deg))
     }
 }
+
+/// Descent goes on while the pad's farthest corner lies within this of the way from the frame's
+/// centre to its edge ([`ZoomControl::pad_in_frame`]): the detector reads only a whole tag.
+pub const DESCENT_PAD_WITHIN: f64 = 0.95;
 
 /// The zoom and stream part of the policy: remembers whether a continuous zoom is running (so it
 /// can be stopped exactly once) and when a stream switch was last requested (so detections from
@@ -195,6 +235,15 @@ impl ZoomControl {
             .clamp(self.zoom_min, self.zoom_max),
             _ => self.zoom_min,
         }
+    }
+
+    /// Whether the whole pad of `d` lies within [`DESCENT_PAD_WITHIN`] of the way to the edge
+    /// of its frame (read with its offset of now): Descent corrects a pad that drifts off
+    /// nadir without stopping as long as the detector can still read all of it.
+    pub(crate) fn pad_in_frame(&self, d: &PadDetection) -> bool {
+        self.edges
+            .pad_reach(d.sensor, d.zoom, d.offset, d.area_fraction)
+            < DESCENT_PAD_WITHIN
     }
 
     /// Whether the zoom sensor is at its lowest factor.
