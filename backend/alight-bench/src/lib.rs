@@ -515,7 +515,9 @@ pub fn percentile(v: &[f64], q: f64) -> f64 {
 mod bare {
     //! libapriltag's detector driven directly through the vision crate's declarations: the
     //! reference the ratio is taken against (create, add families, set the same fields, detect,
-    //! destroy the list).
+    //! destroy the list). It keeps the library's own worker pool, which alight's `Detector`
+    //! replaces (alight-vision's `pool` module): above one thread the ratio includes the two
+    //! pools' difference, and the library's pool can crash in its first detection.
 
     use super::{ffi, BenchError};
     use alight_core::{DetectorSettings, PadLayout};

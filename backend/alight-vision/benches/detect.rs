@@ -118,7 +118,9 @@ fn photo_frame() -> Mat {
     out
 }
 
-/// The library configured exactly as `Detector::new` configures it.
+/// The library configured as `Detector::new` configures it, except for the worker pool: this
+/// keeps the library's own (which can crash in its first detection above one thread; see the
+/// crate's `pool` module), so above one thread the comparison includes the two pools.
 struct Bare {
     td: *mut ffi::ApriltagDetector,
     _families: Vec<Family>,

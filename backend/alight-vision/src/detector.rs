@@ -2,6 +2,7 @@
 //! convention, tags of the selected pad turned into one [`PadObservation`].
 
 use crate::ffi::{self, ApriltagDetection, ApriltagDetector, Family, ImageU8};
+use crate::pool::WorkerPool;
 use crate::VisionError;
 use alight_core::angle::wrap_deg;
 use alight_core::geometry::{pixel_area_fraction, project, shoelace_area, tag_x_axis_angle_deg};
@@ -160,11 +161,16 @@ pub struct Detector {
     inverted: Vec<u8>,
     /// Reused gray image for BGR frames.
     gray: Mat,
+    /// The library's worker pool (`td->wp`; see [`crate::pool`]): alight's, never the
+    /// library's own, and always of `td->nthreads` workers.
+    pool: WorkerPool,
+    /// The pool of the thread count used before the last change, idle.
+    spare: Option<WorkerPool>,
 }
 
-// SAFETY: the detector and its family tables are plain heap objects with no thread affinity;
-// the library's worker pool is created and joined inside each detect call. Not Sync: detect
-// mutates the detector.
+// SAFETY: the detector and its family tables are plain heap objects with no thread affinity,
+// and the pool's workers serve whichever thread runs the detection. Not Sync: detect mutates
+// the detector.
 unsafe impl Send for Detector {}
 
 impl Detector {
@@ -175,9 +181,13 @@ impl Detector {
         if pad.tags.is_empty() {
             return Err(VisionError::EmptyPad(pad.id.clone()));
         }
+        let pool = WorkerPool::new(settings.threads)?;
         // SAFETY: plain constructor; null checked.
         let td = NonNull::new(unsafe { ffi::apriltag_detector_create() })
             .ok_or(VisionError::DetectorCreate)?;
+        // SAFETY: `td` is live and exclusively ours; the pool is moved into the detector,
+        // which clears `td->wp` before either is freed.
+        unsafe { attach(td.as_ptr(), &pool) };
         let mut det = Detector {
             td,
             families: Vec::new(),
@@ -185,6 +195,8 @@ impl Detector {
             settings: *settings,
             inverted: Vec::new(),
             gray: Mat::default(),
+            pool,
+            spare: None,
         };
         for family in pad.families() {
             let fam = Family::create(family).ok_or(VisionError::FamilyCreate(family))?;
@@ -278,8 +290,8 @@ impl Detector {
     /// Change the search settings between detections (decimation, blur, edge refinement,
     /// sharpening, threads), keeping the family decode tables: the tracker searches regions
     /// and whole frames alike with one detector, so the tables (about 95 MB for tagCustom48h12
-    /// at max_hamming 1) are built once. A change of `threads` makes the library rebuild its
-    /// worker pool at the next detection. `max_hamming` is fixed by the tables built for it:
+    /// at max_hamming 1) are built once. A change of `threads` replaces the worker pool (the
+    /// old one's workers are joined). `max_hamming` is fixed by the tables built for it:
     /// a different value is refused. Checked like the constructor's settings.
     pub fn retune(&mut self, settings: &DetectorSettings) -> Result<(), VisionError> {
         check_settings(settings)?;
@@ -291,6 +303,18 @@ impl Detector {
                     settings.max_hamming, self.settings.max_hamming
                 ),
             });
+        }
+        if settings.threads != self.pool.threads() {
+            // The tracker switches between its region's and the whole frame's thread counts at
+            // every acquisition: the pool of the other count is kept, not rebuilt.
+            let pool = match self.spare.take() {
+                Some(spare) if spare.threads() == settings.threads => spare,
+                _ => WorkerPool::new(settings.threads)?,
+            };
+            // SAFETY: `td` is live and exclusively ours (`&mut self`); the pool it pointed at
+            // is kept (or dropped) only after the library stopped pointing at it.
+            unsafe { attach(self.td.as_ptr(), &pool) };
+            self.spare = Some(std::mem::replace(&mut self.pool, pool));
         }
         if *settings != self.settings {
             // SAFETY: `td` is live and exclusively ours (`&mut self`).
@@ -482,8 +506,12 @@ impl Detector {
 impl Drop for Detector {
     fn drop(&mut self) {
         // SAFETY: `td` came from apriltag_detector_create and is destroyed once, before the
-        // family tables it references (`families` drops after this body).
-        unsafe { ffi::apriltag_detector_destroy(self.td.as_ptr()) }
+        // family tables it references and the pool (both drop after this body). The pool is
+        // alight's: the library must not destroy it (its destroy joins threads it never made).
+        unsafe {
+            (*self.td.as_ptr()).wp = std::ptr::null_mut();
+            ffi::apriltag_detector_destroy(self.td.as_ptr())
+        }
     }
 }
 
@@ -518,18 +546,32 @@ fn decode_table_bytes(fam: &Family, max_hamming: u32) -> u128 {
     capacity * 3 * 16
 }
 
-/// Write the per-detection settings into the library's detector.
+/// Write the per-detection settings into the library's detector (the thread count goes with
+/// the worker pool: [`attach`]).
 ///
 /// # Safety
 /// `d` must point to a live detector that no other thread uses during the call.
 unsafe fn apply(d: *mut ApriltagDetector, s: &DetectorSettings) {
     // SAFETY: the caller's contract.
     unsafe {
-        (*d).nthreads = s.threads as i32;
         (*d).quad_decimate = s.quad_decimate;
         (*d).quad_sigma = s.quad_sigma;
         (*d).refine_edges = s.refine_edges;
         (*d).decode_sharpening = s.decode_sharpening;
+    }
+}
+
+/// Make `pool` the library's worker pool: `td->wp` and `td->nthreads` change together, or the
+/// library would replace the pool with one of its own at the next detection.
+///
+/// # Safety
+/// `d` points to a live detector used by no other thread, and `pool` outlives its use there
+/// (it is replaced or `td->wp` cleared before the pool drops).
+unsafe fn attach(d: *mut ApriltagDetector, pool: &WorkerPool) {
+    // SAFETY: the caller's contract.
+    unsafe {
+        (*d).wp = pool.as_raw();
+        (*d).nthreads = pool.threads() as i32;
     }
 }
 

@@ -36,6 +36,8 @@ pub enum VisionError {
         max_hamming: u32,
         mib: u64,
     },
+    #[error("cannot start a detector worker thread: {0}")]
+    WorkerPool(String),
     #[error("libapriltag's detect returned no result list")]
     DetectFailed,
     #[error("cannot read image {path}: {reason}")]

@@ -10,6 +10,8 @@
 //! - [`image`]: OpenCV helpers: loading, colour conversion, inversion, resizing, undistortion,
 //!   the video view's overlay ([`annotate`]) and [`encode_jpeg`].
 //! - [`render`]: [`tag_bitmap`] and [`render_pad`].
+//! - `pool`: the worker pool libapriltag 3.3 runs a detection on, alight's own, because the
+//!   library's can call a task from freed memory.
 //! - [`tracking`]: [`Tracker`], detection in a region of interest around the pad's predicted
 //!   position, mapped back to the full frame.
 //! - [`report`]: `alight detect`'s work: every tag of a family in an image file, as a JSON
@@ -20,6 +22,7 @@ pub mod detector;
 pub mod error;
 pub mod ffi;
 pub mod image;
+mod pool;
 pub mod render;
 pub mod report;
 pub mod tracking;

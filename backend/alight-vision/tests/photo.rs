@@ -154,3 +154,54 @@ fn image_report_json_matches_reference_in_library_coordinates() {
         .detections
         .is_empty());
 }
+
+/// The photo through alight's worker pool (`src/pool.rs`) at 1 to 8 threads, each count on
+/// fresh detectors, with a retune between counts: the same tags at the same corners every
+/// time. libapriltag 3.3's own pool crashes now and then exactly here, when a detector's first
+/// detection starts the workers (see the pool's documentation); a pool that lost a wake-up
+/// would hang, so the work runs against a deadline.
+#[test]
+fn every_thread_count_detects_the_photo_alike_on_fresh_and_retuned_detectors() {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let gray = load_gray(&data_dir().join(format!("{PHOTO}.jpg"))).expect("photo");
+        let view = mat_gray_view(&gray).expect("view");
+        let settings = |threads| DetectorSettings {
+            quad_decimate: 1.0,
+            refine_edges: false,
+            threads,
+            max_hamming: 2,
+            ..DetectorSettings::default()
+        };
+        let corners = |det: &mut Detector| {
+            let out = det
+                .detect_gray(view, Sensor::Zoom, Duration::ZERO)
+                .expect("detect");
+            let mut tags: Vec<(u32, [[f64; 2]; 4])> = out
+                .pad
+                .map(|p| p.tags)
+                .unwrap_or_default()
+                .into_iter()
+                .chain(out.foreign)
+                .map(|t| (t.id, t.corners_px))
+                .collect();
+            tags.sort_by(|a, b| a.partial_cmp(b).expect("finite corners"));
+            tags
+        };
+        let pad = all_ids_pad();
+        let mut one = Detector::new(&pad, &settings(1)).expect("detector");
+        let reference = corners(&mut one);
+        assert_eq!(reference.len(), 25);
+        for threads in [2, 3, 4, 8] {
+            for _ in 0..3 {
+                let mut det = Detector::new(&pad, &settings(threads)).expect("detector");
+                assert_eq!(corners(&mut det), reference, "{threads} threads");
+            }
+            one.retune(&settings(threads)).expect("retune");
+            assert_eq!(corners(&mut one), reference, "retuned to {threads} threads");
+        }
+        let _ = tx.send(());
+    });
+    rx.recv_timeout(Duration::from_secs(300))
+        .expect("the detections finished before the deadline");
+}
