@@ -122,15 +122,17 @@ fn pad_lost_in_descent_zooms_out_ascends_searches_again_and_still_lands() {
 
 #[test]
 fn a_decoy_alone_in_view_while_the_pad_is_hidden_is_never_followed() {
-    // A copy of the pad 2.2 m west of it, beyond the pad from the start (which sees the pad
-    // first, the larger). In Descent below 12 m, where the decoy lies wholly inside the IR
-    // frame (10 deg off nadir, the frame's half height 16 deg), the pad is hidden for 1.5 s,
-    // leaving the decoy the only copy in view: a jump no motion explains, which the pad
-    // estimator rejects. Followed, it would be 10 deg and more off the pad's direction.
+    // A copy of the pad 1.6 m west of it (as close as two copies lie apart), beyond the pad
+    // from the start (which sees the pad first, the larger). In Descent below 12 m, where the
+    // decoy lies wholly inside the IR frame (8 deg left of nadir, its far edge 10 deg; the
+    // frame's half width 20 deg, so a metre of drift keeps it in), the pad is hidden for
+    // 1.5 s, leaving the decoy the only copy in view: a jump no motion explains, which the pad
+    // estimator rejects. Followed, it would be 8 deg and more off the pad's direction. (At
+    // 2.2 m a gust that carried the aircraft a metre east took the decoy out of the frame.)
     let mut s = preset("active-ir-15m.toml");
     s.decoys.push(Decoy {
         north_m: 0.0,
-        east_m: -2.2,
+        east_m: -1.6,
         yaw_deg: s.pad.yaw_deg,
         side_m: s.pad.side_m,
     });
@@ -165,7 +167,7 @@ fn a_decoy_alone_in_view_while_the_pad_is_hidden_is_never_followed() {
     })
     .expect("the run is carried out");
     println!(
-        "{}: {:?}, worst theta error {worst:.2} deg",
+        "{}: {:?}, worst theta error {worst:.2} deg, {rejected} detections rejected",
         s.name, r.error_m
     );
     assert_landed_on_pad(&r);
