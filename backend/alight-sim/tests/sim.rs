@@ -752,6 +752,7 @@ fn every_preset_parses_and_builds() {
             "visual-168m",
             "visual-168m-realistic",
             "visual-300m",
+            "visual-60m-wind9-realistic",
         ]
     );
 }

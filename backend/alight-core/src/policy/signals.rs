@@ -108,13 +108,16 @@ pub(crate) fn signals(
             },
             _ => Signals::still(GimbalCommand::Down, ZoomPolicy::None),
         },
+        // Yaw toward the pad's orientation and, unlike SPEC §5's row (no horizontal motion),
+        // hold the pad under the aircraft as Horizontal Alignment does: gusts in strong wind
+        // otherwise carry it out of a zoomed frame pointing down while the aircraft turns.
         State::YawAlignment { gimbal_down_at, .. } => Signals {
-            velocity: Velocity {
-                yaw_rate_dps: det
-                    .filter(|d| psi_measured(gimbal_down_at, d))
-                    .map_or(0.0, |d| g.yaw_alignment_dps_per_deg * d.psi_deg),
-                ..zero
-            },
+            velocity: det
+                .filter(|d| psi_measured(gimbal_down_at, d))
+                .map_or(zero, |d| Velocity {
+                    yaw_rate_dps: g.yaw_alignment_dps_per_deg * d.psi_deg,
+                    ..toward(held_offset(d, standoff), g.horizontal_mps_per_deg)
+                }),
             gimbal: GimbalCommand::Down,
             zoom: ZoomPolicy::Auto,
         },

@@ -849,13 +849,13 @@ fn each_state_sends_its_row_of_the_signal_table() {
             ZoomAction::None,
         ),
         (
-            "yaw alignment",
+            "yaw alignment, holding the pad under the aircraft (SPEC: no horizontal motion)",
             State::YawAlignment {
                 since,
                 gimbal_down_at: Some(since),
             },
             down(obs(Some(below))),
-            vel(0.0, 0.0, 0.0, 5.0),
+            vel(0.10 * 2.0, 0.10 * -1.5, 0.0, 5.0),
             GimbalCommand::Down,
             ZoomAction::None,
         ),
@@ -1225,6 +1225,50 @@ fn yaw_alignment_ignores_psi_until_the_gimbal_is_down() {
     );
     let cmd = p.step(&down(obs(Some(Det { at: 10.55, ..d }))), s(10.6));
     assert_eq!(cmd.mode, Mode::HorizontalAlignment);
+}
+
+#[test]
+fn yaw_alignment_holds_the_pad_under_the_aircraft_while_it_turns() {
+    // SPEC §5 yaws with no horizontal motion; in 9 m/s wind with 4 m/s gusts the aircraft
+    // drifted off the pad under a zoomed frame pointing down and lost it. Once the gimbal is
+    // down it corrects toward the pad at Horizontal Alignment's gain while it yaws.
+    let mut p = policy_in(State::YawAlignment {
+        since: s(10.0),
+        gimbal_down_at: None,
+    });
+    let d = Det::at(10.1).offset(-1.5, 2.5).dir(0.0, 2.9).psi(6.0);
+    // The gimbal still turning: neither yaw nor horizontal motion from its frames.
+    let cmd = p.step(&obs(Some(d)), s(10.2));
+    assert_eq!(
+        (cmd.mode, cmd.velocity.forward_mps, cmd.velocity.right_mps),
+        (Mode::YawAlignment, 0.0, 0.0)
+    );
+    let cmd = p.step(&down(obs(Some(d))), s(10.3));
+    assert_eq!(cmd.velocity, Velocity::ZERO);
+    // A frame captured with the gimbal down: yaw and move toward the pad together.
+    let cmd = p.step(&down(obs(Some(Det { at: 10.35, ..d }))), s(10.4));
+    assert_eq!(cmd.mode, Mode::YawAlignment);
+    let g = PolicyParams::default().gains;
+    assert!((cmd.velocity.yaw_rate_dps - g.yaw_alignment_dps_per_deg * 6.0).abs() < 1e-9);
+    // Toward the pad: forward for a pad ahead (theta_v > 0), left for a pad left (phi_u < 0),
+    // at Horizontal Alignment's gain (within the acceleration limit's first step).
+    assert!(cmd.velocity.forward_mps > 0.0, "{:?}", cmd.velocity);
+    assert!(cmd.velocity.right_mps < 0.0, "{:?}", cmd.velocity);
+    let mut last = cmd.velocity;
+    for k in 1..=40 {
+        let at = 10.4 + 0.05 * f64::from(k);
+        last = p
+            .step(&down(obs(Some(Det { at: at - 0.01, ..d }))), s(at))
+            .velocity;
+    }
+    assert!(
+        (last.forward_mps - g.horizontal_mps_per_deg * 2.5).abs() < 1e-9,
+        "{last:?}"
+    );
+    assert!(
+        (last.right_mps + g.horizontal_mps_per_deg * 1.5).abs() < 1e-9,
+        "{last:?}"
+    );
 }
 
 #[test]
