@@ -544,6 +544,7 @@ impl ControlLoop {
                 theta_deg,
                 estimate_sigma_deg: Some(e.sigma_deg),
                 ground,
+                height_m: e.height_m,
                 ..carried
             });
         }

@@ -96,6 +96,7 @@ pub fn to_pad_detection(
         theta_deg,
         estimate_sigma_deg: None,
         ground: None,
+        height_m: None,
     };
     Some((detection, tags))
 }

@@ -70,6 +70,7 @@ pub struct RawGains {
     pub horizontal_mps_per_deg: f64,
     pub descent_horizontal_mps_per_deg: f64,
     pub commit_ground_mps_per_m: f64,
+    pub ground_mps_per_m: f64,
     pub descent_mps: f64,
     pub commit_descent_mps: f64,
     pub ascent_mps: f64,
@@ -217,6 +218,7 @@ impl RawPolicy {
             horizontal_mps_per_deg: r.horizontal_mps_per_deg,
             descent_horizontal_mps_per_deg: r.descent_horizontal_mps_per_deg,
             commit_ground_mps_per_m: r.commit_ground_mps_per_m,
+            ground_mps_per_m: r.ground_mps_per_m,
             descent_mps: r.descent_mps,
             commit_descent_mps: r.commit_descent_mps,
             ascent_mps: r.ascent_mps,
@@ -242,6 +244,7 @@ impl RawPolicy {
                 g.descent_horizontal_mps_per_deg,
             ),
             ("gains.commit_ground_mps_per_m", g.commit_ground_mps_per_m),
+            ("gains.ground_mps_per_m", g.ground_mps_per_m),
             ("gains.descent_mps", g.descent_mps),
             ("gains.commit_descent_mps", g.commit_descent_mps),
             ("gains.ascent_mps", g.ascent_mps),
@@ -257,6 +260,7 @@ impl RawPolicy {
             g.commit_ground_mps_per_m,
             2.0,
         )?;
+        c.at_most("gains.ground_mps_per_m", g.ground_mps_per_m, 2.0)?;
         c.at_most(
             "gains.search_tilt_dps",
             g.search_tilt_dps,

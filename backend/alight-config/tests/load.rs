@@ -972,3 +972,23 @@ fn the_descent_cone_is_wider_than_the_alignment_cone() {
         "(2, 90)",
     );
 }
+
+#[test]
+fn ground_gain_must_be_positive_and_at_most_two() {
+    for (to, reason) in [("0.0", "> 0"), ("2.5", "<= 2")] {
+        let t = Tree::new();
+        t.edit(
+            "config/policy.toml",
+            "ground_mps_per_m = 0.5",
+            &format!("ground_mps_per_m = {to}"),
+        );
+        let file = t.path("config/policy.toml");
+        assert_error(
+            &t.load_err(),
+            ErrorKind::OutOfRange,
+            &file,
+            "gains.ground_mps_per_m",
+            reason,
+        );
+    }
+}

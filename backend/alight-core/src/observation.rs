@@ -41,6 +41,10 @@ pub struct PadDetection {
     /// The pad estimator's ground position of the pad, once it has learnt the height.
     #[serde(default)]
     pub ground: Option<GroundOffset>,
+    /// The pad estimator's height above the pad, m, once it has learnt it from the aircraft's
+    /// motion (never measured).
+    #[serde(default)]
+    pub height_m: Option<f64>,
 }
 
 /// Where the pad is on the ground relative to the point below the aircraft, m, along the

@@ -569,6 +569,7 @@ impl<'a> Sim<'a> {
             theta_deg,
             estimate_sigma_deg: None,
             ground: None,
+            height_m: None,
         })
     }
 

@@ -92,16 +92,23 @@ pub fn horizontally_aligned(
     held_down(d, g, th, standoff, th.horizontal_deg)
 }
 
-/// Still descending: the pad within the descent cone of where it is held with the gimbal down
-/// (Descent is entered within `Theta_h`, [`horizontally_aligned`], and left outside this wider
-/// cone, so it corrects while it descends instead of stopping at every drift past `Theta_h`).
-pub fn within_descent_cone(
-    d: &PadDetection,
-    g: &GimbalAngles,
-    th: &Thresholds,
-    standoff: Option<&Standoff>,
-) -> bool {
-    held_down(d, g, th, standoff, th.descent_cone_deg)
+/// The share of Descent's sink rate to fly with the pad of `d` where it is: all of it within
+/// `Theta_h` of where the pad is held, falling linearly to none at the descent cone
+/// (`descent_cone_deg`), none beyond (and for a NaN direction). Descent is entered within
+/// `Theta_h` ([`horizontally_aligned`]) and corrects all the way; a gust that carries the pad
+/// wider slows the sink, and past the cone holds the height while the aircraft flies back,
+/// instead of stopping the descent for Horizontal Alignment at every drift (SPEC §5's
+/// stop-and-go, which in 9 m/s wind alternated the two states dozens of times).
+pub fn sink_share(d: &PadDetection, th: &Thresholds, standoff: Option<&Standoff>) -> f64 {
+    let off = from_hold_deg(d, standoff);
+    let (full, none) = (th.horizontal_deg, th.descent_cone_deg);
+    if !off.is_finite() || off >= none {
+        0.0
+    } else if off <= full {
+        1.0
+    } else {
+        (none - off) / (none - full)
+    }
 }
 
 /// The pad within `cone_deg` of where it is held, with the gimbal down.
@@ -301,6 +308,7 @@ mod tests {
             phi_deg: phi,
             estimate_sigma_deg: None,
             ground: None,
+            height_m: None,
             theta_deg: theta,
         }
     }

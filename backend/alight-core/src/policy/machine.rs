@@ -10,8 +10,7 @@ use crate::mode::Mode;
 use crate::observation::{Observation, PadDetection};
 use crate::policy::guards::{
     above_pad, aimed, commit_condition, drone_aimed, gimbal_down, horizontally_aligned,
-    last_seen_above_pad, last_seen_aligned, within_descent_cone, yaw_aligned, CommitPoints,
-    Standoff,
+    last_seen_above_pad, last_seen_aligned, yaw_aligned, CommitPoints, Standoff,
 };
 use crate::policy::params::PolicyParams;
 use crate::policy::zoom::ZoomControl;
@@ -295,11 +294,9 @@ pub(crate) fn next(
             {
                 Some(State::Commit { since: now })
             }
-            Some(d)
-                if !within_descent_cone(d, &obs.gimbal, th, standoff) || !zoom.pad_in_frame(d) =>
-            {
-                Some(horizontal)
-            }
+            // Off the cone it holds its height and corrects ([`guards::sink_share`]); it leaves
+            // only where the detector may soon lose the pad, or the gimbal left nadir.
+            Some(d) if !gimbal_down(&obs.gimbal, th) || !zoom.pad_in_frame(d) => Some(horizontal),
             Some(_) => None,
         },
         // Commit never leaves on loss: the flight controller is landing.

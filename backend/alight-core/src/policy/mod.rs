@@ -23,11 +23,11 @@
 //! that mirrors the drone's heat, two losses are read as the drone's own reflection, and the
 //! pad is held beside nadir, clear of that reflection ([`Policy::for_pad`], [`Standoff`]). Two more, from issue 14: a detection is present on the frames the
 //! detector examined, not on the clock ([`guards::present_detection`]), so the pipeline's own
-//! delay is not read as a loss; and Descent is left for Horizontal Alignment only when the pad
-//! leaves a wider cone than the one it was entered in (`descent_cone_deg`, 8 deg, against
-//! `Theta_h` = 2 deg: [`guards::within_descent_cone`]) or the pad's corner nears the frame's edge
-//! (`zoom::DESCENT_PAD_WITHIN`), and commits only within `Theta_h`, so it descends while
-//! correcting instead of stopping at every drift past `Theta_h`. And SPEC's
+//! delay is not read as a loss; and Descent is left for Horizontal Alignment only when the pad's
+//! corner nears the frame's edge (`zoom::DESCENT_PAD_WITHIN`) or the gimbal leaves nadir: its
+//! sink slows as the pad drifts past `Theta_h` and stops beyond `descent_cone_deg` (8 deg:
+//! [`guards::sink_share`]) while it corrects, and it commits only within `Theta_h`, so it
+//! descends while correcting instead of stopping at every drift past `Theta_h`. And SPEC's
 //! velocity steps are ramped (`clamps.accel_mps2`): a step to 2 m/s tilts the aircraft about
 //! 27 deg at once, faster than the gimbal's stabilisation follows, and throws the pad out of a
 //! zoomed frame. And auto zoom keeps the pad inside the frame, not only its area inside the band
@@ -122,7 +122,7 @@ impl Policy {
     /// centred above it (seen at 13 m, 10 m, 7 m)". So on such a pad
     /// ([`PadLayout::reflects_drone_heat`]):
     /// - Descent, pad lost with the last detection within `Theta_h` of nadir -> Commit, lost
-    ///   wider (the descent cone lets it drift to `descent_cone_deg`) -> Ascent, which blurs the
+    ///   wider (Descent corrects a pad that drifted wider without leaving) -> Ascent, which blurs the
     ///   reflection and aligns again (SPEC: Zoom Out 2, then Ascent, which finds the pad again
     ///   higher up and loses it again on the way down, until the battery runs out). The handover
     ///   height is then where the tag vanished, not `S_max`'s: the flight-tested code's IR commit

@@ -63,9 +63,10 @@ pub struct Thresholds {
     pub yaw_deg: f64,
     /// `Theta_h`: horizontally aligned when the pad is within it of nadir (gimbal down).
     pub horizontal_deg: f64,
-    /// Descent keeps descending (and correcting) while the pad stays within this of nadir,
-    /// gimbal down, and wholly inside the frame; it enters at `Theta_h` and commits only within
-    /// it. More than `Theta_h` (8).
+    /// Descent sinks at its full rate while the pad is within `Theta_h` of where it is held,
+    /// slower farther out, and not at all beyond this cone, correcting all the while; it is
+    /// entered within `Theta_h`, commits only within it, and is left only when the pad's corner
+    /// nears the frame's edge or the gimbal leaves nadir. More than `Theta_h` (8).
     pub descent_cone_deg: f64,
     /// The gimbal counts as "down" when its axis is within this of nadir and its yaw within this
     /// of centre.
@@ -99,6 +100,13 @@ pub struct Gains {
     /// Commit, after the pad left the view: horizontal speed per metre of the pad estimator's
     /// ground position, m/s per m (1.0; not in SPEC).
     pub commit_ground_mps_per_m: f64,
+    /// Approach, Yaw Alignment, Horizontal Alignment and Descent, once the pad estimator knows
+    /// the height: the least horizontal speed per metre of the pad's ground distance from where
+    /// it is held, m/s per m (0.5; not in SPEC). SPEC's per-degree gains weaken with height (a
+    /// degree is `h` times 0.017 m), so that 60 m up gusts carry the aircraft off the pad and
+    /// the approach crawls; below the height where the two agree (11 m with 0.10 m/s per deg)
+    /// the per-degree gains steer as in SPEC.
+    pub ground_mps_per_m: f64,
     /// Descent: sink rate, m/s (0.5).
     pub descent_mps: f64,
     /// Commit: sink rate, m/s (0.5).
@@ -111,7 +119,10 @@ pub struct Gains {
     pub search_tilt_dps: f64,
 }
 
-/// Clamps applied to every command (SPEC §5: these work, unlike the flight-tested code's).
+/// Clamps applied to every command (SPEC §5: these work, unlike the flight-tested code's). The
+/// horizontal ones are the flight-tested code's effective +-2 m/s, not SPEC's forward [-0.5, 2]
+/// and right [-1, 1]: with the gimbal down every horizontal direction is alike, and gusts pushed
+/// the aircraft off the pad faster than 0.5 m/s (see `config/policy.toml`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Clamps {
     pub forward_mps: Limits,
@@ -212,6 +223,7 @@ impl Default for PolicyParams {
                 horizontal_mps_per_deg: 0.10,
                 descent_horizontal_mps_per_deg: 0.10,
                 commit_ground_mps_per_m: 1.0,
+                ground_mps_per_m: 0.5,
                 descent_mps: 0.5,
                 commit_descent_mps: 0.5,
                 ascent_mps: 0.5,
@@ -219,8 +231,8 @@ impl Default for PolicyParams {
                 search_tilt_dps: 10.0,
             },
             clamps: Clamps {
-                forward_mps: Limits::new(-0.5, 2.0),
-                right_mps: Limits::new(-1.0, 1.0),
+                forward_mps: Limits::new(-2.0, 2.0),
+                right_mps: Limits::new(-2.0, 2.0),
                 up_mps: Limits::new(-0.5, 1.0),
                 yaw_rate_dps: Limits::new(-10.0, 10.0),
                 accel_mps2: 1.0,

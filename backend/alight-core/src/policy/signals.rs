@@ -3,9 +3,10 @@
 //! produces.
 
 use crate::command::{GimbalCommand, Velocity};
+use crate::estimate::MAX_THETA_DEG;
 use crate::geometry::OffsetAngles;
 use crate::observation::{Observation, PadDetection};
-use crate::policy::guards::{held_offset, Standoff};
+use crate::policy::guards::{held_offset, sink_share, Standoff};
 use crate::policy::machine::{captured_after_move, psi_measured, State};
 use crate::policy::params::{Clamps, Gains, PolicyParams};
 use crate::policy::zoom::{ZoomControl, ZoomPolicy};
@@ -88,7 +89,7 @@ pub(crate) fn signals(
         }),
         State::Approach { .. } => hold_if_lost(Signals {
             velocity: det.map_or(zero, |d| Velocity {
-                forward_mps: g.approach_forward_mps * d.theta_deg.to_radians().sin(),
+                forward_mps: approach_forward(d, g),
                 right_mps: g.approach_right_mps * d.phi_deg.to_radians().sin(),
                 ..zero
             }),
@@ -116,22 +117,31 @@ pub(crate) fn signals(
                 .filter(|d| psi_measured(gimbal_down_at, d))
                 .map_or(zero, |d| Velocity {
                     yaw_rate_dps: g.yaw_alignment_dps_per_deg * d.psi_deg,
-                    ..toward(held_offset(d, standoff), g.horizontal_mps_per_deg)
+                    ..toward(
+                        held_offset(d, standoff),
+                        per_degree(g.horizontal_mps_per_deg, g.ground_mps_per_m, d),
+                    )
                 }),
             gimbal: GimbalCommand::Down,
             zoom: ZoomPolicy::Auto,
         },
         State::HorizontalAlignment { .. } => Signals {
             velocity: det.map_or(zero, |d| {
-                toward(held_offset(d, standoff), g.horizontal_mps_per_deg)
+                toward(
+                    held_offset(d, standoff),
+                    per_degree(g.horizontal_mps_per_deg, g.ground_mps_per_m, d),
+                )
             }),
             gimbal: GimbalCommand::Down,
             zoom: ZoomPolicy::Auto,
         },
         State::Descent { .. } => Signals {
             velocity: det.map_or(zero, |d| Velocity {
-                up_mps: -g.descent_mps,
-                ..toward(held_offset(d, standoff), g.descent_horizontal_mps_per_deg)
+                up_mps: -g.descent_mps * sink_share(d, &p.thresholds, standoff),
+                ..toward(
+                    held_offset(d, standoff),
+                    per_degree(g.descent_horizontal_mps_per_deg, g.ground_mps_per_m, d),
+                )
             }),
             gimbal: GimbalCommand::Down,
             zoom: ZoomPolicy::Auto,
@@ -181,6 +191,32 @@ fn toward(offset: OffsetAngles, gain: f64) -> Velocity {
         forward_mps: gain * offset.theta_v_deg,
         right_mps: gain * offset.phi_u_deg,
         ..Velocity::ZERO
+    }
+}
+
+/// m/s per degree of offset: SPEC's `per_deg`, raised once the pad estimator knows the height
+/// `h` to `per_m` per metre of ground (a degree of offset near nadir is `h` times 0.017 m
+/// there), so that the loop does not weaken with height. Lower, the per-degree gain steers as
+/// in SPEC (a metric gain there too was slower to align on the presets).
+fn per_degree(per_deg: f64, per_m: f64, d: &PadDetection) -> f64 {
+    match d.height_m {
+        Some(h) if h.is_finite() && h > 0.0 => per_deg.max(per_m * h.to_radians()),
+        _ => per_deg,
+    }
+}
+
+/// Approach's forward speed: SPEC's `approach_forward_mps * sin(theta)`, raised, once the pad
+/// estimator knows the height `h`, to [`Gains::ground_mps_per_m`] per metre of the pad's ground
+/// distance `h tan(theta)` (near the pad SPEC's law closes the distance by a factor e every
+/// `h / 2.8` seconds: 53 s from 150 m up). The clamps bound both.
+fn approach_forward(d: &PadDetection, g: &Gains) -> f64 {
+    let theta = d.theta_deg.to_radians();
+    let spec = g.approach_forward_mps * theta.sin();
+    match d.height_m {
+        Some(h) if h.is_finite() && h > 0.0 && d.theta_deg < MAX_THETA_DEG => {
+            spec.max(g.ground_mps_per_m * h * theta.tan())
+        }
+        _ => spec,
     }
 }
 

@@ -26,6 +26,7 @@ struct Det {
     zoom: f64,
     estimate_sigma: Option<f64>,
     ground: Option<GroundOffset>,
+    height: Option<f64>,
 }
 
 impl Det {
@@ -42,6 +43,14 @@ impl Det {
             zoom: 5.0,
             estimate_sigma: None,
             ground: None,
+            height: None,
+        }
+    }
+    /// The pad estimator's height above the pad, m.
+    fn at_height(self, height_m: f64) -> Det {
+        Det {
+            height: Some(height_m),
+            ..self
         }
     }
     /// The pad estimator's estimate, of this uncertainty (degrees).
@@ -102,6 +111,7 @@ impl Det {
             theta_deg: self.theta,
             estimate_sigma_deg: self.estimate_sigma,
             ground: self.ground,
+            height_m: self.height,
         }
     }
 }
@@ -468,9 +478,9 @@ fn every_transition_in_rule_order() {
             Mode::Commit,
         ),
         (
-            "descent objective lost beats commit",
+            "descent objective lost (the gimbal off nadir) beats commit",
             State::Descent { since },
-            down(obs(Some(Det::at(t0).area(0.05).on(Sensor::Wide, 1.0)))),
+            obs(Some(Det::at(t0).area(0.05).on(Sensor::Wide, 1.0))),
             t0,
             Mode::HorizontalAlignment,
         ),
@@ -482,11 +492,11 @@ fn every_transition_in_rule_order() {
             Mode::Descent,
         ),
         (
-            "descent leaves the descent cone",
+            "descent holds beyond the descent cone",
             State::Descent { since },
-            down(obs(Some(centred.dir(0.0, 8.0).area(0.01)))),
+            down(obs(Some(centred.dir(0.0, 12.0).area(0.01)))),
             t0 + 1.0,
-            Mode::HorizontalAlignment,
+            Mode::Descent,
         ),
         (
             "descent keeps going with a large pad inside the frame",
@@ -1093,25 +1103,25 @@ fn each_clamp_limits_its_axis() {
             "forward min",
             normal,
             State::HorizontalAlignment { since },
-            offset(0.0, -20.0),
+            offset(0.0, -30.0),
             forward,
-            -0.5,
+            -2.0,
         ),
         (
             "right max",
             normal,
-            State::Approach { since },
-            far(90.0, 30.0),
+            State::HorizontalAlignment { since },
+            offset(30.0, 0.0),
             right,
-            1.0,
+            2.0,
         ),
         (
             "right min",
             normal,
             State::HorizontalAlignment { since },
-            offset(-20.0, 0.0),
+            offset(-30.0, 0.0),
             right,
-            -1.0,
+            -2.0,
         ),
         (
             "up min",
@@ -1378,10 +1388,16 @@ fn auto_zoom_keeps_an_off_centre_pad_inside_the_frame() {
         (ZoomAction::Stop, Some(StreamSwitch { to: Sensor::Wide }))
     );
     // On wide, small enough for the zoom sensor but 5 deg off (0.57 of its half field at its
-    // lowest factor): stay on wide; 3 deg off (0.34): switch.
+    // lowest factor): stay on wide; 3 deg off (0.34): switch once it has stayed there for
+    // ZOOM_IN_DWELL; a pad that wanders off again in between starts the wait again.
     assert_eq!(step(1.5, 5.0, 1.0, Sensor::Wide), (ZoomAction::None, None));
+    assert_eq!(step(1.6, 3.0, 1.0, Sensor::Wide), (ZoomAction::None, None));
+    assert_eq!(step(4.5, 3.0, 1.0, Sensor::Wide), (ZoomAction::None, None));
+    assert_eq!(step(4.55, 5.0, 1.0, Sensor::Wide), (ZoomAction::None, None));
+    assert_eq!(step(4.6, 3.0, 1.0, Sensor::Wide), (ZoomAction::None, None));
+    assert_eq!(step(7.55, 3.0, 1.0, Sensor::Wide), (ZoomAction::None, None));
     assert_eq!(
-        step(1.6, 3.0, 1.0, Sensor::Wide),
+        step(7.6, 3.0, 1.0, Sensor::Wide),
         (ZoomAction::None, Some(StreamSwitch { to: Sensor::Zoom }))
     );
 }
@@ -1510,7 +1526,7 @@ fn auto_zoom_keeps_the_pad_in_the_band_preferring_no_change() {
     type Zoom = (ZoomAction, Option<StreamSwitch>);
     let none: Zoom = (ZoomAction::None, None);
     // (t, area, zoom, sensor, expected)
-    let script: [(f64, f64, f64, Sensor, Zoom); 14] = [
+    let script: [(f64, f64, f64, Sensor, Zoom); 16] = [
         (1.0, 0.01, 5.0, Sensor::Zoom, none),
         (1.1, 0.001, 5.0, Sensor::Zoom, (ZoomAction::In, None)),
         (1.2, 0.0015, 6.0, Sensor::Zoom, (ZoomAction::In, None)),
@@ -1529,14 +1545,17 @@ fn auto_zoom_keeps_the_pad_in_the_band_preferring_no_change() {
             (ZoomAction::None, Some(StreamSwitch { to: Sensor::Wide })),
         ),
         (2.1, 0.006, 1.0, Sensor::Wide, none),
+        // Small enough for the zoom sensor: switch once it has stayed so for ZOOM_IN_DWELL.
+        (2.2, 0.002, 1.0, Sensor::Wide, none),
+        (5.1, 0.002, 1.0, Sensor::Wide, none),
         (
-            2.2,
+            5.2,
             0.002,
             1.0,
             Sensor::Wide,
             (ZoomAction::None, Some(StreamSwitch { to: Sensor::Zoom })),
         ),
-        (2.3, 0.001, 1.0, Sensor::Ir, none),
+        (5.3, 0.001, 1.0, Sensor::Ir, none),
     ];
     for (t, area, zoom, sensor, want) in script {
         assert_eq!(
@@ -1898,13 +1917,14 @@ fn a_reflecting_pad_is_held_beside_nadir_on_ir_and_commit_slides_over_it() {
     assert_eq!(cmd.mode, Mode::Descent);
     assert!(cmd.velocity.right_mps.abs() < 1e-9, "{cmd:?}");
     assert!(cmd.velocity.up_mps < 0.0, "{cmd:?}");
-    // Drifted across nadir to the other side, it leaves the descent cone around the standoff.
+    // Drifted across nadir to the other side, past the descent cone around the standoff: it
+    // holds its height and flies back (the pad is left of where it is held).
     assert!(2.0 * standoff_deg > params.thresholds.descent_cone_deg);
     let mut p = reflecting(State::Descent { since });
-    assert_eq!(
-        p.step(&on_ir(-standoff_deg, area), s(t0)).mode,
-        Mode::HorizontalAlignment
-    );
+    let cmd = p.step(&on_ir(-standoff_deg, area), s(t0));
+    assert_eq!(cmd.mode, Mode::Descent);
+    assert_eq!(cmd.velocity.up_mps, 0.0, "{cmd:?}");
+    assert!(cmd.velocity.right_mps < 0.0, "{cmd:?}");
     // 3 m up the standoff shrinks: the pad's far edge stays within 0.8 of the way to the
     // frame's edge.
     let standoff = Standoff::derive(&camera, sides).unwrap();
@@ -1988,4 +2008,143 @@ fn speeds_ramp_at_the_acceleration_limit_and_stops_are_immediate() {
     let again = obs(Some(Det::at(20.0).offset(0.0, 0.0).dir(0.0, 45.0)));
     let cmd = p.step(&again, s(20.05));
     assert!((cmd.velocity.forward_mps - 0.05).abs() < 1e-9, "{cmd:?}");
+}
+
+/// The velocity `state` settles to (past the acceleration limit) with `d` in view every tick,
+/// the gimbal down when `gimbal_down`; and the mode it is in then.
+fn settled(state: State, d: Det, gimbal_down: bool) -> (Mode, Velocity) {
+    let mut p = policy_in(state);
+    let mut last = (Mode::Idle, Velocity::ZERO);
+    for k in 1..=80 {
+        let at = 10.0 + 0.05 * f64::from(k);
+        let o = obs(Some(Det { at: at - 0.01, ..d }));
+        let cmd = p.step(&if gimbal_down { down(o) } else { o }, s(at));
+        last = (cmd.mode, cmd.velocity);
+    }
+    last
+}
+
+#[test]
+fn alignment_and_descent_steer_by_metres_once_the_height_is_known() {
+    // SPEC's 0.10 m/s per degree is 0.10 m/s per 1.05 m of ground 60 m up (a time constant of
+    // 10 s, which gusts outrun) and 1.15 per second 5 m up. Once the pad estimator knows the
+    // height, the gain is at least ground_mps_per_m per metre; lower, SPEC's gain stays.
+    let g = PolicyParams::default().gains;
+    let per_m = |h: f64| g.ground_mps_per_m * h.to_radians();
+    assert!(per_m(60.0) > 5.0 * g.horizontal_mps_per_deg);
+    assert!(per_m(5.0) < g.horizontal_mps_per_deg);
+    // 3 deg ahead on the wide sensor: not aligned (Theta_h 2 deg), inside the descent cone.
+    let d = Det::at(10.0)
+        .on(Sensor::Wide, 1.0)
+        .offset(0.0, 3.0)
+        .dir(0.0, 3.0)
+        .psi(0.0)
+        .area(0.01);
+    let ha = State::HorizontalAlignment { since: s(10.0) };
+    let descent = State::Descent { since: s(10.0) };
+    for (state, mode, spec_gain) in [
+        (ha, Mode::HorizontalAlignment, g.horizontal_mps_per_deg),
+        (descent, Mode::Descent, g.descent_horizontal_mps_per_deg),
+    ] {
+        for (height, gain) in [
+            (None, spec_gain),
+            (Some(5.0), spec_gain),
+            (Some(60.0), per_m(60.0)),
+        ] {
+            let d = height.map_or(d, |h| d.at_height(h));
+            let (m, v) = settled(state, d, true);
+            assert_eq!(m, mode, "{height:?}");
+            assert!(
+                (v.forward_mps - gain * 3.0).abs() < 1e-9,
+                "{mode:?} at {height:?}: {v:?}"
+            );
+            assert!(v.right_mps.abs() < 1e-9, "{v:?}");
+        }
+    }
+}
+
+#[test]
+fn approach_closes_at_a_metric_rate_once_the_height_is_known() {
+    // SPEC's forward speed 2.82 sin(theta) closes the last metres by a factor e every h / 2.8
+    // seconds (5 s from 15 m up, 53 s from 150 m up); once the height is known the speed is at
+    // least ground_mps_per_m per metre of the pad's ground distance h tan(theta), clamped.
+    let p = PolicyParams::default();
+    let g = p.gains;
+    let d = Det::at(10.0).offset(0.0, 0.0).dir(0.0, 5.0);
+    let approach = State::Approach { since: s(10.0) };
+    let spec = g.approach_forward_mps * 5f64.to_radians().sin();
+    let (m, v) = settled(approach, d, false);
+    assert_eq!(m, Mode::Approach);
+    assert!((v.forward_mps - spec).abs() < 1e-9, "{v:?}");
+    let metric = g.ground_mps_per_m * 15.0 * 5f64.to_radians().tan();
+    assert!(metric > spec);
+    let (_, v) = settled(approach, d.at_height(15.0), false);
+    assert!((v.forward_mps - metric).abs() < 1e-9, "{v:?}");
+    let (_, v) = settled(approach, d.at_height(150.0), false);
+    assert_eq!(v.forward_mps, p.clamps.forward_mps.max, "{v:?}");
+}
+
+#[test]
+fn auto_zoom_reads_the_pad_at_the_factor_of_now_not_at_its_frame_s() {
+    // Zooming out from Z = 4.7 to the lowest factor (2) while frames arrive a second late: the
+    // newest frame, captured at Z = 4.7, shows the pad filling 0.033 of it, above area_high.
+    // At Z = 2 the pad fills (2 / 4.7)^2 of that, 0.006: inside the band, so no switch to the
+    // wide stream (where it would fill 0.001, too small to read). A frame captured at Z = 2
+    // showing as much does switch.
+    let step = |captured_zoom: f64| {
+        let mut p = policy_in(State::HorizontalAlignment { since: s(0.0) });
+        let det = Det::at(1.0)
+            .offset(0.05, -0.05)
+            .area(0.033)
+            .on(Sensor::Zoom, captured_zoom);
+        let mut o = obs(Some(det));
+        o.zoom = 2.0;
+        o.sensor = Some(Sensor::Zoom);
+        let cmd = p.step(&o, s(1.05));
+        assert_eq!(cmd.mode, Mode::HorizontalAlignment);
+        (cmd.zoom, cmd.stream)
+    };
+    assert_eq!(step(4.7), (ZoomAction::None, None));
+    assert_eq!(
+        step(2.0),
+        (ZoomAction::None, Some(StreamSwitch { to: Sensor::Wide }))
+    );
+}
+
+#[test]
+fn descent_slows_its_sink_as_the_pad_drifts_and_holds_beyond_the_cone() {
+    // Full sink within Theta_h (2 deg), falling linearly to none at the descent cone (8 deg),
+    // none beyond; correcting toward the pad all the while, and still in Descent: a gust no
+    // longer stops the descent for Horizontal Alignment (SPEC's stop-and-go).
+    let p = PolicyParams::default();
+    let th = p.thresholds;
+    let g = p.gains;
+    let at = |deg: f64| {
+        let d = Det::at(10.0)
+            .on(Sensor::Wide, 1.0)
+            .offset(0.0, deg)
+            .dir(0.0, deg)
+            .psi(0.0)
+            .area(0.01);
+        settled(State::Descent { since: s(10.0) }, d, true)
+    };
+    let half = (th.horizontal_deg + th.descent_cone_deg) / 2.0;
+    for (deg, share) in [
+        (0.5, 1.0),
+        (th.horizontal_deg, 1.0),
+        (half, 0.5),
+        (th.descent_cone_deg, 0.0),
+        (15.0, 0.0),
+    ] {
+        let (mode, v) = at(deg);
+        assert_eq!(mode, Mode::Descent, "{deg} deg");
+        assert!(
+            (v.up_mps + g.descent_mps * share).abs() < 1e-9,
+            "{deg} deg: {v:?}"
+        );
+        assert!(
+            (v.forward_mps - g.descent_horizontal_mps_per_deg * deg).abs() < 1e-9,
+            "{deg} deg: {v:?}"
+        );
+    }
 }

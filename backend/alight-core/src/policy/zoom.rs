@@ -191,6 +191,23 @@ impl FrameEdges {
 /// centre to its edge ([`ZoomControl::pad_in_frame`]): the detector reads only a whole tag.
 pub const DESCENT_PAD_WITHIN: f64 = 0.95;
 
+/// The share of the zoom sensor's frame at factor `zoom` that the pad of `d` (seen on the zoom
+/// sensor at its own factor) fills: `S_p` scales with the square of the factor.
+fn area_at_zoom(d: &PadDetection, zoom: f64) -> f64 {
+    if d.zoom > 0.0 && zoom > 0.0 {
+        d.area_fraction * (zoom / d.zoom).powi(2)
+    } else {
+        d.area_fraction
+    }
+}
+
+/// The wide stream switches to the zoom stream only after the pad has fitted it (small enough,
+/// and within `zoom_in_within` of the zoom frame's centre at its lowest factor) for this long
+/// without a break. A switch costs about a second without frames (the stream restarts); in
+/// gusty wind the pad wanders across the frame faster than that, and a switch on the first
+/// fitting frame flipped wide -> zoom -> wide every second or two until the pad was lost.
+pub const ZOOM_IN_DWELL: Duration = Duration::from_secs(3);
+
 /// The zoom and stream part of the policy: remembers whether a continuous zoom is running (so it
 /// can be stopped exactly once) and when a stream switch was last requested (so detections from
 /// before it are not acted on again).
@@ -204,6 +221,9 @@ pub(crate) struct ZoomControl {
     zooming: bool,
     /// When the last stream switch was requested.
     switch_requested_at: Option<Duration>,
+    /// Since when the pad on the wide stream has fitted the zoom stream without a break
+    /// ([`ZOOM_IN_DWELL`]).
+    zoom_fits_since: Option<Duration>,
     edges: FrameEdges,
 }
 
@@ -217,6 +237,7 @@ impl ZoomControl {
             zoom_max,
             zooming: false,
             switch_requested_at: None,
+            zoom_fits_since: None,
             edges: FrameEdges::new(camera),
         }
     }
@@ -319,9 +340,14 @@ impl ZoomControl {
             (ZoomPolicy::Out, _) => (self.stop(), None),
             (ZoomPolicy::Auto, Some(Sensor::Zoom)) => match self.current(obs, det) {
                 // Where the pad is now on the frame of now (its offset is carried to the
-                // camera axis of now, and the factor is the one reported now).
+                // camera axis of now, and the factor is the one reported now), and how much of
+                // it it fills there: S_p scales with the square of the factor, and the frame
+                // was captured at its own (a second ago, mid-zoom, the pad filled far more of a
+                // frame at a longer focal length than it does now; read unscaled, a zoom-out
+                // ending at the lowest factor sent a pad that fitted it to the wide stream, too
+                // small there to be read).
                 Some(d) => {
-                    let s = d.area_fraction;
+                    let s = area_at_zoom(d, zoom);
                     let reach = self.edges.reach(Sensor::Zoom, zoom, d.offset);
                     let leaving = reach > band.zoom_out_beyond;
                     if s < band.area_low && reach < band.zoom_in_within && !at_max {
@@ -336,16 +362,25 @@ impl ZoomControl {
                 }
                 None => (self.stop(), None),
             },
-            (ZoomPolicy::Auto, Some(Sensor::Wide)) => match self.current(obs, det) {
-                Some(d)
-                    if d.area_fraction < self.points.wide_to_zoom_below
+            (ZoomPolicy::Auto, Some(Sensor::Wide)) => {
+                let fits = self.current(obs, det).is_some_and(|d| {
+                    d.area_fraction < self.points.wide_to_zoom_below
                         && self.edges.reach(Sensor::Zoom, self.zoom_min, d.offset)
-                            < band.zoom_in_within =>
-                {
+                            < band.zoom_in_within
+                });
+                let since = if fits {
+                    *self.zoom_fits_since.get_or_insert(now)
+                } else {
+                    self.zoom_fits_since = None;
+                    now
+                };
+                if fits && now.saturating_sub(since) >= ZOOM_IN_DWELL {
+                    self.zoom_fits_since = None;
                     (self.stop(), self.request(Sensor::Zoom, now))
+                } else {
+                    (self.stop(), None)
                 }
-                _ => (self.stop(), None),
-            },
+            }
             // IR has no optical zoom and is never switched away from by the policy.
             (ZoomPolicy::Auto, Some(Sensor::Ir) | None) => (self.stop(), None),
         }
