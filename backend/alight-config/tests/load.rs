@@ -549,22 +549,23 @@ fn estimator_noise_must_be_positive_and_its_gate_not_too_tight() {
 }
 
 #[test]
-fn commit_ground_gain_must_be_positive_and_at_most_two() {
-    for (to, reason) in [("0.0", "> 0"), ("2.5", "<= 2")] {
-        let t = Tree::new();
-        t.edit(
-            "config/policy.toml",
-            "commit_ground_mps_per_m = 1.0",
-            &format!("commit_ground_mps_per_m = {to}"),
-        );
-        let file = t.path("config/policy.toml");
-        assert_error(
-            &t.load_err(),
-            ErrorKind::OutOfRange,
-            &file,
-            "gains.commit_ground_mps_per_m",
-            reason,
-        );
+fn ground_gains_must_be_positive_and_at_most_two() {
+    for (line, key) in [
+        ("commit_ground_mps_per_m = 1.0", "commit_ground_mps_per_m"),
+        ("ground_mps_per_m = 0.5", "ground_mps_per_m"),
+    ] {
+        for (to, reason) in [("0.0", "> 0"), ("2.5", "<= 2")] {
+            let t = Tree::new();
+            t.edit("config/policy.toml", line, &format!("{key} = {to}"));
+            let file = t.path("config/policy.toml");
+            assert_error(
+                &t.load_err(),
+                ErrorKind::OutOfRange,
+                &file,
+                &format!("gains.{key}"),
+                reason,
+            );
+        }
     }
 }
 
@@ -971,24 +972,4 @@ fn the_descent_cone_is_wider_than_the_alignment_cone() {
         "thresholds.descent_cone_deg",
         "(2, 90)",
     );
-}
-
-#[test]
-fn ground_gain_must_be_positive_and_at_most_two() {
-    for (to, reason) in [("0.0", "> 0"), ("2.5", "<= 2")] {
-        let t = Tree::new();
-        t.edit(
-            "config/policy.toml",
-            "ground_mps_per_m = 0.5",
-            &format!("ground_mps_per_m = {to}"),
-        );
-        let file = t.path("config/policy.toml");
-        assert_error(
-            &t.load_err(),
-            ErrorKind::OutOfRange,
-            &file,
-            "gains.ground_mps_per_m",
-            reason,
-        );
-    }
 }
