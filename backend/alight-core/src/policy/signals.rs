@@ -44,6 +44,13 @@ pub(crate) fn signals(
 ) -> Signals {
     let g = &p.gains;
     let zero = Velocity::ZERO;
+    // Toward where the pad is held, at `per_deg` (raised with the height: [`per_degree`]).
+    let hold = |d: &PadDetection, per_deg: f64| {
+        toward(
+            held_offset(d, standoff),
+            per_degree(per_deg, g.ground_mps_per_m, d),
+        )
+    };
     let hold_if_lost = |s: Signals| match det {
         Some(_) => s,
         None => Signals::still(GimbalCommand::Hold, s.zoom),
@@ -117,31 +124,20 @@ pub(crate) fn signals(
                 .filter(|d| psi_measured(gimbal_down_at, d))
                 .map_or(zero, |d| Velocity {
                     yaw_rate_dps: g.yaw_alignment_dps_per_deg * d.psi_deg,
-                    ..toward(
-                        held_offset(d, standoff),
-                        per_degree(g.horizontal_mps_per_deg, g.ground_mps_per_m, d),
-                    )
+                    ..hold(d, g.horizontal_mps_per_deg)
                 }),
             gimbal: GimbalCommand::Down,
             zoom: ZoomPolicy::Auto,
         },
         State::HorizontalAlignment { .. } => Signals {
-            velocity: det.map_or(zero, |d| {
-                toward(
-                    held_offset(d, standoff),
-                    per_degree(g.horizontal_mps_per_deg, g.ground_mps_per_m, d),
-                )
-            }),
+            velocity: det.map_or(zero, |d| hold(d, g.horizontal_mps_per_deg)),
             gimbal: GimbalCommand::Down,
             zoom: ZoomPolicy::Auto,
         },
         State::Descent { .. } => Signals {
             velocity: det.map_or(zero, |d| Velocity {
                 up_mps: -g.descent_mps * sink_share(d, &p.thresholds, standoff),
-                ..toward(
-                    held_offset(d, standoff),
-                    per_degree(g.descent_horizontal_mps_per_deg, g.ground_mps_per_m, d),
-                )
+                ..hold(d, g.descent_horizontal_mps_per_deg)
             }),
             gimbal: GimbalCommand::Down,
             zoom: ZoomPolicy::Auto,
@@ -199,10 +195,12 @@ fn toward(offset: OffsetAngles, gain: f64) -> Velocity {
 /// there), so that the loop does not weaken with height. Lower, the per-degree gain steers as
 /// in SPEC (a metric gain there too was slower to align on the presets).
 fn per_degree(per_deg: f64, per_m: f64, d: &PadDetection) -> f64 {
-    match d.height_m {
-        Some(h) if h.is_finite() && h > 0.0 => per_deg.max(per_m * h.to_radians()),
-        _ => per_deg,
-    }
+    known_height(d).map_or(per_deg, |h| per_deg.max(per_m * h.to_radians()))
+}
+
+/// The pad estimator's height above the pad, when it has learnt a usable one.
+fn known_height(d: &PadDetection) -> Option<f64> {
+    d.height_m.filter(|h| h.is_finite() && *h > 0.0)
 }
 
 /// Approach's forward speed: SPEC's `approach_forward_mps * sin(theta)`, raised, once the pad
@@ -212,10 +210,8 @@ fn per_degree(per_deg: f64, per_m: f64, d: &PadDetection) -> f64 {
 fn approach_forward(d: &PadDetection, g: &Gains) -> f64 {
     let theta = d.theta_deg.to_radians();
     let spec = g.approach_forward_mps * theta.sin();
-    match d.height_m {
-        Some(h) if h.is_finite() && h > 0.0 && d.theta_deg < MAX_THETA_DEG => {
-            spec.max(g.ground_mps_per_m * h * theta.tan())
-        }
+    match known_height(d) {
+        Some(h) if d.theta_deg < MAX_THETA_DEG => spec.max(g.ground_mps_per_m * h * theta.tan()),
         _ => spec,
     }
 }

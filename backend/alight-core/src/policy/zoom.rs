@@ -307,8 +307,7 @@ impl ZoomControl {
             return false;
         }
         let fit_zoom = zoom * within / self.edges.nadir_reach(Sensor::Zoom, zoom, d.theta_deg);
-        // S_p scales with the square of the factor; the detection's own factor is its base.
-        let area_then = d.area_fraction * (fit_zoom / d.zoom).powi(2);
+        let area_then = area_at_zoom(d, fit_zoom);
         fit_zoom >= self.zoom_min && area_then >= self.band.area_low / self.band.switch_margin
     }
 
@@ -368,17 +367,13 @@ impl ZoomControl {
                         && self.edges.reach(Sensor::Zoom, self.zoom_min, d.offset)
                             < band.zoom_in_within
                 });
-                let since = if fits {
-                    *self.zoom_fits_since.get_or_insert(now)
-                } else {
-                    self.zoom_fits_since = None;
-                    now
-                };
-                if fits && now.saturating_sub(since) >= ZOOM_IN_DWELL {
-                    self.zoom_fits_since = None;
-                    (self.stop(), self.request(Sensor::Zoom, now))
-                } else {
-                    (self.stop(), None)
+                self.zoom_fits_since = fits.then(|| self.zoom_fits_since.unwrap_or(now));
+                match self.zoom_fits_since {
+                    Some(since) if now.saturating_sub(since) >= ZOOM_IN_DWELL => {
+                        self.zoom_fits_since = None;
+                        (self.stop(), self.request(Sensor::Zoom, now))
+                    }
+                    _ => (self.stop(), None),
                 }
             }
             // IR has no optical zoom and is never switched away from by the policy.
