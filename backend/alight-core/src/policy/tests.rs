@@ -2148,3 +2148,35 @@ fn descent_slows_its_sink_as_the_pad_drifts_and_holds_beyond_the_cone() {
         );
     }
 }
+
+#[test]
+fn the_wait_to_switch_to_zoom_starts_again_after_any_other_zoom_policy() {
+    // On wide with the pad fitting the zoom frame, the switch waits ZOOM_IN_DWELL of
+    // consecutive auto-zoom ticks. A tick under another policy (Zoom Out 1 after a loss, say)
+    // breaks the wait: back under auto zoom it waits the whole dwell again.
+    let params = PolicyParams::default();
+    let mut zc = zoom::ZoomControl::new(&h20t(), params.zoom);
+    let fitting = Det::at(1.0)
+        .offset(0.0, 3.0)
+        .area(0.002)
+        .on(Sensor::Wide, 1.0)
+        .build();
+    let mut o = obs(None);
+    o.sensor = Some(Sensor::Wide);
+    o.zoom = 1.0;
+    let mut decide = |policy, t: f64| {
+        let d = PadDetection {
+            captured_at: s(t - 0.01),
+            ..fitting.clone()
+        };
+        zc.decide(policy, &o, Some(&d), s(t)).1
+    };
+    assert_eq!(decide(zoom::ZoomPolicy::Auto, 1.0), None);
+    assert_eq!(decide(zoom::ZoomPolicy::Out, 2.0), None);
+    assert_eq!(decide(zoom::ZoomPolicy::Auto, 4.5), None);
+    assert_eq!(decide(zoom::ZoomPolicy::Auto, 7.4), None);
+    assert_eq!(
+        decide(zoom::ZoomPolicy::Auto, 7.5),
+        Some(StreamSwitch { to: Sensor::Zoom })
+    );
+}

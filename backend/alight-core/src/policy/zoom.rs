@@ -326,6 +326,9 @@ impl ZoomControl {
         now: Duration,
     ) -> (ZoomAction, Option<StreamSwitch>) {
         let zoom = obs.zoom;
+        // The wait for a switch to zoom runs only through consecutive ticks of the wide
+        // stream's auto zoom: any other tick (another policy, another sensor) breaks it.
+        let fitted_since = self.zoom_fits_since.take();
         let at_min = self.at_min(zoom);
         let at_max = zoom >= self.zoom_max - ZOOM_LIMIT_TOLERANCE;
         let band = self.band;
@@ -367,7 +370,7 @@ impl ZoomControl {
                         && self.edges.reach(Sensor::Zoom, self.zoom_min, d.offset)
                             < band.zoom_in_within
                 });
-                self.zoom_fits_since = fits.then(|| self.zoom_fits_since.unwrap_or(now));
+                self.zoom_fits_since = fits.then(|| fitted_since.unwrap_or(now));
                 match self.zoom_fits_since {
                     Some(since) if now.saturating_sub(since) >= ZOOM_IN_DWELL => {
                         self.zoom_fits_since = None;
