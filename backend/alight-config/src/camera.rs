@@ -212,3 +212,85 @@ impl RawSensor {
         })
     }
 }
+
+/// A measured calibration of one sensor, to be written into a camera file.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeasuredCalibration {
+    pub sensor: Sensor,
+    /// The zoom factor the views were taken at (zoom sensor only).
+    pub zoom: Option<f64>,
+    /// The size of the calibrated images, px.
+    pub width_px: u32,
+    pub height_px: u32,
+    pub calibration: Calibration,
+}
+
+/// `text` (the camera file `file`) with `[<sensor>.calibration]` set to `m`, its comments and
+/// every other key kept. The result is checked as a whole camera file before it is returned, so
+/// nothing invalid is ever written. Refused: images of another size than the sensor's stream
+/// (a calibration is in pixels of the streamed frame), and on the zoom sensor a factor other
+/// than its lowest (the model scales one calibration by `zoom / min_zoom`; a table per factor
+/// is not supported yet).
+pub fn with_calibration(
+    text: &str,
+    file: &Path,
+    m: &MeasuredCalibration,
+) -> Result<String, ConfigError> {
+    let raw: RawCamera = crate::parse_toml(text, file)?;
+    let current = raw.validate(file)?;
+    let model = current.rig.sensor(m.sensor);
+    let key = format!("{}.calibration", m.sensor);
+    let refuse = |reason: String| ConfigError::new(ErrorKind::OutOfRange, file, &key, reason);
+    if (m.width_px, m.height_px) != (model.width_px, model.height_px) {
+        return Err(refuse(format!(
+            "the calibrated images are {}x{} px, but the {} stream is {}x{}: calibrate on \
+             frames of the stream itself",
+            m.width_px, m.height_px, m.sensor, model.width_px, model.height_px
+        )));
+    }
+    match (model.focal, m.zoom) {
+        (FocalLength::Fixed { .. }, None) => {}
+        (FocalLength::Fixed { .. }, Some(z)) => {
+            return Err(refuse(format!(
+                "the {} sensor has a fixed lens; a zoom factor ({z}) does not apply",
+                m.sensor
+            )))
+        }
+        (FocalLength::Zoom { min_zoom, .. }, Some(z)) if (z - min_zoom).abs() < 1e-6 => {}
+        (FocalLength::Zoom { min_zoom, .. }, z) => {
+            return Err(refuse(format!(
+                "the zoom sensor is calibrated at its lowest factor {min_zoom} (given: {}); \
+                 alight scales that calibration to other factors, and does not yet hold one \
+                 per factor",
+                z.map_or("none".to_string(), |z| z.to_string())
+            )))
+        }
+    }
+    let mut doc: toml_edit::DocumentMut = text.parse().map_err(|e: toml_edit::TomlError| {
+        ConfigError::new(ErrorKind::Syntax, file, "", e.to_string())
+    })?;
+    let c = m.calibration;
+    let mut table = toml_edit::Table::new();
+    table["fx_px"] = toml_edit::value(c.fx_px);
+    table["fy_px"] = toml_edit::value(c.fy_px);
+    table["cx_px"] = toml_edit::value(c.cx_px);
+    table["cy_px"] = toml_edit::value(c.cy_px);
+    table["distortion"] =
+        toml_edit::value(c.distortion.iter().copied().collect::<toml_edit::Array>());
+    let sensor = doc
+        .get_mut(m.sensor.as_str())
+        .and_then(toml_edit::Item::as_table_mut)
+        .ok_or_else(|| {
+            ConfigError::new(
+                ErrorKind::MissingKey,
+                file,
+                m.sensor.as_str(),
+                "no such sensor table",
+            )
+        })?;
+    sensor.insert("calibration", toml_edit::Item::Table(table));
+    let out = doc.to_string();
+    let raw: RawCamera = crate::parse_toml(&out, file)?;
+    raw.validate(file)?;
+    Ok(out)
+}

@@ -42,6 +42,8 @@ pub enum VisionError {
     DetectFailed,
     #[error("cannot read image {path}: {reason}")]
     ImageRead { path: String, reason: String },
+    #[error("cannot write image {path}: {reason}")]
+    ImageWrite { path: String, reason: String },
     #[error("bad image: {0}")]
     BadImage(String),
     #[error("OpenCV: {0}")]

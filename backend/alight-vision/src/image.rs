@@ -99,6 +99,22 @@ pub fn undistort(mat: &Mat, calibration: &Calibration) -> Result<Mat, VisionErro
     Ok(out)
 }
 
+/// Write `mat` to `path` as PNG (the format is the file's; OpenCV's `imwrite`).
+pub fn write_png(path: &Path, mat: &Mat) -> Result<(), VisionError> {
+    let err = |reason: String| VisionError::ImageWrite {
+        path: path.display().to_string(),
+        reason,
+    };
+    let name = path
+        .to_str()
+        .ok_or_else(|| err("the path is not UTF-8".into()))?;
+    let mut buf = opencv::core::Vector::<u8>::new();
+    if !imgcodecs::imencode(".png", mat, &mut buf, &opencv::core::Vector::new())? {
+        return Err(err("OpenCV could not encode a PNG".into()));
+    }
+    std::fs::write(name, buf.as_slice()).map_err(|e| err(e.to_string()))
+}
+
 /// Encode as JPEG, `quality` 0..=100.
 pub fn encode_jpeg(mat: &Mat, quality: i32) -> Result<Vec<u8>, VisionError> {
     if !(0..=100).contains(&quality) {

@@ -16,8 +16,11 @@
 //!   position, mapped back to the full frame.
 //! - [`report`]: `alight detect`'s work: every tag of a family in an image file, as a JSON
 //!   line or a table ([`ImageDetector`], [`ImageReport`]).
+//! - [`calibrate`]: camera calibration from chessboard views with OpenCV's calib3d
+//!   ([`Calibrator`], [`CalibrationReport`]), for `alight calibrate`.
 //! - [`error`]: the crate's typed error, [`VisionError`].
 
+pub mod calibrate;
 pub mod detector;
 pub mod error;
 pub mod ffi;
@@ -27,6 +30,10 @@ pub mod render;
 pub mod report;
 pub mod tracking;
 
+pub use calibrate::{
+    CalibrateError, CalibrationFlags, CalibrationReport, Calibrator, Chessboard, Rejection,
+    ViewOutcome,
+};
 pub use detector::{
     family_decode_table_bytes, library_to_opencv_px, mat_gray_view, opencv_to_library_px, Detector,
     FrameDetections, GrayView, PadObservation, TagDetection, MAX_DECODE_TABLE_BYTES,

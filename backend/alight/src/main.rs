@@ -26,6 +26,9 @@ struct Cli {
 enum Command {
     /// Measure alight's speed: detector vs bare C, tracking, loop latency, simulator speed.
     Bench(cmd::bench::Args),
+    /// Measure a camera from chessboard images (OpenCV's calibrateCamera) and optionally write
+    /// the result into a camera file.
+    Calibrate(cmd::calibrate::Args),
     /// Detect AprilTags in image files and print them (table or JSON lines).
     Detect(cmd::detect::Args),
     /// Validate the configuration and print a summary.
@@ -51,6 +54,7 @@ fn main() -> ExitCode {
     }
     match cli.command {
         Command::Bench(args) => cmd::bench::run(args),
+        Command::Calibrate(args) => cmd::calibrate::run(args),
         Command::Detect(args) => cmd::detect::run(args),
         Command::CheckConfig(args) => cmd::check_config::run(args),
         Command::Demo(args) => cmd::demo::run(args),

@@ -1,6 +1,7 @@
 //! One module per subcommand; each exposes `Args` (clap) and `run(Args) -> ExitCode`.
 
 pub mod bench;
+pub mod calibrate;
 pub mod check_config;
 pub mod demo;
 pub mod detect;

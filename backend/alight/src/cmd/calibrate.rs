@@ -1,0 +1,287 @@
+//! `alight calibrate`: measure a camera from views of a chessboard (OpenCV's calib3d, through
+//! `alight_vision::calibrate`), print the result, and optionally write it into a camera file's
+//! `[<sensor>.calibration]` table.
+
+use alight_config::camera::{with_calibration, MeasuredCalibration};
+use alight_core::camera::Calibration;
+use alight_core::Sensor;
+use alight_vision::calibrate::{residual_plot, RejectedView};
+use alight_vision::{CalibrationFlags, CalibrationReport, Calibrator, Chessboard, Rejection};
+use clap::ValueEnum;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Image files a directory argument contributes (by extension, case-insensitive).
+const IMAGE_EXTENSIONS: [&str; 9] = [
+    "jpg", "jpeg", "png", "bmp", "tif", "tiff", "pgm", "ppm", "webp",
+];
+/// Video files, which are recognised so that the error says what to do.
+const VIDEO_EXTENSIONS: [&str; 6] = ["mp4", "mov", "mkv", "avi", "h264", "264"];
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SensorArg {
+    Wide,
+    Zoom,
+    Ir,
+}
+
+impl From<SensorArg> for Sensor {
+    fn from(s: SensorArg) -> Sensor {
+        match s {
+            SensorArg::Wide => Sensor::Wide,
+            SensorArg::Zoom => Sensor::Zoom,
+            SensorArg::Ir => Sensor::Ir,
+        }
+    }
+}
+
+/// Calibrate a camera from images of a chessboard (OpenCV's calibrateCamera). Prints the
+/// intrinsics, the distortion (OpenCV's order: k1, k2, p1, p2, k3[, k4, k5, k6]), the RMS
+/// reprojection error, each view's error and the views left out and why.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Image files, or directories of them (read in name order).
+    #[arg(required = true, value_name = "IMAGE|DIR")]
+    inputs: Vec<PathBuf>,
+    /// The chessboard's INNER corners, COLSxROWS (a board of 10 x 7 squares is 9x6).
+    #[arg(long, value_name = "COLSxROWS", value_parser = parse_pattern)]
+    chessboard: (u32, u32),
+    /// Side of one square, m.
+    #[arg(long, value_name = "M")]
+    square_m: f64,
+    /// Keep fx / fy at 1 (CALIB_FIX_ASPECT_RATIO).
+    #[arg(long)]
+    fix_aspect_ratio: bool,
+    /// No tangential distortion: p1 = p2 = 0 (CALIB_ZERO_TANGENT_DIST).
+    #[arg(long)]
+    zero_tangent: bool,
+    /// Eight distortion coefficients (CALIB_RATIONAL_MODEL); cannot be written into a camera
+    /// file, whose model has five.
+    #[arg(long)]
+    rational: bool,
+    /// Print one JSON object instead of a report.
+    #[arg(long)]
+    json: bool,
+    /// Draw the reprojection residuals across the frame into this PNG.
+    #[arg(long, value_name = "PNG")]
+    plot: Option<PathBuf>,
+    /// Write the result into this camera file's `[<sensor>.calibration]` table (comments and
+    /// every other key are kept; the file is checked before it is replaced).
+    #[arg(long, value_name = "CAMERA_TOML", requires = "sensor")]
+    write: Option<PathBuf>,
+    /// The sensor the images are from (with --write).
+    #[arg(long, value_enum)]
+    sensor: Option<SensorArg>,
+    /// The zoom factor the images were taken at (zoom sensor, with --write).
+    #[arg(long)]
+    zoom: Option<f64>,
+}
+
+fn parse_pattern(s: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("{s:?}: expected COLSxROWS of inner corners, e.g. 9x6");
+    let (c, r) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    Ok((
+        c.trim().parse().map_err(|_| bad())?,
+        r.trim().parse().map_err(|_| bad())?,
+    ))
+}
+
+fn has_extension(path: &Path, list: &[&str]) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| list.iter().any(|x| x.eq_ignore_ascii_case(e)))
+}
+
+/// The image files of the arguments: files as given, directories' images in name order.
+fn expand(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
+    let mut files = Vec::new();
+    for input in inputs {
+        if input.is_dir() {
+            let mut found: Vec<PathBuf> = std::fs::read_dir(input)
+                .map_err(|e| format!("{}: {e}", input.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.is_file() && has_extension(p, &IMAGE_EXTENSIONS))
+                .collect();
+            if found.is_empty() {
+                return Err(format!(
+                    "{}: no image files in this directory",
+                    input.display()
+                ));
+            }
+            found.sort();
+            files.extend(found);
+        } else if has_extension(input, &VIDEO_EXTENSIONS) {
+            return Err(format!(
+                "{}: video input is not supported yet; extract frames first (e.g. `ffmpeg -i \
+                 clip.mp4 -vf fps=2 frames/%04d.png`) and pass the directory",
+                input.display()
+            ));
+        } else {
+            files.push(input.clone());
+        }
+    }
+    Ok(files)
+}
+
+pub fn run(args: Args) -> ExitCode {
+    match calibrate(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Usage(e)) => {
+            eprintln!("alight calibrate: {e}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Calibration(e)) => {
+            eprintln!("alight calibrate: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+enum Failure {
+    /// Bad arguments or files: nothing was measured.
+    Usage(String),
+    /// The views did not give a calibration, or it could not be written.
+    Calibration(String),
+}
+
+fn calibrate(args: &Args) -> Result<(), Failure> {
+    let (cols, rows) = args.chessboard;
+    let board =
+        Chessboard::new(cols, rows, args.square_m).map_err(|e| Failure::Usage(e.to_string()))?;
+    if args.write.is_some() && args.rational {
+        return Err(Failure::Usage(
+            "--rational gives eight distortion coefficients; a camera file holds five \
+             (k1, k2, p1, p2, k3): calibrate without it to --write"
+                .into(),
+        ));
+    }
+    if args.zoom.is_some() && args.write.is_none() {
+        return Err(Failure::Usage("--zoom only applies with --write".into()));
+    }
+    let files = expand(&args.inputs).map_err(Failure::Usage)?;
+    let flags = CalibrationFlags {
+        fix_aspect_ratio: args.fix_aspect_ratio,
+        zero_tangent: args.zero_tangent,
+        rational: args.rational,
+    };
+    let mut calibrator = Calibrator::new(board, flags);
+    for (i, path) in files.iter().enumerate() {
+        let name = path.display().to_string();
+        let outcome = match alight_vision::load_gray(path) {
+            Ok(gray) => calibrator
+                .add_image(&name, &gray)
+                .map_err(|e| Failure::Calibration(e.to_string()))?,
+            Err(e) => calibrator.reject(
+                &name,
+                Rejection::Unreadable {
+                    reason: e.to_string(),
+                },
+            ),
+        };
+        match outcome {
+            alight_vision::ViewOutcome::Found { corners } => {
+                eprintln!("[{}/{}] {name}: {corners} corners", i + 1, files.len())
+            }
+            alight_vision::ViewOutcome::Rejected(why) => {
+                eprintln!("[{}/{}] {name}: rejected: {why}", i + 1, files.len())
+            }
+        }
+    }
+    let report = calibrator
+        .solve()
+        .map_err(|e| Failure::Calibration(e.to_string()))?;
+    if args.json {
+        let json = serde_json::to_string(&report)
+            .map_err(|e| Failure::Calibration(format!("cannot encode the result: {e}")))?;
+        println!("{json}");
+    } else {
+        print!("{}", table(&report));
+    }
+    if let Some(png) = &args.plot {
+        let image =
+            residual_plot(&report, 20.0, 1280).map_err(|e| Failure::Calibration(e.to_string()))?;
+        alight_vision::image::write_png(png, &image)
+            .map_err(|e| Failure::Calibration(e.to_string()))?;
+        eprintln!("residual plot: {}", png.display());
+    }
+    if let (Some(file), Some(sensor)) = (&args.write, args.sensor) {
+        write(file, sensor.into(), args.zoom, &report)?;
+        eprintln!(
+            "wrote [{}.calibration] into {}",
+            Sensor::from(sensor),
+            file.display()
+        );
+    }
+    Ok(())
+}
+
+fn write(
+    file: &Path,
+    sensor: Sensor,
+    zoom: Option<f64>,
+    r: &CalibrationReport,
+) -> Result<(), Failure> {
+    let distortion: [f64; 5] = r.distortion.as_slice().try_into().map_err(|_| {
+        Failure::Calibration(format!(
+            "{} distortion coefficients; a camera file holds five",
+            r.distortion.len()
+        ))
+    })?;
+    let text = std::fs::read_to_string(file)
+        .map_err(|e| Failure::Usage(format!("{}: {e}", file.display())))?;
+    let m = MeasuredCalibration {
+        sensor,
+        zoom,
+        width_px: r.width_px,
+        height_px: r.height_px,
+        calibration: Calibration {
+            fx_px: r.fx,
+            fy_px: r.fy,
+            cx_px: r.cx,
+            cy_px: r.cy,
+            distortion,
+        },
+    };
+    let out = with_calibration(&text, file, &m).map_err(|e| Failure::Calibration(e.to_string()))?;
+    // Replace the file in one step: a crash leaves the old file or the new, never half of one.
+    let tmp = file.with_extension("toml.calibrate-tmp");
+    std::fs::write(&tmp, out)
+        .and_then(|()| std::fs::rename(&tmp, file))
+        .map_err(|e| Failure::Calibration(format!("{}: {e}", file.display())))
+}
+
+fn table(r: &CalibrationReport) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(s, "image      {} x {} px", r.width_px, r.height_px);
+    let _ = writeln!(s, "fx, fy     {:.3}, {:.3} px", r.fx, r.fy);
+    let _ = writeln!(s, "cx, cy     {:.3}, {:.3} px", r.cx, r.cy);
+    let d: Vec<String> = r.distortion.iter().map(|k| format!("{k:.6}")).collect();
+    let _ = writeln!(s, "distortion [{}]", d.join(", "));
+    let _ = writeln!(
+        s,
+        "RMS reprojection error {:.4} px over {} view(s)",
+        r.rms_px, r.views_used
+    );
+    for v in &r.views {
+        let _ = writeln!(s, "  {:8.4} px  {}", v.rms_px, v.file);
+    }
+    for RejectedView { file, reason } in &r.views_rejected {
+        let _ = writeln!(s, "  rejected    {file}: {reason}");
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn patterns_are_cols_by_rows() {
+        assert_eq!(parse_pattern("9x6"), Ok((9, 6)));
+        assert_eq!(parse_pattern("7X5"), Ok((7, 5)));
+        assert!(parse_pattern("9").is_err());
+        assert!(parse_pattern("9x").is_err());
+        assert!(parse_pattern("ax6").is_err());
+    }
+}

@@ -1,0 +1,219 @@
+//! `alight calibrate` as a process, on OpenCV's own sample chessboard photographs
+//! (`tests/data/opencv-chessboard`): it reproduces OpenCV's reference calibration of them, and
+//! bad input (too few views, no target, a calibration that does not fit the camera file) gets
+//! a clear error and changes nothing.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn data() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/opencv-chessboard")
+}
+
+fn views() -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(data())
+        .expect("tests/data/opencv-chessboard")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "jpg"))
+        .collect();
+    v.sort();
+    v
+}
+
+fn calibrate(extra: &[&str], inputs: &[PathBuf]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_alight"))
+        .args(["calibrate", "--chessboard", "9x6", "--square-m", "0.025"])
+        .args(extra)
+        .args(inputs)
+        .output()
+        .expect("run alight")
+}
+
+/// The numbers of a `!!opencv-matrix` entry `name` of OpenCV's YAML, or a scalar `name: v`.
+fn yaml_numbers(text: &str, name: &str) -> Vec<f64> {
+    let start = text
+        .find(&format!("\n{name}:"))
+        .unwrap_or_else(|| panic!("{name} in yml"))
+        + 1;
+    let rest = &text[start + name.len() + 1..];
+    let first_line = rest.lines().next().expect("value");
+    let body = if first_line.contains("!!opencv-matrix") {
+        let b = &rest[rest.find("data: [").expect("data") + 7..];
+        &b[..b.find(']').expect("]")]
+    } else {
+        first_line
+    };
+    body.split(',')
+        .map(|s| {
+            s.trim()
+                .parse::<f64>()
+                .unwrap_or_else(|e| panic!("{name}: {s:?}: {e}"))
+        })
+        .collect()
+}
+
+#[test]
+fn reproduces_opencvs_reference_calibration_of_its_sample_chessboards() {
+    let out = calibrate(&["--fix-aspect-ratio", "--json"], &[data()]);
+    assert!(out.status.success(), "{out:?}");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    // A progress line per image.
+    assert_eq!(stderr.matches(" 54 corners").count(), 13, "{stderr}");
+    let json: serde_json::Value =
+        serde_json::from_slice(&out.stdout).expect("one JSON object on stdout");
+    let reference = std::fs::read_to_string(data().join("left_intrinsics.yml")).expect("yml");
+    let k = yaml_numbers(&reference, "camera_matrix");
+    let (fx, cx, cy) = (k[0], k[2], k[5]);
+    let rms = yaml_numbers(&reference, "avg_reprojection_error")[0];
+    let got = |key: &str| {
+        json[key]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{key} in {json}"))
+    };
+    let within = |key: &str, want: f64, share: f64| {
+        let v = got(key);
+        assert!(
+            (v - want).abs() <= share * want.abs(),
+            "{key}: {v} against OpenCV's {want} (allowed {share})"
+        );
+    };
+    within("fx", fx, 0.005);
+    within("fy", fx, 0.005);
+    within("cx", cx, 0.005);
+    within("cy", cy, 0.005);
+    assert_eq!(got("fx"), got("fy"), "fixed aspect ratio 1");
+    assert!(
+        (got("rms_px") - rms).abs() <= 0.05,
+        "RMS {} px against OpenCV's {rms}",
+        got("rms_px")
+    );
+    assert_eq!(json["views_used"], 13);
+    assert_eq!(json["views"].as_array().map(Vec::len), Some(13));
+    assert_eq!(json["views_rejected"].as_array().map(Vec::len), Some(0));
+    let d = json["distortion"].as_array().expect("distortion");
+    assert_eq!(d.len(), 5, "k1 k2 p1 p2 k3");
+    let want_d = yaml_numbers(&reference, "distortion_coefficients");
+    // k1, OpenCV's order: the barrel distortion of this lens.
+    let k1 = d[0].as_f64().expect("k1");
+    assert!(
+        (k1 - want_d[0]).abs() < 0.01,
+        "k1 {k1} against {}",
+        want_d[0]
+    );
+    // The worst view is OpenCV's worst too (left02, 1.18 px in its reference), and is kept.
+    let worst = json["views"]
+        .as_array()
+        .expect("views")
+        .iter()
+        .max_by(|a, b| {
+            let r = |v: &serde_json::Value| v["rms_px"].as_f64().unwrap_or(f64::NAN);
+            r(a).total_cmp(&r(b))
+        })
+        .expect("a view");
+    assert!(
+        worst["file"]
+            .as_str()
+            .is_some_and(|f| f.ends_with("left02.jpg")),
+        "{worst}"
+    );
+}
+
+#[test]
+fn the_rational_model_gives_eight_coefficients_and_zero_tangent_none_tangential() {
+    let out = calibrate(&["--json", "--rational", "--zero-tangent"], &views());
+    assert!(out.status.success(), "{out:?}");
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let d: Vec<f64> = json["distortion"]
+        .as_array()
+        .expect("distortion")
+        .iter()
+        .map(|v| v.as_f64().expect("number"))
+        .collect();
+    assert_eq!(d.len(), 8, "k1 k2 p1 p2 k3 k4 k5 k6: {d:?}");
+    assert_eq!((d[2], d[3]), (0.0, 0.0), "p1, p2 held at zero: {d:?}");
+    assert_eq!(json["flags"]["rational"], true);
+}
+
+#[test]
+fn too_few_views_and_images_without_the_target_are_refused() {
+    let three = &views()[..3];
+    let out = calibrate(&[], three);
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("only 3 view(s)"), "{stderr}");
+    // The AprilTag photo has no chessboard; a missing file is unreadable. Both are rejected,
+    // said per image, and nothing calibrates.
+    let photo = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../tests/data/apriltag-photos/34085369442_304b6bafd9_c.jpg");
+    let out = calibrate(&[], &[photo, PathBuf::from("/nonexistent/x.png")]);
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("rejected: no chessboard found"), "{stderr}");
+    assert!(stderr.contains("x.png: rejected: unreadable"), "{stderr}");
+    assert!(stderr.contains("no view shows the chessboard"), "{stderr}");
+    // Bad arguments: exit 2 before any image is read.
+    for bad in [
+        vec![
+            "calibrate",
+            "--chessboard",
+            "9",
+            "--square-m",
+            "0.025",
+            "a.png",
+        ],
+        vec![
+            "calibrate",
+            "--chessboard",
+            "9x6",
+            "--square-m",
+            "-1",
+            "a.png",
+        ],
+        vec![
+            "calibrate",
+            "--chessboard",
+            "9x6",
+            "--square-m",
+            "0.025",
+            "clip.mp4",
+        ],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_alight"))
+            .args(&bad)
+            .output()
+            .expect("run alight");
+        assert_eq!(out.status.code(), Some(2), "{bad:?}: {out:?}");
+    }
+}
+
+fn camera_copy(dir: &Path) -> PathBuf {
+    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../config/cameras/h20t.toml");
+    let dst = dir.join("h20t.toml");
+    std::fs::copy(src, &dst).expect("copy camera file");
+    dst
+}
+
+#[test]
+fn a_calibration_of_other_sized_images_is_not_written_and_the_file_is_unchanged() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let camera = camera_copy(dir.path());
+    let before = std::fs::read(&camera).expect("read");
+    let arg = camera.to_str().expect("utf-8").to_string();
+    let out = calibrate(&["--write", &arg, "--sensor", "ir"], &[data()]);
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("ir.calibration")
+            && stderr.contains("640x480")
+            && stderr.contains("640x512"),
+        "{stderr}"
+    );
+    assert_eq!(std::fs::read(&camera).expect("read"), before, "unchanged");
+    // --rational cannot be written: refused before reading any image.
+    let out = calibrate(
+        &["--write", &arg, "--sensor", "ir", "--rational"],
+        &[data()],
+    );
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    assert_eq!(std::fs::read(&camera).expect("read"), before, "unchanged");
+}
