@@ -333,6 +333,21 @@ impl TrueLens {
         conditions: Conditions,
         file: &Path,
     ) -> Result<TrueLens, ConfigError> {
+        // The realistic world is the camera as built: it derives from the data sheet, never
+        // from a calibration alight was given (alight's belief, which the world must not
+        // borrow: a calibration could then never be shown wrong, nor right). The ideal world is
+        // alight's own model, its calibration included.
+        let sheet;
+        let model = match conditions {
+            Conditions::Ideal => model,
+            Conditions::Realistic => {
+                sheet = SensorModel {
+                    calibration: None,
+                    ..model.clone()
+                };
+                &sheet
+            }
+        };
         let base = TrueLens::nominal(model);
         let d = match conditions {
             Conditions::Ideal => RealisticLens {
@@ -610,6 +625,45 @@ mod tests {
         assert!((z23.cy_px - z2.cy_px + 18.0).abs() < 1e-9);
         assert!(!z2.is_distorted());
         assert!(cam.ir.at(1.0).is_distorted());
+    }
+
+    #[test]
+    fn the_realistic_world_ignores_alights_calibration_and_the_ideal_one_follows_it() {
+        let mut calibrated = CameraRig::h20t();
+        for m in [
+            &mut calibrated.wide,
+            &mut calibrated.zoom,
+            &mut calibrated.ir,
+        ] {
+            let (fx, fy, cx, cy) = m.intrinsics_px(m.zoom_range().0);
+            m.calibration = Some(alight_core::camera::Calibration {
+                fx_px: fx * 1.1,
+                fy_px: fy * 1.1,
+                cx_px: cx + 20.0,
+                cy_px: cy - 10.0,
+                distortion: [-0.2, 0.05, 0.0, 0.0, 0.0],
+            });
+        }
+        let resolve = |conditions, rig: &CameraRig| {
+            let raw: RawTruth = toml::from_str("").unwrap();
+            raw.validate_in(Path::new("s.toml"), conditions)
+                .unwrap()
+                .resolve(rig)
+                .unwrap()
+        };
+        let (plain, cal) = (
+            resolve(Conditions::Realistic, &CameraRig::h20t()),
+            resolve(Conditions::Realistic, &calibrated),
+        );
+        for (s, z) in [(Sensor::Wide, 1.0), (Sensor::Zoom, 5.0), (Sensor::Ir, 1.0)] {
+            assert_eq!(plain.sensor(s).at(z), cal.sensor(s).at(z), "{s}");
+        }
+        let ideal = resolve(Conditions::Ideal, &calibrated).ir.at(1.0);
+        let c = calibrated.ir.calibration.unwrap();
+        assert_eq!(
+            (ideal.fx_px, ideal.cx_px, ideal.distortion),
+            (c.fx_px, c.cx_px, c.distortion)
+        );
     }
 
     #[test]
