@@ -27,6 +27,7 @@
 //! - [`faults`]: the scripted faults by time.
 //! - [`pose`]: camera pose, projections, the true direction to a point.
 //! - [`render`]: OpenCV frame rendering (ground, sky, pad, heat reflection, blur, noise).
+//! - [`target`]: views of a chessboard calibration target through the world's camera.
 //! - [`cpu`]: `[cpu]`: the detector's time on the onboard computer (applied by the runner).
 //! - [`liveview`]: `[liveview]`: frames rendered from the world at capture, delivered at
 //!   arrival through H.264 and stamped as the PSDK backend stamps them.
@@ -47,6 +48,7 @@ pub mod payload;
 pub mod pose;
 pub mod render;
 pub mod scenario;
+pub mod target;
 pub mod world;
 
 pub use error::{ConfigError, SimError};

@@ -6,7 +6,8 @@
 //! Corner detection follows OpenCV's own calibration sample (`samples/cpp/calibration.cpp`), so
 //! the same images and flags give the same result as its reference
 //! (`left_intrinsics.yml` of Debian's `opencv-doc`): adaptive threshold, normalised image and
-//! the fast check, then sub-pixel refinement in an 11 x 11 window.
+//! the fast check, then sub-pixel refinement in its 11 px window (half-side), narrowed where
+//! the squares image smaller than that window.
 
 use crate::error::VisionError;
 use opencv::core::{self, Mat, Point2f, Point3f, Size, TermCriteria, Vector};
@@ -77,6 +78,10 @@ pub struct CalibrationFlags {
     pub zero_tangent: bool,
     /// `CALIB_RATIONAL_MODEL`: eight coefficients (k1 k2 p1 p2 k3 k4 k5 k6).
     pub rational: bool,
+    /// `CALIB_FIX_K3`: k3 = 0. For a narrow lens (the H20T's IR sensor, 32 deg across), whose
+    /// views cannot tell k2 from k3: left free, the two grow large with opposite signs, fit
+    /// the views and bend the frame's corners, where no view reaches.
+    pub fix_k3: bool,
 }
 
 impl CalibrationFlags {
@@ -91,6 +96,9 @@ impl CalibrationFlags {
         }
         if self.rational {
             f |= calib3d::CALIB_RATIONAL_MODEL;
+        }
+        if self.fix_k3 {
+            f |= calib3d::CALIB_FIX_K3;
         }
         f
     }
@@ -285,10 +293,11 @@ impl Calibrator {
         if !found || corners.len() != self.board.corner_count() {
             return Ok(self.reject(file, Rejection::NoTarget));
         }
+        let half = subpixel_half_window(&corners, self.board.inner_cols as usize);
         imgproc::corner_sub_pix(
             gray,
             &mut corners,
-            Size::new(11, 11),
+            Size::new(half, half),
             Size::new(-1, -1),
             TermCriteria {
                 typ: core::TermCriteria_EPS + core::TermCriteria_COUNT,
@@ -454,6 +463,37 @@ struct Solved {
     residuals: Vec<Residual>,
 }
 
+/// Corners at least this far apart (px) are refined in OpenCV's sample's window (half-side 11),
+/// the one its reference calibration used; closer ones in a window half their spacing.
+const KEEP_WINDOW_FROM_PX: f64 = 18.0;
+
+/// Half the side of `cornerSubPix`'s search window, px: OpenCV's sample's 11 where the squares
+/// are large ([`KEEP_WINDOW_FROM_PX`]), half the corners' spacing where they image smaller, so
+/// that the window does not take in the next corners (a window much wider than a square pulls
+/// the corner toward its neighbours: views of 11-18 px squares reprojected 3 px off). Narrower
+/// windows would fit OpenCV's sample better still (its worst view, 22 px squares, 1.2 px off in
+/// its reference) but no longer reproduce that reference.
+fn subpixel_half_window(corners: &Vector<Point2f>, cols: usize) -> i32 {
+    let p: Vec<Point2f> = corners.iter().collect();
+    let d = |a: Point2f, b: Point2f| f64::from((a.x - b.x).hypot(a.y - b.y));
+    let mut nearest = f64::INFINITY;
+    for (i, &a) in p.iter().enumerate() {
+        if (i + 1) % cols != 0 {
+            if let Some(&b) = p.get(i + 1) {
+                nearest = nearest.min(d(a, b));
+            }
+        }
+        if let Some(&b) = p.get(i + cols) {
+            nearest = nearest.min(d(a, b));
+        }
+    }
+    if nearest >= KEEP_WINDOW_FROM_PX {
+        11
+    } else {
+        (nearest * 0.5).floor().clamp(2.0, 11.0) as i32
+    }
+}
+
 fn median(values: impl Iterator<Item = f64>) -> f64 {
     let mut v: Vec<f64> = values.collect();
     v.sort_by(f64::total_cmp);
@@ -559,12 +599,14 @@ mod tests {
             fix_aspect_ratio: true,
             zero_tangent: true,
             rational: true,
+            fix_k3: true,
         };
         assert_eq!(
             all.opencv(),
             calib3d::CALIB_FIX_ASPECT_RATIO
                 | calib3d::CALIB_ZERO_TANGENT_DIST
                 | calib3d::CALIB_RATIONAL_MODEL
+                | calib3d::CALIB_FIX_K3
         );
     }
 

@@ -59,6 +59,10 @@ pub struct Args {
     /// file, whose model has five.
     #[arg(long)]
     rational: bool,
+    /// k3 = 0 (CALIB_FIX_K3): for a narrow lens such as the H20T's IR sensor, whose views
+    /// cannot tell k2 from k3.
+    #[arg(long)]
+    fix_k3: bool,
     /// Print one JSON object instead of a report.
     #[arg(long)]
     json: bool,
@@ -163,6 +167,7 @@ fn calibrate(args: &Args) -> Result<(), Failure> {
         fix_aspect_ratio: args.fix_aspect_ratio,
         zero_tangent: args.zero_tangent,
         rational: args.rational,
+        fix_k3: args.fix_k3,
     };
     let mut calibrator = Calibrator::new(board, flags);
     for (i, path) in files.iter().enumerate() {
