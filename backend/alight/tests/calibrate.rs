@@ -217,3 +217,52 @@ fn a_calibration_of_other_sized_images_is_not_written_and_the_file_is_unchanged(
     assert_eq!(out.status.code(), Some(2), "{out:?}");
     assert_eq!(std::fs::read(&camera).expect("read"), before, "unchanged");
 }
+
+#[test]
+fn the_simulated_ir_camera_is_calibrated_the_way_a_real_one_is() {
+    // Render the realistic world's IR views of a heated chessboard, then calibrate them with
+    // the same command a user runs on frames recorded on the ground.
+    let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = Command::new(env!("CARGO_BIN_EXE_alight"))
+        .current_dir(&repo)
+        .args(["sim", "--conditions", "realistic", "--sensor", "ir"])
+        .arg("--calibration-views")
+        .arg(dir.path())
+        .output()
+        .expect("run alight sim");
+    assert!(out.status.success(), "{out:?}");
+    let out = calibrate(&["--fix-k3", "--json"], &[dir.path().to_path_buf()]);
+    assert!(out.status.success(), "{out:?}");
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    // The world's own truth, from the simulator's library (not from alight's camera file).
+    let raw: alight_sim::optics::RawTruth = toml::from_str("").expect("empty truth");
+    let truth = raw
+        .validate_in(
+            Path::new("realistic.toml"),
+            alight_sim::Conditions::Realistic,
+        )
+        .expect("valid")
+        .resolve(&alight_core::CameraRig::h20t())
+        .expect("resolves")
+        .ir
+        .at(1.0);
+    let got = |k: &str| json[k].as_f64().unwrap_or_else(|| panic!("{k}: {json}"));
+    for (k, want) in [
+        ("fx", truth.fx_px),
+        ("fy", truth.fy_px),
+        ("cx", truth.cx_px),
+        ("cy", truth.cy_px),
+    ] {
+        assert!(
+            (got(k) - want).abs() < 0.005 * want,
+            "{k}: {} against the world's {want}",
+            got(k)
+        );
+    }
+    assert!(got("rms_px") < 0.1, "{json}");
+    assert!(
+        json["views_used"].as_u64().is_some_and(|n| n >= 30),
+        "{json}"
+    );
+}

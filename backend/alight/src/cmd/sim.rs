@@ -42,7 +42,10 @@ pub struct Args {
     #[command(subcommand)]
     pub command: Option<SimCommand>,
     /// The scenario file (see config/scenarios/README.md).
-    #[arg(required_unless_present = "table", conflicts_with = "table")]
+    #[arg(
+        required_unless_present_any = ["table", "calibration_views"],
+        conflicts_with = "table"
+    )]
     pub scenario: Option<PathBuf>,
     /// Run the paper's experiment design (11 visual, 5 active IR, 10 passive IR landings).
     #[arg(long)]
@@ -81,6 +84,20 @@ pub struct Args {
     /// outputs with `alight sim merge`.
     #[arg(long, value_name = "K/N")]
     pub shard: Option<Shard>,
+    /// Instead of flying: render views of a chessboard calibration target (9x6 inner corners,
+    /// 100 mm squares) through the world's camera (the configured camera, --conditions) into
+    /// DIR as PNG files, to calibrate the simulated camera with `alight calibrate` as a real
+    /// one is (a heated board for IR; the zoom sensor at its lowest factor).
+    #[arg(
+        long,
+        value_name = "DIR",
+        requires = "sensor",
+        conflicts_with_all = ["table", "scenario"]
+    )]
+    pub calibration_views: Option<PathBuf>,
+    /// The sensor of --calibration-views.
+    #[arg(long, value_enum)]
+    pub sensor: Option<super::calibrate::SensorArg>,
 }
 
 #[derive(clap::Subcommand)]
@@ -166,6 +183,14 @@ fn fly(args: &Args) -> Result<(), Failure> {
             .map_or_else(default_workers, |j| usize::try_from(j).unwrap_or(1)),
         shard: args.shard.unwrap_or(Shard::ALL),
     };
+    if let (Some(dir), Some(sensor)) = (&args.calibration_views, args.sensor) {
+        return calibration_views(
+            &config,
+            args.conditions.unwrap_or_default(),
+            sensor.into(),
+            dir,
+        );
+    }
     if args.table {
         return table_runs(args, &setup, batch);
     }
@@ -173,6 +198,41 @@ fn fly(args: &Args) -> Result<(), Failure> {
         Some(path) => scenario_runs(args, path, &setup, batch),
         None => Err(Failure::Input("give a scenario file or --table".into())),
     }
+}
+
+/// `--calibration-views`: the world's lens for `sensor` under `conditions`, rendered onto a
+/// chessboard target from the views `alight_sim::target` chooses, written as `view00.png`, ...
+fn calibration_views(
+    config: &Config,
+    conditions: Conditions,
+    sensor: alight_core::Sensor,
+    dir: &Path,
+) -> Result<(), Failure> {
+    let truth = alight_sim::optics::RawTruth::default()
+        .validate_in(&config.root.join("(no scenario)"), conditions)
+        .and_then(|t| t.resolve(&config.camera))
+        .map_err(|e| Failure::Input(e.to_string()))?;
+    let lens = truth.sensor(sensor);
+    let zoom = config.camera.sensor(sensor).zoom_range().0;
+    let target = alight_sim::target::ChessboardTarget::new(9, 6, 1.2)
+        .map_err(|e| Failure::Run(e.to_string()))?;
+    let views = alight_sim::target::chessboard_views(lens, zoom, target)
+        .map_err(|e| Failure::Run(e.to_string()))?;
+    std::fs::create_dir_all(dir).map_err(|e| Failure::Input(format!("{}: {e}", dir.display())))?;
+    for (i, view) in views.iter().enumerate() {
+        let path = dir.join(format!("view{i:02}.png"));
+        alight_vision::image::write_png(&path, view).map_err(|e| Failure::Run(e.to_string()))?;
+    }
+    eprintln!(
+        "{} views of a 9x6 chessboard (square {:.3} m) through the {conditions} {sensor} lens \
+         at zoom {zoom} in {}: alight calibrate --chessboard 9x6 --square-m {:.3} {}",
+        views.len(),
+        target.square_m(),
+        dir.display(),
+        target.square_m(),
+        dir.display()
+    );
+    Ok(())
 }
 
 enum Failure {
@@ -476,6 +536,8 @@ mod tests {
             conditions: None,
             jobs: Some(1),
             shard: None,
+            calibration_views: None,
+            sensor: None,
         }
     }
 
