@@ -73,31 +73,17 @@ fn recovers(sensor: Sensor, within_deg: f64) {
     let (cal, rms, used) = calibrate(&camera, sensor, 1.0);
     assert!(used >= 20, "{sensor}: {used} views used");
     assert!(rms < 0.3, "{sensor}: RMS {rms} px");
-    let share = |got: f64, want: f64| (got - want).abs() / want;
-    assert!(
-        share(cal.fx_px, truth.fx_px) < 0.005,
-        "{sensor} fx {} vs {}",
-        cal.fx_px,
-        truth.fx_px
-    );
-    assert!(
-        share(cal.fy_px, truth.fy_px) < 0.005,
-        "{sensor} fy {} vs {}",
-        cal.fy_px,
-        truth.fy_px
-    );
-    assert!(
-        share(cal.cx_px, truth.cx_px) < 0.005,
-        "{sensor} cx {} vs {}",
-        cal.cx_px,
-        truth.cx_px
-    );
-    assert!(
-        share(cal.cy_px, truth.cy_px) < 0.005,
-        "{sensor} cy {} vs {}",
-        cal.cy_px,
-        truth.cy_px
-    );
+    for (key, got, want) in [
+        ("fx", cal.fx_px, truth.fx_px),
+        ("fy", cal.fy_px, truth.fy_px),
+        ("cx", cal.cx_px, truth.cx_px),
+        ("cy", cal.cy_px, truth.cy_px),
+    ] {
+        assert!(
+            (got - want).abs() < 0.005 * want,
+            "{sensor} {key} {got} against the world's {want}"
+        );
+    }
     let mut model = CameraRig::h20t().sensor(sensor).clone();
     let nominal = worst_direction_error_deg(&model, &truth);
     model.calibration = Some(cal);

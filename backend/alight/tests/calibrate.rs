@@ -152,34 +152,21 @@ fn too_few_views_and_images_without_the_target_are_refused() {
     assert!(stderr.contains("x.png: rejected: unreadable"), "{stderr}");
     assert!(stderr.contains("no view shows the chessboard"), "{stderr}");
     // Bad arguments: exit 2 before any image is read.
-    for bad in [
-        vec![
-            "calibrate",
-            "--chessboard",
-            "9",
-            "--square-m",
-            "0.025",
-            "a.png",
-        ],
-        vec![
-            "calibrate",
-            "--chessboard",
-            "9x6",
-            "--square-m",
-            "-1",
-            "a.png",
-        ],
-        vec![
-            "calibrate",
-            "--chessboard",
-            "9x6",
-            "--square-m",
-            "0.025",
-            "clip.mp4",
-        ],
+    for (pattern, square, input) in [
+        ("9", "0.025", "a.png"),
+        ("9x6", "-1", "a.png"),
+        ("9x6", "0.025", "clip.mp4"),
     ] {
+        let bad = [
+            "calibrate",
+            "--chessboard",
+            pattern,
+            "--square-m",
+            square,
+            input,
+        ];
         let out = Command::new(env!("CARGO_BIN_EXE_alight"))
-            .args(&bad)
+            .args(bad)
             .output()
             .expect("run alight");
         assert_eq!(out.status.code(), Some(2), "{bad:?}: {out:?}");
