@@ -6,7 +6,7 @@
 //! [`to_pad_detection`] turns the pair into an [`alight_core::PadDetection`].
 
 use crate::record::TagRecord;
-use alight_core::geometry::{direction_deg, offset_angles};
+use alight_core::geometry::{direction_deg, offset_angles, undistorted_area_fraction};
 use alight_core::{CameraRig, GimbalAngles, PadDetection, Sensor};
 use alight_vehicle::{Frame, FrameStamp};
 use alight_vision::FrameDetections;
@@ -74,6 +74,8 @@ pub fn to_pad_detection(
     let zoom = model.clamp_zoom(meta.zoom);
     let [sx, sy] = model_px_per_frame_px(rig, meta);
     let offset = offset_angles(model, zoom, pad.center_px[0] * sx, pad.center_px[1] * sy);
+    let area_fraction =
+        undistorted_area_fraction(model, zoom, &pad.corners_px.map(|[u, v]| [u * sx, v * sy]));
     let (phi_deg, theta_deg) = direction_deg(meta.gimbal, offset);
     let tags = pad
         .tags
@@ -89,7 +91,7 @@ pub fn to_pad_detection(
         zoom,
         center_px: pad.center_px,
         corners_px: pad.corners_px,
-        area_fraction: pad.area_fraction,
+        area_fraction,
         psi_deg: pad.psi_deg,
         offset,
         phi_deg,

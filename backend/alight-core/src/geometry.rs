@@ -201,6 +201,25 @@ pub fn pixel_area_fraction(corners: &[[f64; 2]; 4], width_px: u32, height_px: u3
     shoelace_area(corners) / (f64::from(width_px) * f64::from(height_px))
 }
 
+/// `S_p` as the sensor's pinhole would image the quadrilateral: its corners (pixels of the
+/// model's frame) undistorted with the calibration, the area taken on the normalized image plane
+/// and carried back to pixels by `fx fy`, as a fraction of the frame's area. Without a
+/// calibration this is [`pixel_area_fraction`] exactly. With one, a pad keeps its `S_p` across the
+/// frame at a given range: barrel distortion shrinks a pad near the frame's edge (by 20 % in the
+/// corner of a wide lens with `k1 = -0.2`), and the commit condition and the wide <-> zoom switch
+/// points would read it as farther away.
+pub fn undistorted_area_fraction(model: &SensorModel, zoom: f64, corners: &[[f64; 2]; 4]) -> f64 {
+    if model.calibration.is_none() {
+        return pixel_area_fraction(corners, model.width_px, model.height_px);
+    }
+    let (fx, fy, _, _) = model.intrinsics_px(zoom);
+    let plane = corners.map(|[u, v]| {
+        let (x, y) = normalized(model, zoom, u, v);
+        [x, y]
+    });
+    shoelace_area(&plane) * fx * fy / model.frame_area_px()
+}
+
 /// `psi` contribution of a tag: the angle of the tag's x axis in the image at the tag's
 /// centre, degrees, positive clockwise in the image (`v` grows downward). `h` is row-major and
 /// maps tag coordinates to pixels.
@@ -330,6 +349,51 @@ mod tests {
             exact.phi_u_deg - linear.phi_u_deg > 0.2,
             "{exact:?} {linear:?}"
         );
+    }
+
+    #[test]
+    fn a_pad_keeps_its_area_across_a_distorted_frame() {
+        let mut rig = h20t();
+        let plain = rig.wide.clone();
+        let corners = [[900.0, 500.0], [1000.0, 500.0], [1000.0, 600.0], [900.0, 600.0]];
+        assert_eq!(
+            undistorted_area_fraction(&plain, 1.0, &corners),
+            pixel_area_fraction(&corners, 1920, 1080)
+        );
+        let (fx, fy, cx, cy) = plain.intrinsics_px(1.0);
+        rig.wide.calibration = Some(crate::camera::Calibration {
+            fx_px: fx,
+            fy_px: fy,
+            cx_px: cx,
+            cy_px: cy,
+            distortion: [-0.2, 0.05, 0.0, 0.0, 0.0],
+        });
+        // The same square on the normalized plane (the same pad at the same range), at the
+        // centre and in a corner, imaged through the distortion.
+        let square_at = |x0: f64, y0: f64| {
+            [[0.0, 0.0], [0.04, 0.0], [0.04, 0.04], [0.0, 0.04]].map(|[dx, dy]| {
+                let (x, y): (f64, f64) = (x0 + dx, y0 + dy);
+                pixel_of_offset(
+                    &rig.wide,
+                    1.0,
+                    OffsetAngles {
+                        phi_u_deg: x.atan().to_degrees(),
+                        theta_v_deg: (-y).atan().to_degrees(),
+                    },
+                )
+                .into()
+            })
+        };
+        let want = 0.04 * 0.04 * fx * fy / (1920.0 * 1080.0);
+        for (x0, y0) in [(-0.02, -0.02), (0.55, 0.3)] {
+            let px: [[f64; 2]; 4] = square_at(x0, y0);
+            let raw = pixel_area_fraction(&px, 1920, 1080);
+            let s_p = undistorted_area_fraction(&rig.wide, 1.0, &px);
+            assert!(close(s_p, want, 1e-6 * want), "{s_p} vs {want} at {x0}, {y0}");
+            if x0 > 0.0 {
+                assert!(raw < 0.85 * want, "the corner's raw area {raw} vs {want}");
+            }
+        }
     }
 
     #[test]
