@@ -355,7 +355,12 @@ mod tests {
     fn a_pad_keeps_its_area_across_a_distorted_frame() {
         let mut rig = h20t();
         let plain = rig.wide.clone();
-        let corners = [[900.0, 500.0], [1000.0, 500.0], [1000.0, 600.0], [900.0, 600.0]];
+        let corners = [
+            [900.0, 500.0],
+            [1000.0, 500.0],
+            [1000.0, 600.0],
+            [900.0, 600.0],
+        ];
         assert_eq!(
             undistorted_area_fraction(&plain, 1.0, &corners),
             pixel_area_fraction(&corners, 1920, 1080)
@@ -389,7 +394,10 @@ mod tests {
             let px: [[f64; 2]; 4] = square_at(x0, y0);
             let raw = pixel_area_fraction(&px, 1920, 1080);
             let s_p = undistorted_area_fraction(&rig.wide, 1.0, &px);
-            assert!(close(s_p, want, 1e-6 * want), "{s_p} vs {want} at {x0}, {y0}");
+            assert!(
+                close(s_p, want, 1e-6 * want),
+                "{s_p} vs {want} at {x0}, {y0}"
+            );
             if x0 > 0.0 {
                 assert!(raw < 0.85 * want, "the corner's raw area {raw} vs {want}");
             }

@@ -46,6 +46,14 @@ fn shipped_config_passes_and_prints_a_summary() {
     assert!(stdout.starts_with("configuration OK"), "{stdout}");
     assert!(stdout.contains("*visual"), "selected pad marked: {stdout}");
     assert!(stdout.contains("20 Hz"), "{stdout}");
+    // No sensor of the shipped camera file is calibrated yet, and the summary says so.
+    assert_eq!(
+        stdout
+            .matches("not calibrated: the data sheet's model")
+            .count(),
+        3,
+        "{stdout}"
+    );
 }
 
 #[test]

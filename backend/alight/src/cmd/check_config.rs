@@ -137,10 +137,22 @@ fn sensor_line(s: &SensorModel) -> String {
     } else {
         format!("FOV {u_lo:.1}x{v_lo:.1} deg")
     };
-    let cal = if s.calibration.is_some() {
-        ", calibrated"
-    } else {
-        ""
+    let cal = match s.calibration {
+        Some(c) => format!(
+            "\n          calibrated: fx {:.1} fy {:.1} cx {:.1} cy {:.1} px, k1 {:.4}{}",
+            c.fx_px,
+            c.fy_px,
+            c.cx_px,
+            c.cy_px,
+            c.distortion[0],
+            match s.focal {
+                FocalLength::Zoom { .. } => format!(" (at Z {lo}, scaled to other factors)"),
+                FocalLength::Fixed { .. } => String::new(),
+            }
+        ),
+        None => "\n          not calibrated: the data sheet's model (square pixels, axis at the \
+                 centre, no distortion); see deploy/FLYING.md, \"Calibrating the camera\""
+            .to_string(),
     };
     format!(
         "{:<5} {}x{} px, {lens}, {fov}{cal}",

@@ -51,6 +51,15 @@ pub fn run(args: Args) -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    for model in [&config.camera.wide, &config.camera.zoom, &config.camera.ir] {
+        if model.calibration.is_none() {
+            tracing::warn!(
+                sensor = model.sensor.as_str(),
+                "camera sensor not calibrated: directions use the data sheet's model (see \
+                 deploy/FLYING.md, \"Calibrating the camera\")"
+            );
+        }
+    }
     let scenario = args.scenario.as_deref();
     match launch::run_blocking(&config, vehicle, scenario, args.listen, args.time_scale) {
         Ok(()) => ExitCode::SUCCESS,
