@@ -1,7 +1,7 @@
-//! Views of a chessboard calibration target through the world's camera: what a user records
-//! on the ground to calibrate a sensor (`alight calibrate`), rendered by the same renderer and
-//! the same true lens as the landing's frames, so a calibration of the simulated camera can be
-//! measured against the world's own truth.
+//! Views of a calibration target (a chessboard or an AprilTag grid) through the world's
+//! camera: what a user records on the ground to calibrate a sensor (`alight calibrate`),
+//! rendered by the same renderer and the same true lens as the landing's frames, so a
+//! calibration of the simulated camera can be measured against the world's own truth.
 //!
 //! The board lies on the ground as a heated target for the IR sensor (a printed one is
 //! invisible in IR) and printed for the visible sensors. The views cover the frame, corners
@@ -20,52 +20,119 @@ use nalgebra::{Matrix3, Vector3};
 use opencv::core::{Mat, Scalar, CV_8UC1};
 use opencv::prelude::*;
 
-/// The target's texture is this many squares on a side; the board sits in it with a margin.
-pub const TARGET_SQUARES: u32 = 12;
+/// A chessboard's texture is this many squares on a side; the board sits in it with a margin.
+pub const CHESSBOARD_SQUARES: u32 = 12;
 
-/// A chessboard of `inner_cols` x `inner_rows` inner corners drawn on a square target of
-/// `side_m` metres ([`TARGET_SQUARES`] squares on a side).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ChessboardTarget {
-    pub inner_cols: u32,
-    pub inner_rows: u32,
+/// A calibration target as printed: a square of `side_m` metres ruled into `cells` x `cells`
+/// black or white cells (a chessboard's squares, or an AprilTag grid's tag cells), with the
+/// printed pattern inside a white margin.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TargetDrawing {
+    cells: u32,
+    /// Row-major, `true` black.
+    ink: Vec<bool>,
+    /// The pattern's cells: columns `x0..x1`, rows `y0..y1`.
+    pattern: [u32; 4],
     pub side_m: f64,
 }
 
-impl ChessboardTarget {
-    /// A target whose board fits the texture with a margin of at least one square.
-    pub fn new(inner_cols: u32, inner_rows: u32, side_m: f64) -> Result<Self, SimError> {
-        let fits = |n: u32| (2..=TARGET_SQUARES - 3).contains(&n);
+impl TargetDrawing {
+    /// A chessboard of `inner_cols` x `inner_rows` inner corners on [`CHESSBOARD_SQUARES`]
+    /// squares a side, with a margin of at least one square.
+    pub fn chessboard(inner_cols: u32, inner_rows: u32, side_m: f64) -> Result<Self, SimError> {
+        let n = CHESSBOARD_SQUARES;
+        let fits = |k: u32| (2..=n - 3).contains(&k);
         if !(fits(inner_cols) && fits(inner_rows) && side_m.is_finite() && side_m > 0.0) {
             return Err(SimError::PadTexture(format!(
                 "a {inner_cols}x{inner_rows} board of side {side_m} m: inner corners 2 to {} \
                  per side, a positive side",
-                TARGET_SQUARES - 3
+                n - 3
             )));
         }
-        Ok(ChessboardTarget {
-            inner_cols,
-            inner_rows,
+        let (cols, rows) = (inner_cols + 1, inner_rows + 1);
+        let (x0, y0) = ((n - cols) / 2, (n - rows) / 2);
+        let ink = (0..n * n)
+            .map(|i| {
+                let (x, y) = (i % n, i / n);
+                (x0..x0 + cols).contains(&x)
+                    && (y0..y0 + rows).contains(&y)
+                    && (x - x0 + y - y0) % 2 == 0
+            })
+            .collect();
+        Ok(TargetDrawing {
+            cells: n,
+            ink,
+            pattern: [x0, y0, x0 + cols, y0 + rows],
             side_m,
         })
     }
 
-    /// Whether the board and a margin of one square around it image inside `camera`'s frame
-    /// (2 % in from its edges) from `pose`, with the target lying at `pad`.
+    /// An AprilTag grid of `cols` x `rows` tags of `family`, ids from `first_id` row by row,
+    /// each tag's own bitmap (its white border included) side by side, in a one-cell margin:
+    /// quads `(total - border) / border` of their side apart (tag36h11: 0.25).
+    pub fn aprilgrid(
+        family: alight_core::TagFamily,
+        (cols, rows): (u32, u32),
+        first_id: u32,
+        side_m: f64,
+    ) -> Result<Self, SimError> {
+        let (_, total) = family.cells();
+        let across = cols.max(rows) * total + 2;
+        if !((2..=12).contains(&cols)
+            && (2..=12).contains(&rows)
+            && side_m.is_finite()
+            && side_m > 0.0)
+        {
+            return Err(SimError::PadTexture(format!(
+                "a {cols}x{rows} grid of side {side_m} m: 2 to 12 tags per side, a positive side"
+            )));
+        }
+        let mut ink = vec![false; (across * across) as usize];
+        let (x0, y0) = ((across - cols * total) / 2, (across - rows * total) / 2);
+        for r in 0..rows {
+            for c in 0..cols {
+                let bitmap = alight_vision::tag_bitmap(family, first_id + r * cols + c)
+                    .map_err(|e| SimError::PadTexture(e.to_string()))?;
+                for (j, row) in bitmap.iter().enumerate() {
+                    for (i, &v) in row.iter().enumerate() {
+                        let x = x0 + c * total + i as u32;
+                        let y = y0 + r * total + j as u32;
+                        ink[(y * across + x) as usize] = v < 128;
+                    }
+                }
+            }
+        }
+        Ok(TargetDrawing {
+            cells: across,
+            ink,
+            pattern: [x0, y0, x0 + cols * total, y0 + rows * total],
+            side_m,
+        })
+    }
+
+    /// The side of one cell, m: a chessboard's square, or one cell of a grid tag.
+    pub fn cell_m(&self) -> f64 {
+        self.side_m / f64::from(self.cells)
+    }
+
+    /// The printed pattern's longer side, m.
+    fn pattern_m(&self) -> f64 {
+        let [x0, y0, x1, y1] = self.pattern;
+        f64::from((x1 - x0).max(y1 - y0)) * self.cell_m()
+    }
+
+    /// Whether the pattern and a margin of half a cell around it image inside `camera`'s frame
+    /// (1 % in from its edges) from `pose`, with the target lying at `pad`.
     pub fn in_frame(&self, pose: &CameraPose, pad: &PadPose, camera: &Intrinsics) -> bool {
-        let n = f64::from(TARGET_SQUARES);
-        let (cols, rows) = (
-            f64::from(self.inner_cols + 1),
-            f64::from(self.inner_rows + 1),
-        );
-        let (c0, r0) = (((n - cols) / 2.0).floor(), ((n - rows) / 2.0).floor());
+        let n = f64::from(self.cells);
+        let [x0, y0, x1, y1] = self.pattern.map(f64::from);
         let (w, h) = (f64::from(camera.width_px), f64::from(camera.height_px));
         let (mu, mv) = (0.01 * w, 0.01 * h);
         let corners = [
-            (c0 - 0.5, r0 - 0.5),
-            (c0 + cols + 0.5, r0 - 0.5),
-            (c0 - 0.5, r0 + rows + 0.5),
-            (c0 + cols + 0.5, r0 + rows + 0.5),
+            (x0 - 0.5, y0 - 0.5),
+            (x1 + 0.5, y0 - 0.5),
+            (x0 - 0.5, y1 + 0.5),
+            (x1 + 0.5, y1 + 0.5),
         ];
         corners.iter().all(|&(x, y)| {
             let ne = pad.pad_to_world([x / n - 0.5, y / n - 0.5]);
@@ -77,18 +144,11 @@ impl ChessboardTarget {
         })
     }
 
-    /// The side of one square, m.
-    pub fn square_m(&self) -> f64 {
-        self.side_m / f64::from(TARGET_SQUARES)
-    }
-
-    /// The texture at `side` px: black squares on white with a white margin, or the negative
-    /// (`inverted`: a heated board, whose hot metal looks bright in IR, drawn as the negative so
-    /// that it images as dark squares on a bright margin).
+    /// The texture at `side` px: the black cells on white, or the negative (`inverted`: a heated
+    /// target, whose hot metal looks bright in IR, drawn as the negative so that it images as
+    /// dark cells on a bright margin).
     pub fn texture(&self, side: u32, inverted: bool) -> Result<Mat, String> {
-        let n = TARGET_SQUARES;
-        let (cols, rows) = (self.inner_cols + 1, self.inner_rows + 1);
-        let (c0, r0) = ((n - cols) / 2, (n - rows) / 2);
+        let n = self.cells;
         let (paper, ink) = if inverted { (0u8, 255u8) } else { (255u8, 0u8) };
         let mut m = Mat::new_rows_cols_with_default(
             side as i32,
@@ -98,18 +158,17 @@ impl ChessboardTarget {
         )
         .map_err(|e| e.to_string())?;
         let data = m.data_bytes_mut().map_err(|e| e.to_string())?;
-        // Each texel's ink is the share of it the black squares cover, computed exactly: a
-        // texel narrower than a square overlaps at most two squares per axis. (Thresholding
-        // each texel's centre instead would make the squares unequal by up to a texel where the
-        // side is not a multiple of the square count: a misprinted board.)
+        // Each texel's ink is the share of it the black cells cover, computed exactly: a texel
+        // narrower than a cell overlaps at most two cells per axis. (Thresholding each texel's
+        // centre instead would make the cells unequal by up to a texel where the side is not a
+        // multiple of the cell count: a misprinted target.)
         let per = f64::from(n) / f64::from(side);
-        let black = |sx: i64, sy: i64| {
-            let (sx, sy) = (sx - i64::from(c0), sy - i64::from(r0));
-            (0..i64::from(cols)).contains(&sx)
-                && (0..i64::from(rows)).contains(&sy)
-                && (sx + sy) % 2 == 0
+        let black = |cx: i64, cy: i64| {
+            (0..i64::from(n)).contains(&cx)
+                && (0..i64::from(n)).contains(&cy)
+                && self.ink[(cy * i64::from(n) + cx) as usize]
         };
-        // The squares texel `i` spans along one axis, with the share of the texel in each.
+        // The cells texel `i` spans along one axis, with the share of the texel in each.
         let spans = |i: usize| {
             let (a, b) = (i as f64 * per, (i + 1) as f64 * per);
             let k = a.floor();
@@ -146,17 +205,18 @@ impl ChessboardTarget {
 /// frame's shorter side) and small (reaching into the corners), each seen square on and at 25
 /// and 40 deg, rolled differently; only views with the whole board inside the frame are kept
 /// (about 40 on the H20T's sensors).
-pub fn chessboard_views(
+pub fn target_views(
     lens: &TrueLens,
     zoom: f64,
-    target: ChessboardTarget,
+    target: &TargetDrawing,
 ) -> Result<Vec<Mat>, SimError> {
     let camera = lens.at(zoom);
     let ir = lens.sensor() == Sensor::Ir;
-    let texture = move |side: u32| target.texture(side, ir);
+    let drawing = target.clone();
+    let texture = move |side: u32| drawing.texture(side, ir);
     let mut renderer = Renderer::new(Box::new(texture), 0)?;
     let (w, h) = (f64::from(camera.width_px), f64::from(camera.height_px));
-    let board_m = target.side_m * f64::from(target.inner_cols + 1) / f64::from(TARGET_SQUARES);
+    let board_m = target.pattern_m();
     let places = [
         (0, 0),
         (-1, -1),
@@ -266,37 +326,50 @@ mod tests {
 
     #[test]
     fn boards_must_fit_the_target_with_a_margin() {
-        assert!(ChessboardTarget::new(9, 6, 1.2).is_ok());
-        assert!(ChessboardTarget::new(10, 6, 1.2).is_err());
-        assert!(ChessboardTarget::new(9, 1, 1.2).is_err());
-        assert!(ChessboardTarget::new(9, 6, 0.0).is_err());
-        let t = ChessboardTarget::new(9, 6, 1.2).unwrap();
-        assert!((t.square_m() - 0.1).abs() < 1e-12);
+        assert!(TargetDrawing::chessboard(9, 6, 1.2).is_ok());
+        assert!(TargetDrawing::chessboard(10, 6, 1.2).is_err());
+        assert!(TargetDrawing::chessboard(9, 1, 1.2).is_err());
+        assert!(TargetDrawing::chessboard(9, 6, 0.0).is_err());
+        let t = TargetDrawing::chessboard(9, 6, 1.2).unwrap();
+        assert!((t.cell_m() - 0.1).abs() < 1e-12);
+        assert!((t.pattern_m() - 1.0).abs() < 1e-12);
+    }
+
+    fn ink_share(t: &TargetDrawing, side: u32, inverted: bool) -> f64 {
+        let m = t.texture(side, inverted).unwrap();
+        let sum: f64 = m
+            .data_bytes()
+            .unwrap()
+            .iter()
+            .map(|&b| {
+                let v = f64::from(b) / 255.0;
+                if inverted {
+                    v
+                } else {
+                    1.0 - v
+                }
+            })
+            .sum();
+        sum / f64::from(side * side)
     }
 
     #[test]
-    fn the_texture_carries_exactly_the_boards_ink_at_any_side() {
-        let t = ChessboardTarget::new(9, 6, 1.2).unwrap();
+    fn the_texture_carries_exactly_the_targets_ink_at_any_side() {
+        let board = TargetDrawing::chessboard(9, 6, 1.2).unwrap();
         // 10 x 7 squares, 35 of them black, of 144 in the texture.
-        let want = 35.0 / 144.0;
-        for side in [64u32, 100, 256, 1000] {
-            for inverted in [false, true] {
-                let m = t.texture(side, inverted).unwrap();
-                let bytes = m.data_bytes().unwrap();
-                let ink: f64 = bytes
-                    .iter()
-                    .map(|&b| {
-                        let v = f64::from(b) / 255.0;
-                        if inverted {
-                            v
-                        } else {
-                            1.0 - v
-                        }
-                    })
-                    .sum::<f64>()
-                    / f64::from(side * side);
-                assert!((ink - want).abs() < 0.004, "side {side}: {ink} vs {want}");
+        let grid =
+            TargetDrawing::aprilgrid(alight_core::TagFamily::Tag36h11, (3, 2), 5, 1.0).unwrap();
+        let grid_ink = grid.ink.iter().filter(|&&b| b).count() as f64 / grid.ink.len() as f64;
+        for (t, want) in [(&board, 35.0 / 144.0), (&grid, grid_ink)] {
+            for side in [64u32, 100, 256, 1000] {
+                for inverted in [false, true] {
+                    let ink = ink_share(t, side, inverted);
+                    assert!((ink - want).abs() < 0.004, "side {side}: {ink} vs {want}");
+                }
             }
         }
+        // tag36h11: 10 cells a tag, three across plus a cell of margin each side.
+        assert_eq!(grid.cells, 32);
+        assert_eq!(grid.pattern, [1, 6, 31, 26]);
     }
 }

@@ -5,11 +5,12 @@
 
 use alight_core::camera::Calibration;
 use alight_core::geometry::offset_angles;
+use alight_core::TagFamily;
 use alight_core::{CameraRig, Sensor};
 use alight_sim::optics::{Intrinsics, RawTruth, TrueCamera};
-use alight_sim::target::{chessboard_views, ChessboardTarget};
+use alight_sim::target::{target_views, TargetDrawing};
 use alight_sim::Conditions;
-use alight_vision::{CalibrationFlags, Calibrator, Chessboard};
+use alight_vision::{AprilGrid, CalibrationFlags, Calibrator, Chessboard, Target};
 use std::path::Path;
 
 fn realistic() -> TrueCamera {
@@ -20,16 +21,40 @@ fn realistic() -> TrueCamera {
         .expect("resolves")
 }
 
-fn calibrate(camera: &TrueCamera, sensor: Sensor, zoom: f64) -> (Calibration, f64, usize) {
-    let target = ChessboardTarget::new(9, 6, 1.2).expect("target");
-    let views = chessboard_views(camera.sensor(sensor), zoom, target).expect("rendered");
-    let board = Chessboard::new(9, 6, target.square_m()).expect("board");
+/// Which printed target the views show.
+#[derive(Clone, Copy, PartialEq)]
+enum Print {
+    Chessboard,
+    AprilGrid,
+}
+
+fn calibrate(
+    camera: &TrueCamera,
+    sensor: Sensor,
+    zoom: f64,
+    print: Print,
+) -> (Calibration, f64, usize) {
+    let (drawing, target) = match print {
+        Print::Chessboard => {
+            let d = TargetDrawing::chessboard(9, 6, 1.2).expect("board");
+            let board = Chessboard::new(9, 6, d.cell_m()).expect("board");
+            (d, Target::Chessboard(board))
+        }
+        Print::AprilGrid => {
+            // 5 x 4 tag36h11, ids 0..20: 10 cells a tag, quads 8 cells and 2 apart.
+            let d = TargetDrawing::aprilgrid(TagFamily::Tag36h11, (5, 4), 0, 1.2).expect("grid");
+            let grid = AprilGrid::new(TagFamily::Tag36h11, (5, 4), 8.0 * d.cell_m(), 0.25, 0)
+                .expect("grid");
+            (d, Target::AprilGrid(grid))
+        }
+    };
+    let views = target_views(camera.sensor(sensor), zoom, &drawing).expect("rendered");
     // k3 fixed on the narrow IR lens, as FLYING.md tells a user to.
     let flags = CalibrationFlags {
         fix_k3: sensor == Sensor::Ir,
         ..CalibrationFlags::default()
     };
-    let mut c = Calibrator::new(board, flags);
+    let mut c = Calibrator::new(target, flags).expect("calibrator");
     for (i, v) in views.iter().enumerate() {
         c.add_image(&format!("view{i:02}"), v).expect("examined");
     }
@@ -67,10 +92,10 @@ fn worst_direction_error_deg(model: &alight_core::SensorModel, truth: &Intrinsic
 }
 
 /// `within_deg`: the largest direction error the calibrated model may make across the frame.
-fn recovers(sensor: Sensor, within_deg: f64) {
+fn recovers(sensor: Sensor, print: Print, within_deg: f64) {
     let camera = realistic();
     let truth = camera.sensor(sensor).at(1.0);
-    let (cal, rms, used) = calibrate(&camera, sensor, 1.0);
+    let (cal, rms, used) = calibrate(&camera, sensor, 1.0, print);
     assert!(used >= 20, "{sensor}: {used} views used");
     assert!(rms < 0.3, "{sensor}: RMS {rms} px");
     for (key, got, want) in [
@@ -120,10 +145,15 @@ fn recovers(sensor: Sensor, within_deg: f64) {
 fn the_realistic_ir_camera_is_recovered_from_rendered_views() {
     // 0.08 deg measured: the principal point of a 32 deg lens is found within about 1 px from
     // these views (0.05 deg each axis), short of issue 15's 0.05 deg across the frame.
-    recovers(Sensor::Ir, 0.1);
+    recovers(Sensor::Ir, Print::Chessboard, 0.1);
 }
 
 #[test]
 fn the_realistic_wide_camera_is_recovered_from_rendered_views() {
-    recovers(Sensor::Wide, 0.05);
+    recovers(Sensor::Wide, Print::Chessboard, 0.05);
+}
+
+#[test]
+fn the_realistic_wide_camera_is_recovered_from_an_apriltag_grid() {
+    recovers(Sensor::Wide, Print::AprilGrid, 0.05);
 }

@@ -1,4 +1,5 @@
-//! Camera calibration from views of a chessboard: OpenCV's calib3d does the work
+//! Camera calibration from views of a chessboard or an AprilTag grid: OpenCV's calib3d does the
+//! work
 //! (`findChessboardCorners`, `cornerSubPix`, `calibrateCamera`, `projectPoints`); this module
 //! collects the views, says which it rejected and why, and reports the result in the camera
 //! file's model (fx, fy, cx, cy in pixels of the image, OpenCV's distortion order).
@@ -9,7 +10,9 @@
 //! the fast check, then sub-pixel refinement in its 11 px window (half-side), narrowed where
 //! the squares image smaller than that window.
 
+use crate::detector::{mat_gray_view, Detector};
 use crate::error::VisionError;
+use alight_core::{DetectorSettings, TagFamily};
 use opencv::core::{self, Mat, Point2f, Point3f, Size, TermCriteria, Vector};
 use opencv::prelude::*;
 use opencv::{calib3d, imgproc};
@@ -68,6 +71,83 @@ impl Chessboard {
     }
 }
 
+/// An AprilTag grid target (as Kalibr's "aprilgrid"): `cols` x `rows` tags of one of alight's
+/// families, ids `first_id, first_id + 1, ...` row by row from the top left, each tag's black
+/// quad `tag_m` on a side, quads `spacing` x `tag_m` apart. Detected with libapriltag, so one
+/// printed target serves the calibration and the landing's detector; a view needs only part of
+/// the grid, and each tag found gives its four quad corners.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AprilGrid {
+    pub family: TagFamily,
+    pub cols: u32,
+    pub rows: u32,
+    pub tag_m: f64,
+    pub spacing: f64,
+    pub first_id: u32,
+}
+
+/// Fewest grid tags a view must show (16 corners): fewer leave the view's pose barely fixed.
+pub const MIN_GRID_TAGS: usize = 4;
+
+impl AprilGrid {
+    pub fn new(
+        family: TagFamily,
+        (cols, rows): (u32, u32),
+        tag_m: f64,
+        spacing: f64,
+        first_id: u32,
+    ) -> Result<AprilGrid, VisionError> {
+        let bad =
+            |field: &'static str, reason: String| Err(VisionError::BadSettings { field, reason });
+        if !(2..=100).contains(&cols) || !(2..=100).contains(&rows) {
+            return bad(
+                "aprilgrid",
+                format!("{cols}x{rows} tags: each side needs 2 to 100"),
+            );
+        }
+        if !(tag_m.is_finite() && tag_m > 0.0) {
+            return bad("tag size", format!("{tag_m} m is not a positive length"));
+        }
+        if !(spacing.is_finite() && (0.0..=2.0).contains(&spacing)) {
+            return bad(
+                "tag spacing",
+                format!("{spacing} is outside [0, 2] tag sides"),
+            );
+        }
+        Ok(AprilGrid {
+            family,
+            cols,
+            rows,
+            tag_m,
+            spacing,
+            first_id,
+        })
+    }
+
+    /// The grid position of tag `id`, if it is one of the grid's.
+    fn place(&self, id: u32) -> Option<(u32, u32)> {
+        let k = id.checked_sub(self.first_id)?;
+        (k < self.cols * self.rows).then(|| (k % self.cols, k / self.cols))
+    }
+
+    /// The grid-plane point of one corner of tag `id`, given in the tag's coordinates
+    /// (`[-1, 1]²`, x right and y down as printed).
+    fn object_point(&self, id: u32, corner: [f64; 2]) -> Option<Point3f> {
+        let (c, r) = self.place(id)?;
+        let pitch = self.tag_m * (1.0 + self.spacing);
+        let x = f64::from(c) * pitch + (corner[0] + 1.0) / 2.0 * self.tag_m;
+        let y = f64::from(r) * pitch + (corner[1] + 1.0) / 2.0 * self.tag_m;
+        Some(Point3f::new(x as f32, y as f32, 0.0))
+    }
+}
+
+/// What the views show.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Target {
+    Chessboard(Chessboard),
+    AprilGrid(AprilGrid),
+}
+
 /// OpenCV's calibration flags that `alight calibrate` offers; all off is OpenCV's default
 /// (flags 0).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
@@ -122,7 +202,8 @@ pub const WORSE_THAN_MEDIAN: f64 = 5.0;
 pub enum Rejection {
     /// The file could not be read as an image.
     Unreadable { reason: String },
-    /// The chessboard was not found (or not all of its inner corners).
+    /// The chessboard was not found (or not all of its inner corners), or fewer than
+    /// [`MIN_GRID_TAGS`] of the grid's tags.
     NoTarget,
     /// The image's size differs from the first view's.
     SizeDiffers {
@@ -140,7 +221,7 @@ impl std::fmt::Display for Rejection {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Rejection::Unreadable { reason } => write!(f, "unreadable: {reason}"),
-            Rejection::NoTarget => f.write_str("no chessboard found"),
+            Rejection::NoTarget => f.write_str("no target found"),
             Rejection::SizeDiffers {
                 width_px,
                 height_px,
@@ -219,10 +300,10 @@ pub struct CalibrationReport {
 /// A calibration that could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum CalibrateError {
-    #[error("no view shows the chessboard ({rejected} image(s) rejected)")]
+    #[error("no view shows the target ({rejected} image(s) rejected)")]
     NoTarget { rejected: usize },
     #[error(
-        "only {found} view(s) show the chessboard well enough; a calibration needs at least \
+        "only {found} view(s) show the target well enough; a calibration needs at least \
          {needed}"
     )]
     TooFewViews { found: usize, needed: usize },
@@ -238,12 +319,16 @@ impl From<opencv::Error> for CalibrateError {
 
 struct View {
     file: String,
+    /// The target-plane points found, and where.
+    object: Vector<Point3f>,
     corners: Vector<Point2f>,
 }
 
-/// Collects views of a chessboard and calibrates from them.
+/// Collects views of a target and calibrates from them.
 pub struct Calibrator {
-    board: Chessboard,
+    target: Target,
+    /// libapriltag for an AprilTag grid (exact decodes only: a wrong id would move a corner).
+    detector: Option<Detector>,
     flags: CalibrationFlags,
     size: Option<(u32, u32)>,
     views: Vec<View>,
@@ -251,14 +336,28 @@ pub struct Calibrator {
 }
 
 impl Calibrator {
-    pub fn new(board: Chessboard, flags: CalibrationFlags) -> Calibrator {
-        Calibrator {
-            board,
+    pub fn new(target: Target, flags: CalibrationFlags) -> Result<Calibrator, VisionError> {
+        let detector = match target {
+            Target::Chessboard(_) => None,
+            Target::AprilGrid(g) => Some(Detector::for_family(
+                g.family,
+                &DetectorSettings {
+                    quad_decimate: 1.0,
+                    refine_edges: true,
+                    threads: 1,
+                    max_hamming: 0,
+                    ..DetectorSettings::default()
+                },
+            )?),
+        };
+        Ok(Calibrator {
+            target,
+            detector,
             flags,
             size: None,
             views: Vec::new(),
             rejected: Vec::new(),
-        }
+        })
     }
 
     /// Look for the target in one 8-bit grayscale image named `file`.
@@ -281,33 +380,18 @@ impl Calibrator {
                 },
             ));
         }
-        let mut corners = Vector::<Point2f>::new();
-        let found = calib3d::find_chessboard_corners(
-            gray,
-            self.board.pattern(),
-            &mut corners,
-            calib3d::CALIB_CB_ADAPTIVE_THRESH
-                | calib3d::CALIB_CB_NORMALIZE_IMAGE
-                | calib3d::CALIB_CB_FAST_CHECK,
-        )?;
-        if !found || corners.len() != self.board.corner_count() {
+        let found = match (self.target, self.detector.as_mut()) {
+            (Target::Chessboard(board), _) => chessboard_corners(gray, &board)?,
+            (Target::AprilGrid(grid), Some(detector)) => grid_corners(gray, &grid, detector)?,
+            (Target::AprilGrid(_), None) => return Err(VisionError::DetectorCreate),
+        };
+        let Some((object, corners)) = found else {
             return Ok(self.reject(file, Rejection::NoTarget));
-        }
-        let half = subpixel_half_window(&corners, self.board.inner_cols as usize);
-        imgproc::corner_sub_pix(
-            gray,
-            &mut corners,
-            Size::new(half, half),
-            Size::new(-1, -1),
-            TermCriteria {
-                typ: core::TermCriteria_EPS + core::TermCriteria_COUNT,
-                max_count: 30,
-                epsilon: 0.0001,
-            },
-        )?;
+        };
         let n = corners.len();
         self.views.push(View {
             file: file.to_string(),
+            object,
             corners,
         });
         Ok(ViewOutcome::Found { corners: n })
@@ -391,8 +475,7 @@ impl Calibrator {
                 needed: MIN_VIEWS,
             });
         }
-        let board = self.board.object_points();
-        let object: Vector<Vector<Point3f>> = self.views.iter().map(|_| board.clone()).collect();
+        let object: Vector<Vector<Point3f>> = self.views.iter().map(|v| v.object.clone()).collect();
         let image: Vector<Vector<Point2f>> = self.views.iter().map(|v| v.corners.clone()).collect();
         // Identity start: with CALIB_FIX_ASPECT_RATIO OpenCV keeps its fx / fy, 1.
         let mut camera = Mat::eye(3, 3, core::CV_64F)?.to_mat()?;
@@ -422,7 +505,7 @@ impl Calibrator {
         for (i, v) in self.views.iter().enumerate() {
             let mut projected = Vector::<Point2f>::new();
             calib3d::project_points(
-                &board,
+                &v.object,
                 &rvecs.get(i)?,
                 &tvecs.get(i)?,
                 &camera,
@@ -461,6 +544,68 @@ struct Solved {
     rms_px: f64,
     per_view: Vec<f64>,
     residuals: Vec<Residual>,
+}
+
+/// A view's target-plane points and where they were found.
+type Found = (Vector<Point3f>, Vector<Point2f>);
+
+/// A chessboard's inner corners, refined to sub-pixel, with their board points; none unless
+/// every corner is found.
+fn chessboard_corners(gray: &Mat, board: &Chessboard) -> Result<Option<Found>, VisionError> {
+    let mut corners = Vector::<Point2f>::new();
+    let found = calib3d::find_chessboard_corners(
+        gray,
+        board.pattern(),
+        &mut corners,
+        calib3d::CALIB_CB_ADAPTIVE_THRESH
+            | calib3d::CALIB_CB_NORMALIZE_IMAGE
+            | calib3d::CALIB_CB_FAST_CHECK,
+    )?;
+    if !found || corners.len() != board.corner_count() {
+        return Ok(None);
+    }
+    let half = subpixel_half_window(&corners, board.inner_cols as usize);
+    imgproc::corner_sub_pix(
+        gray,
+        &mut corners,
+        Size::new(half, half),
+        Size::new(-1, -1),
+        TermCriteria {
+            typ: core::TermCriteria_EPS + core::TermCriteria_COUNT,
+            max_count: 30,
+            epsilon: 0.0001,
+        },
+    )?;
+    Ok(Some((board.object_points(), corners)))
+}
+
+/// The quad corners of the grid's tags libapriltag decodes, with their grid points; none below
+/// [`MIN_GRID_TAGS`] tags. Other tags in view (another family's, ids off the grid) are ignored.
+fn grid_corners(
+    gray: &Mat,
+    grid: &AprilGrid,
+    detector: &mut Detector,
+) -> Result<Option<Found>, VisionError> {
+    let tags = detector.detect_tags(mat_gray_view(gray)?, false)?;
+    let mut object = Vector::<Point3f>::new();
+    let mut image = Vector::<Point2f>::new();
+    let mut seen = std::collections::BTreeSet::new();
+    for t in tags.iter().filter(|t| t.family == grid.family) {
+        if grid.place(t.id).is_none() || !seen.insert(t.id) {
+            continue;
+        }
+        // The library's corner order, in tag coordinates.
+        for (corner, px) in [[-1.0, 1.0], [1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]]
+            .into_iter()
+            .zip(t.corners_px)
+        {
+            if let Some(p) = grid.object_point(t.id, corner) {
+                object.push(p);
+                image.push(Point2f::new(px[0] as f32, px[1] as f32));
+            }
+        }
+    }
+    Ok((seen.len() >= MIN_GRID_TAGS).then_some((object, image)))
 }
 
 /// Corners at least this far apart (px) are refined in OpenCV's sample's window (half-side 11),
@@ -593,6 +738,29 @@ mod tests {
     }
 
     #[test]
+    fn grid_tags_are_placed_row_by_row_from_the_first_id() {
+        let g = AprilGrid::new(TagFamily::Tag36h11, (3, 2), 0.08, 0.25, 10).unwrap();
+        assert_eq!(g.place(10), Some((0, 0)));
+        assert_eq!(g.place(14), Some((1, 1)));
+        assert_eq!(g.place(9), None);
+        assert_eq!(g.place(16), None);
+        // Tag 14's top-left and bottom-right quad corners: one pitch (0.1 m) right and down.
+        let tl = g.object_point(14, [-1.0, -1.0]).unwrap();
+        let br = g.object_point(14, [1.0, 1.0]).unwrap();
+        assert!(
+            (tl.x - 0.1).abs() < 1e-6 && (tl.y - 0.1).abs() < 1e-6,
+            "{tl:?}"
+        );
+        assert!(
+            (br.x - 0.18).abs() < 1e-6 && (br.y - 0.18).abs() < 1e-6,
+            "{br:?}"
+        );
+        assert!(AprilGrid::new(TagFamily::Tag36h11, (1, 2), 0.08, 0.25, 0).is_err());
+        assert!(AprilGrid::new(TagFamily::Tag36h11, (3, 2), -0.08, 0.25, 0).is_err());
+        assert!(AprilGrid::new(TagFamily::Tag36h11, (3, 2), 0.08, 3.0, 0).is_err());
+    }
+
+    #[test]
     fn flags_map_to_opencv_bits() {
         assert_eq!(CalibrationFlags::default().opencv(), 0);
         let all = CalibrationFlags {
@@ -613,9 +781,10 @@ mod tests {
     #[test]
     fn a_blank_image_has_no_target_and_nothing_solves() {
         let mut c = Calibrator::new(
-            Chessboard::new(9, 6, 0.025).unwrap(),
+            Target::Chessboard(Chessboard::new(9, 6, 0.025).unwrap()),
             CalibrationFlags::default(),
-        );
+        )
+        .unwrap();
         let blank =
             Mat::new_rows_cols_with_default(480, 640, core::CV_8UC1, core::Scalar::all(128.0))
                 .unwrap();

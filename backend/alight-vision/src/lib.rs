@@ -31,8 +31,8 @@ pub mod report;
 pub mod tracking;
 
 pub use calibrate::{
-    CalibrateError, CalibrationFlags, CalibrationReport, Calibrator, Chessboard, Rejection,
-    ViewOutcome,
+    AprilGrid, CalibrateError, CalibrationFlags, CalibrationReport, Calibrator, Chessboard,
+    Rejection, Target, ViewOutcome,
 };
 pub use detector::{
     family_decode_table_bytes, library_to_opencv_px, mat_gray_view, opencv_to_library_px, Detector,

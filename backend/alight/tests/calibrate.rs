@@ -148,10 +148,52 @@ fn too_few_views_and_images_without_the_target_are_refused() {
     let out = calibrate(&[], &[photo, PathBuf::from("/nonexistent/x.png")]);
     assert_eq!(out.status.code(), Some(1), "{out:?}");
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("rejected: no chessboard found"), "{stderr}");
+    assert!(stderr.contains("rejected: no target found"), "{stderr}");
     assert!(stderr.contains("x.png: rejected: unreadable"), "{stderr}");
-    assert!(stderr.contains("no view shows the chessboard"), "{stderr}");
+    assert!(stderr.contains("no view shows the target"), "{stderr}");
     // Bad arguments: exit 2 before any image is read.
+    // Exactly one target, each with its size.
+    for bad in [
+        vec!["calibrate", "--chessboard", "9x6", "a.png"],
+        vec!["calibrate", "--aprilgrid", "6x6", "a.png"],
+        vec![
+            "calibrate",
+            "--chessboard",
+            "9x6",
+            "--square-m",
+            "0.02",
+            "--aprilgrid",
+            "6x6",
+            "--tag-m",
+            "0.05",
+            "a.png",
+        ],
+        vec![
+            "calibrate",
+            "--aprilgrid",
+            "1x6",
+            "--tag-m",
+            "0.05",
+            "a.png",
+        ],
+        vec![
+            "calibrate",
+            "--aprilgrid",
+            "6x6",
+            "--tag-m",
+            "0.05",
+            "--family",
+            "tag99",
+            "a.png",
+        ],
+        vec!["calibrate", "a.png"],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_alight"))
+            .args(&bad)
+            .output()
+            .expect("run alight");
+        assert_eq!(out.status.code(), Some(2), "{bad:?}: {out:?}");
+    }
     for (pattern, square, input) in [
         ("9", "0.025", "a.png"),
         ("9x6", "-1", "a.png"),

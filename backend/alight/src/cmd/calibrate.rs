@@ -6,7 +6,9 @@ use alight_config::camera::{with_calibration, MeasuredCalibration};
 use alight_core::camera::Calibration;
 use alight_core::Sensor;
 use alight_vision::calibrate::{residual_plot, RejectedView};
-use alight_vision::{CalibrationFlags, CalibrationReport, Calibrator, Chessboard, Rejection};
+use alight_vision::{
+    AprilGrid, CalibrationFlags, CalibrationReport, Calibrator, Chessboard, Rejection, Target,
+};
 use clap::ValueEnum;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -35,20 +37,38 @@ impl From<SensorArg> for Sensor {
     }
 }
 
-/// Calibrate a camera from images of a chessboard (OpenCV's calibrateCamera). Prints the
+/// Calibrate a camera from images of a chessboard or an AprilTag grid (OpenCV's
+/// calibrateCamera). Prints the
 /// intrinsics, the distortion (OpenCV's order: k1, k2, p1, p2, k3[, k4, k5, k6]), the RMS
 /// reprojection error, each view's error and the views left out and why.
 #[derive(Debug, clap::Args)]
+#[command(group(clap::ArgGroup::new("target").required(true).args(["chessboard", "aprilgrid"])))]
 pub struct Args {
     /// Image files, or directories of them (read in name order).
     #[arg(required = true, value_name = "IMAGE|DIR")]
     inputs: Vec<PathBuf>,
-    /// The chessboard's INNER corners, COLSxROWS (a board of 10 x 7 squares is 9x6).
-    #[arg(long, value_name = "COLSxROWS", value_parser = parse_pattern)]
-    chessboard: (u32, u32),
-    /// Side of one square, m.
+    /// A chessboard target: its INNER corners, COLSxROWS (a board of 10 x 7 squares is 9x6).
+    #[arg(long, value_name = "COLSxROWS", value_parser = parse_pattern, requires = "square_m")]
+    chessboard: Option<(u32, u32)>,
+    /// Side of one chessboard square, m.
     #[arg(long, value_name = "M")]
-    square_m: f64,
+    square_m: Option<f64>,
+    /// An AprilTag grid target: COLSxROWS tags, ids from --first-id row by row from the top
+    /// left, detected with libapriltag (one printed target for calibration and landing).
+    #[arg(long, value_name = "COLSxROWS", value_parser = parse_pattern, requires = "tag_m")]
+    aprilgrid: Option<(u32, u32)>,
+    /// Side of one grid tag's black quad, m.
+    #[arg(long, value_name = "M")]
+    tag_m: Option<f64>,
+    /// Gap between neighbouring grid tags' quads, in quad sides.
+    #[arg(long, default_value_t = 0.25)]
+    spacing: f64,
+    /// The grid's tag family (tag36h11, tag25h9, tagStandard41h12, ...).
+    #[arg(long, default_value = "tag36h11", value_parser = super::detect::parse_family)]
+    family: alight_core::TagFamily,
+    /// The id of the grid's top-left tag.
+    #[arg(long, default_value_t = 0)]
+    first_id: u32,
     /// Keep fx / fy at 1 (CALIB_FIX_ASPECT_RATIO).
     #[arg(long)]
     fix_aspect_ratio: bool,
@@ -149,9 +169,20 @@ enum Failure {
 }
 
 fn calibrate(args: &Args) -> Result<(), Failure> {
-    let (cols, rows) = args.chessboard;
-    let board =
-        Chessboard::new(cols, rows, args.square_m).map_err(|e| Failure::Usage(e.to_string()))?;
+    let usage = |e: alight_vision::VisionError| Failure::Usage(e.to_string());
+    let target = match (args.chessboard, args.square_m, args.aprilgrid, args.tag_m) {
+        (Some((cols, rows)), Some(square_m), None, _) => {
+            Target::Chessboard(Chessboard::new(cols, rows, square_m).map_err(usage)?)
+        }
+        (None, _, Some(size), Some(tag_m)) => Target::AprilGrid(
+            AprilGrid::new(args.family, size, tag_m, args.spacing, args.first_id).map_err(usage)?,
+        ),
+        _ => {
+            return Err(Failure::Usage(
+                "give --chessboard with --square-m, or --aprilgrid with --tag-m".into(),
+            ))
+        }
+    };
     if args.write.is_some() && args.rational {
         return Err(Failure::Usage(
             "--rational gives eight distortion coefficients; a camera file holds five \
@@ -169,7 +200,8 @@ fn calibrate(args: &Args) -> Result<(), Failure> {
         rational: args.rational,
         fix_k3: args.fix_k3,
     };
-    let mut calibrator = Calibrator::new(board, flags);
+    let mut calibrator =
+        Calibrator::new(target, flags).map_err(|e| Failure::Calibration(e.to_string()))?;
     for (i, path) in files.iter().enumerate() {
         let name = path.display().to_string();
         let outcome = match alight_vision::load_gray(path) {

@@ -45,7 +45,7 @@ pub struct Args {
     json: bool,
 }
 
-fn parse_family(name: &str) -> Result<TagFamily, String> {
+pub fn parse_family(name: &str) -> Result<TagFamily, String> {
     TagFamily::from_name(name).ok_or_else(|| {
         let known: Vec<&str> = TagFamily::ALL.iter().map(|f| f.name()).collect();
         format!("unknown family {name:?}; one of {}", known.join(", "))

@@ -214,9 +214,9 @@ fn calibration_views(
         .map_err(|e| Failure::Input(e.to_string()))?;
     let lens = truth.sensor(sensor);
     let zoom = config.camera.sensor(sensor).zoom_range().0;
-    let target = alight_sim::target::ChessboardTarget::new(9, 6, 1.2)
+    let target = alight_sim::target::TargetDrawing::chessboard(9, 6, 1.2)
         .map_err(|e| Failure::Run(e.to_string()))?;
-    let views = alight_sim::target::chessboard_views(lens, zoom, target)
+    let views = alight_sim::target::target_views(lens, zoom, &target)
         .map_err(|e| Failure::Run(e.to_string()))?;
     std::fs::create_dir_all(dir).map_err(|e| Failure::Input(format!("{}: {e}", dir.display())))?;
     for (i, view) in views.iter().enumerate() {
@@ -227,9 +227,9 @@ fn calibration_views(
         "{} views of a 9x6 chessboard (square {:.3} m) through the {conditions} {sensor} lens \
          at zoom {zoom} in {}: alight calibrate --chessboard 9x6 --square-m {:.3} {}",
         views.len(),
-        target.square_m(),
+        target.cell_m(),
         dir.display(),
-        target.square_m(),
+        target.cell_m(),
         dir.display()
     );
     Ok(())
