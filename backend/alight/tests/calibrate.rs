@@ -151,67 +151,25 @@ fn too_few_views_and_images_without_the_target_are_refused() {
     assert!(stderr.contains("rejected: no target found"), "{stderr}");
     assert!(stderr.contains("x.png: rejected: unreadable"), "{stderr}");
     assert!(stderr.contains("no view shows the target"), "{stderr}");
-    // Bad arguments: exit 2 before any image is read.
-    // Exactly one target, each with its size.
+    // Bad arguments, exit 2 before any image is read: exactly one target, each with its size,
+    // valid sizes and family, and no video yet.
     for bad in [
-        vec!["calibrate", "--chessboard", "9x6", "a.png"],
-        vec!["calibrate", "--aprilgrid", "6x6", "a.png"],
-        vec![
-            "calibrate",
-            "--chessboard",
-            "9x6",
-            "--square-m",
-            "0.02",
-            "--aprilgrid",
-            "6x6",
-            "--tag-m",
-            "0.05",
-            "a.png",
-        ],
-        vec![
-            "calibrate",
-            "--aprilgrid",
-            "1x6",
-            "--tag-m",
-            "0.05",
-            "a.png",
-        ],
-        vec![
-            "calibrate",
-            "--aprilgrid",
-            "6x6",
-            "--tag-m",
-            "0.05",
-            "--family",
-            "tag99",
-            "a.png",
-        ],
-        vec!["calibrate", "a.png"],
+        "--chessboard 9x6 a.png",
+        "--aprilgrid 6x6 a.png",
+        "--chessboard 9x6 --square-m 0.02 --aprilgrid 6x6 --tag-m 0.05 a.png",
+        "--aprilgrid 1x6 --tag-m 0.05 a.png",
+        "--aprilgrid 6x6 --tag-m 0.05 --family tag99 a.png",
+        "a.png",
+        "--chessboard 9 --square-m 0.025 a.png",
+        "--chessboard 9x6 --square-m -1 a.png",
+        "--chessboard 9x6 --square-m 0.025 clip.mp4",
     ] {
         let out = Command::new(env!("CARGO_BIN_EXE_alight"))
-            .args(&bad)
+            .arg("calibrate")
+            .args(bad.split_whitespace())
             .output()
             .expect("run alight");
-        assert_eq!(out.status.code(), Some(2), "{bad:?}: {out:?}");
-    }
-    for (pattern, square, input) in [
-        ("9", "0.025", "a.png"),
-        ("9x6", "-1", "a.png"),
-        ("9x6", "0.025", "clip.mp4"),
-    ] {
-        let bad = [
-            "calibrate",
-            "--chessboard",
-            pattern,
-            "--square-m",
-            square,
-            input,
-        ];
-        let out = Command::new(env!("CARGO_BIN_EXE_alight"))
-            .args(bad)
-            .output()
-            .expect("run alight");
-        assert_eq!(out.status.code(), Some(2), "{bad:?}: {out:?}");
+        assert_eq!(out.status.code(), Some(2), "{bad}: {out:?}");
     }
 }
 
