@@ -137,9 +137,8 @@ impl TargetDrawing {
         corners.iter().all(|&(x, y)| {
             let ne = pad.pad_to_world([x / n - 0.5, y / n - 0.5]);
             let world = Vector3::new(ne[0], ne[1], -pad.height_m);
-            let cam = pose.rotation.transpose() * (world - pose.position_ned);
             camera
-                .project(&cam)
+                .project(&pose.to_camera(&world))
                 .is_some_and(|(u, v)| u > mu && u < w - mu && v > mv && v < h - mv)
         })
     }
@@ -250,72 +249,70 @@ pub fn target_views(
     }
     let mut views = Vec::with_capacity(candidates.len());
     for (distance, reach, ou, ov, k, j, tilt_deg) in candidates {
-        {
-            let heading_deg = (k * 40 + j * 120) as f64;
-            let (s, c) = heading_deg.to_radians().sin_cos();
-            let t = f64::to_radians(tilt_deg);
-            // Back from the board along the heading, looking down at `tilt` from nadir with the
-            // image's top forward, so the board stands upright in the frame.
-            let position = Vector3::new(
-                -distance * t.sin() * c,
-                -distance * t.sin() * s,
-                -distance * t.cos(),
-            );
-            let look = CameraPose::new(
-                position,
-                heading_deg,
-                GimbalAngles {
-                    phi_g_deg: 0.0,
-                    theta_g_deg: tilt_deg,
-                },
-            );
-            // Then turn the camera about its own axes so the board's centre lands `reach` of
-            // the frame from the centre toward its edges and corners.
-            let a = (f64::from(ou) * reach * w / camera.fx_px).atan();
-            let b = (f64::from(ov) * reach * h / camera.fy_px).atan();
-            let (sa, ca) = a.sin_cos();
-            let (sb, cb) = b.sin_cos();
-            let turn_y = Matrix3::new(ca, 0.0, sa, 0.0, 1.0, 0.0, -sa, 0.0, ca);
-            let turn_x = Matrix3::new(1.0, 0.0, 0.0, 0.0, cb, -sb, 0.0, sb, cb);
-            // And roll it about its axis, so that the obliques foreshorten the board along
-            // every direction of the frame, not only its vertical (the principal point and
-            // the focal lengths are otherwise confounded along the one axis).
-            let (sr, cr) = ((k * 35 + j * 65) as f64).to_radians().sin_cos();
-            let roll = Matrix3::new(cr, -sr, 0.0, sr, cr, 0.0, 0.0, 0.0, 1.0);
-            let pose = CameraPose {
-                rotation: look.rotation * roll * turn_y * turn_x,
-                ..look
-            };
-            let pad = PadPose {
-                north_m: 0.0,
-                east_m: 0.0,
-                height_m: 0.0,
-                yaw_deg: heading_deg,
-                side_m: target.side_m,
-            };
-            // Only views that show the whole board with a square's margin inside the frame: a
-            // board cut by the frame's edge is not a view a user would keep.
-            if !target.in_frame(&pose, &pad, &camera) {
-                continue;
-            }
-            let scene = Scene {
-                pose,
-                camera,
-                ground_height_m: 0.0,
-                pad: PadView {
-                    pose: pad,
-                    ir: if ir { PadIr::Heated } else { PadIr::None },
-                    visible: true,
-                },
-                heat: None,
-                max_range_m: 10.0 * distance,
-                blur_sigma_px: 0.6,
-                noise_sigma: 0.0,
-            };
-            let mut frame = Mat::default();
-            renderer.render(&scene, &mut frame)?;
-            views.push(frame);
+        let heading_deg = (k * 40 + j * 120) as f64;
+        let (s, c) = heading_deg.to_radians().sin_cos();
+        let t = f64::to_radians(tilt_deg);
+        // Back from the board along the heading, looking down at `tilt` from nadir with the
+        // image's top forward, so the board stands upright in the frame.
+        let position = Vector3::new(
+            -distance * t.sin() * c,
+            -distance * t.sin() * s,
+            -distance * t.cos(),
+        );
+        let look = CameraPose::new(
+            position,
+            heading_deg,
+            GimbalAngles {
+                phi_g_deg: 0.0,
+                theta_g_deg: tilt_deg,
+            },
+        );
+        // Then turn the camera about its own axes so the board's centre lands `reach` of
+        // the frame from the centre toward its edges and corners.
+        let a = (f64::from(ou) * reach * w / camera.fx_px).atan();
+        let b = (f64::from(ov) * reach * h / camera.fy_px).atan();
+        let (sa, ca) = a.sin_cos();
+        let (sb, cb) = b.sin_cos();
+        let turn_y = Matrix3::new(ca, 0.0, sa, 0.0, 1.0, 0.0, -sa, 0.0, ca);
+        let turn_x = Matrix3::new(1.0, 0.0, 0.0, 0.0, cb, -sb, 0.0, sb, cb);
+        // And roll it about its axis, so that the obliques foreshorten the board along
+        // every direction of the frame, not only its vertical (the principal point and
+        // the focal lengths are otherwise confounded along the one axis).
+        let (sr, cr) = ((k * 35 + j * 65) as f64).to_radians().sin_cos();
+        let roll = Matrix3::new(cr, -sr, 0.0, sr, cr, 0.0, 0.0, 0.0, 1.0);
+        let pose = CameraPose {
+            rotation: look.rotation * roll * turn_y * turn_x,
+            ..look
+        };
+        let pad = PadPose {
+            north_m: 0.0,
+            east_m: 0.0,
+            height_m: 0.0,
+            yaw_deg: heading_deg,
+            side_m: target.side_m,
+        };
+        // Only views that show the whole board with a square's margin inside the frame: a
+        // board cut by the frame's edge is not a view a user would keep.
+        if !target.in_frame(&pose, &pad, &camera) {
+            continue;
         }
+        let scene = Scene {
+            pose,
+            camera,
+            ground_height_m: 0.0,
+            pad: PadView {
+                pose: pad,
+                ir: if ir { PadIr::Heated } else { PadIr::None },
+                visible: true,
+            },
+            heat: None,
+            max_range_m: 10.0 * distance,
+            blur_sigma_px: 0.6,
+            noise_sigma: 0.0,
+        };
+        let mut frame = Mat::default();
+        renderer.render(&scene, &mut frame)?;
+        views.push(frame);
     }
     Ok(views)
 }

@@ -59,15 +59,8 @@ fn calibrate(
         c.add_image(&format!("view{i:02}"), v).expect("examined");
     }
     let r = c.solve().expect("calibrated");
-    let d: [f64; 5] = r.distortion.as_slice().try_into().expect("five");
     (
-        Calibration {
-            fx_px: r.fx,
-            fy_px: r.fy,
-            cx_px: r.cx,
-            cy_px: r.cy,
-            distortion: d,
-        },
+        r.calibration().expect("five coefficients"),
         r.rms_px,
         r.views_used,
     )

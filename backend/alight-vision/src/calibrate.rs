@@ -12,6 +12,7 @@
 
 use crate::detector::{mat_gray_view, Detector};
 use crate::error::VisionError;
+use alight_core::camera::Calibration;
 use alight_core::{DetectorSettings, TagFamily};
 use opencv::core::{self, Mat, Point2f, Point3f, Size, TermCriteria, Vector};
 use opencv::prelude::*;
@@ -295,6 +296,20 @@ pub struct CalibrationReport {
     /// Every used corner's reprojection (for the residual plot); not printed.
     #[serde(skip)]
     pub residuals: Vec<Residual>,
+}
+
+impl CalibrationReport {
+    /// The result in the camera file's model; none with the rational model's eight
+    /// coefficients (the camera file holds five).
+    pub fn calibration(&self) -> Option<Calibration> {
+        Some(Calibration {
+            fx_px: self.fx,
+            fy_px: self.fy,
+            cx_px: self.cx,
+            cy_px: self.cy,
+            distortion: self.distortion.as_slice().try_into().ok()?,
+        })
+    }
 }
 
 /// A calibration that could not be made.

@@ -3,7 +3,6 @@
 //! `[<sensor>.calibration]` table.
 
 use alight_config::camera::{with_calibration, MeasuredCalibration};
-use alight_core::camera::Calibration;
 use alight_core::Sensor;
 use alight_vision::calibrate::{residual_plot, RejectedView};
 use alight_vision::{
@@ -258,7 +257,7 @@ fn write(
     zoom: Option<f64>,
     r: &CalibrationReport,
 ) -> Result<(), Failure> {
-    let distortion: [f64; 5] = r.distortion.as_slice().try_into().map_err(|_| {
+    let calibration = r.calibration().ok_or_else(|| {
         Failure::Calibration(format!(
             "{} distortion coefficients; a camera file holds five",
             r.distortion.len()
@@ -271,13 +270,7 @@ fn write(
         zoom,
         width_px: r.width_px,
         height_px: r.height_px,
-        calibration: Calibration {
-            fx_px: r.fx,
-            fy_px: r.fy,
-            cx_px: r.cx,
-            cy_px: r.cy,
-            distortion,
-        },
+        calibration,
     };
     let out = with_calibration(&text, file, &m).map_err(|e| Failure::Calibration(e.to_string()))?;
     // Replace the file in one step: a crash leaves the old file or the new, never half of one.
