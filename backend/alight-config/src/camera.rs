@@ -2,13 +2,15 @@
 //! [`GimbalLimits`] and [`CameraTiming`].
 //!
 //! A sensor table has either `focal_mm` (fixed lens) or `base_focal_mm` with `min_zoom` and
-//! `max_zoom` (`f = Z * base_focal_mm`); the `zoom` sensor must have a zoom range. An optional
-//! `[<sensor>.calibration]` table replaces the field-of-view model for that sensor.
+//! `max_zoom` (`f = Z * base_focal_mm`); the `zoom` sensor must have a zoom range. A measured
+//! calibration replaces the field-of-view model: `[<sensor>.calibration]` on a fixed lens, and on
+//! a zoom lens one `[[zoom.calibration]]` table per measured factor, each with its `zoom` (alight
+//! interpolates between them, [`SensorModel::calibration`]).
 
 use crate::check::Checker;
 use crate::error::{ConfigError, ErrorKind};
 use crate::gimbal::GimbalLimits;
-use alight_core::camera::Calibration;
+use alight_core::camera::{Calibration, ZoomCalibration};
 use alight_core::{CameraRig, FocalLength, Sensor, SensorModel};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -39,12 +41,47 @@ pub struct RawSensor {
     pub max_zoom: Option<f64>,
     pub sensor_width_mm: f64,
     pub sensor_height_mm: f64,
-    pub calibration: Option<RawCalibration>,
+    pub calibration: Option<RawCalibrations>,
+}
+
+/// `[<sensor>.calibration]` (one table) or `[[<sensor>.calibration]]` (one per zoom factor).
+#[derive(Debug, Clone)]
+pub enum RawCalibrations {
+    One(RawCalibration),
+    PerZoom(Vec<RawCalibration>),
+}
+
+impl<'de> Deserialize<'de> for RawCalibrations {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::value::{MapAccessDeserializer, SeqAccessDeserializer};
+        struct Tables;
+        impl<'de> serde::de::Visitor<'de> for Tables {
+            type Value = RawCalibrations;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a calibration table, or an array of them (one per zoom factor)")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                m: A,
+            ) -> Result<Self::Value, A::Error> {
+                RawCalibration::deserialize(MapAccessDeserializer::new(m)).map(RawCalibrations::One)
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                s: A,
+            ) -> Result<Self::Value, A::Error> {
+                Vec::deserialize(SeqAccessDeserializer::new(s)).map(RawCalibrations::PerZoom)
+            }
+        }
+        d.deserialize_any(Tables)
+    }
 }
 
 #[derive(Debug, Clone, Copy, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawCalibration {
+    /// The zoom factor the calibration was measured at (zoom lens only).
+    pub zoom: Option<f64>,
     pub fx_px: f64,
     pub fy_px: f64,
     pub cx_px: f64,
@@ -180,27 +217,7 @@ impl RawSensor {
                 ))
             }
         };
-        let calibration = match self.calibration {
-            None => None,
-            Some(cal) => {
-                let k = |f: &str| format!("{sensor}.calibration.{f}");
-                let (w, h) = (f64::from(self.width_px), f64::from(self.height_px));
-                c.positive(&k("fx_px"), cal.fx_px)?;
-                c.positive(&k("fy_px"), cal.fy_px)?;
-                c.in_range_open_open(&k("cx_px"), cal.cx_px, 0.0, w)?;
-                c.in_range_open_open(&k("cy_px"), cal.cy_px, 0.0, h)?;
-                for (i, d) in cal.distortion.iter().enumerate() {
-                    c.finite(&format!("{sensor}.calibration.distortion[{i}]"), *d)?;
-                }
-                Some(Calibration {
-                    fx_px: cal.fx_px,
-                    fy_px: cal.fy_px,
-                    cx_px: cal.cx_px,
-                    cy_px: cal.cy_px,
-                    distortion: cal.distortion,
-                })
-            }
-        };
+        let calibrations = self.validate_calibrations(c, sensor, focal)?;
         Ok(SensorModel {
             sensor,
             width_px: self.width_px,
@@ -208,10 +225,108 @@ impl RawSensor {
             focal,
             sensor_width_mm: self.sensor_width_mm,
             sensor_height_mm: self.sensor_height_mm,
-            calibration,
+            calibrations,
         })
     }
+
+    /// The calibrations, checked and in increasing zoom factor: on a fixed lens one table
+    /// without a `zoom`; on a zoom lens one table or an array of them, each at its own factor
+    /// within the zoom range.
+    fn validate_calibrations(
+        &self,
+        c: &Checker,
+        sensor: Sensor,
+        focal: FocalLength,
+    ) -> Result<Vec<ZoomCalibration>, ConfigError> {
+        let base = format!("{sensor}.calibration");
+        let tables: Vec<(String, RawCalibration)> = match &self.calibration {
+            None => return Ok(Vec::new()),
+            Some(RawCalibrations::One(cal)) => vec![(base.clone(), *cal)],
+            Some(RawCalibrations::PerZoom(list)) => {
+                if matches!(focal, FocalLength::Fixed { .. }) {
+                    return Err(c.out_of_range(
+                        &base,
+                        format!(
+                            "the {sensor} sensor has a fixed lens: give one [{base}] table, \
+                             not a list"
+                        ),
+                    ));
+                }
+                if list.is_empty() {
+                    return Err(c.out_of_range(&base, "an empty list of calibrations"));
+                }
+                list.iter()
+                    .enumerate()
+                    .map(|(i, cal)| (format!("{base}[{i}]"), *cal))
+                    .collect()
+            }
+        };
+        let (w, h) = (f64::from(self.width_px), f64::from(self.height_px));
+        let mut out = Vec::with_capacity(tables.len());
+        for (at, cal) in tables {
+            let k = |f: &str| format!("{at}.{f}");
+            let zoom = match (focal, cal.zoom) {
+                (FocalLength::Fixed { .. }, None) => 1.0,
+                (FocalLength::Fixed { .. }, Some(_)) => {
+                    return Err(c.out_of_range(
+                        &k("zoom"),
+                        format!(
+                            "the {sensor} sensor has a fixed lens; a zoom factor does not apply"
+                        ),
+                    ))
+                }
+                (FocalLength::Zoom { .. }, None) => {
+                    return Err(ConfigError::new(
+                        ErrorKind::MissingKey,
+                        c.file(),
+                        k("zoom"),
+                        "a zoom lens' calibration says at which zoom factor it was measured",
+                    ))
+                }
+                (
+                    FocalLength::Zoom {
+                        min_zoom, max_zoom, ..
+                    },
+                    Some(z),
+                ) => {
+                    c.in_range_closed(&k("zoom"), z, min_zoom, max_zoom)?;
+                    z
+                }
+            };
+            c.positive(&k("fx_px"), cal.fx_px)?;
+            c.positive(&k("fy_px"), cal.fy_px)?;
+            c.in_range_open_open(&k("cx_px"), cal.cx_px, 0.0, w)?;
+            c.in_range_open_open(&k("cy_px"), cal.cy_px, 0.0, h)?;
+            for (i, d) in cal.distortion.iter().enumerate() {
+                c.finite(&format!("{}[{i}]", k("distortion")), *d)?;
+            }
+            if let Some(twin) = out
+                .iter()
+                .find(|o: &&ZoomCalibration| (o.zoom - zoom).abs() < ZOOM_EPS)
+            {
+                return Err(c.out_of_range(
+                    &k("zoom"),
+                    format!("a second calibration at zoom factor {}", twin.zoom),
+                ));
+            }
+            out.push(ZoomCalibration {
+                zoom,
+                calibration: Calibration {
+                    fx_px: cal.fx_px,
+                    fy_px: cal.fy_px,
+                    cx_px: cal.cx_px,
+                    cy_px: cal.cy_px,
+                    distortion: cal.distortion,
+                },
+            });
+        }
+        out.sort_by(|a, b| a.zoom.total_cmp(&b.zoom));
+        Ok(out)
+    }
 }
+
+/// Two zoom factors closer than this are the same factor.
+const ZOOM_EPS: f64 = 1e-6;
 
 /// A measured calibration of one sensor, to be written into a camera file.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -225,12 +340,13 @@ pub struct MeasuredCalibration {
     pub calibration: Calibration,
 }
 
-/// `text` (the camera file `file`) with `[<sensor>.calibration]` set to `m`, its comments and
-/// every other key kept. The result is checked as a whole camera file before it is returned, so
-/// nothing invalid is ever written. Refused: images of another size than the sensor's stream
-/// (a calibration is in pixels of the streamed frame), and on the zoom sensor a factor other
-/// than its lowest (the model scales one calibration by `zoom / min_zoom`; a table per factor
-/// is not supported yet).
+/// `text` (the camera file `file`) with the calibration `m` set, its comments and every other
+/// key kept: on a fixed lens `[<sensor>.calibration]` is replaced; on the zoom lens the
+/// `[[zoom.calibration]]` table at `m`'s zoom factor is replaced or added (the others kept, in
+/// increasing factor). The result is checked as a whole camera file before it is returned, so
+/// nothing invalid is ever written. Refused: images of another size than the sensor's stream (a
+/// calibration is in pixels of the streamed frame), a zoom factor on a fixed lens, and none or
+/// one out of range on the zoom lens.
 pub fn with_calibration(
     text: &str,
     file: &Path,
@@ -256,12 +372,21 @@ pub fn with_calibration(
                 m.sensor
             )))
         }
-        (FocalLength::Zoom { min_zoom, .. }, Some(z)) if (z - min_zoom).abs() < 1e-6 => {}
-        (FocalLength::Zoom { min_zoom, .. }, z) => {
+        (
+            FocalLength::Zoom {
+                min_zoom, max_zoom, ..
+            },
+            Some(z),
+        ) if (min_zoom..=max_zoom).contains(&z) => {}
+        (
+            FocalLength::Zoom {
+                min_zoom, max_zoom, ..
+            },
+            z,
+        ) => {
             return Err(refuse(format!(
-                "the zoom sensor is calibrated at its lowest factor {min_zoom} (given: {}); \
-                 alight scales that calibration to other factors, and does not yet hold one \
-                 per factor",
+                "give the zoom factor the views were taken at, {min_zoom} to {max_zoom} \
+                 (given: {})",
                 z.map_or("none".to_string(), |z| z.to_string())
             )))
         }
@@ -271,6 +396,9 @@ pub fn with_calibration(
     })?;
     let c = m.calibration;
     let mut table = toml_edit::Table::new();
+    if let Some(z) = m.zoom {
+        table["zoom"] = toml_edit::value(z);
+    }
     table["fx_px"] = toml_edit::value(c.fx_px);
     table["fy_px"] = toml_edit::value(c.fy_px);
     table["cx_px"] = toml_edit::value(c.cx_px);
@@ -288,7 +416,34 @@ pub fn with_calibration(
                 "no such sensor table",
             )
         })?;
-    sensor.insert("calibration", toml_edit::Item::Table(table));
+    let item = match m.zoom {
+        None => toml_edit::Item::Table(table),
+        Some(z) => {
+            let zoom_of = |t: &toml_edit::Table| {
+                let v = t.get("zoom")?;
+                v.as_float().or_else(|| v.as_integer().map(|i| i as f64))
+            };
+            // The tables already there (one, or a list), less the one at this factor.
+            let mut tables: Vec<toml_edit::Table> = match sensor.remove("calibration") {
+                Some(toml_edit::Item::Table(t)) => vec![t],
+                Some(toml_edit::Item::ArrayOfTables(a)) => a.into_iter().collect(),
+                _ => Vec::new(),
+            };
+            tables.retain(|t| zoom_of(t).is_none_or(|tz| (tz - z).abs() >= ZOOM_EPS));
+            tables.push(table);
+            tables.sort_by(|a, b| {
+                zoom_of(a)
+                    .unwrap_or(f64::NAN)
+                    .total_cmp(&zoom_of(b).unwrap_or(f64::NAN))
+            });
+            let mut list = toml_edit::ArrayOfTables::new();
+            for t in tables {
+                list.push(t);
+            }
+            toml_edit::Item::ArrayOfTables(list)
+        }
+    };
+    sensor.insert("calibration", item);
     let out = doc.to_string();
     let raw: RawCamera = crate::parse_toml(&out, file)?;
     raw.validate(file)?;

@@ -2,7 +2,7 @@
 //! error, each checking the file, the key and the reason it names.
 
 use alight_config::{Config, ConfigError, ErrorKind, GimbalLimits};
-use alight_core::camera::Calibration;
+use alight_core::camera::{Calibration, ZoomCalibration};
 use alight_core::{CameraRig, DetectorSettings, PolicyParams, Sensor};
 use alight_core::{Inversion, PadLayout, TagFamily};
 use std::fs;
@@ -751,14 +751,17 @@ fn calibration_is_read_and_checked() {
     );
     let config = Config::load(&t.main()).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(
-        config.camera.ir.calibration,
-        Some(Calibration {
-            fx_px: 1120.0,
-            fy_px: 1121.0,
-            cx_px: 321.5,
-            cy_px: 255.0,
-            distortion: [-0.1, 0.01, 0.0, 0.0, 0.0],
-        })
+        config.camera.ir.calibrations,
+        [ZoomCalibration {
+            zoom: 1.0,
+            calibration: Calibration {
+                fx_px: 1120.0,
+                fy_px: 1121.0,
+                cx_px: 321.5,
+                cy_px: 255.0,
+                distortion: [-0.1, 0.01, 0.0, 0.0, 0.0],
+            }
+        }]
     );
     t.edit("config/cameras/h20t.toml", "cx_px = 321.5", "cx_px = 700.0");
     let file = t.path("config/cameras/h20t.toml");
@@ -768,6 +771,74 @@ fn calibration_is_read_and_checked() {
         &file,
         "ir.calibration.cx_px",
         "(0, 640)",
+    );
+}
+
+#[test]
+fn zoom_calibrations_name_their_factor_once_each_within_the_range() {
+    let table = |zoom: &str| {
+        format!(
+            "\n[[zoom.calibration]]\n{zoom}fx_px = 3600.0\nfy_px = 3600.0\ncx_px = 955.0\n\
+             cy_px = 545.0\ndistortion = [0.0, 0.0, 0.0, 0.0, 0.0]\n"
+        )
+    };
+    let with = |tables: &[String]| {
+        let t = Tree::new();
+        t.edit(
+            "config/cameras/h20t.toml",
+            "\n[timing]",
+            &format!("{}\n[timing]", tables.concat()),
+        );
+        t
+    };
+    let t = with(&[table("zoom = 8\n"), table("zoom = 2.0\n")]);
+    let config = Config::load(&t.main()).unwrap_or_else(|e| panic!("{e}"));
+    let factors: Vec<f64> = config
+        .camera
+        .zoom
+        .calibrations
+        .iter()
+        .map(|c| c.zoom)
+        .collect();
+    assert_eq!(factors, [2.0, 8.0], "sorted");
+    for (tables, kind, key, words) in [
+        (
+            vec![table("")],
+            ErrorKind::MissingKey,
+            "zoom.calibration[0].zoom",
+            "which zoom factor",
+        ),
+        (
+            vec![table("zoom = 4.0\n"), table("zoom = 4.0\n")],
+            ErrorKind::OutOfRange,
+            "zoom.calibration[1].zoom",
+            "a second calibration at zoom factor 4",
+        ),
+        (
+            vec![table("zoom = 30.0\n")],
+            ErrorKind::OutOfRange,
+            "zoom.calibration[0].zoom",
+            "[2, 23]",
+        ),
+    ] {
+        let t = with(&tables);
+        let file = t.path("config/cameras/h20t.toml");
+        assert_error(&t.load_err(), kind, &file, key, words);
+    }
+    // A fixed lens has one calibration, at no zoom factor.
+    let t = Tree::new();
+    t.edit(
+        "config/cameras/h20t.toml",
+        "\n[timing]",
+        "\n[wide.calibration]\nzoom = 1.0\nfx_px = 1380.0\nfy_px = 1380.0\ncx_px = 955.0\n\
+         cy_px = 545.0\ndistortion = [0.0, 0.0, 0.0, 0.0, 0.0]\n\n[timing]",
+    );
+    assert_error(
+        &t.load_err(),
+        ErrorKind::OutOfRange,
+        &t.path("config/cameras/h20t.toml"),
+        "wide.calibration.zoom",
+        "fixed lens",
     );
 }
 

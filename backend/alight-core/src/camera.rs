@@ -67,6 +67,37 @@ pub struct Calibration {
     pub distortion: [f64; 5],
 }
 
+impl Calibration {
+    /// `self` with its focal lengths times `s` (the principal point and distortion kept).
+    fn scaled(self, s: f64) -> Calibration {
+        Calibration {
+            fx_px: self.fx_px * s,
+            fy_px: self.fy_px * s,
+            ..self
+        }
+    }
+
+    /// `a + t (b - a)`, term by term.
+    fn lerp(a: Calibration, b: Calibration, t: f64) -> Calibration {
+        let l = |x: f64, y: f64| x + t * (y - x);
+        Calibration {
+            fx_px: l(a.fx_px, b.fx_px),
+            fy_px: l(a.fy_px, b.fy_px),
+            cx_px: l(a.cx_px, b.cx_px),
+            cy_px: l(a.cy_px, b.cy_px),
+            distortion: std::array::from_fn(|i| l(a.distortion[i], b.distortion[i])),
+        }
+    }
+}
+
+/// A calibration measured at one zoom factor (a fixed lens' at factor 1).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ZoomCalibration {
+    pub zoom: f64,
+    #[serde(flatten)]
+    pub calibration: Calibration,
+}
+
 /// One sensor of the gimbal camera, validated (all lengths positive, zoom range ordered).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SensorModel {
@@ -82,10 +113,45 @@ pub struct SensorModel {
     /// Sensor height in millimetres. Does not set the vertical scale (pixels are square, see
     /// [`SensorModel::stream_height_mm`]); the config checks that the stream's crop fits in it.
     pub sensor_height_mm: f64,
-    pub calibration: Option<Calibration>,
+    /// Measured calibrations, in increasing zoom factor, at distinct factors within the zoom
+    /// range (a fixed lens: at most one, at factor 1). Empty: the data sheet's model.
+    pub calibrations: Vec<ZoomCalibration>,
 }
 
 impl SensorModel {
+    /// Whether any calibration is configured (otherwise the data sheet's model is used).
+    pub fn is_calibrated(&self) -> bool {
+        !self.calibrations.is_empty()
+    }
+
+    /// The calibration at zoom factor `zoom` (clamped to the range), from the measured ones:
+    /// at a measured factor, that measurement; between two, the focal lengths over the zoom
+    /// factor (`fx / Z`, `fy / Z`), the principal point and the distortion interpolated linearly
+    /// in `Z`; beyond the measured factors (or with one), the nearest measurement with its
+    /// focal lengths scaled by the zoom ratio (a lens whose focal length follows the reported
+    /// factor). `None` when the sensor is not calibrated.
+    pub fn calibration(&self, zoom: f64) -> Option<Calibration> {
+        let z = self.clamp_zoom(zoom);
+        let cals = &self.calibrations;
+        let first = cals.first()?;
+        let last = cals.last()?;
+        if z <= first.zoom {
+            return Some(first.calibration.scaled(z / first.zoom));
+        }
+        if z >= last.zoom {
+            return Some(last.calibration.scaled(z / last.zoom));
+        }
+        let i = cals.partition_point(|c| c.zoom <= z);
+        let (a, b) = (cals[i - 1], cals[i]);
+        let t = (z - a.zoom) / (b.zoom - a.zoom);
+        let per_zoom = Calibration::lerp(
+            a.calibration.scaled(1.0 / a.zoom),
+            b.calibration.scaled(1.0 / b.zoom),
+            t,
+        );
+        Some(per_zoom.scaled(z))
+    }
+
     /// The zoom factor this sensor counts as for policy purposes: wide and IR count as 1.
     pub fn clamp_zoom(&self, zoom: f64) -> f64 {
         match self.focal {
@@ -131,16 +197,12 @@ impl SensorModel {
         )
     }
 
-    /// Pinhole intrinsics `(fx, fy, cx, cy)` in pixels at zoom `zoom`. From the calibration when
-    /// one is configured (zoom sensors scale fx, fy by `zoom / min_zoom`); otherwise from the
-    /// field of view with square pixels (`fy = fx`) and the principal point at the image centre.
+    /// Pinhole intrinsics `(fx, fy, cx, cy)` in pixels at zoom `zoom`. From the calibrations
+    /// when any is configured ([`SensorModel::calibration`]); otherwise from the field of view
+    /// with square pixels (`fy = fx`) and the principal point at the image centre.
     pub fn intrinsics_px(&self, zoom: f64) -> (f64, f64, f64, f64) {
-        if let Some(c) = self.calibration {
-            let scale = match self.focal {
-                FocalLength::Fixed { .. } => 1.0,
-                FocalLength::Zoom { min_zoom, .. } => self.clamp_zoom(zoom) / min_zoom,
-            };
-            return (c.fx_px * scale, c.fy_px * scale, c.cx_px, c.cy_px);
+        if let Some(c) = self.calibration(zoom) {
+            return (c.fx_px, c.fy_px, c.cx_px, c.cy_px);
         }
         let f = self.focal_mm(zoom);
         let (w, h) = (f64::from(self.width_px), f64::from(self.height_px));
@@ -188,7 +250,7 @@ impl CameraRig {
                 focal: FocalLength::Fixed { focal_mm: 4.5 },
                 sensor_width_mm: 6.29,
                 sensor_height_mm: 4.71,
-                calibration: None,
+                calibrations: Vec::new(),
             },
             zoom: SensorModel {
                 sensor: Sensor::Zoom,
@@ -201,7 +263,7 @@ impl CameraRig {
                 },
                 sensor_width_mm: 7.41,
                 sensor_height_mm: 5.56,
-                calibration: None,
+                calibrations: Vec::new(),
             },
             ir: SensorModel {
                 sensor: Sensor::Ir,
@@ -210,7 +272,7 @@ impl CameraRig {
                 focal: FocalLength::Fixed { focal_mm: 13.5 },
                 sensor_width_mm: 7.68,
                 sensor_height_mm: 6.144,
-                calibration: None,
+                calibrations: Vec::new(),
             },
         }
     }
@@ -311,5 +373,59 @@ pub(crate) mod tests {
         }
         assert!((rig.wide.frame_area_at_unit_distance(1.0) - 1.099).abs() < 0.001);
         assert!((rig.ir.frame_area_at_unit_distance(1.0) - 0.259).abs() < 0.001);
+    }
+
+    fn at(zoom: f64, fx_px: f64, cx_px: f64, k1: f64) -> ZoomCalibration {
+        ZoomCalibration {
+            zoom,
+            calibration: Calibration {
+                fx_px,
+                fy_px: fx_px * 1.01,
+                cx_px,
+                cy_px: 540.0,
+                distortion: [k1, 0.0, 0.0, 0.0, 0.0],
+            },
+        }
+    }
+
+    #[test]
+    fn zoom_calibrations_interpolate_per_zoom_focal_length_principal_point_and_distortion() {
+        let mut zoom = h20t().zoom;
+        zoom.calibrations = vec![at(2.0, 3600.0, 950.0, -0.02), at(10.0, 17000.0, 990.0, 0.0)];
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-9;
+        // At a measured factor: the measurement.
+        assert_eq!(
+            zoom.calibration(10.0),
+            Some(zoom.calibrations[1].calibration)
+        );
+        // A quarter of the way from 2 to 10: fx / Z from 1800 to 1700.
+        let c = zoom.calibration(4.0).expect("calibrated");
+        assert!(close(c.fx_px, 4.0 * 1775.0), "{c:?}");
+        assert!(close(c.fy_px, 4.0 * 1775.0 * 1.01), "{c:?}");
+        assert!(close(c.cx_px, 960.0) && close(c.cy_px, 540.0), "{c:?}");
+        assert!(close(c.distortion[0], -0.015), "{c:?}");
+        assert_eq!(
+            zoom.intrinsics_px(4.0),
+            (c.fx_px, c.fy_px, c.cx_px, c.cy_px)
+        );
+        // Beyond the last measurement: its per-zoom focal length, its principal point.
+        let c = zoom.calibration(20.0).expect("calibrated");
+        assert!(close(c.fx_px, 34000.0) && close(c.cx_px, 990.0), "{c:?}");
+        // Out of the zoom range: clamped to it.
+        assert_eq!(zoom.calibration(50.0), zoom.calibration(23.0));
+        // One calibration scales with the zoom ratio; none is the data sheet's model.
+        zoom.calibrations.truncate(1);
+        let c = zoom.calibration(8.0).expect("calibrated");
+        assert!(close(c.fx_px, 14400.0) && close(c.cx_px, 950.0), "{c:?}");
+        zoom.calibrations.clear();
+        assert_eq!(zoom.calibration(8.0), None);
+        assert!(!zoom.is_calibrated());
+        // A fixed lens' single calibration holds at every reported factor.
+        let mut wide = h20t().wide;
+        wide.calibrations = vec![at(1.0, 1380.0, 955.0, -0.2)];
+        assert_eq!(
+            wide.calibration(7.0),
+            Some(wide.calibrations[0].calibration)
+        );
     }
 }

@@ -85,7 +85,7 @@ pub fn pixel_of_offset(model: &SensorModel, zoom: f64, offset: OffsetAngles) -> 
     let (fx, fy, cx, cy) = model.intrinsics_px(zoom);
     let x = offset.phi_u_deg.to_radians().tan();
     let y = -offset.theta_v_deg.to_radians().tan();
-    let (xd, yd) = match model.calibration {
+    let (xd, yd) = match model.calibration(zoom) {
         Some(c) => distort(c.distortion, x, y),
         None => (x, y),
     };
@@ -96,7 +96,7 @@ pub fn pixel_of_offset(model: &SensorModel, zoom: f64, offset: OffsetAngles) -> 
 fn normalized(model: &SensorModel, zoom: f64, u: f64, v: f64) -> (f64, f64) {
     let (fx, fy, cx, cy) = model.intrinsics_px(zoom);
     let (xd, yd) = ((u - cx) / fx, (v - cy) / fy);
-    match model.calibration {
+    match model.calibration(zoom) {
         Some(c) => undistort(c.distortion, xd, yd),
         None => (xd, yd),
     }
@@ -209,7 +209,7 @@ pub fn pixel_area_fraction(corners: &[[f64; 2]; 4], width_px: u32, height_px: u3
 /// corner of a wide lens with `k1 = -0.2`), and the commit condition and the wide <-> zoom switch
 /// points would read it as farther away.
 pub fn undistorted_area_fraction(model: &SensorModel, zoom: f64, corners: &[[f64; 2]; 4]) -> f64 {
-    if model.calibration.is_none() {
+    if !model.is_calibrated() {
         return pixel_area_fraction(corners, model.width_px, model.height_px);
     }
     let (fx, fy, _, _) = model.intrinsics_px(zoom);
@@ -366,13 +366,16 @@ mod tests {
             pixel_area_fraction(&corners, 1920, 1080)
         );
         let (fx, fy, cx, cy) = plain.intrinsics_px(1.0);
-        rig.wide.calibration = Some(crate::camera::Calibration {
-            fx_px: fx,
-            fy_px: fy,
-            cx_px: cx,
-            cy_px: cy,
-            distortion: [-0.2, 0.05, 0.0, 0.0, 0.0],
-        });
+        rig.wide.calibrations = vec![crate::camera::ZoomCalibration {
+            zoom: 1.0,
+            calibration: crate::camera::Calibration {
+                fx_px: fx,
+                fy_px: fy,
+                cx_px: cx,
+                cy_px: cy,
+                distortion: [-0.2, 0.05, 0.0, 0.0, 0.0],
+            },
+        }];
         // The same square on the normalized plane (the same pad at the same range), at the
         // centre and in a corner, imaged through the distortion.
         let square_at = |x0: f64, y0: f64| {
@@ -407,13 +410,16 @@ mod tests {
     #[test]
     fn pixel_of_offset_inverts_offset_angles_with_distortion() {
         let mut rig = h20t();
-        rig.wide.calibration = Some(crate::camera::Calibration {
-            fx_px: 1370.0,
-            fy_px: 1030.0,
-            cx_px: 955.0,
-            cy_px: 545.0,
-            distortion: [-0.1, 0.02, 0.001, -0.0005, 0.0],
-        });
+        rig.wide.calibrations = vec![crate::camera::ZoomCalibration {
+            zoom: 1.0,
+            calibration: crate::camera::Calibration {
+                fx_px: 1370.0,
+                fy_px: 1030.0,
+                cx_px: 955.0,
+                cy_px: 545.0,
+                distortion: [-0.1, 0.02, 0.001, -0.0005, 0.0],
+            },
+        }];
         for (u, v) in [(100.0, 80.0), (960.0, 540.0), (1700.0, 1000.0)] {
             let o = offset_angles(&rig.wide, 1.0, u, v);
             let (u2, v2) = pixel_of_offset(&rig.wide, 1.0, o);

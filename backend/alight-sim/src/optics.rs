@@ -307,7 +307,8 @@ pub struct TrueLens {
     principal_offset_px: [f64; 2],
     focal_drift: f64,
     principal_drift_px: [f64; 2],
-    distortion: [f64; 5],
+    /// `None`: the nominal model's at each zoom factor (its calibration's, or none).
+    distortion: Option<[f64; 5]>,
 }
 
 impl TrueLens {
@@ -323,7 +324,7 @@ impl TrueLens {
             principal_offset_px: [0.0; 2],
             focal_drift: 0.0,
             principal_drift_px: [0.0; 2],
-            distortion: model.calibration.map_or([0.0; 5], |c| c.distortion),
+            distortion: None,
         }
     }
 
@@ -342,7 +343,7 @@ impl TrueLens {
             Conditions::Ideal => model,
             Conditions::Realistic => {
                 sheet = SensorModel {
-                    calibration: None,
+                    calibrations: Vec::new(),
                     ..model.clone()
                 };
                 &sheet
@@ -353,18 +354,27 @@ impl TrueLens {
             Conditions::Ideal => RealisticLens {
                 focal_error: 0.0,
                 principal_offset_px: [0.0; 2],
-                distortion: base.distortion,
+                distortion: model
+                    .calibration(model.zoom_range().0)
+                    .map_or([0.0; 5], |c| c.distortion),
                 focal_drift: 0.0,
                 principal_drift_px: [0.0; 2],
             },
             Conditions::Realistic => RealisticLens::of(model.sensor),
         };
-        let mut distortion = d.distortion;
-        for (k, v) in distortion.iter_mut().zip(spec.distortion) {
-            if let Some(v) = v {
-                *k = v;
-            }
-        }
+        // The ideal world follows alight's model at every zoom unless the scenario sets terms.
+        let distortion =
+            if conditions == Conditions::Ideal && spec.distortion.iter().all(Option::is_none) {
+                None
+            } else {
+                let mut k = d.distortion;
+                for (k, v) in k.iter_mut().zip(spec.distortion) {
+                    if let Some(v) = v {
+                        *k = v;
+                    }
+                }
+                Some(k)
+            };
         let zoom = matches!(model.focal, FocalLength::Zoom { .. });
         let lens = TrueLens {
             fx_px: spec.fx_px,
@@ -455,7 +465,9 @@ impl TrueLens {
                 + self.principal_drift_px[0] * travel,
             cy_px: self.cy_px.unwrap_or(ncy + self.principal_offset_px[1])
                 + self.principal_drift_px[1] * travel,
-            distortion: self.distortion,
+            distortion: self
+                .distortion
+                .unwrap_or_else(|| m.calibration(z).map_or([0.0; 5], |c| c.distortion)),
         }
     }
 }
@@ -636,13 +648,16 @@ mod tests {
             &mut calibrated.ir,
         ] {
             let (fx, fy, cx, cy) = m.intrinsics_px(m.zoom_range().0);
-            m.calibration = Some(alight_core::camera::Calibration {
-                fx_px: fx * 1.1,
-                fy_px: fy * 1.1,
-                cx_px: cx + 20.0,
-                cy_px: cy - 10.0,
-                distortion: [-0.2, 0.05, 0.0, 0.0, 0.0],
-            });
+            m.calibrations = vec![alight_core::camera::ZoomCalibration {
+                zoom: m.zoom_range().0,
+                calibration: alight_core::camera::Calibration {
+                    fx_px: fx * 1.1,
+                    fy_px: fy * 1.1,
+                    cx_px: cx + 20.0,
+                    cy_px: cy - 10.0,
+                    distortion: [-0.2, 0.05, 0.0, 0.0, 0.0],
+                },
+            }];
         }
         let resolve = |conditions, rig: &CameraRig| {
             let raw: RawTruth = toml::from_str("").unwrap();
@@ -659,7 +674,7 @@ mod tests {
             assert_eq!(plain.sensor(s).at(z), cal.sensor(s).at(z), "{s}");
         }
         let ideal = resolve(Conditions::Ideal, &calibrated).ir.at(1.0);
-        let c = calibrated.ir.calibration.unwrap();
+        let c = calibrated.ir.calibration(1.0).unwrap();
         assert_eq!(
             (ideal.fx_px, ideal.cx_px, ideal.distortion),
             (c.fx_px, c.cx_px, c.distortion)

@@ -2,8 +2,10 @@
 //! with `alight calibrate`'s library (OpenCV's calibrateCamera) recovers the world's true lens
 //! within 0.5 %, and a calibrated alight reads directions across the whole frame within 0.05 deg
 //! on the wide sensor and 0.1 deg on IR, where the data sheet's model is off by 6 and 0.5 deg.
+//! On the zoom lens, calibrations at several factors, interpolated, follow its drift over the
+//! travel where one calibration scaled by the zoom ratio does not.
 
-use alight_core::camera::Calibration;
+use alight_core::camera::{Calibration, ZoomCalibration};
 use alight_core::geometry::offset_angles;
 use alight_core::TagFamily;
 use alight_core::{CameraRig, Sensor};
@@ -49,9 +51,9 @@ fn calibrate(
         }
     };
     let views = target_views(camera.sensor(sensor), zoom, &drawing).expect("rendered");
-    // k3 fixed on the narrow IR lens, as FLYING.md tells a user to.
+    // k3 fixed on the narrow IR and zoom lenses, as FLYING.md tells a user to.
     let flags = CalibrationFlags {
-        fix_k3: sensor == Sensor::Ir,
+        fix_k3: sensor != Sensor::Wide,
         ..CalibrationFlags::default()
     };
     let mut c = Calibrator::new(target, flags).expect("calibrator");
@@ -69,13 +71,22 @@ fn calibrate(
 /// The largest angle, deg, between alight's direction and the world's true direction of a
 /// pixel, over a grid across the frame.
 fn worst_direction_error_deg(model: &alight_core::SensorModel, truth: &Intrinsics) -> f64 {
+    worst_direction_error_at(model, 1.0, truth)
+}
+
+/// [`worst_direction_error_deg`] at zoom factor `zoom`.
+fn worst_direction_error_at(
+    model: &alight_core::SensorModel,
+    zoom: f64,
+    truth: &Intrinsics,
+) -> f64 {
     let (w, h) = (f64::from(truth.width_px), f64::from(truth.height_px));
     let mut worst: f64 = 0.0;
     for i in 0..=16 {
         for j in 0..=12 {
             let (u, v) = (w * f64::from(i) / 16.0, h * f64::from(j) / 12.0);
             let (u, v) = (u.clamp(0.5, w - 0.5), v.clamp(0.5, h - 0.5));
-            let a = offset_angles(model, 1.0, u, v);
+            let a = offset_angles(model, zoom, u, v);
             let (x, y) = truth.ray(u, v);
             let (tu, tv) = (x.atan().to_degrees(), (-y).atan().to_degrees());
             worst = worst.max((a.phi_u_deg - tu).hypot(a.theta_v_deg - tv));
@@ -104,7 +115,10 @@ fn recovers(sensor: Sensor, print: Print, within_deg: f64) {
     }
     let mut model = CameraRig::h20t().sensor(sensor).clone();
     let nominal = worst_direction_error_deg(&model, &truth);
-    model.calibration = Some(cal);
+    model.calibrations = vec![ZoomCalibration {
+        zoom: 1.0,
+        calibration: cal,
+    }];
     let calibrated = worst_direction_error_deg(&model, &truth);
     eprintln!(
         "{sensor}: fx {:.2} (true {:.2}), cx {:.2} ({:.2}), cy {:.2} ({:.2}), k1 {:.4} ({:.4}), \
@@ -149,4 +163,57 @@ fn the_realistic_wide_camera_is_recovered_from_rendered_views() {
 #[test]
 fn the_realistic_wide_camera_is_recovered_from_an_apriltag_grid() {
     recovers(Sensor::Wide, Print::AprilGrid, 0.05);
+}
+
+#[test]
+fn calibrations_at_several_zoom_factors_follow_the_zoom_lens_across_its_travel() {
+    // The world's zoom lens drifts over its travel (focal length 4 % short of the zoom ratio
+    // at the long end, principal point 30 px away, both in the log of the factor; alight
+    // interpolates linearly in the factor): one calibration at the lowest factor, scaled by
+    // the zoom ratio, misses the drift; calibrations at 2, 6 and 23 interpolated follow it.
+    let camera = realistic();
+    let lens = camera.sensor(Sensor::Zoom);
+    let measured: Vec<ZoomCalibration> = [2.0, 6.0, 23.0]
+        .into_iter()
+        .map(|zoom| {
+            let (calibration, rms, used) =
+                calibrate(&camera, Sensor::Zoom, zoom, Print::Chessboard);
+            assert!(
+                used >= 20 && rms < 0.3,
+                "Z {zoom}: {used} views, RMS {rms} px"
+            );
+            ZoomCalibration { zoom, calibration }
+        })
+        .collect();
+    let sheet = CameraRig::h20t().zoom;
+    let one = alight_core::SensorModel {
+        calibrations: measured[..1].to_vec(),
+        ..sheet.clone()
+    };
+    let all = alight_core::SensorModel {
+        calibrations: measured.clone(),
+        ..sheet.clone()
+    };
+    for zoom in [3.5, 12.0] {
+        let truth = lens.at(zoom);
+        let [e_sheet, e_one, e_all] =
+            [&sheet, &one, &all].map(|m| worst_direction_error_at(m, zoom, &truth));
+        eprintln!(
+            "zoom Z {zoom}: direction error across the frame: data sheet {e_sheet:.4} deg, one \
+             calibration (Z 2) scaled {e_one:.4} deg, three interpolated {e_all:.4} deg"
+        );
+        // Measured: 0.063 and 0.012 deg interpolated; 0.106 and 0.132 deg scaled; the data
+        // sheet 0.256 and 0.025 deg. Near Z 2 the interpolation inherits the Z 2
+        // calibration's own error (0.085 deg: the principal point of a 30 deg lens within
+        // 3.5 px); at long factors the data sheet's 3 % focal error matters less and less.
+        assert!(e_all < 0.08, "Z {zoom}: interpolated {e_all} deg");
+        assert!(
+            e_one > 1.5 * e_all,
+            "Z {zoom}: scaled {e_one}, interpolated {e_all}"
+        );
+        assert!(
+            e_sheet > 1.5 * e_all,
+            "Z {zoom}: data sheet {e_sheet}, interpolated {e_all}"
+        );
+    }
 }

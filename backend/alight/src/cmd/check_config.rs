@@ -137,22 +137,41 @@ fn sensor_line(s: &SensorModel) -> String {
     } else {
         format!("FOV {u_lo:.1}x{v_lo:.1} deg")
     };
-    let cal = match s.calibration {
-        Some(c) => format!(
-            "\n          calibrated: fx {:.1} fy {:.1} cx {:.1} cy {:.1} px, k1 {:.4}{}",
-            c.fx_px,
-            c.fy_px,
-            c.cx_px,
-            c.cy_px,
-            c.distortion[0],
-            match s.focal {
-                FocalLength::Zoom { .. } => format!(" (at Z {lo}, scaled to other factors)"),
-                FocalLength::Fixed { .. } => String::new(),
+    let cal = if s.is_calibrated() {
+        let at = |z: f64| match s.focal {
+            FocalLength::Zoom { .. } => format!(" at Z {z}"),
+            FocalLength::Fixed { .. } => String::new(),
+        };
+        let lines: Vec<String> = s
+            .calibrations
+            .iter()
+            .map(|m| {
+                let c = m.calibration;
+                format!(
+                    "\n          calibrated{}: fx {:.1} fy {:.1} cx {:.1} cy {:.1} px, k1 {:.4}",
+                    at(m.zoom),
+                    c.fx_px,
+                    c.fy_px,
+                    c.cx_px,
+                    c.cy_px,
+                    c.distortion[0],
+                )
+            })
+            .collect();
+        let between = match (s.focal, s.calibrations.len()) {
+            (FocalLength::Fixed { .. }, _) => "",
+            (FocalLength::Zoom { .. }, 1) => {
+                "\n          (one factor: its focal lengths scaled by the zoom ratio at others)"
             }
-        ),
-        None => "\n          not calibrated: the data sheet's model (square pixels, axis at the \
-                 centre, no distortion); see deploy/FLYING.md, \"Calibrating the camera\""
-            .to_string(),
+            (FocalLength::Zoom { .. }, _) => {
+                "\n          (interpolated between the factors; scaled by the zoom ratio beyond them)"
+            }
+        };
+        format!("{}{between}", lines.concat())
+    } else {
+        "\n          not calibrated: the data sheet's model (square pixels, axis at the \
+         centre, no distortion); see deploy/FLYING.md, \"Calibrating the camera\""
+            .to_string()
     };
     format!(
         "{:<5} {}x{} px, {lens}, {fov}{cal}",

@@ -52,7 +52,7 @@ pub fn run(args: Args) -> ExitCode {
         }
     };
     for model in [&config.camera.wide, &config.camera.zoom, &config.camera.ir] {
-        if model.calibration.is_none() {
+        if !model.is_calibrated() {
             tracing::warn!(
                 sensor = model.sensor.as_str(),
                 "camera sensor not calibrated: directions use the data sheet's model (see \
