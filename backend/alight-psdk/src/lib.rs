@@ -44,6 +44,8 @@ pub mod osal;
 #[cfg(any(psdk_real, psdk_fake, test))]
 pub mod payload;
 pub mod probe;
+#[cfg(feature = "video")]
+pub mod recording;
 #[cfg(any(psdk_real, psdk_fake, test))]
 mod sdk_log;
 pub mod socket;

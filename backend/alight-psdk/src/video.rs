@@ -37,6 +37,8 @@ pub enum VideoError {
     NoParser,
     #[error("the decoder thread could not start: {0}")]
     Thread(String),
+    #[error("{file}: {reason}")]
+    File { file: String, reason: String },
 }
 
 /// One decoded picture, before the vehicle adds gimbal and zoom.
@@ -168,7 +170,7 @@ pub struct Picture<'a> {
 }
 
 impl<'a> Picture<'a> {
-    fn of(frame: &'a ff::frame::Video) -> Option<Picture<'a>> {
+    pub(crate) fn of(frame: &'a ff::frame::Video) -> Option<Picture<'a>> {
         (frame.width() > 0 && frame.height() > 0 && frame.planes() > 0).then_some(Picture { frame })
     }
 

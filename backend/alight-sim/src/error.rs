@@ -17,6 +17,9 @@ pub enum SimError {
     /// The live view's H.264 encoder or decoder failed.
     #[error("live view H.264: {0}")]
     Video(#[from] alight_psdk::video::VideoError),
+    /// A recorded clip could not be written.
+    #[error("{file}: {reason}")]
+    Clip { file: String, reason: String },
     #[error("OpenCV: {0}")]
     OpenCv(#[from] opencv::Error),
 }

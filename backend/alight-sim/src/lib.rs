@@ -36,6 +36,7 @@
 //! - [`Sim`] (this file): the whole aircraft, the `Vehicle` implementation, truth, touchdown.
 
 pub mod aircraft;
+pub mod clip;
 pub mod cpu;
 pub mod drone;
 pub mod effects;

@@ -37,6 +37,20 @@ fn load(path: &Path, flags: i32) -> Result<Mat, VisionError> {
     Ok(mat)
 }
 
+/// An 8-bit gray image from `width * height` bytes, rows contiguous (a decoded picture's luma).
+pub fn gray_from_bytes(width: u32, height: u32, bytes: &[u8]) -> Result<Mat, VisionError> {
+    let (w, h) = (width as usize, height as usize);
+    if w == 0 || h == 0 || bytes.len() != w * h {
+        return Err(VisionError::BadImage(format!(
+            "{} bytes for a {width}x{height} gray image",
+            bytes.len()
+        )));
+    }
+    let rows =
+        i32::try_from(height).map_err(|_| VisionError::BadImage(format!("{height} rows")))?;
+    Ok(Mat::from_slice(bytes)?.reshape(1, rows)?.try_clone()?)
+}
+
 /// BGR to gray.
 pub fn to_gray(bgr: &Mat) -> Result<Mat, VisionError> {
     expect_type(bgr, CV_8UC3, "8-bit BGR")?;

@@ -152,7 +152,7 @@ fn too_few_views_and_images_without_the_target_are_refused() {
     assert!(stderr.contains("x.png: rejected: unreadable"), "{stderr}");
     assert!(stderr.contains("no view shows the target"), "{stderr}");
     // Bad arguments, exit 2 before any image is read: exactly one target, each with its size,
-    // valid sizes and family, and no video yet.
+    // valid sizes and family, and files that exist.
     for bad in [
         "--chessboard 9x6 a.png",
         "--aprilgrid 6x6 a.png",
@@ -206,21 +206,38 @@ fn a_calibration_of_other_sized_images_is_not_written_and_the_file_is_unchanged(
 }
 
 #[test]
-fn the_simulated_ir_camera_is_calibrated_the_way_a_real_one_is() {
-    // Render the realistic world's IR views of a heated chessboard, then calibrate them with
-    // the same command a user runs on frames recorded on the ground.
+fn the_simulated_ir_camera_is_calibrated_from_a_clip_the_way_a_real_one_is() {
+    // Record the realistic world's IR views of a heated chessboard as an MP4 clip (H.264, each
+    // view held for a second), then calibrate with the command a user runs on a clip filmed
+    // on the ground: one picture per second of the clip.
     let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
     let dir = tempfile::tempdir().expect("tempdir");
+    let clip = dir.path().join("ir.mp4");
     let out = Command::new(env!("CARGO_BIN_EXE_alight"))
         .current_dir(&repo)
         .args(["sim", "--conditions", "realistic", "--sensor", "ir"])
         .arg("--calibration-views")
-        .arg(dir.path())
+        .arg(&clip)
         .output()
         .expect("run alight sim");
     assert!(out.status.success(), "{out:?}");
-    let out = calibrate(&["--fix-k3", "--json"], &[dir.path().to_path_buf()]);
+    let out = calibrate(&["--fix-k3", "--json"], std::slice::from_ref(&clip));
     assert!(out.status.success(), "{out:?}");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    // Five pictures a view, one taken per view; each view named by the clip and its time.
+    let taken = stderr
+        .lines()
+        .find(|l| l.contains("pictures taken, one per 1.00 s"))
+        .unwrap_or_else(|| panic!("{stderr}"));
+    let counts: Vec<usize> = taken
+        .split_whitespace()
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    assert!(
+        counts.len() >= 2 && counts[1] == 5 * counts[0] && counts[0] >= 30,
+        "{taken}"
+    );
+    assert!(stderr.contains("ir.mp4@1.00s:"), "{stderr}");
     let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     // The world's own truth, from the simulator's library (not from alight's camera file).
     let raw: alight_sim::optics::RawTruth = toml::from_str("").expect("empty truth");

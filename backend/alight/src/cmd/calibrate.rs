@@ -1,6 +1,7 @@
-//! `alight calibrate`: measure a camera from views of a chessboard (OpenCV's calib3d, through
-//! `alight_vision::calibrate`), print the result, and optionally write it into a camera file's
-//! `[<sensor>.calibration]` table.
+//! `alight calibrate`: measure a camera from views of a chessboard or an AprilTag grid
+//! (OpenCV's calib3d, through `alight_vision::calibrate`) in images or video clips, print the
+//! result, and optionally write it into a camera file's `[<sensor>.calibration]` table (on the
+//! zoom sensor, the table of one zoom factor).
 
 use alight_config::camera::{with_calibration, MeasuredCalibration};
 use alight_core::Sensor;
@@ -16,8 +17,13 @@ use std::process::ExitCode;
 const IMAGE_EXTENSIONS: [&str; 9] = [
     "jpg", "jpeg", "png", "bmp", "tif", "tiff", "pgm", "ppm", "webp",
 ];
-/// Video files, which are recognised so that the error says what to do.
-const VIDEO_EXTENSIONS: [&str; 6] = ["mp4", "mov", "mkv", "avi", "h264", "264"];
+/// Video files (by extension), read with libavformat / libavcodec.
+const VIDEO_EXTENSIONS: [&str; 8] = ["mp4", "mov", "mkv", "avi", "h264", "264", "h265", "hevc"];
+
+/// Whether `path` names a video file (by its extension).
+pub fn is_video(path: &Path) -> bool {
+    has_extension(path, &VIDEO_EXTENSIONS)
+}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum SensorArg {
@@ -43,9 +49,14 @@ impl From<SensorArg> for Sensor {
 #[derive(Debug, clap::Args)]
 #[command(group(clap::ArgGroup::new("target").required(true).args(["chessboard", "aprilgrid"])))]
 pub struct Args {
-    /// Image files, or directories of them (read in name order).
-    #[arg(required = true, value_name = "IMAGE|DIR")]
+    /// Image files, directories of them (read in name order), or video files (MP4, MKV, raw
+    /// H.264 / H.265, ...: decoded with libavcodec, one picture per --every).
+    #[arg(required = true, value_name = "IMAGE|DIR|VIDEO")]
     inputs: Vec<PathBuf>,
+    /// From a video: the clip time between two pictures taken as views, s (a clip filmed
+    /// while the target is moved slowly gives a view per second).
+    #[arg(long, value_name = "S", default_value = "1", value_parser = parse_every)]
+    every: std::time::Duration,
     /// A chessboard target: its INNER corners, COLSxROWS (a board of 10 x 7 squares is 9x6).
     #[arg(long, value_name = "COLSxROWS", value_parser = parse_pattern, requires = "square_m")]
     chessboard: Option<(u32, u32)>,
@@ -95,7 +106,8 @@ pub struct Args {
     /// The sensor the images are from (with --write).
     #[arg(long, value_enum)]
     sensor: Option<SensorArg>,
-    /// The zoom factor the images were taken at (zoom sensor, with --write).
+    /// The zoom factor the images were taken at (zoom sensor, with --write). A camera file
+    /// holds one calibration per factor; alight interpolates between them.
     #[arg(long)]
     zoom: Option<f64>,
 }
@@ -109,14 +121,26 @@ fn parse_pattern(s: &str) -> Result<(u32, u32), String> {
     ))
 }
 
+fn parse_every(s: &str) -> Result<std::time::Duration, String> {
+    let bad = || format!("{s:?}: expected seconds, 0 or more (e.g. 0.5)");
+    let v: f64 = s.trim().parse().map_err(|_| bad())?;
+    std::time::Duration::try_from_secs_f64(v).map_err(|_| bad())
+}
+
 fn has_extension(path: &Path, list: &[&str]) -> bool {
     path.extension()
         .and_then(|e| e.to_str())
         .is_some_and(|e| list.iter().any(|x| x.eq_ignore_ascii_case(e)))
 }
 
-/// The image files of the arguments: files as given, directories' images in name order.
-fn expand(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
+/// One input of the calibration: an image file, or a video whose pictures are views.
+enum Input {
+    Image(PathBuf),
+    Video(PathBuf),
+}
+
+/// The inputs of the arguments: files as given, directories' images in name order.
+fn expand(inputs: &[PathBuf]) -> Result<Vec<Input>, String> {
     let mut files = Vec::new();
     for input in inputs {
         if input.is_dir() {
@@ -132,15 +156,14 @@ fn expand(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
                 ));
             }
             found.sort();
-            files.extend(found);
-        } else if has_extension(input, &VIDEO_EXTENSIONS) {
-            return Err(format!(
-                "{}: video input is not supported yet; extract frames first (e.g. `ffmpeg -i \
-                 clip.mp4 -vf fps=2 frames/%04d.png`) and pass the directory",
-                input.display()
-            ));
+            files.extend(found.into_iter().map(Input::Image));
+        } else if is_video(input) {
+            if !input.is_file() {
+                return Err(format!("{}: no such video file", input.display()));
+            }
+            files.push(Input::Video(input.clone()));
         } else {
-            files.push(input.clone());
+            files.push(Input::Image(input.clone()));
         }
     }
     Ok(files)
@@ -201,25 +224,80 @@ fn calibrate(args: &Args) -> Result<(), Failure> {
     };
     let mut calibrator =
         Calibrator::new(target, flags).map_err(|e| Failure::Calibration(e.to_string()))?;
-    for (i, path) in files.iter().enumerate() {
-        let name = path.display().to_string();
-        let outcome = match alight_vision::load_gray(path) {
-            Ok(gray) => calibrator
-                .add_image(&name, &gray)
-                .map_err(|e| Failure::Calibration(e.to_string()))?,
-            Err(e) => calibrator.reject(
-                &name,
-                Rejection::Unreadable {
-                    reason: e.to_string(),
-                },
-            ),
+    let images = files
+        .iter()
+        .filter(|f| matches!(f, Input::Image(_)))
+        .count();
+    let mut examined = 0usize;
+    let mut progress = |name: &str, outcome: alight_vision::ViewOutcome| {
+        examined += 1;
+        let at = if images == files.len() {
+            format!("{examined}/{images}")
+        } else {
+            examined.to_string()
         };
         match outcome {
             alight_vision::ViewOutcome::Found { corners } => {
-                eprintln!("[{}/{}] {name}: {corners} corners", i + 1, files.len())
+                eprintln!("[{at}] {name}: {corners} corners")
             }
             alight_vision::ViewOutcome::Rejected(why) => {
-                eprintln!("[{}/{}] {name}: rejected: {why}", i + 1, files.len())
+                eprintln!("[{at}] {name}: rejected: {why}")
+            }
+        }
+    };
+    let failed = |e: alight_vision::VisionError| Failure::Calibration(e.to_string());
+    for input in &files {
+        match input {
+            Input::Image(path) => {
+                let name = path.display().to_string();
+                let outcome = match alight_vision::load_gray(path) {
+                    Ok(gray) => calibrator.add_image(&name, &gray).map_err(failed)?,
+                    Err(e) => calibrator.reject(
+                        &name,
+                        Rejection::Unreadable {
+                            reason: e.to_string(),
+                        },
+                    ),
+                };
+                progress(&name, outcome);
+            }
+            Input::Video(path) => {
+                let mut error = None;
+                let read = alight_psdk::recording::read_luma(path, args.every, &mut |f| {
+                    if error.is_some() {
+                        return;
+                    }
+                    // Each kept picture is a view, named by the clip and its time in it.
+                    let name = format!("{}@{:.2}s", path.display(), f.at.as_secs_f64());
+                    let outcome = alight_vision::image::gray_from_bytes(f.width, f.height, &f.luma)
+                        .and_then(|gray| calibrator.add_image(&name, &gray));
+                    match outcome {
+                        Ok(outcome) => progress(&name, outcome),
+                        Err(e) => error = Some(e),
+                    }
+                });
+                if let Some(e) = error {
+                    return Err(failed(e));
+                }
+                match read {
+                    Ok(summary) => eprintln!(
+                        "{}: {} of {} pictures taken, one per {:.2} s",
+                        path.display(),
+                        summary.kept,
+                        summary.decoded,
+                        args.every.as_secs_f64()
+                    ),
+                    Err(e) => {
+                        let name = path.display().to_string();
+                        let outcome = calibrator.reject(
+                            &name,
+                            Rejection::Unreadable {
+                                reason: e.to_string(),
+                            },
+                        );
+                        progress(&name, outcome);
+                    }
+                }
             }
         }
     }
@@ -242,11 +320,11 @@ fn calibrate(args: &Args) -> Result<(), Failure> {
     }
     if let (Some(file), Some(sensor)) = (&args.write, args.sensor) {
         write(file, sensor.into(), args.zoom, &report)?;
-        eprintln!(
-            "wrote [{}.calibration] into {}",
-            Sensor::from(sensor),
-            file.display()
-        );
+        let table = match args.zoom {
+            Some(z) => format!("[[{}.calibration]] at zoom {z}", Sensor::from(sensor)),
+            None => format!("[{}.calibration]", Sensor::from(sensor)),
+        };
+        eprintln!("wrote {table} into {}", file.display());
     }
     Ok(())
 }

@@ -86,11 +86,12 @@ pub struct Args {
     pub shard: Option<Shard>,
     /// Instead of flying: render views of a chessboard calibration target (9x6 inner corners,
     /// 100 mm squares) through the world's camera (the configured camera, --conditions) into
-    /// DIR as PNG files, to calibrate the simulated camera with `alight calibrate` as a real
-    /// one is (a heated board for IR; the zoom sensor at its lowest factor).
+    /// DIR as PNG files, or into a clip (a path ending in .mp4, .mkv, .h264, ...: H.264, each
+    /// view held for a second), to calibrate the simulated camera with `alight calibrate` as a
+    /// real one is (a heated board for IR; the zoom sensor at its lowest factor unless --zoom).
     #[arg(
         long,
-        value_name = "DIR",
+        value_name = "DIR|CLIP",
         requires = "sensor",
         conflicts_with_all = ["table", "scenario"]
     )]
@@ -98,6 +99,9 @@ pub struct Args {
     /// The sensor of --calibration-views.
     #[arg(long, value_enum)]
     pub sensor: Option<super::calibrate::SensorArg>,
+    /// The zoom factor of --calibration-views (zoom sensor; default its lowest).
+    #[arg(long, requires = "calibration_views")]
+    pub zoom: Option<f64>,
 }
 
 #[derive(clap::Subcommand)]
@@ -188,6 +192,7 @@ fn fly(args: &Args) -> Result<(), Failure> {
             &config,
             args.conditions.unwrap_or_default(),
             sensor.into(),
+            args.zoom,
             dir,
         );
     }
@@ -206,6 +211,7 @@ fn calibration_views(
     config: &Config,
     conditions: Conditions,
     sensor: alight_core::Sensor,
+    zoom: Option<f64>,
     dir: &Path,
 ) -> Result<(), Failure> {
     let truth = alight_sim::optics::RawTruth::default()
@@ -213,15 +219,32 @@ fn calibration_views(
         .and_then(|t| t.resolve(&config.camera))
         .map_err(|e| Failure::Input(e.to_string()))?;
     let lens = truth.sensor(sensor);
-    let zoom = config.camera.sensor(sensor).zoom_range().0;
+    let (lo, hi) = config.camera.sensor(sensor).zoom_range();
+    let zoom = match zoom {
+        None => lo,
+        Some(z) if hi > lo && (lo..=hi).contains(&z) => z,
+        Some(z) => {
+            return Err(Failure::Input(format!(
+                "--zoom {z}: the {sensor} sensor's factors are {lo} to {hi}"
+            )))
+        }
+    };
     let target = alight_sim::target::TargetDrawing::chessboard(9, 6, 1.2)
         .map_err(|e| Failure::Run(e.to_string()))?;
     let views = alight_sim::target::target_views(lens, zoom, &target)
         .map_err(|e| Failure::Run(e.to_string()))?;
-    std::fs::create_dir_all(dir).map_err(|e| Failure::Input(format!("{}: {e}", dir.display())))?;
-    for (i, view) in views.iter().enumerate() {
-        let path = dir.join(format!("view{i:02}.png"));
-        alight_vision::image::write_png(&path, view).map_err(|e| Failure::Run(e.to_string()))?;
+    if super::calibrate::is_video(dir) {
+        // A recording of the views, each held still for a second, as a user films the target.
+        alight_sim::clip::write_clip(dir, &views, alight_sim::clip::ClipSpec::default())
+            .map_err(|e| Failure::Run(e.to_string()))?;
+    } else {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| Failure::Input(format!("{}: {e}", dir.display())))?;
+        for (i, view) in views.iter().enumerate() {
+            let path = dir.join(format!("view{i:02}.png"));
+            alight_vision::image::write_png(&path, view)
+                .map_err(|e| Failure::Run(e.to_string()))?;
+        }
     }
     eprintln!(
         "{} views of a 9x6 chessboard (square {:.3} m) through the {conditions} {sensor} lens \
@@ -538,6 +561,7 @@ mod tests {
             shard: None,
             calibration_views: None,
             sensor: None,
+            zoom: None,
         }
     }
 
