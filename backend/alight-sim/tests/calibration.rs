@@ -61,6 +61,24 @@ fn calibrate(
         c.add_image(&format!("view{i:02}"), v).expect("examined");
     }
     let r = c.solve().expect("calibrated");
+    // The reported uncertainty is honest: the principal point within three of its standard
+    // deviations of the truth, on a lens 10 deg across or more. (Narrower, the views lose
+    // their perspective and OpenCV's estimate means nothing: at Z 12, 1.8 px off with 0.27 px
+    // reported; at Z 23 it leaves the point at its start, the frame's centre.)
+    let truth = camera.sensor(sensor).at(zoom);
+    let across_deg = 2.0
+        * (f64::from(truth.width_px) / (2.0 * truth.fx_px))
+            .atan()
+            .to_degrees();
+    for (key, got, sd, want) in [
+        ("cx", r.cx, r.std.cx, truth.cx_px),
+        ("cy", r.cy, r.std.cy, truth.cy_px),
+    ] {
+        assert!(
+            across_deg < 10.0 || (got - want).abs() < 3.0 * sd,
+            "{sensor} Z {zoom} {key}: {got} +- {sd} against the world's {want}"
+        );
+    }
     (
         r.calibration().expect("five coefficients"),
         r.rms_px,
@@ -171,6 +189,8 @@ fn calibrations_at_several_zoom_factors_follow_the_zoom_lens_across_its_travel()
     // at the long end, principal point 30 px away, both in the log of the factor; alight
     // interpolates linearly in the factor): one calibration at the lowest factor, scaled by
     // the zoom ratio, misses the drift; calibrations at 2, 6 and 23 interpolated follow it.
+    // (At 23 the lens is 2.7 deg across: the views fix its focal length, not its principal
+    // point, which OpenCV leaves near the frame's centre; 13 px off there is 0.02 deg.)
     let camera = realistic();
     let lens = camera.sensor(Sensor::Zoom);
     let measured: Vec<ZoomCalibration> = [2.0, 6.0, 23.0]

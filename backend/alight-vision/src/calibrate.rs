@@ -289,6 +289,10 @@ pub struct CalibrationReport {
     pub distortion: Vec<f64>,
     /// OpenCV's RMS reprojection error over every corner of every used view.
     pub rms_px: f64,
+    /// One standard deviation of each of the above, OpenCV's estimate from the residuals and
+    /// the views' geometry: how well the views pin the camera down (more views, tilted more,
+    /// shrink it).
+    pub std: StdDeviations,
     pub flags: CalibrationFlags,
     pub views_used: usize,
     pub views: Vec<UsedView>,
@@ -298,7 +302,29 @@ pub struct CalibrationReport {
     pub residuals: Vec<Residual>,
 }
 
+/// Standard deviations of a calibration's terms (`calibrateCameraExtended`), px for the
+/// intrinsics; a term held fixed by a flag has none (zero). OpenCV also reports zero for a
+/// principal point the views leave undetermined (seen at the zoom lens' longest factor).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StdDeviations {
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    /// In the order of [`CalibrationReport::distortion`].
+    pub distortion: Vec<f64>,
+}
+
 impl CalibrationReport {
+    /// The optical axis' uncertainty as an angle, deg: the principal point's standard deviation
+    /// over the focal length (a principal point off by it turns every direction by as much).
+    pub fn axis_std_deg(&self) -> f64 {
+        (self.std.cx / self.fx)
+            .hypot(self.std.cy / self.fy)
+            .atan()
+            .to_degrees()
+    }
+
     /// The result in the camera file's model; none with the rational model's eight
     /// coefficients (the camera file holds five).
     pub fn calibration(&self) -> Option<Calibration> {
@@ -467,6 +493,7 @@ impl Calibrator {
             cy: at(1, 2)?,
             distortion: solved.distortion,
             rms_px: solved.rms_px,
+            std: solved.std,
             flags: self.flags,
             views_used: self.views.len(),
             views: self
@@ -500,7 +527,8 @@ impl Calibrator {
         let mut distortion = Mat::zeros(n, 1, core::CV_64F)?.to_mat()?;
         let mut rvecs = Vector::<Mat>::new();
         let mut tvecs = Vector::<Mat>::new();
-        let rms_px = calib3d::calibrate_camera(
+        let mut std_intrinsics = Mat::default();
+        let rms_px = calib3d::calibrate_camera_extended(
             &object,
             &image,
             Size::new(w as i32, h as i32),
@@ -508,6 +536,9 @@ impl Calibrator {
             &mut distortion,
             &mut rvecs,
             &mut tvecs,
+            &mut std_intrinsics,
+            &mut core::no_array(),
+            &mut core::no_array(),
             self.flags.opencv(),
             TermCriteria {
                 typ: core::TermCriteria_EPS + core::TermCriteria_COUNT,
@@ -543,9 +574,32 @@ impl Calibrator {
         let distortion = (0..n.min(distortion.total() as i32))
             .map(|i| distortion.at::<f64>(i).copied())
             .collect::<Result<Vec<f64>, _>>()?;
+        // fx, fy, cx, cy, then the distortion terms in their order.
+        let sd = |i: i32| -> Result<f64, opencv::Error> {
+            if i < std_intrinsics.total() as i32 {
+                std_intrinsics.at::<f64>(i).copied()
+            } else {
+                Ok(0.0)
+            }
+        };
+        let std = StdDeviations {
+            // With a fixed aspect ratio fx follows fy: OpenCV reports the pair's under fy.
+            fx: if self.flags.fix_aspect_ratio {
+                sd(1)?
+            } else {
+                sd(0)?
+            },
+            fy: sd(1)?,
+            cx: sd(2)?,
+            cy: sd(3)?,
+            distortion: (0..distortion.len() as i32)
+                .map(|i| sd(4 + i))
+                .collect::<Result<_, _>>()?,
+        };
         Ok(Solved {
             camera,
             distortion,
+            std,
             rms_px,
             per_view,
             residuals,
@@ -556,6 +610,7 @@ impl Calibrator {
 struct Solved {
     camera: Mat,
     distortion: Vec<f64>,
+    std: StdDeviations,
     rms_px: f64,
     per_view: Vec<f64>,
     residuals: Vec<Residual>,

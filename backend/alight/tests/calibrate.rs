@@ -88,6 +88,22 @@ fn reproduces_opencvs_reference_calibration_of_its_sample_chessboards() {
         got("rms_px")
     );
     assert_eq!(json["views_used"], 13);
+    // OpenCV's standard deviations: the principal point of 13 views of a 0.4 px RMS within a
+    // pixel or two, and OpenCV's own reference inside three of them.
+    let sd = |k: &str| {
+        json["std"][k]
+            .as_f64()
+            .unwrap_or_else(|| panic!("std.{k}: {json}"))
+    };
+    for (k, want) in [("cx", cx), ("cy", cy)] {
+        assert!(sd(k) > 0.1 && sd(k) < 3.0, "std.{k} {}", sd(k));
+        assert!(
+            (got(k) - want).abs() < 3.0 * sd(k),
+            "{k} {} +- {}",
+            got(k),
+            sd(k)
+        );
+    }
     assert_eq!(json["views"].as_array().map(Vec::len), Some(13));
     assert_eq!(json["views_rejected"].as_array().map(Vec::len), Some(0));
     let d = json["distortion"].as_array().expect("distortion");

@@ -20,6 +20,10 @@ const IMAGE_EXTENSIONS: [&str; 9] = [
 /// Video files (by extension), read with libavformat / libavcodec.
 const VIDEO_EXTENSIONS: [&str; 8] = ["mp4", "mov", "mkv", "avi", "h264", "264", "h265", "hevc"];
 
+/// Below this field of view across, deg, the views cannot place the principal point (the
+/// simulator's zoom lens: within 3 std devs at 10 deg, 7 off at 5 deg, left at the start at 2.7).
+const NARROW_DEG: f64 = 10.0;
+
 /// Whether `path` names a video file (by its extension).
 pub fn is_video(path: &Path) -> bool {
     has_extension(path, &VIDEO_EXTENSIONS)
@@ -366,6 +370,27 @@ fn table(r: &CalibrationReport) -> String {
     let _ = writeln!(s, "cx, cy     {:.3}, {:.3} px", r.cx, r.cy);
     let d: Vec<String> = r.distortion.iter().map(|k| format!("{k:.6}")).collect();
     let _ = writeln!(s, "distortion [{}]", d.join(", "));
+    let sd = &r.std;
+    let _ = writeln!(
+        s,
+        "std dev    fx {:.3}, fy {:.3}, cx {:.3}, cy {:.3} px: the axis within {:.3} deg",
+        sd.fx,
+        sd.fy,
+        sd.cx,
+        sd.cy,
+        r.axis_std_deg()
+    );
+    let across_deg = 2.0 * (f64::from(r.width_px) / (2.0 * r.fx)).atan().to_degrees();
+    if across_deg < NARROW_DEG {
+        let _ = writeln!(
+            s,
+            "warning: a lens {across_deg:.1} deg across: views this narrow show the board with \
+             too little perspective to place the principal point, and OpenCV's uncertainty for \
+             it means nothing (it stays near its start, the frame's centre). The focal length \
+             is measured; in angle a principal point 10 px off is {:.3} deg here.",
+            (10.0 / r.fx).atan().to_degrees()
+        );
+    }
     let _ = writeln!(
         s,
         "RMS reprojection error {:.4} px over {} view(s)",
