@@ -104,7 +104,6 @@ pub fn write_clip(path: &Path, views: &[Mat], spec: ClipSpec) -> Result<(), SimE
         }
         Ok(())
     };
-    let mut picture = ff::frame::Video::new(ff::format::Pixel::YUV420P, w as u32, h as u32);
     let mut pts = 0i64;
     for view in views {
         let owned;
@@ -114,16 +113,7 @@ pub fn write_clip(path: &Path, views: &[Mat], spec: ClipSpec) -> Result<(), SimE
             owned = view.try_clone()?;
             &owned
         };
-        let gray = view.data_bytes()?;
-        let (wu, hu) = (w as usize, h as usize);
-        let stride = picture.stride(0);
-        let y = picture.data_mut(0);
-        for row in 0..hu {
-            y[row * stride..row * stride + wu].copy_from_slice(&gray[row * wu..row * wu + wu]);
-        }
-        for plane in 1..3 {
-            picture.data_mut(plane).fill(128);
-        }
+        let mut picture = crate::liveview::gray_picture(view.data_bytes()?, w as u32, h as u32);
         for _ in 0..spec.hold_frames.max(1) {
             picture.set_pts(Some(pts));
             pts += 1;

@@ -354,16 +354,7 @@ impl H264Link {
         let Some((_, _, _, enc)) = self.encoder.as_mut() else {
             return Ok(None);
         };
-        let mut pic = ff::frame::Video::new(ff::format::Pixel::YUV420P, width, height);
-        let (w, h) = (width as usize, height as usize);
-        let stride = pic.stride(0);
-        let y = pic.data_mut(0);
-        for row in 0..h {
-            y[row * stride..row * stride + w].copy_from_slice(&gray[row * w..row * w + w]);
-        }
-        for plane in 1..3 {
-            pic.data_mut(plane).fill(128);
-        }
+        let mut pic = gray_picture(gray, width, height);
         pic.set_pts(Some(self.pts));
         self.pts += 1;
         enc.send_frame(&pic)?;
@@ -386,6 +377,22 @@ impl H264Link {
         });
         Ok(out)
     }
+}
+
+/// A gray frame (`width * height` bytes, rows contiguous) as an encoder's YUV 4:2:0 picture:
+/// the gray as luma, neutral chroma.
+pub(crate) fn gray_picture(gray: &[u8], width: u32, height: u32) -> ff::frame::Video {
+    let mut pic = ff::frame::Video::new(ff::format::Pixel::YUV420P, width, height);
+    let (w, h) = (width as usize, height as usize);
+    let stride = pic.stride(0);
+    let y = pic.data_mut(0);
+    for row in 0..h {
+        y[row * stride..row * stride + w].copy_from_slice(&gray[row * w..row * w + w]);
+    }
+    for plane in 1..3 {
+        pic.data_mut(plane).fill(128);
+    }
+    pic
 }
 
 #[cfg(test)]
