@@ -305,9 +305,36 @@ pub struct PsdkConfig {
 /// Reads and validates `path`, with credentials from the process environment.
 pub fn load(path: &Path) -> Result<PsdkConfig, ConfigError> {
     let raw: RawPsdkConfig = alight_config::load_toml(path)?;
+    if raw.app.key.is_some() || raw.app.license.is_some() {
+        check_private(path)?;
+    }
     raw.validate(path, |var| {
         std::env::var(var).ok().filter(|v| !v.is_empty())
     })
+}
+
+/// A file that holds the developer app's key or licence is open to its owner only, as ssh
+/// asks of a private key: anyone else on the computer could take them.
+fn check_private(path: &Path) -> Result<(), ConfigError> {
+    use std::os::unix::fs::PermissionsExt;
+    let mode = std::fs::metadata(path)
+        .map_err(|e| ConfigError::new(ErrorKind::Unreadable, path, "", e.to_string()))?
+        .permissions()
+        .mode();
+    if mode & 0o077 == 0 {
+        return Ok(());
+    }
+    Err(ConfigError::new(
+        ErrorKind::OutOfRange,
+        path,
+        "app",
+        format!(
+            "holds the developer app's key or licence, but other users may open the file \
+             (mode {:03o}): `chmod 600` it, or move them to the environment \
+             (/etc/alight/psdk.env, see deploy/alight.service)",
+            mode & 0o777
+        ),
+    ))
 }
 
 fn out_of_range(file: &Path, key: &str, reason: String) -> ConfigError {
@@ -742,6 +769,40 @@ pub(crate) mod tests {
             }
             .to_string(),
         )
+    }
+
+    #[test]
+    fn credentials_in_a_file_others_may_open_are_refused() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().expect("temp dir");
+        let path = dir.path().join("psdk.toml");
+        let chmod = |mode: u32| {
+            std::fs::set_permissions(&path, std::fs::Permissions::from_mode(mode)).expect("chmod")
+        };
+        let with_key = EXAMPLE.replace("[app]", "[app]\nkey = \"0123456789abcdef0123456789abcde\"");
+        std::fs::write(&path, &with_key).expect("write");
+        for mode in [0o644, 0o640, 0o604, 0o660] {
+            chmod(mode);
+            let e = load(&path).expect_err("a key others may read");
+            assert_eq!(
+                (e.kind, e.file.as_path(), e.key.as_str()),
+                (ErrorKind::OutOfRange, path.as_path(), "app"),
+                "{e}"
+            );
+            assert!(
+                e.reason.contains(&format!("mode {mode:03o}")) && e.reason.contains("chmod 600"),
+                "{e}"
+            );
+        }
+        // Private, it passes; without secrets in it the file may be world-readable (what
+        // `load` then says depends on the environment's credentials, never on the mode).
+        chmod(0o600);
+        assert!(check_private(&path).is_ok());
+        std::fs::write(&path, EXAMPLE).expect("write");
+        chmod(0o644);
+        if let Err(e) = load(&path) {
+            assert_ne!(e.key, "app", "{e}");
+        }
     }
 
     #[test]
