@@ -31,16 +31,20 @@ function currentToken() {
 }
 
 /**
- * Takes a token handed over in the page's address (`/?token=...`, as `alight serve` prints it)
- * into the session and removes it from the address bar and history.
+ * Takes a token handed over in the page's address into the session and removes it from the
+ * address bar and history. `alight serve` prints `/#token=...`: a fragment never reaches the
+ * server, so it stays out of access logs and proxies. `/?token=...` (older links) is taken too.
  */
 export function adoptTokenFromUrl(loc = window.location) {
   const url = new URL(loc.href);
-  const t = url.searchParams.get('token');
+  const fragment = new URLSearchParams(url.hash.slice(1));
+  const t = fragment.get('token') ?? url.searchParams.get('token');
   if (t === null) return;
   setToken(t);
+  fragment.delete('token');
   url.searchParams.delete('token');
-  window.history.replaceState(null, '', url.pathname + url.search + url.hash);
+  const rest = fragment.toString();
+  window.history.replaceState(null, '', url.pathname + url.search + (rest ? `#${rest}` : ''));
 }
 
 /** A GET URL with the token as `?token=` for what cannot send a header (an `<img>`). */

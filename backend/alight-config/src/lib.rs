@@ -97,6 +97,7 @@ impl Config {
         if let Some(token) = token_override {
             service::check_token(&token, Path::new("environment"), TOKEN_ENV)?;
             sf.service.api.token = Some(token);
+            sf.service.api.token_from_environment = true;
         }
         if sf.service.api.read_only_needs_auth && sf.service.api.token.is_none() {
             return Err(ConfigError::new(

@@ -91,6 +91,8 @@ pub struct ApiConfig {
     /// Bearer token for operator commands; `None` means no authentication. Never serialized.
     #[serde(skip_serializing)]
     pub token: Option<String>,
+    /// `token` came from `ALIGHT_TOKEN` rather than the file's `api.token`.
+    pub token_from_environment: bool,
     /// Whether read-only endpoints (state, logs, video) need the token too.
     pub read_only_needs_auth: bool,
     /// Hover when the last operator client disconnects.
@@ -224,6 +226,7 @@ impl RawService {
                 api: ApiConfig {
                     listen,
                     token: a.token,
+                    token_from_environment: false,
                     read_only_needs_auth: a.read_only_needs_auth,
                     hover_on_client_loss: a.hover_on_client_loss,
                 },

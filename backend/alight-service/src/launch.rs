@@ -28,7 +28,9 @@ pub fn settings(config: &Config, listen: Option<SocketAddr>) -> ServiceSettings 
     let api = &config.service.api;
     ServiceSettings {
         listen: listen.unwrap_or(api.listen),
-        token: api.token.clone(),
+        // A token from ALIGHT_TOKEN goes in as such (`start_options`), so that `serve` says
+        // where it came from.
+        token: api.token.clone().filter(|_| !api.token_from_environment),
         reads_need_token: api.read_only_needs_auth,
         data_dir: config.service.data_dir.clone(),
         hover_on_client_loss: api.hover_on_client_loss,
@@ -47,8 +49,13 @@ pub fn start_options(config: &Config, time_scale: f64) -> StartOptions {
         },
         static_dir: web.join("index.html").is_file().then_some(web),
         video_encoder: Some(Arc::new(crate::jpeg::encode)),
-        // `Config::load_with_env` has already applied ALIGHT_TOKEN.
-        env_token: None,
+        // `Config::load_with_env` has read and checked ALIGHT_TOKEN.
+        env_token: config
+            .service
+            .api
+            .token
+            .clone()
+            .filter(|_| config.service.api.token_from_environment),
     }
 }
 
@@ -167,5 +174,44 @@ pub async fn shutdown_signal() {
     tokio::select! {
         _ = tokio::signal::ctrl_c() => {}
         () = terminate => {}
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::settings::{resolve_token, TokenSource};
+
+    fn shipped(token_from_env: Option<&str>) -> Config {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/alight.toml");
+        Config::load_with_token(&path, token_from_env.map(str::to_string)).expect("shipped config")
+    }
+
+    fn source(config: &Config) -> (String, TokenSource) {
+        let s = settings(config, None);
+        let o = start_options(config, 1.0);
+        let t = resolve_token(s.listen, s.token.as_deref(), o.env_token.as_deref())
+            .expect("token resolves");
+        (t.token, t.source)
+    }
+
+    #[test]
+    fn serve_says_where_its_token_came_from() {
+        let from_env = "an-operator-token-from-the-environment";
+        assert_eq!(
+            source(&shipped(Some(from_env))),
+            (from_env.to_string(), TokenSource::Environment)
+        );
+        let mut config = shipped(None);
+        config.service.api.token = Some("an-operator-token-from-the-file".into());
+        assert_eq!(
+            source(&config),
+            (
+                "an-operator-token-from-the-file".into(),
+                TokenSource::Config
+            )
+        );
+        config.service.api.token = None;
+        assert_eq!(source(&config).1, TokenSource::Generated);
     }
 }

@@ -187,7 +187,7 @@ pub fn login_banner(addr: SocketAddr, token: &ResolvedToken) -> String {
     };
     format!(
         "alight serving on {url}\n\
-         dashboard: {url}/?token={t}\n\
+         dashboard: {url}/#token={t}\n\
          token ({source}): {t}\n\
          try: curl -s {url}/api/status\n\
          \x20    curl -s -X POST -H 'Authorization: Bearer {t}' {url}/api/arm\n\

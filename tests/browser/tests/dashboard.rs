@@ -481,7 +481,7 @@ const STALE_SHOWN: &str = "const b = document.getElementById('stale-badge'); \
 const FRESH_SHOWN: &str = "const b = document.getElementById('stale-badge'); \
      return { ok: b.hidden && !document.body.classList.contains('stale'), seen: b.textContent };";
 
-/// Opened from the address `alight serve` prints (`/?token=...`), on a tablet-sized window:
+/// Opened from the address `alight serve` prints (`/#token=...`), on a tablet-sized window:
 /// the token is taken into the session, the layout fits without sideways scrolling and Abort
 /// stays in view when scrolled; when the service goes away the data is marked stale within
 /// seconds, and when it comes back on the same address the page reconnects by itself.
@@ -513,7 +513,7 @@ async fn reconnect(
     let before = async {
         // The address `alight serve` prints: the page keeps the token and drops it from the
         // address bar.
-        b.goto(&format!("{}/?token={TOKEN}", first.url())).await?;
+        b.goto(&format!("{}/#token={TOKEN}", first.url())).await?;
         b.wait_text("#token-state", "set", SHORT).await?;
         b.wait_js(
             "the token gone from the address",
