@@ -38,7 +38,7 @@ pub mod service;
 pub use camera::CameraTiming;
 pub use error::{load_toml, parse_toml, ConfigError, ErrorKind};
 pub use gimbal::GimbalLimits;
-pub use service::{ApiConfig, ServiceConfig, TOKEN_ENV};
+pub use service::{ApiConfig, RecorderConfig, ServiceConfig, TOKEN_ENV};
 
 use alight_core::{CameraRig, CommitPoints, DetectorSettings, PadLayout, PolicyParams};
 use serde::Serialize;

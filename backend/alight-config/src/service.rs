@@ -8,6 +8,11 @@ use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+/// A megabyte of `[recorder]`, in bytes.
+const MB: u64 = 1_000_000;
+/// The largest `[recorder]` figure, MB (a petabyte).
+const MAX_MB: i64 = 1_000_000_000;
+
 /// The environment variable whose value, when set, replaces `api.token`.
 pub const TOKEN_ENV: &str = "ALIGHT_TOKEN";
 
@@ -24,9 +29,17 @@ pub struct RawService {
     pub pads_dir: PathBuf,
     pub policy: PathBuf,
     pub data_dir: PathBuf,
+    pub recorder: RawRecorder,
     pub control: RawControl,
     pub detector: RawDetector,
     pub api: RawApi,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawRecorder {
+    pub max_total_mb: u64,
+    pub min_free_mb: u64,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -74,7 +87,19 @@ pub struct ServiceConfig {
     pub liveview_latency: Duration,
     /// Where flight logs go (resolved against the root).
     pub data_dir: PathBuf,
+    pub recorder: RecorderConfig,
     pub api: ApiConfig,
+}
+
+/// The flight recorder's disk budget.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct RecorderConfig {
+    /// Flight logs may take this much together; the oldest are deleted first, never the flight
+    /// being recorded. Bytes.
+    pub max_total_bytes: u64,
+    /// The file system keeps at least this much free: older logs are deleted, and when that is
+    /// not enough the current flight stops being written. Bytes.
+    pub min_free_bytes: u64,
 }
 
 impl ServiceConfig {
@@ -198,6 +223,24 @@ impl RawService {
             max_hamming: d.max_hamming,
         };
 
+        let r = self.recorder;
+        c.int_in_range(
+            "recorder.max_total_mb",
+            i64::try_from(r.max_total_mb).unwrap_or(i64::MAX),
+            1,
+            MAX_MB,
+        )?;
+        c.int_in_range(
+            "recorder.min_free_mb",
+            i64::try_from(r.min_free_mb).unwrap_or(i64::MAX),
+            0,
+            MAX_MB,
+        )?;
+        let recorder = RecorderConfig {
+            max_total_bytes: r.max_total_mb * MB,
+            min_free_bytes: r.min_free_mb * MB,
+        };
+
         let a = self.api;
         let listen: SocketAddr = a.listen.parse().map_err(|e| {
             c.out_of_range(
@@ -223,6 +266,7 @@ impl RawService {
                 pilot_override_fraction: k.pilot_override_fraction,
                 liveview_latency,
                 data_dir: root.join(&self.data_dir),
+                recorder,
                 api: ApiConfig {
                     listen,
                     token: a.token,

@@ -106,6 +106,8 @@ fn shipped_config_loads_and_equals_spec_defaults() {
     assert!(!s.api.read_only_needs_auth);
     assert!(!s.api.hover_on_client_loss);
     assert_eq!(s.data_dir, config.root.join("data/flights"));
+    assert_eq!(s.recorder.max_total_bytes, 2_000_000_000);
+    assert_eq!(s.recorder.min_free_bytes, 500_000_000);
     assert_eq!(
         fs::canonicalize(&config.root).expect("root exists"),
         fs::canonicalize(shipped_config_dir().join("..")).expect("repo root")
@@ -993,6 +995,37 @@ fn a_stream_taller_than_its_sensor_is_refused() {
         "wide.sensor_height_mm",
         "3.538 mm",
     );
+}
+
+#[test]
+fn the_recorder_budget_is_checked_and_required() {
+    let t = Tree::new();
+    t.edit(
+        "config/alight.toml",
+        "max_total_mb = 2000",
+        "max_total_mb = 0",
+    );
+    assert_error(
+        &t.load_err(),
+        ErrorKind::OutOfRange,
+        &t.main(),
+        "recorder.max_total_mb",
+        "[1, 1000000000]",
+    );
+    let t = Tree::new();
+    t.edit(
+        "config/alight.toml",
+        "min_free_mb = 500",
+        "min_free_mb = -1",
+    );
+    let e = t.load_err();
+    assert_eq!(e.file, t.main());
+    assert!(e.to_string().contains("min_free_mb"), "{e}");
+    let t = Tree::new();
+    t.edit("config/alight.toml", "min_free_mb = 500\n", "");
+    let e = t.load_err();
+    assert_eq!(e.file, t.main());
+    assert!(e.to_string().contains("min_free_mb"), "{e}");
 }
 
 #[test]

@@ -1,7 +1,6 @@
 //! Typed errors at the service's boundary.
 
 use std::net::SocketAddr;
-use std::path::PathBuf;
 
 /// Why the service could not start or stopped with an error.
 #[derive(Debug, thiserror::Error)]
@@ -19,12 +18,6 @@ pub enum ServiceError {
     #[error("cannot listen on {addr}: {source}")]
     Bind {
         addr: SocketAddr,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("data directory {path}: {source}")]
-    DataDir {
-        path: PathBuf,
         #[source]
         source: std::io::Error,
     },

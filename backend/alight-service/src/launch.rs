@@ -33,6 +33,7 @@ pub fn settings(config: &Config, listen: Option<SocketAddr>) -> ServiceSettings 
         token: api.token.clone().filter(|_| !api.token_from_environment),
         reads_need_token: api.read_only_needs_auth,
         data_dir: config.service.data_dir.clone(),
+        recorder: config.service.recorder,
         hover_on_client_loss: api.hover_on_client_loss,
     }
 }

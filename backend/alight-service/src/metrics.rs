@@ -2,6 +2,7 @@
 
 use std::fmt::Write as _;
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
 use std::time::Duration;
 
 /// Upper bounds of the duration histograms, seconds.
@@ -101,13 +102,30 @@ pub struct Metrics {
     pub live_clients: AtomicU64,
     /// Open `/api/video.mjpeg` connections.
     pub video_clients: AtomicU64,
-    /// Flight log lines dropped because the writer fell behind.
+    /// Flight log lines not written: the writer fell behind, or the disk was below the
+    /// recorder's free-space floor.
     pub recorder_dropped: AtomicU64,
+    /// Flight logs deleted to keep the recorder's disk budget.
+    pub recorder_deleted: AtomicU64,
+    /// 1 while the flight log's file system is below the recorder's free-space floor.
+    pub recorder_below_floor: AtomicU64,
+    /// Why flight logs are not being written, while they are not: the directory or file cannot
+    /// be created, a write failed, the disk is below the free-space floor. `/metrics` shows it
+    /// as the gauge `alight_recorder_fault`, `/api/status` as `recorder_fault`.
+    pub recorder_fault: Mutex<Option<String>>,
     /// Events dropped for a slow WebSocket client.
     pub live_lagged: AtomicU64,
 }
 
 impl Metrics {
+    /// Why flight logs are not being written, if they are not.
+    pub fn recorder_fault(&self) -> Option<String> {
+        self.recorder_fault
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .clone()
+    }
+
     /// The Prometheus text exposition.
     pub fn render(&self) -> String {
         let mut out = String::new();
@@ -126,7 +144,7 @@ impl Metrics {
             "alight_frame_to_command_seconds",
             "Frame handed over by the vehicle to the velocity command computed from its detection sent.",
         );
-        let counters: [(&str, &str, &str, u64); 4] = [
+        let counters: [(&str, &str, &str, u64); 7] = [
             (
                 "alight_loop_overruns_total",
                 "counter",
@@ -142,8 +160,26 @@ impl Metrics {
             (
                 "alight_recorder_dropped_total",
                 "counter",
-                "Flight log lines dropped because the writer fell behind.",
+                "Flight log lines not written: the writer fell behind or the disk reached its free-space floor.",
                 self.recorder_dropped.load(Ordering::Relaxed),
+            ),
+            (
+                "alight_recorder_deleted_total",
+                "counter",
+                "Flight logs deleted, oldest first, to keep the recorder's disk budget.",
+                self.recorder_deleted.load(Ordering::Relaxed),
+            ),
+            (
+                "alight_recorder_below_floor",
+                "gauge",
+                "1 while the flight log's file system is below the recorder's free-space floor.",
+                self.recorder_below_floor.load(Ordering::Relaxed),
+            ),
+            (
+                "alight_recorder_fault",
+                "gauge",
+                "1 while flight logs cannot be written (see recorder_fault in /api/status).",
+                u64::from(self.recorder_fault().is_some()),
             ),
             (
                 "alight_live_lagged_total",
@@ -208,6 +244,9 @@ mod tests {
             "alight_frame_rate_hz",
             "alight_clients{endpoint=\"live\"}",
             "alight_recorder_dropped_total",
+            "alight_recorder_deleted_total",
+            "alight_recorder_below_floor 0",
+            "alight_recorder_fault 0",
         ] {
             assert!(text.contains(name), "{name} missing");
         }

@@ -4,8 +4,15 @@
 //! a slow disk can never block the loop: when the channel is full the line is dropped and
 //! counted (`alight_recorder_dropped_total`). A flight starts at the tick that armed and ends
 //! with the first tick that is no longer armed (Landed, Aborted), both included.
+//!
+//! The logs keep within a disk budget ([`RecorderConfig`]): at the start of a flight and every
+//! [`CHECK_EVERY_LINES`] lines of it, the oldest logs are deleted until all of them fit the
+//! budget and the file system keeps its free-space floor, never the flight being recorded. When
+//! no older log is left and the floor is still not met, the current flight's lines are dropped
+//! (and counted) until space comes back; the landing goes on.
 
 use crate::metrics::Metrics;
+use crate::settings::RecorderConfig;
 use serde::Serialize;
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -17,6 +24,9 @@ use std::thread::JoinHandle;
 
 /// Lines the writer may fall behind before lines are dropped (about 3 minutes at 20 Hz).
 const QUEUE_LINES: usize = 4096;
+
+/// Lines of a flight between two checks of the disk budget (10 s at 20 Hz, about 50 kB).
+pub const CHECK_EVERY_LINES: u64 = 200;
 
 /// One line of a flight log: the loop's tick record with `events` replaced by every event of
 /// the tick (the operator's requests as the service saw them, then the loop's) and `tick`, the
@@ -71,14 +81,25 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    /// Start the writer thread; `dir` is created if needed.
-    pub fn start(dir: PathBuf, metrics: Arc<Metrics>) -> std::io::Result<Recorder> {
-        std::fs::create_dir_all(&dir)?;
+    /// Start the writer thread. `dir` is created if needed; when it cannot be, the service runs
+    /// on with the fault reported (`Metrics::recorder_fault`) and the writer tries again at
+    /// each flight: a landing never waits for its log.
+    pub fn start(
+        dir: PathBuf,
+        budget: RecorderConfig,
+        metrics: Arc<Metrics>,
+    ) -> std::io::Result<Recorder> {
         let (tx, rx) = sync_channel(QUEUE_LINES);
-        let writer_dir = dir.clone();
+        let mut writer = Writer {
+            dir: dir.clone(),
+            budget,
+            metrics: metrics.clone(),
+            fault: None,
+        };
+        writer.make_dir();
         let writer = std::thread::Builder::new()
             .name("alight-recorder".into())
-            .spawn(move || write_loop(&writer_dir, rx))?;
+            .spawn(move || writer.run(rx))?;
         Ok(Recorder {
             tx: Some(tx),
             writer: Some(writer),
@@ -166,44 +187,257 @@ impl Drop for Recorder {
     }
 }
 
-fn write_loop(dir: &Path, rx: Receiver<Message>) {
-    let mut out: Option<(PathBuf, BufWriter<File>)> = None;
-    for m in rx {
-        match m {
-            Message::Start { id } => {
-                let path = dir.join(format!("{id}.jsonl"));
-                match File::create(&path) {
-                    Ok(f) => out = Some((path, BufWriter::new(f))),
-                    Err(e) => {
-                        tracing::error!(path = %path.display(), "cannot create flight log: {e}");
-                        out = None;
+/// The writer thread's side: where logs go and the budget they keep.
+struct Writer {
+    dir: PathBuf,
+    budget: RecorderConfig,
+    metrics: Arc<Metrics>,
+    /// The fault last reported (a copy of `metrics.recorder_fault`, read without the lock).
+    fault: Option<String>,
+}
+
+/// The flight being written.
+struct Current {
+    id: String,
+    path: PathBuf,
+    /// `None` while the file cannot be created (tried again at each budget check).
+    file: Option<BufWriter<File>>,
+    lines: u64,
+    /// The free-space floor allows writing.
+    writing: bool,
+}
+
+impl Writer {
+    fn run(mut self, rx: Receiver<Message>) {
+        let mut current: Option<Current> = None;
+        for m in rx {
+            match m {
+                Message::Start { id } => {
+                    let path = self.dir.join(format!("{id}.jsonl"));
+                    let mut c = Current {
+                        id,
+                        path,
+                        file: None,
+                        lines: 0,
+                        writing: true,
+                    };
+                    self.check(&mut c);
+                    current = Some(c);
+                }
+                Message::Line(line) => {
+                    let Some(c) = current.as_mut() else {
+                        continue;
+                    };
+                    c.lines += 1;
+                    if c.lines.is_multiple_of(CHECK_EVERY_LINES) {
+                        self.check(c);
+                    }
+                    let (true, Some(w)) = (c.writing, c.file.as_mut()) else {
+                        self.metrics
+                            .recorder_dropped
+                            .fetch_add(1, Ordering::Relaxed);
+                        continue;
+                    };
+                    let written = serde_json::to_writer(&mut *w, &line.to_json())
+                        .map_err(std::io::Error::from)
+                        .and_then(|()| w.write_all(b"\n"))
+                        .and_then(|()| w.flush());
+                    match written {
+                        Ok(()) if self.fault.is_some() => self.report(None),
+                        Ok(()) => {}
+                        Err(e) => {
+                            self.metrics
+                                .recorder_dropped
+                                .fetch_add(1, Ordering::Relaxed);
+                            self.report(Some(format!(
+                                "writing flight log {}: {e}",
+                                c.path.display()
+                            )));
+                        }
                     }
                 }
-            }
-            Message::Line(line) => {
-                let Some((path, w)) = out.as_mut() else {
-                    continue;
-                };
-                let written = serde_json::to_writer(&mut *w, &line.to_json())
-                    .map_err(std::io::Error::from)
-                    .and_then(|()| w.write_all(b"\n"))
-                    .and_then(|()| w.flush());
-                if let Err(e) = written {
-                    tracing::error!(path = %path.display(), "flight log write failed: {e}");
-                }
-            }
-            Message::Finish => {
-                if let Some((path, mut w)) = out.take() {
-                    if let Err(e) = w.flush().and_then(|()| w.get_ref().sync_all()) {
-                        tracing::error!(path = %path.display(), "flight log sync failed: {e}");
+                Message::Finish => {
+                    if let Some(Current {
+                        path,
+                        file: Some(mut w),
+                        ..
+                    }) = current.take()
+                    {
+                        if let Err(e) = w.flush().and_then(|()| w.get_ref().sync_all()) {
+                            self.report(Some(format!(
+                                "syncing flight log {}: {e}",
+                                path.display()
+                            )));
+                        }
                     }
                 }
             }
         }
+        if let Some(Current {
+            file: Some(mut w), ..
+        }) = current
+        {
+            let _ = w.flush();
+        }
     }
-    if let Some((_, mut w)) = out {
-        let _ = w.flush();
+
+    /// Create the log directory if needed; `false` (with the fault reported) when it cannot be.
+    fn make_dir(&mut self) -> bool {
+        match std::fs::create_dir_all(&self.dir) {
+            Ok(()) => true,
+            Err(e) => {
+                self.report(Some(format!(
+                    "cannot create the flight log directory {}: {e}",
+                    self.dir.display()
+                )));
+                false
+            }
+        }
     }
+
+    /// At the start of a flight and every [`CHECK_EVERY_LINES`] lines: keep the budget, and
+    /// create the file if it is not there yet.
+    fn check(&mut self, c: &mut Current) {
+        if !self.make_dir() {
+            return;
+        }
+        c.writing = self.keep_budget(Some(&c.id));
+        if !c.writing {
+            self.report(Some(format!(
+                "the flight log's file system is below the recorder's free-space floor of {} MB \
+                 with no older log to delete: the lines of {} are dropped until space comes back",
+                self.budget.min_free_bytes / 1_000_000,
+                c.id
+            )));
+            return;
+        }
+        if c.file.is_some() {
+            return;
+        }
+        // Append: a file created, then lost to a fault, keeps what it had.
+        match std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&c.path)
+        {
+            Ok(f) => {
+                c.file = Some(BufWriter::new(f));
+                if self.fault.is_some() {
+                    self.report(None);
+                }
+            }
+            Err(e) => self.report(Some(format!(
+                "cannot create flight log {}: {e}",
+                c.path.display()
+            ))),
+        }
+    }
+
+    /// Report a fault (`Some`), or that logs are written again (`None`): in the log at each
+    /// change, in `Metrics::recorder_fault` for `/metrics` and `/api/status`.
+    fn report(&mut self, fault: Option<String>) {
+        if fault == self.fault {
+            return;
+        }
+        match &fault {
+            Some(f) => tracing::error!(dir = %self.dir.display(), "{f}; the landing goes on"),
+            None => tracing::info!(dir = %self.dir.display(), "flight logs are written again"),
+        }
+        self.fault.clone_from(&fault);
+        *self
+            .metrics
+            .recorder_fault
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner) = fault;
+    }
+
+    /// Delete what the budget asks and say whether the current flight may be written.
+    fn keep_budget(&self, current: Option<&str>) -> bool {
+        let flights = match flight_files(&self.dir).and_then(|files| {
+            files
+                .into_iter()
+                .map(|(id, path)| Ok((id, std::fs::metadata(path)?.len())))
+                .collect::<std::io::Result<Vec<_>>>()
+        }) {
+            Ok(f) => f,
+            Err(e) => {
+                tracing::warn!(dir = %self.dir.display(), "cannot list flight logs for the recorder's budget: {e}");
+                return true;
+            }
+        };
+        let free = match free_bytes(&self.dir) {
+            Ok(free) => free,
+            Err(e) => {
+                tracing::warn!(dir = %self.dir.display(), "cannot read the free space for the recorder's floor: {e}");
+                u64::MAX
+            }
+        };
+        let plan = prune(&flights, current, free, self.budget);
+        for id in &plan.delete {
+            let path = self.dir.join(format!("{id}.jsonl"));
+            match std::fs::remove_file(&path) {
+                Ok(()) => {
+                    self.metrics
+                        .recorder_deleted
+                        .fetch_add(1, Ordering::Relaxed);
+                    tracing::warn!(path = %path.display(), "deleted the oldest flight log to keep the recorder's disk budget");
+                }
+                Err(e) => {
+                    tracing::error!(path = %path.display(), "cannot delete a flight log over the recorder's budget: {e}");
+                }
+            }
+        }
+        self.metrics
+            .recorder_below_floor
+            .store(u64::from(!plan.write_current), Ordering::Relaxed);
+        plan.write_current
+    }
+}
+
+/// What the disk budget asks of the log directory.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Pruning {
+    /// Flight ids to delete, oldest first.
+    pub delete: Vec<String>,
+    /// Whether the current flight may be written: the free-space floor holds once `delete` is
+    /// gone.
+    pub write_current: bool,
+}
+
+/// The logs to delete so that the logs together fit `budget.max_total_bytes` and the file
+/// system keeps `budget.min_free_bytes`: the oldest first, never `current`. `flights` are
+/// `(id, bytes)`, oldest first (as [`flight_files`] orders them); `free_bytes` is the file
+/// system's space available now.
+pub fn prune(
+    flights: &[(String, u64)],
+    current: Option<&str>,
+    free_bytes: u64,
+    budget: RecorderConfig,
+) -> Pruning {
+    let mut total: u64 = flights.iter().map(|(_, b)| b).sum();
+    let mut free = free_bytes;
+    let mut delete = Vec::new();
+    for (id, bytes) in flights {
+        if total <= budget.max_total_bytes && free >= budget.min_free_bytes {
+            break;
+        }
+        if current == Some(id.as_str()) {
+            continue;
+        }
+        delete.push(id.clone());
+        total -= bytes;
+        free = free.saturating_add(*bytes);
+    }
+    Pruning {
+        delete,
+        write_current: free >= budget.min_free_bytes,
+    }
+}
+
+/// Space available to an unprivileged writer on the file system holding `dir`, bytes.
+fn free_bytes(dir: &Path) -> std::io::Result<u64> {
+    let st = rustix::fs::statvfs(dir)?;
+    Ok(st.f_bavail.saturating_mul(st.f_frsize))
 }
 
 /// `flight-YYYYMMDDTHHMMSSZ`, with `-N` appended when that name is taken.
@@ -251,6 +485,22 @@ pub fn valid_flight_id(id: &str) -> bool {
 
 /// The flight logs in `dir`, oldest first.
 pub fn list_flights(dir: &Path) -> std::io::Result<Vec<FlightSummary>> {
+    flight_files(dir)?
+        .into_iter()
+        .map(|(id, path)| {
+            let bytes = std::fs::read(path)?;
+            Ok(FlightSummary {
+                id,
+                bytes: bytes.len() as u64,
+                ticks: bytes.iter().filter(|b| **b == b'\n').count() as u64,
+            })
+        })
+        .collect()
+}
+
+/// The flight log files in `dir` as `(id, path)`, oldest first: by the start time in the id,
+/// then by the `-N` of flights started in the same second.
+fn flight_files(dir: &Path) -> std::io::Result<Vec<(String, PathBuf)>> {
     let mut out = Vec::new();
     let entries = match std::fs::read_dir(dir) {
         Ok(e) => e,
@@ -266,15 +516,21 @@ pub fn list_flights(dir: &Path) -> std::io::Result<Vec<FlightSummary>> {
         if !valid_flight_id(id) {
             continue;
         }
-        let bytes = std::fs::read(entry.path())?;
-        out.push(FlightSummary {
-            id: id.to_string(),
-            bytes: bytes.len() as u64,
-            ticks: bytes.iter().filter(|b| **b == b'\n').count() as u64,
-        });
+        out.push((id.to_string(), entry.path()));
     }
-    out.sort_by(|a, b| a.id.cmp(&b.id));
+    out.sort_by(|(a, _), (b, _)| age_key(a).cmp(&age_key(b)));
     Ok(out)
+}
+
+/// `flight-20261212T134505Z-10` -> `("flight-20261212T134505Z", 10)`; no suffix is 1.
+fn age_key(id: &str) -> (&str, u64) {
+    match id.rsplit_once('-') {
+        Some((base, n)) if base.ends_with('Z') => match n.parse() {
+            Ok(n) => (base, n),
+            Err(_) => (id, 1),
+        },
+        _ => (id, 1),
+    }
 }
 
 /// The path of flight `id` in `dir`, if the id is well formed.
@@ -285,6 +541,143 @@ pub fn flight_path(dir: &Path, id: &str) -> Option<PathBuf> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    const NO_LIMIT: RecorderConfig = RecorderConfig {
+        max_total_bytes: u64::MAX,
+        min_free_bytes: 0,
+    };
+
+    fn budget(max_total_bytes: u64, min_free_bytes: u64) -> RecorderConfig {
+        RecorderConfig {
+            max_total_bytes,
+            min_free_bytes,
+        }
+    }
+
+    fn flights(sizes: &[(&str, u64)]) -> Vec<(String, u64)> {
+        sizes.iter().map(|(id, b)| (id.to_string(), *b)).collect()
+    }
+
+    #[test]
+    fn the_budget_deletes_the_oldest_first_and_never_the_current_flight() {
+        let f = flights(&[("a", 400), ("b", 400), ("c", 400), ("now", 300)]);
+        let free = 1_000_000;
+        // Within budget: nothing.
+        let p = prune(&f, Some("now"), free, budget(1_500, 0));
+        assert_eq!(p.delete, Vec::<String>::new());
+        assert!(p.write_current);
+        // 1500 over 1000: the two oldest go, 700 left.
+        let p = prune(&f, Some("now"), free, budget(1_000, 0));
+        assert_eq!(p.delete, ["a", "b"]);
+        // A budget smaller than the current flight: every other log goes, the current stays
+        // and is still written (the floor holds).
+        let p = prune(&f, Some("now"), free, budget(100, 0));
+        assert_eq!(p.delete, ["a", "b", "c"]);
+        assert!(p.write_current);
+        // The current flight is skipped wherever it sorts.
+        let p = prune(&f, Some("a"), free, budget(1_000, 0));
+        assert_eq!(p.delete, ["b", "c"]);
+    }
+
+    #[test]
+    fn the_free_space_floor_deletes_old_logs_then_stops_the_current_one() {
+        let f = flights(&[("a", 400), ("b", 400), ("now", 300)]);
+        // 300 free, floor 600: deleting "a" frees 400, enough.
+        let p = prune(&f, Some("now"), 300, budget(u64::MAX, 600));
+        assert_eq!(p.delete, ["a"]);
+        assert!(p.write_current);
+        // Floor 2000: every old log goes and it is still not enough.
+        let p = prune(&f, Some("now"), 300, budget(u64::MAX, 2_000));
+        assert_eq!(p.delete, ["a", "b"]);
+        assert!(!p.write_current);
+        // Nothing but the current flight: nothing to delete, not written.
+        let p = prune(&f[2..], Some("now"), 300, budget(u64::MAX, 2_000));
+        assert!(p.delete.is_empty());
+        assert!(!p.write_current);
+        // Space back: written again.
+        assert!(prune(&f[2..], Some("now"), 5_000, budget(u64::MAX, 2_000)).write_current);
+    }
+
+    #[test]
+    fn flights_of_one_second_sort_by_their_number() {
+        let dir = tempfile::tempdir().unwrap();
+        for id in [
+            "flight-20261212T134505Z-10",
+            "flight-20261212T134505Z-2",
+            "flight-20261212T134506Z",
+            "flight-20261212T134505Z",
+        ] {
+            std::fs::write(dir.path().join(format!("{id}.jsonl")), "{}\n").unwrap();
+        }
+        let ids: Vec<String> = flight_files(dir.path())
+            .unwrap()
+            .into_iter()
+            .map(|(id, _)| id)
+            .collect();
+        assert_eq!(
+            ids,
+            [
+                "flight-20261212T134505Z",
+                "flight-20261212T134505Z-2",
+                "flight-20261212T134505Z-10",
+                "flight-20261212T134506Z",
+            ]
+        );
+    }
+
+    #[test]
+    fn the_recorder_keeps_its_budget_at_the_start_and_while_a_flight_grows() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let old = ["flight-20200101T000000Z", "flight-20200102T000000Z"];
+        for id in old {
+            std::fs::write(dir.path().join(format!("{id}.jsonl")), vec![b'x'; 40_000]).unwrap();
+        }
+        let metrics = Arc::new(Metrics::default());
+        // Both old logs fit at the start (80 000 of 85 000); the flight's own lines push them
+        // over, and the oldest goes at a check.
+        let mut rec =
+            Recorder::start(dir.path().to_path_buf(), budget(85_000, 0), metrics.clone()).unwrap();
+        for i in 0..(3 * CHECK_EVERY_LINES) {
+            rec.tick(true, value(i), vec![]);
+        }
+        rec.tick(false, value(0), vec![]);
+        rec.close();
+        let ids: Vec<String> = list_flights(dir.path())
+            .unwrap()
+            .into_iter()
+            .map(|f| f.id)
+            .collect();
+        assert_eq!(ids.len(), 2, "{ids:?}");
+        assert_eq!(ids[0], old[1], "the oldest log went first");
+        assert_eq!(metrics.recorder_deleted.load(Ordering::Relaxed), 1);
+        let current = list_flights(dir.path()).unwrap().pop().unwrap();
+        assert_eq!(
+            current.ticks,
+            3 * CHECK_EVERY_LINES + 1,
+            "the current flight is whole"
+        );
+        assert_eq!(metrics.recorder_below_floor.load(Ordering::Relaxed), 0);
+
+        // A new flight with a budget under the last one's size: the earlier logs go at its
+        // start.
+        let mut rec =
+            Recorder::start(dir.path().to_path_buf(), budget(1_000, 0), metrics.clone()).unwrap();
+        rec.tick(true, value(0), vec![]);
+        rec.tick(false, value(1), vec![]);
+        rec.close();
+        let left = list_flights(dir.path()).unwrap();
+        assert_eq!(left.len(), 1, "{left:?}");
+        assert_eq!(left[0].ticks, 2);
+        assert_eq!(metrics.recorder_deleted.load(Ordering::Relaxed), 3);
+    }
+
+    #[test]
+    fn free_space_is_read_from_the_file_system() {
+        let dir = tempfile::tempdir().unwrap();
+        assert!(free_bytes(dir.path()).unwrap() > 0);
+        assert!(free_bytes(&dir.path().join("missing")).is_err());
+    }
+
     fn value(i: u64) -> Arc<serde_json::Value> {
         Arc::new(serde_json::json!({ "i": i, "events": [{ "kind": "loop" }] }))
     }
@@ -308,7 +701,7 @@ mod tests {
     fn one_file_per_armed_flight_with_every_tick() {
         let dir = tempfile::tempdir().expect("temp dir");
         let metrics = Arc::new(Metrics::default());
-        let mut rec = Recorder::start(dir.path().to_path_buf(), metrics.clone()).unwrap();
+        let mut rec = Recorder::start(dir.path().to_path_buf(), NO_LIMIT, metrics.clone()).unwrap();
         // Idle ticks are not recorded.
         rec.tick(false, value(0), vec![]);
         assert!(rec.current_flight().is_none());

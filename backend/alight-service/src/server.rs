@@ -60,12 +60,11 @@ pub async fn start<P: Pilot>(
     let addr = listener.local_addr().map_err(ServiceError::Http)?;
     let flights_dir = settings.data_dir.clone();
     let metrics = Arc::new(Metrics::default());
-    let recorder = Recorder::start(flights_dir.clone(), metrics.clone()).map_err(|source| {
-        ServiceError::DataDir {
-            path: flights_dir.clone(),
+    let recorder = Recorder::start(flights_dir.clone(), settings.recorder, metrics.clone())
+        .map_err(|source| ServiceError::Thread {
+            what: "flight recorder",
             source,
-        }
-    })?;
+        })?;
     let pads = Arc::new(pilot.pads());
     let (loop_thread, handles) =
         runner::spawn(pilot, options.loop_options, recorder, metrics.clone()).map_err(

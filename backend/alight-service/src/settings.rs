@@ -1,6 +1,7 @@
 //! The service's own settings and the token rules of issue 5 item 3.
 
 use crate::error::ServiceError;
+pub use alight_config::RecorderConfig;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -20,6 +21,8 @@ pub struct ServiceSettings {
     pub reads_need_token: bool,
     /// Flight logs (one `<id>.jsonl` per armed flight) are written here.
     pub data_dir: PathBuf,
+    /// The flight logs' disk budget and free-space floor.
+    pub recorder: RecorderConfig,
     /// When the last dashboard WebSocket disconnects during a landing, abort (hover, authority
     /// released) instead of landing on.
     pub hover_on_client_loss: bool,

@@ -166,6 +166,58 @@ async fn abort_during_approach_hovers_at_the_next_tick() {
     assert_eq!(i, lines.len() - 1, "the flight ends with the abort");
 }
 
+/// A flight log directory that cannot be made (a file stands in its way, as a full or
+/// read-only SD card would refuse it): the service starts, the landing goes on, and
+/// `/api/status`, `/metrics` and the dropped-line count say that nothing is recorded.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_unwritable_log_directory_is_reported_and_the_landing_goes_on() {
+    let _one = LANDINGS.lock().await;
+    let s = start(SCENARIO, SPEED, |settings| {
+        let blocker = settings.data_dir.join("blocker");
+        std::fs::write(&blocker, "a file where the log directory should be").unwrap();
+        settings.data_dir = blocker.join("flights");
+    })
+    .await;
+    let status = s.get_json("/api/status").await;
+    let fault = status["recorder_fault"]
+        .as_str()
+        .unwrap_or_else(|| panic!("a recorder fault in {status}"));
+    assert!(
+        fault.contains("cannot create the flight log directory") && fault.contains("blocker"),
+        "{fault}"
+    );
+    let exposition = s
+        .http
+        .get(s.url("/metrics"))
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    assert!(
+        exposition.contains("\nalight_recorder_fault 1\n"),
+        "{exposition}"
+    );
+    arm(&s).await;
+    s.wait_for("approach", LANDING_LIMIT, |st| st.mode == Mode::Approach)
+        .await;
+    assert_eq!(s.post("/api/abort").await.status(), 202);
+    let st = s
+        .wait_for("aborted", Duration::from_secs(30), |st| {
+            st.mode == Mode::Aborted
+        })
+        .await;
+    assert_eq!(st.record["vehicle"]["authority"], false);
+    assert!(s.get_json("/api/status").await["recorder_fault"].is_string());
+    let m = s.running.handles().metrics.clone();
+    s.running.stop().await.unwrap();
+    // Stopped, the writer has seen every line: all of them were dropped and counted.
+    let dropped = m.recorder_dropped.load(Ordering::Relaxed);
+    assert!(dropped > 20, "{dropped} lines dropped");
+    assert!(s.data.path().join("blocker").is_file());
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn selecting_a_pad_during_a_landing_restarts_from_static_search() {
     let _one = LANDINGS.lock().await;

@@ -54,12 +54,21 @@ pub struct Health {
     pub mode: String,
 }
 
-/// The latest tick record: mode, armed, pad, sensor, zoom, angles, detection, command, vehicle.
+/// The latest tick record: mode, armed, pad, sensor, zoom, angles, detection, command, vehicle;
+/// and `recorder_fault`, why flight logs are not being written (`null` while they are).
 #[utoipa::path(get, path = "/api/status", tag = "status",
-    responses((status = 200, description = "The latest control tick's record", body = Object)))]
+    responses((status = 200, description = "The latest control tick's record, and `recorder_fault`", body = Object)))]
 pub async fn status(State(state): State<AppState>) -> Response {
     let status = state.handles.status.borrow().clone();
-    Json(status.record.as_ref()).into_response()
+    let mut body = match status.record.as_ref() {
+        serde_json::Value::Object(m) => m.clone(),
+        _ => serde_json::Map::new(),
+    };
+    body.insert(
+        "recorder_fault".into(),
+        state.metrics.recorder_fault().into(),
+    );
+    Json(body).into_response()
 }
 
 fn selected_pad(state: &AppState) -> String {

@@ -120,7 +120,13 @@ fn summary(c: &Config) -> String {
         (Some(_), true) => "token required for every endpoint".to_string(),
     };
     let _ = writeln!(out, "  api           {}, {auth}", s.api.listen);
-    let _ = writeln!(out, "  flight logs   {}", show_dir(&s.data_dir));
+    let _ = writeln!(
+        out,
+        "  flight logs   {}, at most {} MB, keeping {} MB free",
+        show_dir(&s.data_dir),
+        s.recorder.max_total_bytes / 1_000_000,
+        s.recorder.min_free_bytes / 1_000_000
+    );
     out
 }
 
