@@ -54,11 +54,18 @@ pub struct Sample {
 
 /// Read a flight log (JSON lines of tick records).
 pub fn read_flight(path: &Path) -> Result<Vec<Sample>, PlotError> {
-    let text = std::fs::read_to_string(path).map_err(|source| PlotError::Read {
+    let read_error = |source| PlotError::Read {
         path: path.to_path_buf(),
         source,
-    })?;
-    parse_flight(&text).map_err(|(line, reason)| PlotError::Parse {
+    };
+    let bytes = std::fs::read(path).map_err(read_error)?;
+    let (lines, torn) = crate::recorder::without_torn_line(&bytes);
+    if torn > 0 {
+        tracing::warn!(path = %path.display(), torn_bytes = torn, "the flight log ends in a torn line (the writer was cut off): it is left out");
+    }
+    let text = std::str::from_utf8(lines)
+        .map_err(|e| read_error(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))?;
+    parse_flight(text).map_err(|(line, reason)| PlotError::Parse {
         path: path.to_path_buf(),
         line,
         reason,
@@ -388,6 +395,26 @@ mod tests {
         let bytes = std::fs::read(&png).unwrap();
         assert_eq!(&bytes[1..4], b"PNG");
         assert!(bytes.len() > 5_000, "a real figure, {} bytes", bytes.len());
+    }
+
+    #[test]
+    fn a_torn_last_line_is_left_out() {
+        let dir = tempfile::tempdir().unwrap();
+        let log = dir.path().join("t.jsonl");
+        let whole = [0.0, 0.05, 0.1]
+            .map(|t| line(t, "idle", 0.0, "[]"))
+            .join("\n");
+        let cut = line(0.15, "idle", 0.0, "[]");
+        std::fs::write(&log, format!("{whole}\n{}", &cut[..cut.len() / 2])).unwrap();
+        let samples = read_flight(&log).expect("the complete lines");
+        assert_eq!(samples.len(), 3);
+        assert_eq!(samples[2].time_s, 0.1);
+        // A torn line in the middle is not a cut-off writer: the log is broken.
+        std::fs::write(&log, format!("{}\n{whole}\n", &cut[..cut.len() / 2])).unwrap();
+        assert!(matches!(
+            read_flight(&log),
+            Err(PlotError::Parse { line: 1, .. })
+        ));
     }
 
     #[test]

@@ -483,19 +483,42 @@ pub fn valid_flight_id(id: &str) -> bool {
     !id.is_empty() && id.len() <= 64 && id.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-')
 }
 
-/// The flight logs in `dir`, oldest first.
+/// The flight logs in `dir`, oldest first. `ticks` leaves out a torn last line.
 pub fn list_flights(dir: &Path) -> std::io::Result<Vec<FlightSummary>> {
     flight_files(dir)?
         .into_iter()
         .map(|(id, path)| {
             let bytes = std::fs::read(path)?;
+            let (lines, _) = without_torn_line(&bytes);
             Ok(FlightSummary {
                 id,
                 bytes: bytes.len() as u64,
-                ticks: bytes.iter().filter(|b| **b == b'\n').count() as u64,
+                ticks: lines
+                    .split(|b| *b == b'\n')
+                    .filter(|l| !l.iter().all(u8::is_ascii_whitespace))
+                    .count() as u64,
             })
         })
         .collect()
+}
+
+/// A flight log's bytes without a torn last line, and the torn line's length. The writer ends
+/// every line with a newline, so text after the last newline that is not a JSON value was cut
+/// short: the process was killed, or the disk filled, while writing it. Every reader (the API,
+/// `alight plot`, replay) reads the log through this and warns about what it leaves out.
+pub fn without_torn_line(bytes: &[u8]) -> (&[u8], usize) {
+    let start = bytes
+        .iter()
+        .rposition(|b| *b == b'\n')
+        .map_or(0, |newline| newline + 1);
+    let tail = &bytes[start..];
+    if tail.iter().all(u8::is_ascii_whitespace)
+        || serde_json::from_slice::<serde::de::IgnoredAny>(tail).is_ok()
+    {
+        (bytes, 0)
+    } else {
+        (&bytes[..start], tail.len())
+    }
 }
 
 /// The flight log files in `dir` as `(id, path)`, oldest first: by the start time in the id,
@@ -577,6 +600,27 @@ mod tests {
         // The current flight is skipped wherever it sorts.
         let p = prune(&f, Some("a"), free, budget(1_000, 0));
         assert_eq!(p.delete, ["b", "c"]);
+    }
+
+    #[test]
+    fn a_torn_last_line_is_left_out_and_complete_lines_are_kept() {
+        let two = b"{\"tick\":0}\n{\"tick\":1}\n";
+        assert_eq!(without_torn_line(two), (&two[..], 0));
+        let torn = [&two[..], b"{\"tick\":2,\"mo"].concat();
+        assert_eq!(without_torn_line(&torn), (&two[..], 13));
+        // A last line whose newline was not written yet is whole.
+        let unended = [&two[..], b"{\"tick\":2}"].concat();
+        assert_eq!(without_torn_line(&unended), (&unended[..], 0));
+        assert_eq!(without_torn_line(b"{\"ti"), (&b""[..], 4));
+        assert_eq!(without_torn_line(b""), (&b""[..], 0));
+
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("flight-20261223T120000Z.jsonl"), &torn).unwrap();
+        std::fs::write(dir.path().join("flight-20261223T130000Z.jsonl"), &unended).unwrap();
+        let listed = list_flights(dir.path()).unwrap();
+        let ticks: Vec<u64> = listed.iter().map(|f| f.ticks).collect();
+        assert_eq!(ticks, [2, 3]);
+        assert_eq!(listed[0].bytes, torn.len() as u64);
     }
 
     #[test]

@@ -250,6 +250,32 @@ async fn bad_input_is_a_json_4xx_and_changes_nothing() {
     s.running.stop().await.unwrap();
 }
 
+/// A flight log whose writer was killed mid-line (SIGKILL, a full disk) reads up to its last
+/// complete line.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_torn_flight_log_is_served_up_to_its_last_complete_line() {
+    let s = service().await;
+    let whole = "{\"tick\":0,\"mode\":\"idle\"}\n{\"tick\":1,\"mode\":\"idle\"}\n";
+    let id = "flight-20261223T120000Z";
+    std::fs::write(
+        s.data.path().join(format!("{id}.jsonl")),
+        format!("{whole}{{\"tick\":2,\"mo"),
+    )
+    .unwrap();
+    let list = s.get_json("/api/flights").await;
+    assert_eq!(list["flights"][0]["id"], id, "{list}");
+    assert_eq!(list["flights"][0]["ticks"], 2, "{list}");
+    let r = s
+        .http
+        .get(s.url(&format!("/api/flights/{id}")))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 200);
+    assert_eq!(r.text().await.unwrap(), whole);
+    s.running.stop().await.unwrap();
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn pads_list_and_select() {
     let s = service().await;

@@ -209,7 +209,7 @@ pub async fn flights(State(state): State<AppState>) -> Response {
     }
 }
 
-/// One flight log as JSON lines (one control tick per line).
+/// One flight log as JSON lines (one control tick per line), without a torn last line.
 #[utoipa::path(get, path = "/api/flights/{id}", tag = "flights",
     params(("id" = String, Path, description = "A flight id from `GET /api/flights`")),
     responses(
@@ -221,11 +221,18 @@ pub async fn flight(State(state): State<AppState>, Path(id): Path<String>) -> Re
         return ApiError::not_found(format!("no flight {id:?}")).into_response();
     };
     match tokio::fs::read(&path).await {
-        Ok(bytes) => (
-            [(header::CONTENT_TYPE, "application/x-ndjson")],
-            Bytes::from(bytes),
-        )
-            .into_response(),
+        Ok(mut bytes) => {
+            let (lines, torn) = recorder::without_torn_line(&bytes);
+            if torn > 0 {
+                tracing::warn!(path = %path.display(), torn_bytes = torn, "the flight log ends in a torn line (the writer was cut off): serving the complete lines");
+                bytes.truncate(lines.len());
+            }
+            (
+                [(header::CONTENT_TYPE, "application/x-ndjson")],
+                Bytes::from(bytes),
+            )
+                .into_response()
+        }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
             ApiError::not_found(format!("no flight {id:?}")).into_response()
         }
