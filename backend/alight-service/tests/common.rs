@@ -59,6 +59,18 @@ impl Service {
             .expect("JSON body")
     }
 
+    /// GET `path` without a token and read the body as text.
+    pub async fn get_text(&self, path: &str) -> String {
+        self.http
+            .get(self.url(path))
+            .send()
+            .await
+            .expect("request")
+            .text()
+            .await
+            .expect("text body")
+    }
+
     pub async fn post(&self, path: &str) -> reqwest::Response {
         self.http
             .post(self.url(path))

@@ -340,14 +340,7 @@ async fn documents_metrics_health_video_and_live_feed() {
     ] {
         assert!(status.get(key).is_some(), "status has {key}: {status}");
     }
-    let metrics = c
-        .get(s.url("/metrics"))
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let metrics = s.get_text("/metrics").await;
     assert!(metrics.contains("alight_loop_tick_seconds_count"));
     assert!(metrics.contains("alight_clients{endpoint=\"live\"}"));
     let health: serde_json::Value = s.get_json("/healthz").await;

@@ -186,15 +186,7 @@ async fn an_unwritable_log_directory_is_reported_and_the_landing_goes_on() {
         fault.contains("cannot create the flight log directory") && fault.contains("blocker"),
         "{fault}"
     );
-    let exposition = s
-        .http
-        .get(s.url("/metrics"))
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let exposition = s.get_text("/metrics").await;
     assert!(
         exposition.contains("\nalight_recorder_fault 1\n"),
         "{exposition}"
