@@ -57,6 +57,7 @@ pub fn start_options(config: &Config, time_scale: f64) -> StartOptions {
             .token
             .clone()
             .filter(|_| config.service.api.token_from_environment),
+        notify: crate::notify::Notifier::from_env().map(Arc::new),
     }
 }
 

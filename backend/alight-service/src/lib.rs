@@ -15,6 +15,7 @@
 //! - [`runner`]: the loop thread: pacing, operator requests, publishing.
 //! - [`recorder`]: one JSON-lines flight log per armed flight, written off the loop thread.
 //! - [`metrics`]: lock-free Prometheus metrics.
+//! - [`notify`]: systemd notifications: ready, the loop's watchdog keep-alive, stopping.
 //! - [`api`]: the axum router: handlers, auth, errors, WebSocket, MJPEG, OpenAPI.
 //! - [`server`]: start / run / stop the whole service.
 //! - [`plot`]: `alight plot`: a flight log drawn as the paper's figures.
@@ -26,6 +27,7 @@ pub mod flight;
 pub mod jpeg;
 pub mod launch;
 pub mod metrics;
+pub mod notify;
 pub mod pilot;
 pub mod plot;
 pub mod recorder;

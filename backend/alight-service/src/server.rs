@@ -4,6 +4,7 @@ use crate::api::auth::Auth;
 use crate::api::{self, video::JpegEncoder, AppState};
 use crate::error::ServiceError;
 use crate::metrics::Metrics;
+use crate::notify::Notifier;
 use crate::pilot::Pilot;
 use crate::recorder::Recorder;
 use crate::runner::{self, LoopHandles, LoopThread, Status};
@@ -28,6 +29,8 @@ pub struct StartOptions {
     pub video_encoder: Option<JpegEncoder>,
     /// The `ALIGHT_TOKEN` value (passed in so tests need not touch the environment).
     pub env_token: Option<String>,
+    /// systemd's notification socket: ready, watchdog keep-alives, stopping.
+    pub notify: Option<Arc<Notifier>>,
 }
 
 /// A running service.
@@ -38,6 +41,7 @@ pub struct Running {
     loop_thread: Option<LoopThread>,
     shutdown_tx: watch::Sender<bool>,
     server: tokio::task::JoinHandle<std::io::Result<()>>,
+    notify: Option<Arc<Notifier>>,
 }
 
 /// Start the loop thread and the HTTP server; returns once both run and the address is bound.
@@ -87,6 +91,17 @@ pub async fn start<P: Pilot>(
         shutting_down: shutting_down.clone(),
         video_encoder: options.video_encoder,
     };
+    if let Some(n) = &options.notify {
+        n.notify("READY=1");
+        if let Some(timeout) = n.watchdog() {
+            tokio::spawn(crate::notify::keep_alive(
+                n.clone(),
+                timeout,
+                handles.status.clone(),
+                shutting_down.clone(),
+            ));
+        }
+    }
     tokio::spawn(api::live_sampler(state.clone()));
     let app = api::router(state, options.static_dir);
     let mut stop = shutting_down;
@@ -104,6 +119,7 @@ pub async fn start<P: Pilot>(
         loop_thread: Some(loop_thread),
         shutdown_tx,
         server,
+        notify: options.notify,
     })
 }
 
@@ -140,6 +156,9 @@ impl Running {
 
     /// Abort safely (the loop's last tick), then close the HTTP server.
     pub async fn stop(mut self) -> Result<(), ServiceError> {
+        if let Some(n) = &self.notify {
+            n.notify("STOPPING=1");
+        }
         let mut result = Ok(());
         if let Some(thread) = self.loop_thread.take() {
             let joined = tokio::task::spawn_blocking(move || thread.stop_and_join()).await;

@@ -4,8 +4,12 @@
 #![allow(dead_code)]
 
 use alight_config::Config;
+use alight_service::flight::LoopPilot;
+use alight_service::pilot::Pilot;
+use alight_service::server::StartOptions;
 use alight_service::settings::ServiceSettings;
 use alight_service::{flight, launch, server, Running};
+use alight_sim::Sim;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -147,17 +151,31 @@ pub async fn start(
     speed: f64,
     tweak: impl FnOnce(&mut ServiceSettings),
 ) -> Service {
+    start_with(scenario, speed, |pilot| pilot, tweak, |_| {}).await
+}
+
+/// [`start`] with the simulated pilot wrapped by `wrap` and the start options edited by
+/// `options`.
+pub async fn start_with<P: Pilot>(
+    scenario: &str,
+    speed: f64,
+    wrap: impl FnOnce(LoopPilot<Sim>) -> P,
+    tweak: impl FnOnce(&mut ServiceSettings),
+    options: impl FnOnce(&mut StartOptions),
+) -> Service {
     let config = config();
     let scenario = alight_sim::Scenario::load(&repo().join(scenario)).expect("scenario");
-    let pilot = flight::sim_pilot(&config, &scenario).expect("simulated pilot");
+    let pilot = wrap(flight::sim_pilot(&config, &scenario).expect("simulated pilot"));
     let data = tempfile::tempdir().expect("temp dir");
     let mut settings = launch::settings(&config, Some("127.0.0.1:0".parse().unwrap()));
     settings.data_dir = data.path().to_path_buf();
     settings.token = Some(TOKEN.into());
     tweak(&mut settings);
-    let mut options = launch::start_options(&config, speed);
-    options.env_token = None;
-    let running = server::start(pilot, &settings, options)
+    let mut start_options = launch::start_options(&config, speed);
+    start_options.env_token = None;
+    start_options.notify = None;
+    options(&mut start_options);
+    let running = server::start(pilot, &settings, start_options)
         .await
         .expect("service starts");
     Service {

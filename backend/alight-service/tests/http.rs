@@ -4,8 +4,13 @@
 mod common;
 
 use alight_core::Mode;
-use common::{assert_security_headers, error_body, start, Service, SCENARIO, TOKEN};
+use alight_service::notify::Notifier;
+use alight_service::pilot::{OperatorActions, PadSummary, Pilot, TickOutput};
+use common::{assert_security_headers, error_body, start, start_with, Service, SCENARIO, TOKEN};
 use futures_util::StreamExt;
+use std::os::unix::net::UnixDatagram;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Duration;
 use tokio_tungstenite::tungstenite::client::IntoClientRequest;
 
@@ -248,6 +253,147 @@ async fn bad_input_is_a_json_4xx_and_changes_nothing() {
         0
     );
     s.running.stop().await.unwrap();
+}
+
+/// The simulated pilot, with a switch that holds the loop inside a tick: a call that never
+/// returns (a hung library, a stuck detector), as far as the rest of the service can tell.
+struct Stalling<P> {
+    inner: P,
+    hold: Arc<AtomicBool>,
+    held: Arc<AtomicBool>,
+}
+
+impl<P: Pilot> Pilot for Stalling<P> {
+    fn pads(&self) -> Vec<PadSummary> {
+        self.inner.pads()
+    }
+    fn can_arm(&self) -> Result<(), String> {
+        self.inner.can_arm()
+    }
+    fn tick(&mut self, now: Duration, operator: OperatorActions) -> TickOutput {
+        while self.hold.load(Ordering::SeqCst) {
+            self.held.store(true, Ordering::SeqCst);
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        self.held.store(false, Ordering::SeqCst);
+        self.inner.tick(now, operator)
+    }
+    fn shutdown(&mut self, now: Duration) -> TickOutput {
+        self.inner.shutdown(now)
+    }
+}
+
+struct Release(Arc<AtomicBool>);
+
+impl Drop for Release {
+    fn drop(&mut self) {
+        self.0.store(false, Ordering::SeqCst);
+    }
+}
+
+/// The next notification within `limit`, if one comes.
+fn next_notification(socket: &UnixDatagram, limit: Duration) -> Option<String> {
+    socket.set_read_timeout(Some(limit)).unwrap();
+    let mut buf = [0u8; 256];
+    match socket.recv(&mut buf) {
+        Ok(n) => Some(String::from_utf8_lossy(&buf[..n]).into_owned()),
+        Err(e)
+            if matches!(
+                e.kind(),
+                std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+            ) =>
+        {
+            None
+        }
+        Err(e) => panic!("notification socket: {e}"),
+    }
+}
+
+/// Under systemd: READY=1 once serving, WATCHDOG=1 while the loop ticks, none while it is held
+/// inside a tick (so systemd's watchdog runs out and restarts the service), again once it
+/// ticks, and STOPPING=1 on the way out.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_watchdog_is_kept_alive_only_while_the_loop_ticks() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("notify.sock");
+    let systemd = UnixDatagram::bind(&path).unwrap();
+    let timeout = Duration::from_millis(400);
+    let hold = Arc::new(AtomicBool::new(false));
+    let held = Arc::new(AtomicBool::new(false));
+    let (h, d) = (hold.clone(), held.clone());
+    let notifier = Arc::new(Notifier::new(path.to_str().unwrap(), Some(timeout)).unwrap());
+    let s = start_with(
+        SCENARIO,
+        1.0,
+        move |inner| Stalling {
+            inner,
+            hold: h,
+            held: d,
+        },
+        |_| {},
+        move |o| o.notify = Some(notifier),
+    )
+    .await;
+    // A failed assertion while the loop is held must not leave it held: declared after the
+    // service, this is dropped first, and the service's drop can join the loop thread.
+    let _release = Release(hold.clone());
+    let wait = Duration::from_secs(30);
+    let systemd = tokio::task::spawn_blocking(move || {
+        assert_eq!(
+            next_notification(&systemd, wait).as_deref(),
+            Some("READY=1")
+        );
+        assert_eq!(
+            next_notification(&systemd, wait).as_deref(),
+            Some("WATCHDOG=1")
+        );
+        systemd
+    })
+    .await
+    .unwrap();
+
+    hold.store(true, Ordering::SeqCst);
+    let deadline = std::time::Instant::now() + wait;
+    while !held.load(Ordering::SeqCst) {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the loop never reached the hold"
+        );
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+    // Held: at most the keep-alive for the last tick before the hold, then silence for a whole
+    // watchdog timeout, which is what makes systemd act.
+    let systemd = tokio::task::spawn_blocking(move || {
+        // What was sent before the hold, however late this thread runs, is not counted.
+        while next_notification(&systemd, Duration::from_millis(1)).is_some() {}
+        let mut after_hold = 0;
+        while let Some(m) = next_notification(&systemd, timeout) {
+            assert_eq!(m, "WATCHDOG=1");
+            after_hold += 1;
+            assert!(after_hold <= 1, "keep-alives while the loop is held");
+        }
+        systemd
+    })
+    .await
+    .unwrap();
+    assert!(held.load(Ordering::SeqCst));
+
+    hold.store(false, Ordering::SeqCst);
+    let systemd = tokio::task::spawn_blocking(move || {
+        assert_eq!(
+            next_notification(&systemd, wait).as_deref(),
+            Some("WATCHDOG=1")
+        );
+        systemd
+    })
+    .await
+    .unwrap();
+    s.running.stop().await.unwrap();
+    let mut rest = Vec::new();
+    while let Some(m) = next_notification(&systemd, Duration::from_millis(200)) {
+        rest.push(m);
+    }
+    assert!(rest.iter().any(|m| m == "STOPPING=1"), "{rest:?}");
 }
 
 /// A flight log whose writer was killed mid-line (SIGKILL, a full disk) reads up to its last
