@@ -309,6 +309,22 @@ fn next_notification(socket: &UnixDatagram, limit: Duration) -> Option<String> {
     }
 }
 
+/// Receives `want` in order, each within `limit`, off the async workers.
+async fn expect_notifications(
+    socket: UnixDatagram,
+    want: &'static [&'static str],
+    limit: Duration,
+) -> UnixDatagram {
+    tokio::task::spawn_blocking(move || {
+        for w in want {
+            assert_eq!(next_notification(&socket, limit).as_deref(), Some(*w));
+        }
+        socket
+    })
+    .await
+    .unwrap()
+}
+
 /// Under systemd: READY=1 once serving, WATCHDOG=1 while the loop ticks, none while it is held
 /// inside a tick (so systemd's watchdog runs out and restarts the service), again once it
 /// ticks, and STOPPING=1 on the way out.
@@ -338,19 +354,7 @@ async fn the_watchdog_is_kept_alive_only_while_the_loop_ticks() {
     // service, this is dropped first, and the service's drop can join the loop thread.
     let _release = Release(hold.clone());
     let wait = Duration::from_secs(30);
-    let systemd = tokio::task::spawn_blocking(move || {
-        assert_eq!(
-            next_notification(&systemd, wait).as_deref(),
-            Some("READY=1")
-        );
-        assert_eq!(
-            next_notification(&systemd, wait).as_deref(),
-            Some("WATCHDOG=1")
-        );
-        systemd
-    })
-    .await
-    .unwrap();
+    let systemd = expect_notifications(systemd, &["READY=1", "WATCHDOG=1"], wait).await;
 
     hold.store(true, Ordering::SeqCst);
     let deadline = std::time::Instant::now() + wait;
@@ -379,15 +383,7 @@ async fn the_watchdog_is_kept_alive_only_while_the_loop_ticks() {
     assert!(held.load(Ordering::SeqCst));
 
     hold.store(false, Ordering::SeqCst);
-    let systemd = tokio::task::spawn_blocking(move || {
-        assert_eq!(
-            next_notification(&systemd, wait).as_deref(),
-            Some("WATCHDOG=1")
-        );
-        systemd
-    })
-    .await
-    .unwrap();
+    let systemd = expect_notifications(systemd, &["WATCHDOG=1"], wait).await;
     s.running.stop().await.unwrap();
     let mut rest = Vec::new();
     while let Some(m) = next_notification(&systemd, Duration::from_millis(200)) {
