@@ -277,6 +277,10 @@ function renderFaults(s) {
   const faults = Array.isArray(s.faults) ? s.faults : [];
   box.hidden = faults.length === 0;
   box.textContent = faults.length ? `FAULT: ${faults.map(formatFault).join('; ')}` : '';
+  const rec = $('recorder-fault');
+  const why = typeof s.recorder_fault === 'string' ? s.recorder_fault : '';
+  rec.hidden = why === '';
+  rec.textContent = why ? `NOT RECORDING: ${why}` : '';
 }
 
 function renderStatus(s) {

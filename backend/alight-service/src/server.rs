@@ -79,7 +79,7 @@ pub async fn start<P: Pilot>(
         )?;
     let (shutdown_tx, shutting_down) = watch::channel(false);
     let first = runner_status(&handles);
-    let (live_status, _) = watch::channel(api::live::status_message(&first));
+    let (live_status, _) = watch::channel(api::live::status_message(&first, &metrics));
     let state = AppState {
         handles: handles.clone(),
         auth: Auth::new(token.token.clone(), settings.reads_need_token),

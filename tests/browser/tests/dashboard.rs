@@ -5,7 +5,7 @@
 //! Screenshots of every step go to `target/browser-screenshots/`.
 
 use alight_browser_tests::{Browser, Chromedriver, HarnessError, ESCAPE};
-use alight_service::{launch, Running};
+use alight_service::{launch, Running, ServiceSettings};
 use serde_json::Value;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
@@ -39,6 +39,14 @@ const ANY_PORT: SocketAddr =
     SocketAddr::new(std::net::IpAddr::V4(std::net::Ipv4Addr::LOCALHOST), 0);
 
 async fn start_service(listen: SocketAddr) -> Service {
+    start_service_with(listen, |_| {}).await
+}
+
+/// [`start_service`] with the settings edited by `tweak`.
+async fn start_service_with(
+    listen: SocketAddr,
+    tweak: impl FnOnce(&mut ServiceSettings),
+) -> Service {
     let root = repo_root();
     let config = alight_config::Config::load(&root.join("config/alight.toml")).expect("config");
     let scenario = alight_sim::Scenario::load(
@@ -58,6 +66,7 @@ async fn start_service(listen: SocketAddr) -> Service {
     settings.data_dir = data.path().to_path_buf();
     settings.reads_need_token = false;
     settings.hover_on_client_loss = false;
+    tweak(&mut settings);
     let mut options = launch::start_options(&config, TIME_SCALE);
     options.static_dir = Some(root.join("web"));
     options.env_token = None;
@@ -268,7 +277,11 @@ struct Run {
 
 impl Run {
     async fn start(prefix: &str) -> Run {
-        let service = start_service(ANY_PORT).await;
+        Run::start_with(prefix, |_| {}).await
+    }
+
+    async fn start_with(prefix: &str, tweak: impl FnOnce(&mut ServiceSettings)) -> Run {
+        let service = start_service_with(ANY_PORT, tweak).await;
         let driver = Chromedriver::start().expect("chromedriver");
         let browser = Browser::open(&driver, prefix, 1400, 1000)
             .await
@@ -316,6 +329,9 @@ async fn dashboard_lands_the_simulated_drone() {
 async fn land(b: &mut Browser, service: &Service) -> Result<Seen, HarnessError> {
     open_and_log_in(b, &service.url(), TOKEN).await?;
     b.wait_text("#conn-badge", "live", SHORT).await?;
+    // Recording: no recorder banner.
+    b.wait_js("no recorder fault", RECORDER_FAULT_HIDDEN, SHORT)
+        .await?;
     b.screenshot("logged-in").await?;
 
     // Select another pad, then the one in the simulated world: the status follows each time.
@@ -413,6 +429,36 @@ async fn abort_during_approach(b: &mut Browser, service: &Service) -> Result<See
 
 /// Without a token and with a wrong one, Arm and the keyboard abort (Space, Escape) are
 /// refused, the page shows the server's reason, and nothing changes state.
+/// A flight log directory that cannot be made (a file in its way): before anyone arms, the
+/// dashboard says that flights are not being recorded, and why.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn dashboard_says_when_flights_are_not_recorded() {
+    let _one = SERIAL.lock().await;
+    let mut run = Run::start_with("recorder", |settings| {
+        let blocker = settings.data_dir.join("blocker");
+        std::fs::write(&blocker, "a file where the log directory should be").expect("write");
+        settings.data_dir = blocker.join("flights");
+    })
+    .await;
+    let b = &mut run.browser;
+    let url = run.service.url();
+    let outcome = async {
+        open_and_log_in(b, &url, TOKEN).await?;
+        b.wait_js("the recorder's fault", RECORDER_FAULT_SHOWN, SHORT)
+            .await?;
+        b.screenshot("not-recording").await
+    }
+    .await;
+    run.finish(outcome).await;
+}
+
+const RECORDER_FAULT_SHOWN: &str = "const f = document.getElementById('recorder-fault'); \
+     return { ok: !f.hidden && f.textContent.startsWith('NOT RECORDING: cannot create the flight log directory'), \
+     seen: [f.hidden, f.textContent] };";
+
+const RECORDER_FAULT_HIDDEN: &str = "const f = document.getElementById('recorder-fault'); \
+     return { ok: f.hidden, seen: [f.hidden, f.textContent] };";
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn dashboard_shows_the_reason_for_a_missing_or_wrong_token() {
     let _one = SERIAL.lock().await;

@@ -60,15 +60,7 @@ pub struct Health {
     responses((status = 200, description = "The latest control tick's record, and `recorder_fault`", body = Object)))]
 pub async fn status(State(state): State<AppState>) -> Response {
     let status = state.handles.status.borrow().clone();
-    let mut body = match status.record.as_ref() {
-        serde_json::Value::Object(m) => m.clone(),
-        _ => serde_json::Map::new(),
-    };
-    body.insert(
-        "recorder_fault".into(),
-        state.metrics.recorder_fault().into(),
-    );
-    Json(body).into_response()
+    Json(super::live::status_body(&status, &state.metrics)).into_response()
 }
 
 fn selected_pad(state: &AppState) -> String {

@@ -8,6 +8,7 @@
 
 use super::auth::Access;
 use super::AppState;
+use crate::metrics::Metrics;
 use crate::pilot::AbortReason;
 use crate::runner::{OperatorRequest, Status};
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
@@ -22,10 +23,24 @@ use tokio::sync::broadcast::error::RecvError;
 /// A client that cannot take one message in this long is dropped.
 const SEND_TIMEOUT: Duration = Duration::from_secs(5);
 
-/// The serialized status message.
-pub fn status_message(status: &Status) -> Arc<str> {
-    let msg = serde_json::json!({ "type": "status", "data": status.record.as_ref() });
+/// The serialized status message: `data` is the body of `GET /api/status`.
+pub fn status_message(status: &Status, metrics: &Metrics) -> Arc<str> {
+    let msg = serde_json::json!({ "type": "status", "data": status_body(status, metrics) });
     Arc::from(msg.to_string())
+}
+
+/// What `GET /api/status` and the live feed's status messages carry: the loop's tick record,
+/// and `recorder_fault`, why flight logs are not being written (`null` while they are).
+pub fn status_body(
+    status: &Status,
+    metrics: &Metrics,
+) -> serde_json::Map<String, serde_json::Value> {
+    let mut body = match status.record.as_ref() {
+        serde_json::Value::Object(m) => m.clone(),
+        _ => serde_json::Map::new(),
+    };
+    body.insert("recorder_fault".into(), metrics.recorder_fault().into());
+    body
 }
 
 #[utoipa::path(get, path = "/api/live", tag = "status",
@@ -94,7 +109,7 @@ async fn client(state: AppState, socket: WebSocket) {
     let mut events = state.handles.events.subscribe();
     let mut shutting_down = state.shutting_down.clone();
     // The first message is the status as it is now.
-    let first = status_message(&state.handles.status.borrow().clone());
+    let first = status_message(&state.handles.status.borrow().clone(), &state.metrics);
     if !send(&mut tx, &first).await {
         return;
     }

@@ -200,6 +200,6 @@ pub async fn live_sampler(state: AppState) {
         last = status.tick;
         state
             .live_status
-            .send_replace(live::status_message(&status));
+            .send_replace(live::status_message(&status, &state.metrics));
     }
 }
