@@ -213,7 +213,7 @@ impl Writer {
         for m in rx {
             match m {
                 Message::Start { id } => {
-                    let path = self.dir.join(format!("{id}.jsonl"));
+                    let path = log_file(&self.dir, &id);
                     let mut c = Current {
                         id,
                         path,
@@ -243,8 +243,7 @@ impl Writer {
                         .and_then(|()| w.write_all(b"\n"))
                         .and_then(|()| w.flush());
                     match written {
-                        Ok(()) if self.fault.is_some() => self.report(None),
-                        Ok(()) => {}
+                        Ok(()) => self.report(None),
                         Err(e) => {
                             self.metrics
                                 .recorder_dropped
@@ -301,7 +300,7 @@ impl Writer {
         if !self.make_dir() {
             return;
         }
-        c.writing = self.keep_budget(Some(&c.id));
+        c.writing = self.keep_budget(&c.id);
         if !c.writing {
             self.report(Some(format!(
                 "the flight log's file system is below the recorder's free-space floor of {} MB \
@@ -322,9 +321,7 @@ impl Writer {
         {
             Ok(f) => {
                 c.file = Some(BufWriter::new(f));
-                if self.fault.is_some() {
-                    self.report(None);
-                }
+                self.report(None);
             }
             Err(e) => self.report(Some(format!(
                 "cannot create flight log {}: {e}",
@@ -334,7 +331,8 @@ impl Writer {
     }
 
     /// Report a fault (`Some`), or that logs are written again (`None`): in the log at each
-    /// change, in `Metrics::recorder_fault` for `/metrics` and `/api/status`.
+    /// change, in `Metrics::recorder_fault` for `/metrics` and `/api/status`. Without a change
+    /// it is one comparison, so it can follow every line.
     fn report(&mut self, fault: Option<String>) {
         if fault == self.fault {
             return;
@@ -352,7 +350,7 @@ impl Writer {
     }
 
     /// Delete what the budget asks and say whether the current flight may be written.
-    fn keep_budget(&self, current: Option<&str>) -> bool {
+    fn keep_budget(&self, current: &str) -> bool {
         let flights = match flight_files(&self.dir).and_then(|files| {
             files
                 .into_iter()
@@ -372,9 +370,9 @@ impl Writer {
                 u64::MAX
             }
         };
-        let plan = prune(&flights, current, free, self.budget);
+        let plan = prune(&flights, Some(current), free, self.budget);
         for id in &plan.delete {
-            let path = self.dir.join(format!("{id}.jsonl"));
+            let path = log_file(&self.dir, id);
             match std::fs::remove_file(&path) {
                 Ok(()) => {
                     self.metrics
@@ -448,7 +446,7 @@ fn new_flight_id(dir: &Path) -> String {
     let base = format!("flight-{}", utc_stamp(secs));
     let mut id = base.clone();
     let mut n = 1;
-    while dir.join(format!("{id}.jsonl")).exists() {
+    while log_file(dir, &id).exists() {
         n += 1;
         id = format!("{base}-{n}");
     }
@@ -558,7 +556,12 @@ fn age_key(id: &str) -> (&str, u64) {
 
 /// The path of flight `id` in `dir`, if the id is well formed.
 pub fn flight_path(dir: &Path, id: &str) -> Option<PathBuf> {
-    valid_flight_id(id).then(|| dir.join(format!("{id}.jsonl")))
+    valid_flight_id(id).then(|| log_file(dir, id))
+}
+
+/// Where flight `id`'s log is in `dir`.
+fn log_file(dir: &Path, id: &str) -> PathBuf {
+    dir.join(format!("{id}.jsonl"))
 }
 
 #[cfg(test)]

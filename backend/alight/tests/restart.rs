@@ -9,7 +9,7 @@
 use alight_service::recorder::{list_flights, without_torn_line};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -119,13 +119,6 @@ impl Drop for Served {
     }
 }
 
-/// The newest flight log in `dir`.
-fn newest_log(dir: &Path) -> Option<PathBuf> {
-    let flights = list_flights(dir).ok()?;
-    let last = flights.last()?;
-    Some(dir.join(format!("{}.jsonl", last.id)))
-}
-
 /// The mode of the last complete line of the log, if it has one.
 fn last_mode(log: &Path) -> Option<String> {
     let bytes = std::fs::read(log).ok()?;
@@ -176,8 +169,11 @@ fn a_killed_service_leaves_readable_logs_and_restarts_idle() {
         assert_eq!(code, 200, "arm: {body}");
         let deadline = Instant::now() + LIMIT;
         let log = loop {
-            let log = newest_log(&flights)
-                .filter(|_| list_flights(&flights).map_or(0, |f| f.len()) > logs_before);
+            let listed = list_flights(&flights).unwrap_or_default();
+            let log = listed
+                .get(logs_before..)
+                .and_then(|new| new.last())
+                .map(|f| flights.join(format!("{}.jsonl", f.id)));
             let mode = log.as_deref().and_then(last_mode);
             if let Some(log) = log.filter(|_| mode.as_deref() == Some(target)) {
                 break log;
