@@ -38,7 +38,9 @@ pub mod service;
 pub use camera::CameraTiming;
 pub use error::{load_toml, parse_toml, ConfigError, ErrorKind};
 pub use gimbal::GimbalLimits;
-pub use service::{ApiConfig, RecorderConfig, ServiceConfig, TOKEN_ENV};
+pub use service::{
+    ApiConfig, RecorderConfig, ServiceConfig, TlsFiles, TOKEN_ENV, VIEWER_TOKEN_ENV,
+};
 
 use alight_core::{CameraRig, CommitPoints, DetectorSettings, PadLayout, PolicyParams};
 use serde::Serialize;
@@ -79,10 +81,33 @@ impl Config {
         Config::load_with_token(path, None)
     }
 
-    /// [`Config::load`], then the token from the `ALIGHT_TOKEN` environment variable, when set,
-    /// replaces `api.token`.
+    /// [`Config::load`], then the tokens from the environment, when set: `ALIGHT_TOKEN` replaces
+    /// `api.token`, `ALIGHT_VIEWER_TOKEN` replaces `api.viewer_token`.
     pub fn load_with_env(path: &Path) -> Result<Config, ConfigError> {
-        Config::load_with_token(path, std::env::var(TOKEN_ENV).ok())
+        let mut config = Config::load_with_token(path, std::env::var(TOKEN_ENV).ok())?;
+        if let Ok(viewer) = std::env::var(VIEWER_TOKEN_ENV) {
+            config.set_viewer_token(viewer)?;
+        }
+        Ok(config)
+    }
+
+    /// Replace `api.viewer_token` with the value of `ALIGHT_VIEWER_TOKEN`; errors in it are
+    /// reported as that key of `environment`.
+    pub fn set_viewer_token(&mut self, viewer: String) -> Result<(), ConfigError> {
+        let env = Path::new("environment");
+        service::check_token(&viewer, env, VIEWER_TOKEN_ENV)?;
+        let api = &mut self.service.api;
+        if api.token.as_ref() == Some(&viewer) {
+            return Err(ConfigError::new(
+                ErrorKind::OutOfRange,
+                env,
+                VIEWER_TOKEN_ENV,
+                "is the operator's token: a viewer token must differ, or it could command",
+            ));
+        }
+        api.viewer_token = Some(viewer);
+        api.viewer_token_from_environment = true;
+        Ok(())
     }
 
     /// [`Config::load`] with `token_override` (when `Some`) replacing `api.token`; it is the value
@@ -96,6 +121,14 @@ impl Config {
 
         if let Some(token) = token_override {
             service::check_token(&token, Path::new("environment"), TOKEN_ENV)?;
+            if sf.service.api.viewer_token.as_ref() == Some(&token) {
+                return Err(ConfigError::new(
+                    ErrorKind::OutOfRange,
+                    Path::new("environment"),
+                    TOKEN_ENV,
+                    "is api.viewer_token: the operator's token must differ from the viewer token",
+                ));
+            }
             sf.service.api.token = Some(token);
             sf.service.api.token_from_environment = true;
         }

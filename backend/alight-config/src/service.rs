@@ -15,6 +15,8 @@ const MAX_MB: i64 = 1_000_000_000;
 
 /// The environment variable whose value, when set, replaces `api.token`.
 pub const TOKEN_ENV: &str = "ALIGHT_TOKEN";
+/// The environment variable whose value, when set, replaces `api.viewer_token`.
+pub const VIEWER_TOKEN_ENV: &str = "ALIGHT_VIEWER_TOKEN";
 
 /// The file as written.
 #[derive(Debug, Clone, Deserialize)]
@@ -68,6 +70,10 @@ pub struct RawDetector {
 pub struct RawApi {
     pub listen: String,
     pub token: Option<String>,
+    pub viewer_token: Option<String>,
+    pub tls_cert: Option<PathBuf>,
+    pub tls_key: Option<PathBuf>,
+    pub allow_plain_http: bool,
     pub read_only_needs_auth: bool,
     pub hover_on_client_loss: bool,
 }
@@ -118,10 +124,27 @@ pub struct ApiConfig {
     pub token: Option<String>,
     /// `token` came from `ALIGHT_TOKEN` rather than the file's `api.token`.
     pub token_from_environment: bool,
+    /// Bearer token of a viewer: status, live feed, video, flight logs, never a command. Never
+    /// serialized.
+    #[serde(skip_serializing)]
+    pub viewer_token: Option<String>,
+    /// `viewer_token` came from `ALIGHT_VIEWER_TOKEN` rather than the file's `api.viewer_token`.
+    pub viewer_token_from_environment: bool,
+    /// Serve HTTPS with this certificate chain and key (PEM files, resolved against the root).
+    pub tls: Option<TlsFiles>,
+    /// Serve plain HTTP on a non-loopback address (a private wired link only).
+    pub allow_plain_http: bool,
     /// Whether read-only endpoints (state, logs, video) need the token too.
     pub read_only_needs_auth: bool,
     /// Hover when the last operator client disconnects.
     pub hover_on_client_loss: bool,
+}
+
+/// The API's TLS certificate chain and private key, PEM.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct TlsFiles {
+    pub cert: PathBuf,
+    pub key: PathBuf,
 }
 
 /// The validated service file and where the other files are.
@@ -254,6 +277,31 @@ impl RawService {
         if let Some(t) = &a.token {
             check_token(t, file, "api.token")?;
         }
+        if let Some(t) = &a.viewer_token {
+            check_token(t, file, "api.viewer_token")?;
+            if a.token.as_ref() == Some(t) {
+                return Err(c.out_of_range(
+                    "api.viewer_token",
+                    "is the operator's token: a viewer token must differ, or it could command",
+                ));
+            }
+        }
+        let tls = match (a.tls_cert, a.tls_key) {
+            (Some(cert), Some(key)) => Some(TlsFiles {
+                cert: root.join(cert),
+                key: root.join(key),
+            }),
+            (None, None) => None,
+            (Some(_), None) => {
+                return Err(c.out_of_range("api.tls_key", "is missing: api.tls_cert needs its key"))
+            }
+            (None, Some(_)) => {
+                return Err(c.out_of_range(
+                    "api.tls_cert",
+                    "is missing: api.tls_key needs its certificate",
+                ))
+            }
+        };
 
         Ok(ServiceFile {
             pad: self.pad,
@@ -271,6 +319,10 @@ impl RawService {
                     listen,
                     token: a.token,
                     token_from_environment: false,
+                    viewer_token: a.viewer_token,
+                    viewer_token_from_environment: false,
+                    tls,
+                    allow_plain_http: a.allow_plain_http,
                     read_only_needs_auth: a.read_only_needs_auth,
                     hover_on_client_loss: a.hover_on_client_loss,
                 },

@@ -943,6 +943,98 @@ fn read_only_auth_needs_a_token() {
 }
 
 #[test]
+fn tls_needs_both_files_resolved_against_the_root() {
+    for (cert, key, missing) in [(true, false, "api.tls_key"), (false, true, "api.tls_cert")] {
+        let t = Tree::new();
+        if cert {
+            t.edit(
+                "config/alight.toml",
+                "# tls_cert = \"/etc/alight/tls/cert.pem\"",
+                "tls_cert = \"tls/cert.pem\"",
+            );
+        }
+        if key {
+            t.edit(
+                "config/alight.toml",
+                "# tls_key = \"/etc/alight/tls/key.pem\"",
+                "tls_key = \"tls/key.pem\"",
+            );
+        }
+        let e = t.load_err();
+        assert_error(&e, ErrorKind::OutOfRange, &t.main(), missing, "is missing");
+    }
+    let t = Tree::new();
+    t.edit(
+        "config/alight.toml",
+        "# tls_cert = \"/etc/alight/tls/cert.pem\"",
+        "tls_cert = \"tls/cert.pem\"",
+    );
+    t.edit(
+        "config/alight.toml",
+        "# tls_key = \"/etc/alight/tls/key.pem\"",
+        "tls_key = \"/abs/key.pem\"",
+    );
+    let c = Config::load(&t.main()).unwrap_or_else(|e| panic!("{e}"));
+    let tls = c.service.api.tls.expect("TLS files");
+    assert_eq!(tls.cert, c.root.join("tls/cert.pem"));
+    assert_eq!(tls.key, std::path::PathBuf::from("/abs/key.pem"));
+}
+
+#[test]
+fn a_viewer_token_must_differ_from_the_operators() {
+    let t = Tree::new();
+    t.edit(
+        "config/alight.toml",
+        "# token = \"change-me\"",
+        "token = \"same-token-0123456789\"",
+    );
+    t.edit(
+        "config/alight.toml",
+        "# viewer_token = \"change-me-too\"",
+        "viewer_token = \"same-token-0123456789\"",
+    );
+    let e = t.load_err();
+    assert_error(
+        &e,
+        ErrorKind::OutOfRange,
+        &t.main(),
+        "api.viewer_token",
+        "operator's token",
+    );
+    // The same from the environment.
+    let t = Tree::new();
+    t.edit(
+        "config/alight.toml",
+        "# viewer_token = \"change-me-too\"",
+        "viewer_token = \"same-token-0123456789\"",
+    );
+    let e = Config::load_with_token(&t.main(), Some("same-token-0123456789".into())).unwrap_err();
+    assert_error(
+        &e,
+        ErrorKind::OutOfRange,
+        std::path::Path::new("environment"),
+        "ALIGHT_TOKEN",
+        "viewer token",
+    );
+    let mut c = Config::load_with_token(&t.main(), Some("env-operator-0123456789".into()))
+        .expect("a different operator token from the environment");
+    let e = c
+        .set_viewer_token("env-operator-0123456789".into())
+        .unwrap_err();
+    assert_error(
+        &e,
+        ErrorKind::OutOfRange,
+        std::path::Path::new("environment"),
+        "ALIGHT_VIEWER_TOKEN",
+        "operator's token",
+    );
+    c.set_viewer_token("env-viewer-0123456789".into())
+        .expect("a viewer token");
+    assert!(c.service.api.viewer_token_from_environment);
+    assert!(!api_as_toml(&c).contains("env-viewer"), "never serialized");
+}
+
+#[test]
 fn root_key_moves_the_base_of_relative_paths() {
     // A flat layout: alight.toml beside its files, as under /etc/alight.
     let t = Tree::new();

@@ -8,11 +8,24 @@ pub enum ServiceError {
     /// The listen address is reachable from other machines and no strong token is set.
     #[error(
         "refusing to listen on {addr}: a non-loopback address needs a token of at least \
-         {min_len} characters (config `service.token` or ALIGHT_TOKEN); {reason}"
+         {min_len} characters (config `api.token` or ALIGHT_TOKEN); {reason}"
     )]
     InsecureListen {
         addr: SocketAddr,
         min_len: usize,
+        reason: String,
+    },
+    /// Plain HTTP on an address other machines can reach, without `api.allow_plain_http`.
+    #[error(
+        "refusing to serve plain HTTP on {addr}: the link is shared with anything in range; set \
+         api.tls_cert and api.tls_key (or --tls-cert/--tls-key; `alight gen-cert` makes a pair), \
+         or api.allow_plain_http = true for a private wired link"
+    )]
+    PlainHttp { addr: SocketAddr },
+    /// The TLS certificate or key cannot be used.
+    #[error("TLS: {file}: {reason}")]
+    Tls {
+        file: std::path::PathBuf,
         reason: String,
     },
     #[error("cannot listen on {addr}: {source}")]

@@ -31,6 +31,9 @@ pub fn settings(config: &Config, listen: Option<SocketAddr>) -> ServiceSettings 
         // A token from ALIGHT_TOKEN goes in as such (`start_options`), so that `serve` says
         // where it came from.
         token: api.token.clone().filter(|_| !api.token_from_environment),
+        viewer_token: api.viewer_token.clone(),
+        tls: api.tls.clone(),
+        allow_plain_http: api.allow_plain_http,
         reads_need_token: api.read_only_needs_auth,
         data_dir: config.service.data_dir.clone(),
         recorder: config.service.recorder,
@@ -58,6 +61,7 @@ pub fn start_options(config: &Config, time_scale: f64) -> StartOptions {
             .clone()
             .filter(|_| config.service.api.token_from_environment),
         notify: crate::notify::Notifier::from_env().map(Arc::new),
+        transport: crate::transport::TransportOptions::default(),
     }
 }
 

@@ -34,6 +34,8 @@ pub mod recorder;
 pub mod runner;
 pub mod server;
 pub mod settings;
+pub mod tls;
+pub mod transport;
 
 pub use error::ServiceError;
 pub use pilot::{OperatorActions, Pilot, TickOutput};

@@ -100,6 +100,9 @@ pub struct Metrics {
     pub frame_rate_milli: AtomicU64,
     /// Open `/api/live` connections.
     pub live_clients: AtomicU64,
+    /// Of those, the ones opened with the operator's token (they keep a landing going when
+    /// `hover_on_client_loss` is set).
+    pub operator_live_clients: AtomicU64,
     /// Open `/api/video.mjpeg` connections.
     pub video_clients: AtomicU64,
     /// Flight log lines not written: the writer fell behind, or the disk was below the
@@ -115,6 +118,17 @@ pub struct Metrics {
     pub recorder_fault: Mutex<Option<String>>,
     /// Events dropped for a slow WebSocket client.
     pub live_lagged: AtomicU64,
+    /// Requests refused for a wrong token.
+    pub auth_failures: AtomicU64,
+    /// Requests refused because their address sent too many wrong tokens.
+    pub auth_limited: AtomicU64,
+    /// TLS connections that did not complete their handshake.
+    pub tls_failures: AtomicU64,
+    /// Connections closed because the peer took no data while a write waited (see
+    /// `transport::WriteDeadline`).
+    pub write_stalls: AtomicU64,
+    /// Live-feed clients disconnected for not taking a message in time.
+    pub live_dropped: AtomicU64,
 }
 
 impl Metrics {
@@ -144,7 +158,7 @@ impl Metrics {
             "alight_frame_to_command_seconds",
             "Frame handed over by the vehicle to the velocity command computed from its detection sent.",
         );
-        let counters: [(&str, &str, &str, u64); 7] = [
+        let counters: [(&str, &str, &str, u64); 12] = [
             (
                 "alight_loop_overruns_total",
                 "counter",
@@ -187,6 +201,36 @@ impl Metrics {
                 "Events skipped for slow WebSocket clients.",
                 self.live_lagged.load(Ordering::Relaxed),
             ),
+            (
+                "alight_auth_failures_total",
+                "counter",
+                "Requests refused for a wrong token.",
+                self.auth_failures.load(Ordering::Relaxed),
+            ),
+            (
+                "alight_auth_limited_total",
+                "counter",
+                "Requests refused (429) because their address sent too many wrong tokens.",
+                self.auth_limited.load(Ordering::Relaxed),
+            ),
+            (
+                "alight_tls_handshake_failures_total",
+                "counter",
+                "TLS connections closed before their handshake completed.",
+                self.tls_failures.load(Ordering::Relaxed),
+            ),
+            (
+                "alight_write_stalls_total",
+                "counter",
+                "Connections closed because the peer took no data while a write waited.",
+                self.write_stalls.load(Ordering::Relaxed),
+            ),
+            (
+                "alight_live_dropped_total",
+                "counter",
+                "Live-feed clients disconnected for not taking a message in time.",
+                self.live_dropped.load(Ordering::Relaxed),
+            ),
         ];
         for (name, kind, help, v) in counters {
             let _ = writeln!(
@@ -203,9 +247,12 @@ impl Metrics {
         let _ = writeln!(
             out,
             "# HELP alight_clients Open streaming connections.\n# TYPE alight_clients gauge\n\
-             alight_clients{{endpoint=\"live\"}} {}\nalight_clients{{endpoint=\"video\"}} {}",
+             alight_clients{{endpoint=\"live\"}} {}\nalight_clients{{endpoint=\"video\"}} {}\n\
+             # HELP alight_operator_live_clients Open /api/live connections with the operator's token.\n\
+             # TYPE alight_operator_live_clients gauge\nalight_operator_live_clients {}",
             self.live_clients.load(Ordering::Relaxed),
-            self.video_clients.load(Ordering::Relaxed)
+            self.video_clients.load(Ordering::Relaxed),
+            self.operator_live_clients.load(Ordering::Relaxed),
         );
         out
     }
@@ -247,6 +294,11 @@ mod tests {
             "alight_recorder_deleted_total",
             "alight_recorder_below_floor 0",
             "alight_recorder_fault 0",
+            "alight_auth_failures_total 0",
+            "alight_auth_limited_total 0",
+            "alight_tls_handshake_failures_total 0",
+            "alight_write_stalls_total 0",
+            "alight_live_dropped_total 0",
         ] {
             assert!(text.contains(name), "{name} missing");
         }

@@ -8,7 +8,13 @@ use crate::notify::Notifier;
 use crate::pilot::Pilot;
 use crate::recorder::Recorder;
 use crate::runner::{self, LoopHandles, LoopThread, Status};
-use crate::settings::{resolve_token, LoopOptions, ResolvedToken, ServiceSettings};
+use crate::settings::{
+    check_transport, resolve_token, LoopOptions, ResolvedToken, ServiceSettings,
+};
+use crate::tls::TlsListener;
+use crate::transport::{ClientAddr, PlainListener, TransportOptions};
+use axum::extract::connect_info::Connected;
+use axum::serve::{IncomingStream, Listener};
 use std::future::Future;
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -31,11 +37,14 @@ pub struct StartOptions {
     pub env_token: Option<String>,
     /// systemd's notification socket: ready, watchdog keep-alives, stopping.
     pub notify: Option<Arc<Notifier>>,
+    /// The connections' write deadline and send buffer.
+    pub transport: TransportOptions,
 }
 
 /// A running service.
 pub struct Running {
     addr: SocketAddr,
+    tls: bool,
     token: ResolvedToken,
     handles: LoopHandles,
     loop_thread: Option<LoopThread>,
@@ -55,6 +64,11 @@ pub async fn start<P: Pilot>(
         settings.token.as_deref(),
         options.env_token.as_deref(),
     )?;
+    check_transport(settings)?;
+    let tls_config = match &settings.tls {
+        Some(files) => Some(crate::tls::server_config(&files.cert, &files.key)?),
+        None => None,
+    };
     let listener = tokio::net::TcpListener::bind(settings.listen)
         .await
         .map_err(|source| ServiceError::Bind {
@@ -82,10 +96,14 @@ pub async fn start<P: Pilot>(
     let (live_status, _) = watch::channel(api::live::status_message(&first, &metrics));
     let state = AppState {
         handles: handles.clone(),
-        auth: Auth::new(token.token.clone(), settings.reads_need_token),
+        auth: Auth::new(
+            token.token.clone(),
+            settings.viewer_token.clone(),
+            settings.reads_need_token,
+        ),
         pads,
         flights_dir,
-        metrics,
+        metrics: metrics.clone(),
         hover_on_client_loss: settings.hover_on_client_loss,
         live_status,
         shutting_down: shutting_down.clone(),
@@ -104,22 +122,50 @@ pub async fn start<P: Pilot>(
     }
     tokio::spawn(api::live_sampler(state.clone()));
     let app = api::router(state, options.static_dir);
-    let mut stop = shutting_down;
-    let server = tokio::spawn(async move {
-        axum::serve(listener, app)
-            .with_graceful_shutdown(async move {
-                let _ = stop.wait_for(|s| *s).await;
-            })
-            .await
-    });
+    let server = match tls_config {
+        Some(config) => {
+            let listener = TlsListener::new(listener, config, options.transport, metrics)
+                .map_err(ServiceError::Http)?;
+            spawn_server(listener, app, shutting_down)
+        }
+        None => {
+            let listener = PlainListener::new(listener, options.transport, metrics);
+            spawn_server(listener, app, shutting_down)
+        }
+    };
     Ok(Running {
         addr,
+        tls: settings.tls.is_some(),
         token,
         handles,
         loop_thread: Some(loop_thread),
         shutdown_tx,
         server,
         notify: options.notify,
+    })
+}
+
+/// Serve `app` on `listener` until `shutting_down` turns true, with each request's peer address
+/// (the failed-authentication limit counts by it).
+fn spawn_server<L>(
+    listener: L,
+    app: axum::Router,
+    mut shutting_down: watch::Receiver<bool>,
+) -> tokio::task::JoinHandle<std::io::Result<()>>
+where
+    L: Listener,
+    L::Addr: std::fmt::Debug,
+    for<'a> ClientAddr: Connected<IncomingStream<'a, L>>,
+{
+    tokio::spawn(async move {
+        axum::serve(
+            listener,
+            app.into_make_service_with_connect_info::<ClientAddr>(),
+        )
+        .with_graceful_shutdown(async move {
+            let _ = shutting_down.wait_for(|s| *s).await;
+        })
+        .await
     })
 }
 
@@ -131,6 +177,12 @@ impl Running {
     /// The bound address (useful with port 0).
     pub fn addr(&self) -> SocketAddr {
         self.addr
+    }
+
+    /// Where to connect: `http://ADDR` or `https://ADDR`.
+    pub fn url(&self) -> String {
+        let scheme = if self.tls { "https" } else { "http" };
+        format!("{scheme}://{}", self.addr)
     }
 
     /// The token operators must send.
@@ -190,14 +242,13 @@ pub async fn serve<P: Pilot>(
     shutdown: impl Future<Output = ()>,
 ) -> Result<(), ServiceError> {
     let running = start(pilot, settings, options).await?;
-    println!("{}", login_banner(running.addr(), running.token()));
+    println!("{}", login_banner(&running.url(), running.token()));
     running.run_until(shutdown).await
 }
 
 /// What `alight serve` prints: the URL and how to log in.
-pub fn login_banner(addr: SocketAddr, token: &ResolvedToken) -> String {
+pub fn login_banner(url: &str, token: &ResolvedToken) -> String {
     use crate::settings::TokenSource;
-    let url = format!("http://{addr}");
     let source = match token.source {
         TokenSource::Config => "from the configuration",
         TokenSource::Environment => "from ALIGHT_TOKEN",
@@ -207,9 +258,11 @@ pub fn login_banner(addr: SocketAddr, token: &ResolvedToken) -> String {
         "alight serving on {url}\n\
          dashboard: {url}/#token={t}\n\
          token ({source}): {t}\n\
-         try: curl -s {url}/api/status\n\
-         \x20    curl -s -X POST -H 'Authorization: Bearer {t}' {url}/api/arm\n\
-         \x20    curl -s -X POST -H 'Authorization: Bearer {t}' {url}/api/abort",
-        t = token.token
+         try: curl -s{k} {url}/api/status\n\
+         \x20    curl -s{k} -X POST -H 'Authorization: Bearer {t}' {url}/api/arm\n\
+         \x20    curl -s{k} -X POST -H 'Authorization: Bearer {t}' {url}/api/abort",
+        t = token.token,
+        // A self-signed certificate: curl must be told (or given it with --cacert).
+        k = if url.starts_with("https") { " -k" } else { "" },
     )
 }

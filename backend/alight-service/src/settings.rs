@@ -1,7 +1,7 @@
 //! The service's own settings and the token rules of issue 5 item 3.
 
 use crate::error::ServiceError;
-pub use alight_config::RecorderConfig;
+pub use alight_config::{RecorderConfig, TlsFiles};
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -16,6 +16,12 @@ pub struct ServiceSettings {
     pub listen: SocketAddr,
     /// The operator token from the configuration; `ALIGHT_TOKEN` overrides it.
     pub token: Option<String>,
+    /// A viewer's token (reads and the live feed, never a command), if any.
+    pub viewer_token: Option<String>,
+    /// Serve HTTPS with these files; `None` serves plain HTTP.
+    pub tls: Option<TlsFiles>,
+    /// Serve plain HTTP on a non-loopback address.
+    pub allow_plain_http: bool,
     /// Read-only endpoints (status, pads, flights, video, metrics, OpenAPI) need the token too.
     /// `/healthz` is always open.
     pub reads_need_token: bool,
@@ -123,6 +129,26 @@ pub fn resolve_token(
     }
 }
 
+/// Refuse plain HTTP on an address other machines can reach, unless allowed, and a weak viewer
+/// token there.
+pub fn check_transport(settings: &ServiceSettings) -> Result<(), ServiceError> {
+    let listen = settings.listen;
+    if listen.ip().is_loopback() {
+        return Ok(());
+    }
+    if settings.tls.is_none() && !settings.allow_plain_http {
+        return Err(ServiceError::PlainHttp { addr: listen });
+    }
+    match &settings.viewer_token {
+        Some(t) if t.chars().count() < MIN_TOKEN_LEN => Err(ServiceError::InsecureListen {
+            addr: listen,
+            min_len: MIN_TOKEN_LEN,
+            reason: format!("the viewer token has {} characters", t.chars().count()),
+        }),
+        _ => Ok(()),
+    }
+}
+
 /// 32 hex characters from the kernel's random source.
 fn random_token() -> Result<String, ServiceError> {
     use std::io::Read;
@@ -172,6 +198,51 @@ mod tests {
         assert_eq!(a.source, TokenSource::Generated);
         assert_eq!(a.token.len(), 32);
         assert_ne!(a.token, b.token);
+    }
+
+    fn settings(listen: &str) -> ServiceSettings {
+        ServiceSettings {
+            listen: addr(listen),
+            token: Some("0123456789abcdef".into()),
+            viewer_token: None,
+            tls: None,
+            allow_plain_http: false,
+            reads_need_token: false,
+            data_dir: PathBuf::from("data/flights"),
+            recorder: RecorderConfig {
+                max_total_bytes: 1,
+                min_free_bytes: 0,
+            },
+            hover_on_client_loss: false,
+        }
+    }
+
+    #[test]
+    fn plain_http_only_on_loopback_unless_allowed() {
+        assert!(check_transport(&settings("127.0.0.1:8080")).is_ok());
+        assert!(check_transport(&settings("[::1]:8080")).is_ok());
+        let open = settings("0.0.0.0:8080");
+        let err = check_transport(&open).unwrap_err();
+        assert!(matches!(err, ServiceError::PlainHttp { .. }), "{err}");
+        let allowed = ServiceSettings {
+            allow_plain_http: true,
+            ..open.clone()
+        };
+        assert!(check_transport(&allowed).is_ok());
+        let tls = ServiceSettings {
+            tls: Some(TlsFiles {
+                cert: "cert.pem".into(),
+                key: "key.pem".into(),
+            }),
+            ..open.clone()
+        };
+        assert!(check_transport(&tls).is_ok());
+        let weak_viewer = ServiceSettings {
+            viewer_token: Some("short".into()),
+            ..tls
+        };
+        let err = check_transport(&weak_viewer).unwrap_err();
+        assert!(err.to_string().contains("viewer token"), "{err}");
     }
 
     #[test]

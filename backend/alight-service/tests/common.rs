@@ -43,8 +43,14 @@ impl Service {
         format!("{}{}", self.base, path)
     }
 
+    /// The live feed's URL: `ws://`, or `wss://` when the service serves TLS.
     pub fn ws_url(&self, query: &str) -> String {
-        format!("ws://{}/api/live{}", self.running.addr(), query)
+        let scheme = if self.base.starts_with("https") {
+            "wss"
+        } else {
+            "ws"
+        };
+        format!("{scheme}://{}/api/live{}", self.running.addr(), query)
     }
 
     pub fn status(&self) -> std::sync::Arc<alight_service::runner::Status> {
@@ -179,7 +185,7 @@ pub async fn start_with<P: Pilot>(
         .await
         .expect("service starts");
     Service {
-        base: format!("http://{}", running.addr()),
+        base: running.url(),
         running,
         http: reqwest::Client::new(),
         data,

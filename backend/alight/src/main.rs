@@ -35,6 +35,8 @@ enum Command {
     CheckConfig(cmd::check_config::Args),
     /// Fly the landing policy in the point-mass world and print each mode change.
     Demo(cmd::demo::Args),
+    /// Write a self-signed TLS certificate and key for the API (`DIR/cert.pem`, `DIR/key.pem`).
+    GenCert(cmd::gen_cert::Args),
     /// Draw a flight log: control signals over time, background by mode, lines at events.
     Plot(cmd::plot::Args),
     /// Bench check of the DJI aircraft link, propellers off: authority, joystick, gimbal, zoom
@@ -58,6 +60,7 @@ fn main() -> ExitCode {
         Command::Detect(args) => cmd::detect::run(args),
         Command::CheckConfig(args) => cmd::check_config::run(args),
         Command::Demo(args) => cmd::demo::run(args),
+        Command::GenCert(args) => cmd::gen_cert::run(args),
         Command::Plot(args) => cmd::plot::run(args),
         Command::PsdkProbe(args) => cmd::psdk_probe::run(args),
         Command::Serve(args) => cmd::serve::run(args),

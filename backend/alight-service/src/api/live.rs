@@ -6,7 +6,7 @@
 //! does not take a message within [`SEND_TIMEOUT`] is disconnected. Nothing here can make the
 //! loop wait.
 
-use super::auth::Access;
+use super::auth::{Access, Role};
 use super::AppState;
 use crate::metrics::Metrics;
 use crate::pilot::AbortReason;
@@ -47,44 +47,52 @@ pub fn status_body(
     params(("token" = Option<String>, Query, description = "The token, if not sent as a header")),
     responses(
         (status = 101, description = "WebSocket: status at 10 Hz and events"),
-        (status = 401, body = super::ApiError), (status = 403, body = super::ApiError)))]
+        (status = 401, body = super::ApiError), (status = 403, body = super::ApiError),
+        (status = 429, body = super::ApiError)))]
 pub async fn upgrade(State(state): State<AppState>, req: Request) -> Response {
-    if let Err(e) = state
-        .auth
-        .check(Access::Live, req.method(), req.headers(), req.uri().query())
-    {
-        return super::unauthorized(e);
-    }
     let (mut parts, _) = req.into_parts();
+    let role = match super::authorize(&state, Access::Live, &parts) {
+        Ok(role) => role,
+        Err(denied) => return denied.into_response(),
+    };
     let ws = match WebSocketUpgrade::from_request_parts(&mut parts, &state).await {
         Ok(ws) => ws,
         Err(rejection) => return rejection.into_response(),
     };
+    let operator = role == Some(Role::Operator);
     ws.max_message_size(super::MAX_BODY_BYTES)
-        .on_upgrade(move |socket| client(state, socket))
+        .on_upgrade(move |socket| client(state, socket, operator))
 }
 
-/// Counts the client while it is connected; on the last disconnect during a landing, aborts if
-/// the configuration says to hover on client loss.
+/// Counts the client while it is connected; on the last operator's disconnect during a landing,
+/// aborts if the configuration says to hover on client loss (a viewer's screen never keeps a
+/// landing going).
 struct ClientGuard {
     state: AppState,
+    operator: bool,
 }
 
 impl ClientGuard {
-    fn new(state: AppState) -> Self {
+    fn new(state: AppState, operator: bool) -> Self {
         state.metrics.live_clients.fetch_add(1, Ordering::SeqCst);
-        ClientGuard { state }
+        if operator {
+            state
+                .metrics
+                .operator_live_clients
+                .fetch_add(1, Ordering::SeqCst);
+        }
+        ClientGuard { state, operator }
     }
 }
 
 impl Drop for ClientGuard {
     fn drop(&mut self) {
-        let left = self
-            .state
-            .metrics
-            .live_clients
-            .fetch_sub(1, Ordering::SeqCst)
-            - 1;
+        let metrics = &self.state.metrics;
+        metrics.live_clients.fetch_sub(1, Ordering::SeqCst);
+        if !self.operator {
+            return;
+        }
+        let left = metrics.operator_live_clients.fetch_sub(1, Ordering::SeqCst) - 1;
         let shutting_down = *self.state.shutting_down.borrow();
         if left == 0
             && self.state.hover_on_client_loss
@@ -102,15 +110,15 @@ impl Drop for ClientGuard {
     }
 }
 
-async fn client(state: AppState, socket: WebSocket) {
-    let _guard = ClientGuard::new(state.clone());
+async fn client(state: AppState, socket: WebSocket, operator: bool) {
+    let _guard = ClientGuard::new(state.clone(), operator);
     let (mut tx, mut rx) = socket.split();
     let mut status = state.live_status.subscribe();
     let mut events = state.handles.events.subscribe();
     let mut shutting_down = state.shutting_down.clone();
     // The first message is the status as it is now.
     let first = status_message(&state.handles.status.borrow().clone(), &state.metrics);
-    if !send(&mut tx, &first).await {
+    if send(&mut tx, &first).await != Sent::Yes {
         return;
     }
     loop {
@@ -136,20 +144,39 @@ async fn client(state: AppState, socket: WebSocket) {
             },
             _ = shutting_down.changed() => break,
         };
-        if !send(&mut tx, &msg).await {
-            break;
+        match send(&mut tx, &msg).await {
+            Sent::Yes => {}
+            Sent::Closed => break,
+            Sent::TimedOut => {
+                state.metrics.live_dropped.fetch_add(1, Ordering::Relaxed);
+                tracing::info!(
+                    "live-feed client took no message for {SEND_TIMEOUT:?}: disconnected"
+                );
+                break;
+            }
         }
     }
     let _ = tx.send(Message::Close(None)).await;
 }
 
-async fn send<S>(tx: &mut S, msg: &str) -> bool
+/// How a send ended.
+#[derive(Debug, PartialEq, Eq)]
+enum Sent {
+    Yes,
+    /// The connection is gone.
+    Closed,
+    /// The client took nothing for [`SEND_TIMEOUT`].
+    TimedOut,
+}
+
+async fn send<S>(tx: &mut S, msg: &str) -> Sent
 where
     S: futures_util::Sink<Message> + Unpin,
 {
     let m = Message::Text(msg.into());
-    matches!(
-        tokio::time::timeout(SEND_TIMEOUT, tx.send(m)).await,
-        Ok(Ok(()))
-    )
+    match tokio::time::timeout(SEND_TIMEOUT, tx.send(m)).await {
+        Ok(Ok(())) => Sent::Yes,
+        Ok(Err(_)) => Sent::Closed,
+        Err(_) => Sent::TimedOut,
+    }
 }

@@ -14,7 +14,7 @@ pub mod video;
 use crate::metrics::Metrics;
 use crate::pilot::PadSummary;
 use crate::runner::LoopHandles;
-use auth::{Access, Auth};
+use auth::{Access, Auth, Denied, Role};
 use axum::body::Body;
 use axum::extract::{Request, State};
 use axum::http::{header, HeaderValue, StatusCode};
@@ -63,12 +63,15 @@ pub fn router(state: AppState, static_dir: Option<PathBuf>) -> Router {
         .route_layer(middleware::from_fn_with_state(state.clone(), read_guard));
     let writes = Router::new()
         .route("/api/arm", post(handlers::arm))
-        .route("/api/abort", post(handlers::abort))
         .route("/api/pad", put(handlers::select_pad))
         .route_layer(middleware::from_fn_with_state(state.clone(), write_guard));
+    let abort = Router::new()
+        .route("/api/abort", post(handlers::abort))
+        .route_layer(middleware::from_fn_with_state(state.clone(), abort_guard));
     let mut app = Router::new()
         .merge(reads)
         .merge(writes)
+        .merge(abort)
         // The WebSocket checks its own token (header or `?token=`) before upgrading.
         .route("/api/live", get(live::upgrade))
         .route("/healthz", get(handlers::healthz));
@@ -114,25 +117,48 @@ async fn write_guard(State(state): State<AppState>, req: Request, next: Next) ->
     guard(Access::Write, &state, req, next).await
 }
 
+async fn abort_guard(State(state): State<AppState>, req: Request, next: Next) -> Response {
+    guard(Access::Abort, &state, req, next).await
+}
+
 async fn guard(access: Access, state: &AppState, req: Request, next: Next) -> Response {
-    match state
-        .auth
-        .check(access, req.method(), req.headers(), req.uri().query())
-    {
-        Ok(()) => next.run(req).await,
-        Err(e) => unauthorized(e),
+    let (parts, body) = req.into_parts();
+    match authorize(state, access, &parts) {
+        Ok(_) => next.run(Request::from_parts(parts, body)).await,
+        Err(denied) => denied.into_response(),
     }
 }
 
-/// 401 answers name the scheme.
-pub(crate) fn unauthorized(e: ApiError) -> Response {
-    let is_401 = e.status == StatusCode::UNAUTHORIZED;
-    let mut r = e.into_response();
-    if is_401 {
-        r.headers_mut()
-            .insert(header::WWW_AUTHENTICATE, HeaderValue::from_static("Bearer"));
+/// Check a request's credential from its peer's address, now, counting refusals in the metrics.
+pub(crate) fn authorize(
+    state: &AppState,
+    access: Access,
+    parts: &axum::http::request::Parts,
+) -> Result<Option<Role>, Denied> {
+    use std::sync::atomic::Ordering;
+    let client = parts
+        .extensions
+        .get::<axum::extract::ConnectInfo<crate::transport::ClientAddr>>()
+        .map(|info| info.0 .0.ip());
+    let result = state.auth.check(
+        access,
+        &parts.method,
+        &parts.headers,
+        parts.uri.query(),
+        client,
+        std::time::Instant::now(),
+    );
+    match &result {
+        Err(Denied::WrongToken) => {
+            state.metrics.auth_failures.fetch_add(1, Ordering::Relaxed);
+            tracing::warn!(client = ?client, "wrong API token");
+        }
+        Err(Denied::Limited { .. }) => {
+            state.metrics.auth_limited.fetch_add(1, Ordering::Relaxed);
+        }
+        _ => {}
     }
-    r
+    result
 }
 
 /// Refuse a declared body over the limit before anything reads it (chunked bodies are limited

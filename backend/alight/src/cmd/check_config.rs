@@ -114,12 +114,29 @@ fn summary(c: &Config) -> String {
         "  detector      decimate {}, sigma {}, refine edges {}, {} threads, max hamming {}",
         d.quad_decimate, d.quad_sigma, d.refine_edges, d.threads, d.max_hamming
     );
-    let auth = match (&s.api.token, s.api.read_only_needs_auth) {
-        (None, _) => format!("no token (set api.token or {TOKEN_ENV} to require one)"),
+    let api = &s.api;
+    let auth = match (&api.token, api.read_only_needs_auth) {
+        (None, _) => format!(
+            "commands need a token made for each run (set api.token or {TOKEN_ENV} to choose one)"
+        ),
         (Some(_), false) => "token required for commands".to_string(),
         (Some(_), true) => "token required for every endpoint".to_string(),
     };
-    let _ = writeln!(out, "  api           {}, {auth}", s.api.listen);
+    let viewer = if api.viewer_token.is_some() {
+        ", a viewer token"
+    } else {
+        ""
+    };
+    let transport = match (&api.tls, api.allow_plain_http) {
+        (Some(tls), _) => format!("HTTPS with {}", tls.cert.display()),
+        (None, false) => "plain HTTP on loopback only".to_string(),
+        (None, true) => "plain HTTP on any address".to_string(),
+    };
+    let _ = writeln!(
+        out,
+        "  api           {}, {transport}, {auth}{viewer}",
+        api.listen
+    );
     let _ = writeln!(
         out,
         "  flight logs   {}, at most {} MB, keeping {} MB free",

@@ -5,6 +5,7 @@ pub mod calibrate;
 pub mod check_config;
 pub mod demo;
 pub mod detect;
+pub mod gen_cert;
 pub mod plot;
 pub mod psdk_probe;
 pub mod serve;

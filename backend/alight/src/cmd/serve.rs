@@ -28,6 +28,13 @@ pub struct Args {
     /// Listen address, overriding the configuration's `api.listen`.
     #[arg(long)]
     pub listen: Option<SocketAddr>,
+    /// Serve HTTPS with this PEM certificate chain, overriding `api.tls_cert` (needs
+    /// --tls-key; `alight gen-cert` makes a pair).
+    #[arg(long, requires = "tls_key", value_name = "FILE")]
+    pub tls_cert: Option<PathBuf>,
+    /// The PEM private key of --tls-cert, overriding `api.tls_key`.
+    #[arg(long, requires = "tls_cert", value_name = "FILE")]
+    pub tls_key: Option<PathBuf>,
     /// Simulator only: loop-clock seconds per wall-clock second (1 = real time), (0, 20].
     #[arg(long, default_value_t = 1.0)]
     pub time_scale: f64,
@@ -44,13 +51,16 @@ pub fn run(args: Args) -> ExitCode {
         eprintln!("alight serve: --time-scale must be in (0, 20], and 1 with a real aircraft");
         return ExitCode::from(2);
     }
-    let config = match alight_config::Config::load_with_env(&args.config) {
+    let mut config = match alight_config::Config::load_with_env(&args.config) {
         Ok(c) => c,
         Err(e) => {
             eprintln!("alight serve: {e}");
             return ExitCode::from(2);
         }
     };
+    if let (Some(cert), Some(key)) = (args.tls_cert, args.tls_key) {
+        config.service.api.tls = Some(alight_config::TlsFiles { cert, key });
+    }
     for model in [&config.camera.wide, &config.camera.zoom, &config.camera.ir] {
         if !model.is_calibrated() {
             tracing::warn!(
@@ -63,7 +73,12 @@ pub fn run(args: Args) -> ExitCode {
     let scenario = args.scenario.as_deref();
     match launch::run_blocking(&config, vehicle, scenario, args.listen, args.time_scale) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e @ (ServiceError::InsecureListen { .. } | ServiceError::VehicleNotInBuild(_))) => {
+        Err(
+            e @ (ServiceError::InsecureListen { .. }
+            | ServiceError::PlainHttp { .. }
+            | ServiceError::Tls { .. }
+            | ServiceError::VehicleNotInBuild(_)),
+        ) => {
             eprintln!("alight serve: {e}");
             ExitCode::from(2)
         }
