@@ -536,6 +536,68 @@ async fn documents_metrics_health_video_and_live_feed() {
     s.running.stop().await.unwrap();
 }
 
+/// A generic HTTP client (a fuzzer, a browser's address bar) gets a JSON 400 at once from the
+/// WebSocket route, naming the handshake header it lacks, instead of a hang or a bare 400.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_plain_get_of_the_live_feed_is_a_quick_json_400() {
+    let s = service().await;
+    let live = || s.http.get(s.url("/api/live")).bearer_auth(TOKEN);
+    let handshake = |version: &str, key: &str| {
+        live()
+            .header("connection", "keep-alive, Upgrade")
+            .header("upgrade", "websocket")
+            .header("sec-websocket-version", version)
+            .header("sec-websocket-key", key)
+    };
+    let key = "dGhlIHNhbXBsZSBub25jZQ==";
+    let cases = [
+        (live(), "`Connection` must list `Upgrade`"),
+        (handshake("8", key), "`Sec-WebSocket-Version` must be 13"),
+        (
+            handshake("13", "not base64"),
+            "`Sec-WebSocket-Key` must be 16 bytes",
+        ),
+        (
+            handshake("13", "dGhlIHNhbXBsZSBub25jZR=="),
+            "`Sec-WebSocket-Key`",
+        ),
+    ];
+    for (req, detail) in cases {
+        let r = tokio::time::timeout(Duration::from_secs(5), req.send())
+            .await
+            .expect("an answer in time")
+            .unwrap();
+        let e = error_body(r, 400).await;
+        assert_eq!(e["error"], "bad_handshake", "{e}");
+        assert!(e["detail"].as_str().unwrap().contains(detail), "{e}");
+    }
+    // The token is checked first: no credential, no hint about the handshake.
+    let r = s.http.get(s.url("/api/live")).send().await.unwrap();
+    error_body(r, 401).await;
+    let doc: serde_json::Value = s.get_json("/api/openapi.json").await;
+    let live_doc = &doc["paths"]["/api/live"]["get"];
+    for code in ["101", "400", "401", "403"] {
+        assert!(live_doc["responses"][code].is_object(), "{code} documented");
+    }
+    let headers: Vec<&str> = live_doc["parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| p["in"] == "header" && p["required"] == true)
+        .map(|p| p["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        headers,
+        [
+            "Connection",
+            "Upgrade",
+            "Sec-WebSocket-Version",
+            "Sec-WebSocket-Key"
+        ]
+    );
+    s.running.stop().await.unwrap();
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn psdk_without_the_feature_says_how_to_build_it() {
     let config = common::config();

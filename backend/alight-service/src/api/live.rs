@@ -7,12 +7,13 @@
 //! loop wait.
 
 use super::auth::Access;
-use super::AppState;
+use super::{ApiError, AppState};
 use crate::metrics::Metrics;
 use crate::pilot::AbortReason;
 use crate::runner::{OperatorRequest, Status};
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
 use axum::extract::{FromRequestParts, Request, State};
+use axum::http::{header, HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Response};
 use futures_util::{SinkExt, StreamExt};
 use std::sync::atomic::Ordering;
@@ -43,11 +44,64 @@ pub fn status_body(
     body
 }
 
-#[utoipa::path(get, path = "/api/live", tag = "status",
-    params(("token" = Option<String>, Query, description = "The token, if not sent as a header")),
+/// The WebSocket handshake (RFC 6455 section 4.1) on this route, one header per line, as the
+/// OpenAPI document gives it (`params` of [`upgrade`], the patterns are the same rules):
+/// `Connection` lists the token `upgrade`, `Upgrade` is `websocket` (both case-insensitive),
+/// `Sec-WebSocket-Version` is `13` and `Sec-WebSocket-Key` is 16 bytes in base64. A plain GET
+/// (a browser's address bar, a generic HTTP client) gets a JSON 400 at once, not a hang.
+fn check_handshake(headers: &HeaderMap) -> Result<(), ApiError> {
+    let value = |name: &header::HeaderName| headers.get(name).and_then(|v| v.to_str().ok());
+    let connection_upgrade = value(&header::CONNECTION).is_some_and(|v| {
+        v.split(',')
+            .any(|t| t.trim_matches([' ', '\t']).eq_ignore_ascii_case("upgrade"))
+    });
+    let problem = if !connection_upgrade {
+        "`Connection` must list `Upgrade`"
+    } else if !value(&header::UPGRADE).is_some_and(|v| v.eq_ignore_ascii_case("websocket")) {
+        "`Upgrade` must be `websocket`"
+    } else if value(&header::SEC_WEBSOCKET_VERSION) != Some("13") {
+        "`Sec-WebSocket-Version` must be 13"
+    } else if !value(&header::SEC_WEBSOCKET_KEY).is_some_and(is_websocket_key) {
+        "`Sec-WebSocket-Key` must be 16 bytes in base64"
+    } else {
+        return Ok(());
+    };
+    Err(ApiError::new(
+        StatusCode::BAD_REQUEST,
+        "bad_handshake",
+        format!("/api/live is a WebSocket: {problem}"),
+    ))
+}
+
+/// 16 bytes in base64: 22 characters of the alphabet, the last of them with its low 4 bits
+/// zero (`A`, `Q`, `g`, `w`), then `==`.
+fn is_websocket_key(key: &str) -> bool {
+    let b = key.as_bytes();
+    let alphabet = |c: &u8| c.is_ascii_alphanumeric() || *c == b'+' || *c == b'/';
+    b.len() == 24
+        && b[..21].iter().all(alphabet)
+        && matches!(b[21], b'A' | b'Q' | b'g' | b'w')
+        && &b[22..] == b"=="
+}
+
+#[utoipa::path(get, path = "/api/live", tag = "status", security(("bearer" = [])),
+    params(
+        ("token" = Option<String>, Query, description = "The token, if not sent as a header"),
+        ("Connection" = String, Header, description = "Lists the token `Upgrade`",
+            pattern = "^([^,]*,)*[ \\t]*[Uu][Pp][Gg][Rr][Aa][Dd][Ee][ \\t]*(,[^,]*)*$",
+            example = "Upgrade"),
+        ("Upgrade" = String, Header, description = "`websocket`",
+            pattern = "^[Ww][Ee][Bb][Ss][Oo][Cc][Kk][Ee][Tt]$", example = "websocket"),
+        ("Sec-WebSocket-Version" = String, Header, pattern = "^13$", example = "13"),
+        ("Sec-WebSocket-Key" = String, Header, description = "16 random bytes in base64",
+            pattern = "^[A-Za-z0-9+/]{21}[AQgw]==$", example = "dGhlIHNhbXBsZSBub25jZQ=="),
+    ),
     responses(
         (status = 101, description = "WebSocket: status at 10 Hz and events"),
-        (status = 401, body = super::ApiError), (status = 403, body = super::ApiError)))]
+        (status = 400, description = "Not a WebSocket handshake (a plain GET)",
+            body = super::ApiError),
+        (status = 401, body = super::ApiError), (status = 403, body = super::ApiError),
+        (status = 426, description = "This connection cannot be upgraded", body = super::ApiError)))]
 pub async fn upgrade(State(state): State<AppState>, req: Request) -> Response {
     if let Err(e) = state
         .auth
@@ -55,10 +109,16 @@ pub async fn upgrade(State(state): State<AppState>, req: Request) -> Response {
     {
         return super::unauthorized(e);
     }
+    if let Err(e) = check_handshake(req.headers()) {
+        return e.into_response();
+    }
     let (mut parts, _) = req.into_parts();
     let ws = match WebSocketUpgrade::from_request_parts(&mut parts, &state).await {
         Ok(ws) => ws,
-        Err(rejection) => return rejection.into_response(),
+        Err(rejection) => {
+            let detail = rejection.body_text();
+            return ApiError::new(rejection.status(), "bad_handshake", detail).into_response();
+        }
     };
     ws.max_message_size(super::MAX_BODY_BYTES)
         .on_upgrade(move |socket| client(state, socket))
@@ -152,4 +212,65 @@ where
         tokio::time::timeout(SEND_TIMEOUT, tx.send(m)).await,
         Ok(Ok(()))
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use axum::http::HeaderValue;
+
+    #[test]
+    fn websocket_keys_are_16_bytes_in_base64() {
+        for key in [
+            "dGhlIHNhbXBsZSBub25jZQ==",
+            "AAAAAAAAAAAAAAAAAAAAAA==",
+            "+/+/+/+/+/+/+/+/+/+/+w==",
+        ] {
+            assert!(is_websocket_key(key), "{key}");
+        }
+        for key in [
+            "",
+            "dGhlIHNhbXBsZSBub25jZR==",
+            "dGhlIHNhbXBsZSBub25jZQ=",
+            "dGhlIHNhbXBsZSBub25jZQ===",
+            "dGhlIHNhbXBsZSBub25jZQ",
+            "dGhlIHNhbXBsZSBub25j-Q==",
+            "dGhlIHNhbXBsZSBub25jZQ\u{e9}=",
+        ] {
+            assert!(!is_websocket_key(key), "{key}");
+        }
+    }
+
+    #[test]
+    fn the_connection_header_lists_upgrade_as_a_token() {
+        let with = |connection: &str| {
+            let mut h = HeaderMap::new();
+            h.insert(
+                header::CONNECTION,
+                HeaderValue::from_str(connection).unwrap(),
+            );
+            h.insert(header::UPGRADE, HeaderValue::from_static("WebSocket"));
+            h.insert(
+                header::SEC_WEBSOCKET_VERSION,
+                HeaderValue::from_static("13"),
+            );
+            h.insert(
+                header::SEC_WEBSOCKET_KEY,
+                HeaderValue::from_static("dGhlIHNhbXBsZSBub25jZQ=="),
+            );
+            check_handshake(&h).is_ok()
+        };
+        for ok in [
+            "Upgrade",
+            "upgrade",
+            "keep-alive, Upgrade",
+            "Upgrade,\tfoo",
+            ",UPGRADE,",
+        ] {
+            assert!(with(ok), "{ok}");
+        }
+        for refused in ["keep-alive", "upgrades", "up grade", "", "Upgrade-Insecure"] {
+            assert!(!with(refused), "{refused}");
+        }
+    }
 }
