@@ -598,6 +598,32 @@ async fn a_plain_get_of_the_live_feed_is_a_quick_json_400() {
     s.running.stop().await.unwrap();
 }
 
+/// `PUT /api/pad` answers 422 `unknown_pad` for any id that is not configured: the schema says
+/// so, and admits exactly the configured ids (`{"id": ""}` is not schema-valid).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_pad_schema_admits_only_the_configured_pad_ids() {
+    let s = service().await;
+    let doc: serde_json::Value = s.get_json("/api/openapi.json").await;
+    let id = &doc["components"]["schemas"]["SelectPad"]["properties"]["id"];
+    assert_eq!(
+        id["enum"],
+        serde_json::json!(["active-ir", "passive-ir", "visual"])
+    );
+    assert_eq!(id["examples"], serde_json::json!(["active-ir"]));
+    assert!(doc["paths"]["/api/pad"]["put"]["responses"]["422"].is_object());
+    let r = s
+        .http
+        .put(s.url("/api/pad"))
+        .bearer_auth(TOKEN)
+        .json(&serde_json::json!({"id": ""}))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(error_body(r, 422).await["error"], "unknown_pad");
+    assert_untouched(&s);
+    s.running.stop().await.unwrap();
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn psdk_without_the_feature_says_how_to_build_it() {
     let config = common::config();

@@ -1,9 +1,13 @@
 //! `GET /api/openapi.json`: the OpenAPI 3 description, generated from the handlers'
-//! annotations and the request/response types.
+//! annotations and the request/response types, plus what only the running service knows (the
+//! configured pad ids).
 
-use super::handlers;
+use super::{handlers, AppState};
+use crate::pilot::PadSummary;
+use axum::extract::State;
 use axum::Json;
 use utoipa::openapi::security::{Http, HttpAuthScheme, SecurityScheme};
+use utoipa::openapi::{RefOr, Schema};
 use utoipa::{Modify, OpenApi};
 
 #[derive(OpenApi)]
@@ -56,6 +60,26 @@ impl Modify for BearerAuth {
 /// This document.
 #[utoipa::path(get, path = "/api/openapi.json", tag = "service",
     responses((status = 200, description = "OpenAPI 3 document", body = Object)))]
-pub async fn serve() -> Json<utoipa::openapi::OpenApi> {
-    Json(ApiDoc::openapi())
+pub async fn serve(State(state): State<AppState>) -> Json<utoipa::openapi::OpenApi> {
+    Json(document(&state.pads))
+}
+
+/// The document for a service with these pads: `PUT /api/pad` admits exactly their ids (any
+/// other id is a 422 `unknown_pad`), so a client can tell a valid body from the schema alone.
+fn document(pads: &[PadSummary]) -> utoipa::openapi::OpenApi {
+    let mut doc = ApiDoc::openapi();
+    let id = doc
+        .components
+        .as_mut()
+        .and_then(|c| c.schemas.get_mut("SelectPad"))
+        .and_then(|s| match s {
+            RefOr::T(Schema::Object(o)) => o.properties.get_mut("id"),
+            _ => None,
+        });
+    // `SelectPad` derives `ToSchema` with a `String` field `id`: always an inline object schema.
+    if let Some(RefOr::T(Schema::Object(id))) = id {
+        id.enum_values = Some(pads.iter().map(|p| p.id.clone().into()).collect());
+        id.examples = pads.iter().take(1).map(|p| p.id.clone().into()).collect();
+    }
+    doc
 }
