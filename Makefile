@@ -7,7 +7,7 @@ TARGET_DIR ?= $(or $(CARGO_TARGET_DIR),target)
 # `make run ARGS="--scenario config/scenarios/visual-168m.toml"`.
 ARGS ?=
 
-.PHONY: deps build run test fmt clippy bench
+.PHONY: deps build run test api-fuzz fmt clippy bench
 
 deps:
 	bash deploy/install-deps.sh
@@ -22,8 +22,15 @@ run: build
 
 test: deps
 	$(CARGO) test --workspace
+	$(MAKE) --no-print-directory api-fuzz
 	$(MAKE) --no-print-directory clippy
 	$(CARGO) fmt --all -- --check
+
+# Schemathesis (from PyPI, in a virtual environment under $(TARGET_DIR)/api-fuzz) against
+# `alight serve` on the simulated drone: every phase and check, a fixed seed, under a minute.
+api-fuzz: deps
+	$(CARGO) build -p alight
+	TARGET_DIR=$(TARGET_DIR) tests/api-fuzz/run.sh $(TARGET_DIR)/debug/alight
 
 fmt:
 	$(CARGO) fmt --all

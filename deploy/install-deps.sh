@@ -18,6 +18,7 @@ PACKAGES=(
     libavutil-dev     # alight-psdk feature `video`
     chromium          # tests/browser: dashboard tests in headless Chromium
     chromium-driver   # tests/browser: chromedriver
+    python3-venv      # tests/api-fuzz: a virtual environment for Schemathesis (from PyPI)
 )
 
 # Oldest Rust the workspace builds with (Cargo.toml `rust-version`).
