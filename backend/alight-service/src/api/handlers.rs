@@ -96,6 +96,8 @@ pub async fn pads(State(state): State<AppState>) -> Json<PadList> {
         (status = 200, body = Accepted),
         (status = 400, description = "Malformed JSON", body = ApiError),
         (status = 401, body = ApiError), (status = 403, body = ApiError),
+        (status = 429, description = "Too many wrong tokens from this address: see Retry-After",
+            body = ApiError),
         (status = 413, body = ApiError), (status = 415, body = ApiError),
         (status = 422, description = "Unknown pad (with `valid_ids`) or wrong fields",
             body = ApiError)))]
@@ -138,6 +140,8 @@ pub async fn select_pad(State(state): State<AppState>, headers: HeaderMap, body:
     responses(
         (status = 200, body = Accepted),
         (status = 401, body = ApiError), (status = 403, body = ApiError),
+        (status = 429, description = "Too many wrong tokens from this address: see Retry-After",
+            body = ApiError),
         (status = 409, description = "Already armed or the vehicle is not ready",
             body = ApiError)))]
 pub async fn arm(State(state): State<AppState>) -> Response {
@@ -163,7 +167,9 @@ pub async fn arm(State(state): State<AppState>) -> Response {
 #[utoipa::path(post, path = "/api/abort", tag = "operator", security(("bearer" = [])),
     responses(
         (status = 202, body = Accepted),
-        (status = 401, body = ApiError), (status = 403, body = ApiError)))]
+        (status = 401, body = ApiError), (status = 403, body = ApiError),
+        (status = 429, description = "Too many wrong tokens from this address (never for the \
+            operator's token): see Retry-After", body = ApiError)))]
 pub async fn abort(State(state): State<AppState>) -> Response {
     let req = OperatorRequest::Abort {
         reason: AbortReason::Operator,
