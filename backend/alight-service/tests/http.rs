@@ -239,7 +239,13 @@ async fn bad_input_is_a_json_4xx_and_changes_nothing() {
     use futures_util::SinkExt;
     let _ = ws.send("{\"arm\": true}".into()).await;
     let _ = ws.send(vec![0u8; 64 * 1024].into()).await;
-    tokio::time::sleep(Duration::from_millis(300)).await;
+    // The message over the size limit makes the server close the connection: once it has,
+    // it has read both (a wait on that, not on a fixed time).
+    let closed = tokio::time::timeout(Duration::from_secs(30), async {
+        while let Some(Ok(_)) = ws.next().await {}
+    })
+    .await;
+    assert!(closed.is_ok(), "the server kept a client that sent 64 KiB");
     drop(ws);
     let r = c.get(s.url("/healthz")).send().await.unwrap();
     assert_eq!(r.status(), 200);
