@@ -36,6 +36,9 @@ use std::time::{Duration, Instant};
 mod service;
 pub use service::{service_load, ServiceLoad, ServiceLoadOptions};
 
+mod soak;
+pub use soak::{resident_kb, soak, Soak, SoakLanding, SoakOptions};
+
 #[cfg(feature = "kornia-peer")]
 pub mod kornia;
 

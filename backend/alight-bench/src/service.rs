@@ -141,7 +141,7 @@ pub fn service_load(opts: &ServiceLoadOptions) -> Result<ServiceLoad, BenchError
     Ok(load)
 }
 
-fn runtime(name: &str) -> Result<tokio::runtime::Runtime, BenchError> {
+pub(crate) fn runtime(name: &str) -> Result<tokio::runtime::Runtime, BenchError> {
     tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -150,7 +150,7 @@ fn runtime(name: &str) -> Result<tokio::runtime::Runtime, BenchError> {
         .map_err(|e| service_error("runtime", e))
 }
 
-fn service_error(what: &str, e: impl std::fmt::Display) -> BenchError {
+pub(crate) fn service_error(what: &str, e: impl std::fmt::Display) -> BenchError {
     BenchError::Service(format!("{what}: {e}"))
 }
 
@@ -244,7 +244,11 @@ fn measure(
 
 /// `POST /api/arm` with the operator token until the loop accepts (409 while it has no
 /// telemetry yet).
-async fn arm(addr: SocketAddr, auth: &HeaderValue, host: &HeaderValue) -> Result<(), BenchError> {
+pub(crate) async fn arm(
+    addr: SocketAddr,
+    auth: &HeaderValue,
+    host: &HeaderValue,
+) -> Result<(), BenchError> {
     let limit = Instant::now() + ARM_LIMIT;
     loop {
         let mut sender = connect(addr).await?;
@@ -279,10 +283,10 @@ async fn arm(addr: SocketAddr, auth: &HeaderValue, host: &HeaderValue) -> Result
     }
 }
 
-type Sender = hyper::client::conn::http1::SendRequest<Empty<Bytes>>;
+pub(crate) type Sender = hyper::client::conn::http1::SendRequest<Empty<Bytes>>;
 
 /// One HTTP/1.1 connection (keep-alive), its driver on its own task.
-async fn connect(addr: SocketAddr) -> Result<Sender, BenchError> {
+pub(crate) async fn connect(addr: SocketAddr) -> Result<Sender, BenchError> {
     let stream = tokio::net::TcpStream::connect(addr)
         .await
         .map_err(|e| service_error("connect", e))?;

@@ -63,6 +63,12 @@ pub struct LoopPilot<V: Vehicle + VehicleClock> {
 }
 
 impl<V: Vehicle + VehicleClock + 'static> LoopPilot<V> {
+    /// The vehicle flown (the simulator's world, for a harness that acts in it between
+    /// landings).
+    pub fn vehicle_mut(&mut self) -> &mut V {
+        &mut self.vehicle
+    }
+
     /// Fly `vehicle` with `config`, following `pads[selected]` first.
     pub fn new(
         vehicle: V,

@@ -344,6 +344,38 @@ impl Sim {
         Ok(sim)
     }
 
+    /// The pilot carries the aircraft back to the scenario's start for another landing (a soak
+    /// of back-to-back landings): airframe, gimbal and camera as at the start, the motors
+    /// running, authority with the pilot. The clock, the wind, the pad's motion and the fault
+    /// schedule go on; the landing drift draws anew (`landings` mixes into its seed).
+    pub fn relaunch(&mut self, landings: u64) {
+        let scenario = &self.scenario;
+        let s = &scenario.start;
+        let start_up = scenario.pad.height_m + s.altitude_m;
+        let seed = scenario.seed ^ landings.wrapping_mul(0x9e37_79b9_7f4a_7c15);
+        self.drone = Drone::new(
+            scenario.drone,
+            self.hw.flight,
+            LandingDrift::new(scenario.landing, seed),
+            Vector3::new(0.0, 0.0, -start_up),
+            s.heading_deg,
+        );
+        self.gimbal = Gimbal::new(self.hw.gimbal, s.gimbal_pitch_deg, s.gimbal_yaw_deg);
+        self.reporter.sample(self.now, self.gimbal.dji_deg());
+        self.camera = Camera::new(
+            self.hw.camera,
+            &self.hw.rig.zoom,
+            scenario.sensor,
+            scenario.zoom,
+        );
+        self.camera_tilt = Tilt::default();
+        self.attitude = Tilt::default();
+        self.camera_motion = (Vector3::zeros(), Vector3::zeros());
+        self.authority = false;
+        self.last_velocity = None;
+        self.record_capture();
+    }
+
     /// Simulated time since the start.
     pub fn now(&self) -> Duration {
         self.now

@@ -46,6 +46,9 @@ enum Command {
     Serve(cmd::serve::Args),
     /// Fly simulated landings headless (lock-step) and print their results, or the paper's table.
     Sim(cmd::sim::Args),
+    /// Fly back-to-back simulated landings in the running service under client load, faster
+    /// than real time: memory, loop tick per landing, panics.
+    Soak(cmd::soak::Args),
 }
 
 fn main() -> ExitCode {
@@ -65,5 +68,6 @@ fn main() -> ExitCode {
         Command::PsdkProbe(args) => cmd::psdk_probe::run(args),
         Command::Serve(args) => cmd::serve::run(args),
         Command::Sim(args) => cmd::sim::run(args),
+        Command::Soak(args) => cmd::soak::run(args),
     }
 }

@@ -10,3 +10,4 @@ pub mod plot;
 pub mod psdk_probe;
 pub mod serve;
 pub mod sim;
+pub mod soak;
