@@ -535,91 +535,50 @@ mod tests {
         let t0 = Instant::now();
         let attacker: IpAddr = "192.168.1.66".parse().unwrap();
         let other: IpAddr = "192.168.1.7".parse().unwrap();
-        let wrong = bearer("guess-guess-guess");
-        let post = Method::POST;
-        let at = |s: u64| t0 + Duration::from_secs(s);
+        let (wrong, operator, viewer) = (
+            bearer("guess-guess-guess"),
+            bearer(OPERATOR),
+            bearer(VIEWER),
+        );
+        // A request of `access` with `h` from `client`, `s` seconds in.
+        let ask = |access, h: &HeaderMap, client, s: u64| {
+            let method = if access == Access::Read {
+                Method::GET
+            } else {
+                Method::POST
+            };
+            let now = t0 + Duration::from_secs(s);
+            Auth::check(&auth, access, &method, h, None, Some(client), now)
+        };
         for i in 0..MAX_FAILURES {
-            let r = Auth::check(
-                &auth,
-                Access::Write,
-                &post,
-                &wrong,
-                None,
-                Some(attacker),
-                at(1),
-            );
+            let r = ask(Access::Write, &wrong, attacker, 1);
             assert_eq!(r, Err(Denied::WrongToken), "failure {i}");
         }
         // Now even the right token is refused from that address, for the rest of the window...
-        let operator = bearer(OPERATOR);
-        let r = Auth::check(
-            &auth,
-            Access::Write,
-            &post,
-            &operator,
-            None,
-            Some(attacker),
-            at(2),
-        );
         assert_eq!(
-            r,
+            ask(Access::Write, &operator, attacker, 2),
             Err(Denied::Limited {
                 retry_after: Duration::from_secs(59)
             })
         );
-        let viewer = bearer(VIEWER);
-        let r = Auth::check(
-            &auth,
-            Access::Read,
-            &Method::GET,
-            &viewer,
-            None,
-            Some(attacker),
-            at(2),
-        );
+        let r = ask(Access::Read, &viewer, attacker, 2);
         assert!(matches!(r, Err(Denied::Limited { .. })), "{r:?}");
         // ...except the operator's abort, and a wrong token there is still refused.
-        let r = Auth::check(
-            &auth,
-            Access::Abort,
-            &post,
-            &operator,
-            None,
-            Some(attacker),
-            at(2),
+        assert_eq!(
+            ask(Access::Abort, &operator, attacker, 2),
+            Ok(Some(Role::Operator))
         );
-        assert_eq!(r, Ok(Some(Role::Operator)));
-        let r = Auth::check(
-            &auth,
-            Access::Abort,
-            &post,
-            &wrong,
-            None,
-            Some(attacker),
-            at(2),
-        );
+        let r = ask(Access::Abort, &wrong, attacker, 2);
         assert!(matches!(r, Err(Denied::Limited { .. })), "{r:?}");
         // Other addresses are not affected, and the window ends.
-        let r = Auth::check(
-            &auth,
-            Access::Write,
-            &post,
-            &operator,
-            None,
-            Some(other),
-            at(2),
+        assert_eq!(
+            ask(Access::Write, &operator, other, 2),
+            Ok(Some(Role::Operator))
         );
-        assert_eq!(r, Ok(Some(Role::Operator)));
-        let r = Auth::check(
-            &auth,
-            Access::Write,
-            &post,
-            &operator,
-            None,
-            Some(attacker),
-            at(61),
+        assert_eq!(
+            ask(Access::Write, &operator, attacker, 61),
+            Ok(Some(Role::Operator))
         );
-        assert_eq!(r, Ok(Some(Role::Operator)));
     }
 
     #[test]
