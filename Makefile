@@ -28,8 +28,11 @@ test: deps
 
 # Schemathesis (from PyPI, in a virtual environment under $(TARGET_DIR)/api-fuzz) against
 # `alight serve` on the simulated drone: every phase and check, a fixed seed, under a minute.
+# `cargo test --workspace --no-run` builds the binary with the test build's features (a no-op
+# after `cargo test --workspace`); `cargo build -p alight` would rebuild most of the workspace
+# with other features.
 api-fuzz: deps
-	$(CARGO) build -p alight
+	$(CARGO) test --workspace --no-run
 	TARGET_DIR=$(TARGET_DIR) tests/api-fuzz/run.sh $(TARGET_DIR)/debug/alight
 
 fmt:
