@@ -6,6 +6,7 @@ use std::process::ExitCode;
 
 mod cmd;
 mod logging;
+mod memory;
 
 #[derive(Parser)]
 #[command(
@@ -52,11 +53,13 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    let heap = memory::configure();
     let cli = Cli::parse();
     if let Err(e) = logging::init(cli.log_level.as_deref()) {
         eprintln!("error: {e}");
         return ExitCode::from(2);
     }
+    tracing::debug!(?heap, "heap set up");
     match cli.command {
         Command::Bench(args) => cmd::bench::run(args),
         Command::Calibrate(args) => cmd::calibrate::run(args),
