@@ -15,7 +15,7 @@
 //! touchdown; what the clients received; the process's panics (a hook counts them).
 
 use crate::service::{arm, connect, runtime, service_error};
-use crate::{percentile, BenchError};
+use crate::{percentile, thread_cpu_time, BenchError};
 use alight_config::Config;
 use alight_core::Mode;
 use alight_service::flight::LoopPilot;
@@ -69,6 +69,9 @@ pub struct SoakLanding {
     /// Wall time of the loop's ticks while armed, µs.
     pub tick_p50_us: f64,
     pub tick_p99_us: f64,
+    /// The loop thread's CPU time in those ticks, µs: its own work, without the waits for a
+    /// core that other threads and processes cause (the detector's workers are not counted).
+    pub tick_cpu_p99_us: f64,
     pub ticks: usize,
     /// Ticks started more than one period late while armed.
     pub overruns: u64,
@@ -101,6 +104,9 @@ pub struct Soak {
     /// The smallest and largest loop tick p99 of the landings after the first, µs.
     pub tick_p99_min_us: f64,
     pub tick_p99_max_us: f64,
+    /// [`Soak::tick_p99_drift_pct`] of the loop thread's CPU time per tick: a drift of the wall
+    /// time that this does not show is the machine's (or other threads'), not the loop's work.
+    pub tick_cpu_p99_drift_pct: f64,
     pub live_clients: usize,
     pub live_messages: u64,
     /// Live-feed connections that ended before the soak did (expected 0).
@@ -319,16 +325,7 @@ fn measure(
     let rss_after = rss_after_first_landing_kb.unwrap_or(rss_start_kb);
     let later = landings.get(1..).unwrap_or_default();
     let p99: Vec<f64> = later.iter().map(|l| l.tick_p99_us).collect();
-    let quarter = (p99.len() / 4).max(1);
-    let drift = match (
-        p99.get(..quarter),
-        p99.get(p99.len().saturating_sub(quarter)..),
-    ) {
-        (Some(first), Some(last)) if !first.is_empty() && !last.is_empty() => {
-            (percentile(last, 0.5) / percentile(first, 0.5) - 1.0) * 100.0
-        }
-        _ => 0.0,
-    };
+    let cpu_p99: Vec<f64> = later.iter().map(|l| l.tick_cpu_p99_us).collect();
     let half = landings
         .get(landings.len() / 2)
         .map_or(rss_after, |l| l.rss_kb);
@@ -348,7 +345,8 @@ fn measure(
         rss_end_kb,
         rss_growth_pct: growth(rss_after, rss_end_kb),
         rss_growth_second_half_pct: growth(half, rss_end_kb),
-        tick_p99_drift_pct: drift,
+        tick_p99_drift_pct: drift(&p99),
+        tick_cpu_p99_drift_pct: drift(&cpu_p99),
         tick_p99_min_us: p99.iter().copied().reduce(f64::min).unwrap_or(0.0),
         tick_p99_max_us: p99.iter().copied().reduce(f64::max).unwrap_or(0.0),
         live_clients: opts.live_clients,
@@ -362,6 +360,20 @@ fn measure(
         api_errors: c.errors.load(Ordering::SeqCst),
         panics: panics.load(Ordering::SeqCst) - panics_before,
     })
+}
+
+/// The median of the last quarter of `p99` over the median of its first quarter, -1, %.
+fn drift(p99: &[f64]) -> f64 {
+    let quarter = (p99.len() / 4).max(1);
+    match (
+        p99.get(..quarter),
+        p99.get(p99.len().saturating_sub(quarter)..),
+    ) {
+        (Some(first), Some(last)) if !first.is_empty() && !last.is_empty() => {
+            (percentile(last, 0.5) / percentile(first, 0.5) - 1.0) * 100.0
+        }
+        _ => 0.0,
+    }
 }
 
 fn growth(from_kb: u64, to_kb: u64) -> f64 {
@@ -526,6 +538,7 @@ struct LandingLog {
     armed_s: f64,
     overruns_at_arm: u64,
     tick_us: Vec<f64>,
+    tick_cpu_us: Vec<f64>,
     landings: Vec<SoakLanding>,
 }
 
@@ -541,6 +554,7 @@ impl LandingLog {
         self.armed_s = f64::NAN;
         self.overruns_at_arm = self.overruns();
         self.tick_us.clear();
+        self.tick_cpu_us.clear();
     }
 
     fn ended(&self) -> bool {
@@ -553,6 +567,7 @@ impl LandingLog {
         }
         self.flying = false;
         let ticks = std::mem::take(&mut self.tick_us);
+        let cpu = std::mem::take(&mut self.tick_cpu_us);
         self.landings.push(SoakLanding {
             armed_s: self.armed_s,
             ended_s: now.as_secs_f64(),
@@ -560,6 +575,7 @@ impl LandingLog {
             touchdown_error_m,
             tick_p50_us: percentile(&ticks, 0.5),
             tick_p99_us: percentile(&ticks, 0.99),
+            tick_cpu_p99_us: percentile(&cpu, 0.99),
             ticks: ticks.len(),
             overruns: self.overruns().saturating_sub(self.overruns_at_arm),
             rss_kb: 0,
@@ -593,14 +609,17 @@ impl Pilot for Relaunching {
 
     fn tick(&mut self, now: Duration, operator: OperatorActions) -> TickOutput {
         let t0 = Instant::now();
+        let cpu0 = thread_cpu_time();
         let out = self.inner.tick(now, operator);
         let took = t0.elapsed();
+        let cpu = thread_cpu_time().saturating_sub(cpu0);
         let mut log = lock(&self.log);
         if out.armed {
             if log.armed_s.is_nan() {
                 log.armed_s = now.as_secs_f64();
             }
             log.tick_us.push(took.as_secs_f64() * 1e6);
+            log.tick_cpu_us.push(cpu.as_secs_f64() * 1e6);
         }
         if out.mode == Mode::Landed && self.landed_at.is_none() {
             self.landed_at = Some(now);
@@ -653,7 +672,12 @@ mod tests {
         let (first, second) = (&soak.landings[0], &soak.landings[1]);
         assert!(second.armed_s > first.ended_s, "{soak:#?}");
         for l in &soak.landings {
-            assert!(l.ticks > 0 && l.tick_p99_us > 0.0, "{l:?}");
+            assert!(
+                l.ticks > 0 && l.tick_p99_us > 0.0 && l.tick_cpu_p99_us > 0.0,
+                "{l:?}"
+            );
+            // Each tick's CPU time is within its wall time, so the order statistics are too.
+            assert!(l.tick_cpu_p99_us <= l.tick_p99_us + 50.0, "{l:?}");
             assert!(l.touchdown_error_m.is_some_and(|e| e < 1.0), "{l:?}");
         }
         assert!(soak.live_messages > 0 && soak.video_bytes > 0, "{soak:#?}");

@@ -113,8 +113,8 @@ fn summary(s: &Soak) -> String {
     let _ = writeln!(
         out,
         "loop tick p99 per landing after the first: {:.0}..{:.0} us, drift {:+.1} % (last \
-         quarter's median over the first's)",
-        s.tick_p99_min_us, s.tick_p99_max_us, s.tick_p99_drift_pct
+         quarter's median over the first's); the loop thread's CPU time per tick: drift {:+.1} %",
+        s.tick_p99_min_us, s.tick_p99_max_us, s.tick_p99_drift_pct, s.tick_cpu_p99_drift_pct
     );
     for (i, l) in s.landings.iter().enumerate() {
         let error = l
@@ -123,7 +123,7 @@ fn summary(s: &Soak) -> String {
         let _ = writeln!(
             out,
             "  {:>3}: {:>7.1}..{:>7.1} s {:<8} error {:>8}  tick p50 {:>7.0} us  p99 {:>7.0} us  \
-             overruns {}  rss {} kB",
+             (CPU {:>7.0} us)  overruns {}  rss {} kB",
             i + 1,
             l.armed_s,
             l.ended_s,
@@ -131,6 +131,7 @@ fn summary(s: &Soak) -> String {
             error,
             l.tick_p50_us,
             l.tick_p99_us,
+            l.tick_cpu_p99_us,
             l.overruns,
             l.rss_kb
         );
