@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The API fuzz run of `make test` (issue 17 item 1): Schemathesis against `alight serve` on the
-# simulated drone, with the token; every phase, every check, a fixed seed, a bounded time.
+# The API fuzz run of `make test`: Schemathesis against `alight serve` on the simulated drone,
+# with the token; every phase, every check, a fixed seed, a bounded time.
 # Fails on any Schemathesis failure; its output ends with how to reproduce each one.
 #
 # Usage: tests/api-fuzz/run.sh [ALIGHT_BINARY]   (default: $TARGET_DIR/debug/alight)

@@ -18,7 +18,7 @@ import {
 } from './records.js';
 import { padsOf, splitTags } from './status.js';
 
-/** The chart's window (issue 6: the last 60 s). */
+/** The chart's window (the last 60 s). */
 const CHART_WINDOW_S = 60;
 /** Events kept in the log. */
 const MAX_EVENTS = 200;

@@ -3,7 +3,7 @@
 
 import { liveUrl } from './api.js';
 
-/** Data older than this is marked stale (issue 6: 1 s). */
+/** Data older than this is marked stale (1 s). */
 export const STALE_AFTER_MS = 1000;
 /** First reconnect delay; doubles after every failed attempt up to BACKOFF_MAX_MS. */
 export const BACKOFF_MIN_MS = 500;

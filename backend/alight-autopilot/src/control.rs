@@ -47,7 +47,7 @@ pub struct LoopConfig {
     /// The pad to land on; only its tags are followed.
     pub pad: PadLayout,
     /// Telemetry or frames older than this while armed: hold position and raise a fault
-    /// (issue 5: 500 ms).
+    /// (500 ms by default).
     pub staleness_limit: Duration,
     /// A stick deflection above this fraction of full range, [0, 1], takes autonomy away at
     /// once (SPEC §6: 0.10).
@@ -58,7 +58,8 @@ pub struct LoopConfig {
 }
 
 impl LoopConfig {
-    /// The defaults of SPEC §6 and issue 5 for staleness (500 ms) and pilot override (0.10).
+    /// The defaults: staleness 500 ms, and pilot override 0.10 (SPEC §6: over 10 % of the
+    /// stick's range).
     pub fn new(policy: PolicyParams, camera: CameraRig, pad: PadLayout) -> Self {
         LoopConfig {
             policy,

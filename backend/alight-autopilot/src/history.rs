@@ -1,10 +1,10 @@
 //! A short history of the aircraft's pointing: gimbal, heading and zoom over the last seconds of
 //! telemetry, read at any instant in it.
 //!
-//! What it is for (issue 14, item 1): a frame's direction to the pad belongs to its capture, not
-//! its arrival. A frame stamped on arrival ([`alight_vehicle::FrameStamp::Arrival`]) was
-//! captured a link latency earlier, when the gimbal and the heading may have been elsewhere;
-//! and a detection taken now was computed from a frame the aircraft has turned away from since.
+//! What it is for: a frame's direction to the pad belongs to its capture, not its arrival. A
+//! frame stamped on arrival ([`alight_vehicle::FrameStamp::Arrival`]) was captured a link
+//! latency earlier, when the gimbal and the heading may have been elsewhere; and a detection
+//! taken now was computed from a frame the aircraft has turned away from since.
 //! [`PoseHistory::at`] gives the pointing at the capture (interpolated between the two samples
 //! around it), so the loop can place the frame there and carry it forward to now.
 //!

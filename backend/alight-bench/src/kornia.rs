@@ -1,6 +1,6 @@
-//! The pure-Rust `kornia-apriltag` 0.2 detector as a peer of libapriltag (issue 8, item 1):
-//! both timed on the same gray buffers with the closest settings, and their detections of the
-//! pad's tags counted by pad size, so the choice of detector rests on figures.
+//! The pure-Rust `kornia-apriltag` 0.2 detector as a peer of libapriltag: both timed on the
+//! same gray buffers with the closest settings, and their detections of the pad's tags counted
+//! by pad size, so the choice of detector rests on figures.
 //!
 //! Three sets of frames, each run through both detectors at `quad_decimate` 1 and 2:
 //! - the approach frames of the landing (the visual pad, tagCustom48h12, which kornia has);

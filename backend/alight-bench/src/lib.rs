@@ -1,4 +1,4 @@
-//! alight's speed figures (issue 8): `alight bench`.
+//! alight's speed figures: `alight bench`.
 //!
 //! One lock-step landing of a scenario (the visual 168 m preset by default) with full rendering
 //! and the real (tracking) detector gives the simulator's real-time factor, the wall-clock

@@ -1,5 +1,5 @@
 //! The running service under load: `/api/status` requests per second while the loop's tick
-//! time and its frame-to-command latency are recorded (issue 8).
+//! time and its frame-to-command latency are recorded.
 //!
 //! [`service_load`] starts the service in-process as `alight serve` does (the same router,
 //! loop runner, recorder and simulated pilot from the configuration, at real time) on

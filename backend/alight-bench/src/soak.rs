@@ -1,4 +1,4 @@
-//! A long day on the aircraft, faster than real time (issue 17 item 4): `alight soak`.
+//! A long day on the aircraft, faster than real time: `alight soak`.
 //!
 //! [`soak`] starts the service in-process as `alight serve` does (router, loop runner, recorder,
 //! video encoder, the simulated pilot from the configuration) at `time_scale` times real time,

@@ -1,7 +1,6 @@
-//! Tracking figures (issue 8, item 2): the [`Tracker`] against full-frame detection on the
-//! approach frames (speed, corners against each other and against the simulator's truth,
-//! detections by pad size), and a range ladder that recedes from the pad until each detector
-//! loses it.
+//! Tracking figures: the [`Tracker`] against full-frame detection on the approach frames
+//! (speed, corners against each other and against the simulator's truth, detections by pad
+//! size), and a range ladder that recedes from the pad until each detector loses it.
 
 use crate::{best_of, BenchError};
 use alight_core::{DetectorSettings, PadLayout, Sensor};

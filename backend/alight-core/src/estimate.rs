@@ -1,5 +1,5 @@
-//! The pad estimator (issue 14, item 2): where the pad is now, from detections that were made
-//! at their frames' capture, a fraction of a second to a second ago.
+//! The pad estimator: where the pad is now, from detections that were made at their frames'
+//! capture, a fraction of a second to a second ago.
 //!
 //! # What it estimates
 //! The pad is a fixed point below the aircraft. Its direction is kept in the aircraft's level

@@ -1,4 +1,6 @@
-//! The service's own settings and the token rules of issue 5 item 3.
+//! The service's own settings and the token rules: `ALIGHT_TOKEN` over the configuration's
+//! token, and a non-loopback address refused without one of at least [`MIN_TOKEN_LEN`]
+//! characters.
 
 use crate::error::ServiceError;
 pub use alight_config::{RecorderConfig, TlsFiles};

@@ -1,4 +1,4 @@
-//! HTTPS for the API (issue 17 item 5): the Wi-Fi link is shared with anything in range.
+//! HTTPS for the API: the Wi-Fi link is shared with anything in range.
 //!
 //! [`TlsListener`] hands axum connections whose TLS handshake has completed. Handshakes run in
 //! their own tasks with a deadline and a bound on how many run at once, so a client that

@@ -1,7 +1,8 @@
 //! The API's connections below HTTP: the peer's address for every request, and a deadline on
 //! writes, so that a peer that stops reading (a stalled MJPEG viewer, a WebSocket client that
 //! never reads, a half-open Wi-Fi link) is closed instead of holding its connection, its buffers
-//! and its streaming slot forever (issue 17 item 2).
+//! and its streaming slot forever. So a stalled client costs bounded memory and never slows
+//! the loop.
 //!
 //! A stalled stream costs no work while it waits: the MJPEG body is only encoded when the
 //! connection asks for more, and the live feed's per-client task waits on the socket. The

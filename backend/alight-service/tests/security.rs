@@ -1,6 +1,6 @@
-//! Security of the link (issue 17 item 5), over real sockets with the simulated drone: HTTPS with
-//! a pinned self-signed certificate, plain HTTP refused off loopback, viewer and operator tokens,
-//! and the failed-authentication limit.
+//! Security of the Wi-Fi link, over real sockets with the simulated drone: HTTPS with a pinned
+//! self-signed certificate, plain HTTP refused off loopback, viewer and operator tokens, and the
+//! failed-authentication limit.
 
 mod common;
 

@@ -1,6 +1,5 @@
-//! Bounded resources (issue 17 item 2): a live-feed client that never reads and an MJPEG viewer
-//! that stalls are disconnected and counted, while the loop ticks on and other clients keep
-//! being served.
+//! Bounded resources: a live-feed client that never reads and an MJPEG viewer that stalls are
+//! disconnected and counted, while the loop ticks on and other clients keep being served.
 
 mod common;
 

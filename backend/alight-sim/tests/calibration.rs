@@ -169,7 +169,7 @@ fn recovers(sensor: Sensor, print: Print, within_deg: f64) {
 #[test]
 fn the_realistic_ir_camera_is_recovered_from_rendered_views() {
     // 0.08 deg measured: the principal point of a 32 deg lens is found within about 1 px from
-    // these views (0.05 deg each axis), short of issue 15's 0.05 deg across the frame.
+    // these views (0.05 deg each axis), short of the 0.05 deg aimed for anywhere in the frame.
     recovers(Sensor::Ir, Print::Chessboard, 0.1);
 }
 

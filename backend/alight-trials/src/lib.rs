@@ -5,7 +5,7 @@
 //! # Layout
 //! - [`run`]: [`run_scenario`]: one landing ([`Setup`] from the configuration, per-tick JSON
 //!   lines with `--log`).
-//! - [`summary`]: [`RunResult`], [`Outcome`], [`Summary`] in issue 4's JSON shapes.
+//! - [`summary`]: [`RunResult`], [`Outcome`], [`Summary`] in the JSON shapes `alight sim` prints.
 //! - [`table`]: the paper's experiment design (SPEC §7): [`run_table`] and the table beside
 //!   the paper's.
 //! - [`parallel`]: many landings across cores ([`run_jobs`]) and machines ([`Shard`]).

@@ -1,4 +1,4 @@
-//! Results of simulated landings and their statistics, in the JSON shapes of issue 4 item 7.
+//! Results of simulated landings and their statistics, in the JSON shapes `alight sim` prints.
 
 use alight_core::Mode;
 use serde::{Deserialize, Serialize};

@@ -1,6 +1,6 @@
-//! Whole landings through the simulator (issue 4 item 8): rendered frames, the real detector,
-//! the production control loop and policy. Each test flies at least one full landing, so they
-//! are the slowest tests of the workspace; the wall time of each is printed (`--nocapture`).
+//! Whole landings through the simulator: rendered frames, the real detector, the production
+//! control loop and policy. Each test flies at least one full landing, so they are the slowest
+//! tests of the workspace; the wall time of each is printed (`--nocapture`).
 
 use alight_config::Config;
 use alight_core::angle::wrap_deg;

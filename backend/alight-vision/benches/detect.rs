@@ -1,4 +1,4 @@
-//! alight's detector against the bare library call, per 1920x1080 frame (issue 3, item 8).
+//! alight's detector against the bare library call, per 1920x1080 frame.
 //!
 //! For each frame (a rendered nested visual pad; the real photo scaled up) and each setting
 //! (quad_decimate 1 and 2, 1 and 2 threads), the two are timed alternately on the same gray

@@ -1,7 +1,7 @@
-//! Region-of-interest tracking (issue 8, item 2): once the pad is found, the next frame is
-//! searched only around the pad's predicted position, at full resolution while the pad is
-//! small and decimated as it grows (so the decimated pad keeps about the same size in
-//! pixels), and the whole frame is searched again when the region comes up empty.
+//! Region-of-interest tracking: once the pad is found, the next frame is searched only around
+//! the pad's predicted position, at full resolution while the pad is small and decimated as it
+//! grows (so the decimated pad keeps about the same size in pixels), and the whole frame is
+//! searched again when the region comes up empty.
 //!
 //! A region is searched by the same detector retuned ([`Detector::retune`]; one set of
 //! family decode tables, about 95 MB for tagCustom48h12): one thread (a region is too small

@@ -1,4 +1,5 @@
-//! Detector tests on rendered frames with exact ground truth (issue 3, items 2-5).
+//! Detector tests on rendered frames with exact ground truth: the selected pad only, the nested
+//! pad's inner tags, IR pads with and without inversion, and the tag and pad renderer.
 
 mod common;
 

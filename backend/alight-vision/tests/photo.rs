@@ -1,7 +1,7 @@
-//! The real photograph from the AprilTag project's own test suite (issue 3, item 7): alight
-//! reproduces every reference detection of the C library with corner error under 1 px, and
-//! nothing else. The reference is in the library's coordinates, so alight's OpenCV-convention
-//! corners are converted back before comparing.
+//! The real photograph from the AprilTag project's own test suite: alight reproduces every
+//! reference detection of the C library with corner error under 1 px, and nothing else. The
+//! reference is in the library's coordinates, so alight's OpenCV-convention corners are
+//! converted back before comparing.
 
 use alight_core::{DetectorSettings, Inversion, PadLayout, PadTag, Sensor, TagFamily};
 use alight_vision::{

@@ -162,7 +162,8 @@ pub struct Browser {
 }
 
 impl Browser {
-    /// Open a session with the flags of issue 6 and a fresh profile, at `width` x `height`.
+    /// Open a headless Chromium session (no sandbox, GPU, QUIC or background networking) with a
+    /// fresh profile, at `width` x `height`.
     /// Screenshots are named `<prefix>-NN-<step>.png`.
     pub async fn open(
         driver: &Chromedriver,

@@ -1,4 +1,4 @@
-//! The operator dashboard (issue 6) in real headless Chromium, against the real service
+//! The operator dashboard in real headless Chromium, against the real service
 //! (`alight_service::start` on `127.0.0.1:0`) flying the simulated drone, time-scaled.
 //!
 //! Each test starts its own service and browser; they run one at a time (2-core machines).

@@ -21,7 +21,8 @@
 //! every sensor ([`CommitPoints`]; SPEC's single fraction of whatever frame streams commits a
 //! 1 m pad 10.9 m up on the H20T's IR sensor but 5.3 m up on the wide one). And on a pad
 //! that mirrors the drone's heat, two losses are read as the drone's own reflection, and the
-//! pad is held beside nadir, clear of that reflection ([`Policy::for_pad`], [`Standoff`]). Two more, from issue 14: a detection is present on the frames the
+//! pad is held beside nadir, clear of that reflection ([`Policy::for_pad`], [`Standoff`]). Two
+//! more, for a delayed live view and strong wind: a detection is present on the frames the
 //! detector examined, not on the clock ([`guards::present_detection`]), so the pipeline's own
 //! delay is not read as a loss; and Descent is left for Horizontal Alignment only when the pad's
 //! corner nears the frame's edge (`zoom::DESCENT_PAD_WITHIN`) or the gimbal leaves nadir: its

@@ -1,7 +1,6 @@
-//! Authentication (issue 5 item 3, issue 17 item 5): `Authorization: Bearer TOKEN`, compared in
-//! constant time. `GET` requests may carry the token as `?token=` instead (a browser cannot set
-//! headers on a WebSocket or an `<img>`); state-changing requests need the header, which a
-//! cross-site form cannot send.
+//! Authentication: `Authorization: Bearer TOKEN`, compared in constant time. `GET` requests may
+//! carry the token as `?token=` instead (a browser cannot set headers on a WebSocket or an
+//! `<img>`); state-changing requests need the header, which a cross-site form cannot send.
 //!
 //! Two roles: the operator's token may do everything; a viewer's token may read and watch
 //! (status, pads, flights, video, metrics, the live feed) but never arm, abort or choose the pad.

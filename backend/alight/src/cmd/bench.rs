@@ -1,4 +1,4 @@
-//! `alight bench [--json]`: alight's speed figures (issue 8), see the `alight-bench` crate.
+//! `alight bench [--json]`: alight's speed figures, see the `alight-bench` crate.
 //! Text by default, one JSON object with a field per figure with `--json`. Exit code 2 for a
 //! bad option or configuration, 1 when a measurement could not be made.
 

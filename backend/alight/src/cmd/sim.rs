@@ -1,4 +1,5 @@
-//! `alight sim`: headless simulated landings (issue 4 item 7; many of them: issue 13 item 7).
+//! `alight sim`: headless simulated landings, lock-step and as fast as the machine allows, and
+//! many of them, across cores and machines.
 //!
 //! - `alight sim SCENARIO.toml [--runs N] [--seed S]` flies the scenario N times (seeds S,
 //!   S+1, ...; S defaults to the scenario's seed) and prints each run and a summary.

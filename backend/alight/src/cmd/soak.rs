@@ -1,5 +1,5 @@
 //! `alight soak [--json]`: back-to-back simulated landings under client load, faster than real
-//! time, with the service's memory and loop tick over the run (issue 17 item 4; see
+//! time, with the service's memory and loop tick over the run (see
 //! `alight_bench::soak`). Exit code 2 for a bad option or configuration, 1 when the soak could
 //! not run or missed a target (memory growth under 5 %, tick p99 steady within 20 %, every
 //! landing landed, no panic, every client served).
@@ -8,7 +8,7 @@ use alight_bench::{soak, BenchError, Soak, SoakOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// Targets (issue 17 item 4): memory growth from after the first landing to the end, and the
+/// Targets: memory growth from after the first landing to the end, and the
 /// drift of the loop tick p99 from the first quarter of the landings to the last.
 const MAX_RSS_GROWTH_PCT: f64 = 5.0;
 const MAX_TICK_P99_DRIFT_PCT: f64 = 20.0;
