@@ -14,12 +14,13 @@
 use crate::metrics::Metrics;
 use crate::settings::RecorderConfig;
 use serde::Serialize;
+use std::collections::HashMap;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
 /// Lines the writer may fall behind before lines are dropped (about 3 minutes at 20 Hz).
@@ -481,23 +482,110 @@ pub fn valid_flight_id(id: &str) -> bool {
     !id.is_empty() && id.len() <= 64 && id.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-')
 }
 
-/// The flight logs in `dir`, oldest first. `ticks` leaves out a torn last line.
+/// The flight logs in `dir`, oldest first. `ticks` leaves out a torn last line. Reads every
+/// log whole; the API lists through a [`FlightIndex`], which reads only what was written since.
 pub fn list_flights(dir: &Path) -> std::io::Result<Vec<FlightSummary>> {
-    flight_files(dir)?
-        .into_iter()
-        .map(|(id, path)| {
-            let bytes = std::fs::read(path)?;
-            let (lines, _) = without_torn_line(&bytes);
-            Ok(FlightSummary {
-                id,
-                bytes: bytes.len() as u64,
-                ticks: lines
-                    .split(|b| *b == b'\n')
-                    .filter(|l| !l.iter().all(u8::is_ascii_whitespace))
-                    .count() as u64,
-            })
-        })
-        .collect()
+    FlightIndex::default().list(dir)
+}
+
+/// The flight logs' summaries, kept between listings: a log is read once, and afterwards only
+/// the bytes appended to it since (the current flight). Without it `GET /api/flights` read
+/// every log on the card whole, a cost that grew with every flight kept: 58 one-minute flights
+/// made each listing read about 60 MB, taken from the cores the loop runs on.
+#[derive(Default)]
+pub struct FlightIndex {
+    counted: Mutex<HashMap<String, Counted>>,
+    /// Bytes read from logs over the index's life (what it exists to keep small).
+    read_bytes: AtomicU64,
+}
+
+/// What has been counted of one log file.
+#[derive(Debug, Clone, Copy)]
+struct Counted {
+    /// The file (device and inode): another file under the same name is counted afresh.
+    file: (u64, u64),
+    /// The offset just past the last newline counted.
+    through: u64,
+    /// Non-blank lines in `..through`.
+    lines: u64,
+}
+
+impl FlightIndex {
+    /// The flight logs in `dir`, oldest first, as [`list_flights`] gives them.
+    pub fn list(&self, dir: &Path) -> std::io::Result<Vec<FlightSummary>> {
+        let files = flight_files(dir)?;
+        let mut counted = self.counted.lock().unwrap_or_else(|e| e.into_inner());
+        counted.retain(|id, _| files.iter().any(|(f, _)| f == id));
+        let mut out = Vec::with_capacity(files.len());
+        for (id, path) in files {
+            let previous = counted.get(&id).copied();
+            match self.count(&path, previous) {
+                Ok((summary_ticks, bytes, now)) => {
+                    counted.insert(id.clone(), now);
+                    out.push(FlightSummary {
+                        id,
+                        bytes,
+                        ticks: summary_ticks,
+                    });
+                }
+                // Deleted (by the budget) between the listing and the read.
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                    counted.remove(&id);
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        Ok(out)
+    }
+
+    /// The log's ticks and length, reading from where `previous` stopped when it is the same
+    /// file and has not shrunk.
+    fn count(
+        &self,
+        path: &Path,
+        previous: Option<Counted>,
+    ) -> std::io::Result<(u64, u64, Counted)> {
+        use std::io::{Read, Seek, SeekFrom};
+        use std::os::unix::fs::MetadataExt;
+        let mut f = File::open(path)?;
+        let meta = f.metadata()?;
+        let file = (meta.dev(), meta.ino());
+        let len = meta.len();
+        let mut c = match previous {
+            Some(c) if c.file == file && c.through <= len => c,
+            _ => Counted {
+                file,
+                through: 0,
+                lines: 0,
+            },
+        };
+        f.seek(SeekFrom::Start(c.through))?;
+        let mut fresh = Vec::new();
+        f.take(len - c.through).read_to_end(&mut fresh)?;
+        self.read_bytes
+            .fetch_add(fresh.len() as u64, Ordering::Relaxed);
+        let ended = fresh
+            .iter()
+            .rposition(|b| *b == b'\n')
+            .map_or(0, |newline| newline + 1);
+        c.lines += non_blank_lines(&fresh[..ended]);
+        c.through += ended as u64;
+        // The text after the last newline: a line still being written counts if it is whole.
+        let (tail, _) = without_torn_line(&fresh[ended..]);
+        Ok((
+            c.lines + non_blank_lines(tail),
+            c.through + fresh.len() as u64 - ended as u64,
+            c,
+        ))
+    }
+}
+
+/// Lines of `bytes` with something other than whitespace in them.
+fn non_blank_lines(bytes: &[u8]) -> u64 {
+    bytes
+        .split(|b| *b == b'\n')
+        .filter(|l| !l.iter().all(u8::is_ascii_whitespace))
+        .count() as u64
 }
 
 /// A flight log's bytes without a torn last line, and the torn line's length. The writer ends
@@ -624,6 +712,63 @@ mod tests {
         let ticks: Vec<u64> = listed.iter().map(|f| f.ticks).collect();
         assert_eq!(ticks, [2, 3]);
         assert_eq!(listed[0].bytes, torn.len() as u64);
+    }
+
+    #[test]
+    fn the_index_reads_a_log_once_and_then_only_what_was_appended() {
+        let dir = tempfile::tempdir().unwrap();
+        let old = dir.path().join("flight-20261223T120000Z.jsonl");
+        let now = dir.path().join("flight-20261223T130000Z.jsonl");
+        let line = |t: u64| format!("{{\"tick\":{t}}}\n");
+        let lines = |r: std::ops::Range<u64>| r.map(line).collect::<String>();
+        std::fs::write(&old, lines(0..100)).unwrap();
+        std::fs::write(&now, lines(0..10)).unwrap();
+        let index = FlightIndex::default();
+        let read = || index.read_bytes.load(Ordering::Relaxed);
+        let listed = |index: &FlightIndex| {
+            let got = index.list(dir.path()).unwrap();
+            assert_eq!(
+                got,
+                list_flights(dir.path()).unwrap(),
+                "as a whole read gives it"
+            );
+            got.iter().map(|f| f.ticks).collect::<Vec<u64>>()
+        };
+        assert_eq!(listed(&index), [100, 10]);
+        let whole = read();
+        assert_eq!(whole, (lines(0..100).len() + lines(0..10).len()) as u64);
+
+        // The current flight grows, and its last line is still being written.
+        let mut f = std::fs::OpenOptions::new().append(true).open(&now).unwrap();
+        f.write_all(lines(10..15).as_bytes()).unwrap();
+        let (torn, rest) = (&b"{\"tick\":15,\"mo"[..], &b"de\":\"descent\"}"[..]);
+        f.write_all(torn).unwrap();
+        assert_eq!(listed(&index), [100, 15], "a torn line is not a tick");
+        let appended = (lines(10..15).len() + torn.len()) as u64;
+        assert_eq!(read() - whole, appended, "only the new bytes are read");
+        f.write_all(rest).unwrap();
+        assert_eq!(
+            listed(&index),
+            [100, 16],
+            "a whole line without its newline is one"
+        );
+        f.write_all(b"\n").unwrap();
+        assert_eq!(listed(&index), [100, 16]);
+        assert_eq!(
+            read() - whole - appended,
+            2 * (torn.len() + rest.len()) as u64 + 1,
+            "the unended line is read again"
+        );
+        let before = read();
+        assert_eq!(listed(&index), [100, 16]);
+        assert_eq!(read(), before, "nothing new, nothing read");
+
+        // The budget deletes the old log; another file takes the current one's name.
+        std::fs::remove_file(&old).unwrap();
+        std::fs::remove_file(&now).unwrap();
+        std::fs::write(&now, lines(0..40)).unwrap();
+        assert_eq!(listed(&index), [40]);
+        assert_eq!(index.counted.lock().unwrap().len(), 1);
     }
 
     #[test]

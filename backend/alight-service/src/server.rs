@@ -103,6 +103,7 @@ pub async fn start<P: Pilot>(
         ),
         pads,
         flights_dir,
+        flight_index: Arc::default(),
         metrics: metrics.clone(),
         hover_on_client_loss: settings.hover_on_client_loss,
         live_status,

@@ -200,7 +200,8 @@ async fn send(state: &AppState, req: OperatorRequest) -> Result<(), ApiError> {
     responses((status = 200, body = FlightList)))]
 pub async fn flights(State(state): State<AppState>) -> Response {
     let dir = state.flights_dir.clone();
-    match tokio::task::spawn_blocking(move || recorder::list_flights(&dir)).await {
+    let index = state.flight_index.clone();
+    match tokio::task::spawn_blocking(move || index.list(&dir)).await {
         Ok(Ok(flights)) => Json(FlightList { flights }).into_response(),
         Ok(Err(e)) => ApiError::unavailable(format!("cannot list flights: {e}")).into_response(),
         Err(_) => ApiError::unavailable("cannot list flights").into_response(),

@@ -1,5 +1,6 @@
-//! The HTTP/WebSocket API (issue 5 item 2). Handlers only read snapshots and send requests to
-//! the loop; nothing here can block the loop thread.
+//! The HTTP/WebSocket API, in JSON, with one name per concept shared with the policy and the
+//! dashboard (modes by their SPEC §5 wire names). Handlers only read snapshots and send requests
+//! to the loop; nothing here can block the loop thread.
 //!
 //! Every response gets the security headers; every 4xx/5xx is a JSON [`ApiError`]; unknown
 //! routes and methods are JSON 404 / 405; bodies over [`MAX_BODY_BYTES`] are 413.
@@ -28,7 +29,7 @@ use std::sync::Arc;
 use tokio::sync::watch;
 use tower_http::set_header::SetResponseHeaderLayer;
 
-/// The largest request body accepted (issue 5 item 4).
+/// The largest request body accepted (16 KiB); a larger one is refused with a JSON 413.
 pub const MAX_BODY_BYTES: usize = 16 * 1024;
 
 /// What every handler shares.
@@ -39,6 +40,8 @@ pub struct AppState {
     /// The pads the operator can choose from (fixed at start-up).
     pub pads: Arc<Vec<PadSummary>>,
     pub flights_dir: PathBuf,
+    /// What `GET /api/flights` has counted of the logs in `flights_dir`.
+    pub flight_index: Arc<crate::recorder::FlightIndex>,
     pub metrics: Arc<Metrics>,
     pub hover_on_client_loss: bool,
     /// Serialized `{"type":"status", ...}` at 10 Hz for `/api/live`.
