@@ -25,6 +25,7 @@
 //! - [`gimbal`]: the gimbal limits type, [`GimbalLimits`].
 //! - [`pad`]: a pad file -> [`PadLayout`]; a directory of them.
 //! - [`policy`]: `policy.toml` -> [`PolicyParams`].
+//! - [`secret`]: whether a file holding secrets is open to other users.
 //! - `check`: the range checks and their wording.
 
 pub mod camera;
@@ -33,6 +34,7 @@ pub mod error;
 pub mod gimbal;
 pub mod pad;
 pub mod policy;
+pub mod secret;
 pub mod service;
 
 pub use camera::CameraTiming;

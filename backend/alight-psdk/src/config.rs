@@ -316,23 +316,19 @@ pub fn load(path: &Path) -> Result<PsdkConfig, ConfigError> {
 /// A file that holds the developer app's key or licence is open to its owner only, as ssh
 /// asks of a private key: anyone else on the computer could take them.
 fn check_private(path: &Path) -> Result<(), ConfigError> {
-    use std::os::unix::fs::PermissionsExt;
-    let mode = std::fs::metadata(path)
-        .map_err(|e| ConfigError::new(ErrorKind::Unreadable, path, "", e.to_string()))?
-        .permissions()
-        .mode();
-    if mode & 0o077 == 0 {
+    let mode = alight_config::secret::open_to_others(path)
+        .map_err(|e| ConfigError::new(ErrorKind::Unreadable, path, "", e.to_string()))?;
+    let Some(mode) = mode else {
         return Ok(());
-    }
+    };
     Err(ConfigError::new(
         ErrorKind::OutOfRange,
         path,
         "app",
         format!(
             "holds the developer app's key or licence, but other users may open the file \
-             (mode {:03o}): `chmod 600` it, or move them to the environment \
-             (/etc/alight/psdk.env, see deploy/alight.service)",
-            mode & 0o777
+             (mode {mode:03o}): `chmod 600` it, or move them to the environment \
+             (/etc/alight/psdk.env, see deploy/alight.service)"
         ),
     ))
 }

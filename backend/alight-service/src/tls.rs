@@ -62,18 +62,12 @@ pub fn server_config(cert: &Path, key: &Path) -> Result<Arc<ServerConfig>, Servi
 }
 
 fn check_private(key: &Path) -> Result<(), String> {
-    use std::os::unix::fs::PermissionsExt;
-    let mode = std::fs::metadata(key)
-        .map_err(|e| format!("cannot read: {e}"))?
-        .permissions()
-        .mode();
-    if mode & 0o077 == 0 {
-        Ok(())
-    } else {
-        Err(format!(
-            "is the TLS private key, but other users may open it (mode {:03o}): `chmod 600` it",
-            mode & 0o777
-        ))
+    match alight_config::secret::open_to_others(key) {
+        Ok(None) => Ok(()),
+        Ok(Some(mode)) => Err(format!(
+            "is the TLS private key, but other users may open it (mode {mode:03o}): `chmod 600` it"
+        )),
+        Err(e) => Err(format!("cannot read: {e}")),
     }
 }
 
