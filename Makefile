@@ -21,6 +21,7 @@ run: build
 	$(TARGET_DIR)/release/alight serve $(ARGS)
 
 test: deps
+	TARGET_DIR=$(TARGET_DIR) bash tests/mavlink/venv.sh >/dev/null
 	$(CARGO) test --workspace
 	$(MAKE) --no-print-directory api-fuzz
 	$(MAKE) --no-print-directory clippy
