@@ -36,7 +36,9 @@ use alight_core::policy::guards::{gimbal_down, present_detection};
 use alight_core::policy::Policy;
 use alight_core::{CameraRig, GimbalAngles, Mode, Observation, PadDetection, PadLayout};
 use alight_core::{PolicyParams, Sensor};
-use alight_vehicle::{Frame, FrameStamp, Telemetry, Vehicle, VehicleError, VehicleEvent};
+use alight_vehicle::{
+    Frame, FrameStamp, LandingTarget, Telemetry, Vehicle, VehicleError, VehicleEvent,
+};
 use std::time::Duration;
 
 /// Everything the loop needs, validated by the caller (`alight-config`).
@@ -140,6 +142,8 @@ pub struct ControlLoop {
     confirmation_pending: bool,
     /// The last tick took a new detection of the selected pad.
     took_detection: bool,
+    /// The detection taken this tick, for [`Vehicle::landing_target`].
+    landing_target: Option<LandingTarget>,
 }
 
 /// The faults and events a tick collects as it goes.
@@ -194,6 +198,7 @@ impl ControlLoop {
             landing_started: false,
             confirmation_pending: false,
             took_detection: false,
+            landing_target: None,
         }
     }
 
@@ -261,6 +266,11 @@ impl ControlLoop {
         self.read_vehicle(vehicle, &mut log, &mut abort_reason);
         self.estimate_update = None;
         self.took_detection = self.take_detection(detection, &mut log);
+        if let Some(target) = self.landing_target.take() {
+            if self.mode.is_active() {
+                log.call("landing_target", vehicle.landing_target(&target));
+            }
+        }
         if let Some(t) = newest_frame_at {
             self.newest_frame_at = Some(self.newest_frame_at.map_or(t, |old| old.max(t)));
         }
@@ -433,9 +443,14 @@ impl ControlLoop {
         let estimated = match pose {
             Some(p) => {
                 let ray = ray_level_frame(meta.gimbal, detection.offset);
+                let ray_ned = turn_ray(&ray, -p.heading_deg);
+                self.landing_target = Some(LandingTarget {
+                    captured_at: meta.captured_at,
+                    ray_ned: [ray_ned.x, ray_ned.y, ray_ned.z],
+                });
                 let update = self.estimator.update(&RayObservation {
                     captured_at: meta.captured_at,
-                    ray_ned: turn_ray(&ray, -p.heading_deg),
+                    ray_ned,
                     odometry_ned_m: p.odometry_ned_m.into(),
                     sigma_deg: self.cfg.policy.estimator.center_sigma_px
                         * frame_pixel_deg(&self.cfg.camera, &meta),
@@ -443,6 +458,7 @@ impl ControlLoop {
                 self.estimate_update = Some(update);
                 if let EstimateUpdate::Rejected { .. } = update {
                     // A jump no motion explains: as if the frame had not shown the pad.
+                    self.landing_target = None;
                     return false;
                 }
                 update.taken()

@@ -9,8 +9,8 @@ use alight_core::{
     CameraRig, GimbalAngles, Inversion, Mode, PadLayout, PadTag, PolicyParams, Sensor, TagFamily,
 };
 use alight_vehicle::{
-    FlightStatus, Frame, FrameStamp, PixelFormat, Sticks, Telemetry, Vehicle, VehicleError,
-    VehicleEvent,
+    FlightStatus, Frame, FrameStamp, LandingTarget, PixelFormat, Sticks, Telemetry, Vehicle,
+    VehicleError, VehicleEvent,
 };
 use alight_vision::{FrameDetections, PadObservation, TagDetection};
 use std::collections::VecDeque;
@@ -38,6 +38,8 @@ struct RecordingVehicle {
     /// Calls named here fail with `Io`.
     failing: Vec<&'static str>,
     calls: Vec<Call>,
+    /// `landing_target` calls, apart from `calls` (they come with every detection taken).
+    targets: Vec<LandingTarget>,
 }
 
 impl RecordingVehicle {
@@ -58,6 +60,7 @@ impl RecordingVehicle {
             events: VecDeque::new(),
             failing: Vec::new(),
             calls: Vec::new(),
+            targets: Vec::new(),
         }
     }
 
@@ -117,6 +120,10 @@ impl Vehicle for RecordingVehicle {
     }
     fn cancel_landing(&mut self) -> Result<(), VehicleError> {
         self.call("cancel_landing", Call::CancelLanding)
+    }
+    fn landing_target(&mut self, target: &LandingTarget) -> Result<(), VehicleError> {
+        self.targets.push(*target);
+        Ok(())
     }
 }
 
@@ -273,6 +280,44 @@ fn authority_is_obtained_on_arm_and_released_on_abort() {
     assert!(r.events.contains(&LoopEvent::Abort {
         reason: "operator".into()
     }));
+}
+
+#[test]
+fn each_detection_taken_while_armed_goes_to_the_vehicle_as_a_landing_target() {
+    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    tick(&mut lp, &mut v, ms(0), None, OperatorInput::default());
+    tick(
+        &mut lp,
+        &mut v,
+        ms(50),
+        Some(&centred_detection(ms(40), "visual")),
+        OperatorInput::default(),
+    );
+    assert!(v.targets.is_empty(), "idle: no landing target");
+
+    tick(&mut lp, &mut v, ms(100), None, arm());
+    tick(
+        &mut lp,
+        &mut v,
+        ms(150),
+        Some(&centred_detection(ms(140), "visual")),
+        OperatorInput::default(),
+    );
+    tick(&mut lp, &mut v, ms(200), None, OperatorInput::default());
+    assert_eq!(v.targets.len(), 1, "{:?}", v.targets);
+    let t = v.targets[0];
+    assert_eq!(t.captured_at, ms(140));
+    // Centred in a camera pointing straight down: the ray points down.
+    assert!((t.ray_ned[2] - 1.0).abs() < 1e-9, "{t:?}");
+    // Another pad's detection is not a target.
+    tick(
+        &mut lp,
+        &mut v,
+        ms(250),
+        Some(&centred_detection(ms(240), "other")),
+        OperatorInput::default(),
+    );
+    assert_eq!(v.targets.len(), 1);
 }
 
 #[test]

@@ -22,6 +22,26 @@ pub struct RawMavlinkConfig {
     pub gimbal: RawGimbal,
     #[serde(default)]
     pub camera: RawCamera,
+    #[serde(default)]
+    pub precland: RawPrecland,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawPrecland {
+    pub mode: Option<Precland>,
+}
+
+/// Who flies the last metres of the descent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Precland {
+    /// alight's own descent, then LAND at the commit (the method, no rangefinder needed).
+    Alight,
+    /// alight's descent as well, and LANDING_TARGET (angles, `position_valid = 0`) for each
+    /// detection, so that the autopilot's precision landing (ArduPilot PLND_TYPE = 1 with a
+    /// rangefinder) steers the LAND after the commit.
+    Autopilot,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -161,6 +181,7 @@ pub struct MavlinkConfig {
     pub zoom: ZoomKind,
     /// The zoom factor at CAMERA_SETTINGS's zoom level 100 %.
     pub max_zoom: f64,
+    pub precland: Precland,
 }
 
 /// Reads and validates `path`.
@@ -373,6 +394,7 @@ impl RawMavlinkConfig {
             sensor: self.camera.sensor.unwrap_or(Sensor::Zoom),
             zoom,
             max_zoom,
+            precland: self.precland.mode.unwrap_or(Precland::Alight),
         })
     }
 }

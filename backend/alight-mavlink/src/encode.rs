@@ -202,6 +202,32 @@ fn command_mount(t: Targets, pitch_deg: f32, yaw_deg: f32) -> MavMessage {
     )
 }
 
+/// LANDING_TARGET for a ray in the body frame (forward, right, down; any length), or `None`
+/// when the pad is not below the aircraft's body plane. Angles as ArduPilot's companion
+/// precision landing reads them: its line of sight is `(-tan(angle_y), tan(angle_x), 1)`.
+pub fn landing_target(ray_frd: [f64; 3], captured_at: Duration) -> Option<MavMessage> {
+    let [x, y, z] = ray_frd;
+    if z.is_nan() || z <= 1e-6 {
+        return None;
+    }
+    Some(MavMessage::LANDING_TARGET(LANDING_TARGET_DATA {
+        time_usec: captured_at.as_micros() as u64,
+        angle_x: y.atan2(z) as f32,
+        angle_y: (-x).atan2(z) as f32,
+        distance: 0.0,
+        size_x: 0.0,
+        size_y: 0.0,
+        target_num: 0,
+        frame: MavFrame::MAV_FRAME_BODY_FRD,
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+        q: [1.0, 0.0, 0.0, 0.0],
+        mavtype: LandingTargetType::LANDING_TARGET_TYPE_VISION_FIDUCIAL,
+        position_valid: 0,
+    }))
+}
+
 /// MAV_CMD_SET_CAMERA_ZOOM, continuous: in (1), out (-1), stop (0). `None` sends nothing.
 pub fn zoom(t: Targets, action: ZoomAction) -> Option<MavMessage> {
     let step = match action {

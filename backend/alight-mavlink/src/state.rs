@@ -47,6 +47,9 @@ pub struct Control {
 /// heartbeats that do not (two heartbeats at 1 Hz, one lost).
 pub const MODE_CONFIRM_GRACE: Duration = Duration::from_millis(2500);
 
+/// How far back [`LinkState::attitude_at`] can look: longer than a live view's latency.
+pub const ATTITUDE_HISTORY: Duration = Duration::from_secs(2);
+
 /// The folded state. `now` is the loop's clock at each message's arrival.
 #[derive(Debug, Clone)]
 pub struct LinkState {
@@ -68,6 +71,8 @@ pub struct LinkState {
     landed: Option<MavLandedState>,
     attitude_wxyz: Option<[f64; 4]>,
     attitude_at: Option<Duration>,
+    /// Recent attitudes, oldest first, over [`ATTITUDE_HISTORY`].
+    attitudes: std::collections::VecDeque<(Duration, [f64; 4])>,
     velocity_ned: Option<[f64; 3]>,
     /// LOCAL_POSITION_NED has been seen: GLOBAL_POSITION_INT's coarser velocity is not used.
     local_velocity: bool,
@@ -104,6 +109,7 @@ impl LinkState {
             landed: None,
             attitude_wxyz: None,
             attitude_at: None,
+            attitudes: std::collections::VecDeque::new(),
             velocity_ned: None,
             local_velocity: false,
             sticks: Sticks::default(),
@@ -181,12 +187,17 @@ impl LinkState {
                 }
             }
             MavMessage::ATTITUDE(a) if from_autopilot => {
-                self.attitude_wxyz = Some(quaternion_from_euler(
-                    a.roll as f64,
-                    a.pitch as f64,
-                    a.yaw as f64,
-                ));
+                let q = quaternion_from_euler(a.roll as f64, a.pitch as f64, a.yaw as f64);
+                self.attitude_wxyz = Some(q);
                 self.attitude_at = Some(now);
+                self.attitudes.push_back((now, q));
+                while self
+                    .attitudes
+                    .front()
+                    .is_some_and(|(t, _)| now.saturating_sub(*t) > ATTITUDE_HISTORY)
+                {
+                    self.attitudes.pop_front();
+                }
             }
             MavMessage::LOCAL_POSITION_NED(p) if from_autopilot => {
                 self.local_velocity = true;
@@ -341,6 +352,16 @@ impl LinkState {
             .map(|a| a.result)
     }
 
+    /// The attitude received nearest to `at` (arrival times), if any within the history.
+    pub fn attitude_at(&self, at: Duration) -> Option<[f64; 4]> {
+        self.attitudes
+            .iter()
+            .map(|(t, q)| (t.abs_diff(at), *q))
+            .min_by_key(|(gap, _)| *gap)
+            .filter(|(gap, _)| *gap <= Duration::from_millis(200))
+            .map(|(_, q)| q)
+    }
+
     fn heading_rad(&self) -> Option<f64> {
         let [w, x, y, z] = self.attitude_wxyz?;
         Some((2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z)))
@@ -382,6 +403,31 @@ pub fn quaternion_from_euler(roll: f64, pitch: f64, yaw: f64) -> [f64; 4] {
         cr * sp * cy + sr * cp * sy,
         cr * cp * sy - sr * sp * cy,
     ]
+}
+
+/// `v` (north-east-down) in the body frame (forward-right-down) of the body-to-NED
+/// quaternion `q = [w, x, y, z]`: the conjugate rotation.
+pub fn ned_to_body(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
+    let [w, x, y, z] = q;
+    // Rows of R(q)^T are the columns of R(q).
+    let r = [
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y + w * z),
+            2.0 * (x * z - w * y),
+        ],
+        [
+            2.0 * (x * y - w * z),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z + w * x),
+        ],
+        [
+            2.0 * (x * z + w * y),
+            2.0 * (y * z - w * x),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
+    ];
+    std::array::from_fn(|i| r[i][0] * v[0] + r[i][1] * v[1] + r[i][2] * v[2])
 }
 
 /// Roll, pitch, yaw (ZYX), radians, of `[w, x, y, z]`. Near pitch +-90 degrees (a gimbal
@@ -577,6 +623,14 @@ mod tests {
         let q = quaternion_from_euler(0.0, (-90f64).to_radians(), 40f64.to_radians());
         let (_, pitch, yaw) = euler_from_quaternion(q);
         assert!((pitch.to_degrees() + 90.0).abs() < 1e-6 && (yaw.to_degrees() - 40.0).abs() < 1e-6);
+        // Heading east: north is to the left.
+        let east = quaternion_from_euler(0.0, 0.0, std::f64::consts::FRAC_PI_2);
+        let [f, r, d] = ned_to_body(east, [1.0, 0.0, 1.0]);
+        assert!(f.abs() < 1e-12 && (r + 1.0).abs() < 1e-12 && (d - 1.0).abs() < 1e-12);
+        // Pitched 10 degrees nose down: a ray straight down leans forward in the body frame.
+        let nose_down = quaternion_from_euler(0.0, (-10f64).to_radians(), 0.0);
+        let [f, _, d] = ned_to_body(nose_down, [0.0, 0.0, 1.0]);
+        assert!((f.atan2(d).to_degrees() - 10.0).abs() < 1e-9);
         for (r, p, y) in [(0.1, -0.4, 2.5), (-0.3, 0.2, -1.0)] {
             let (r2, p2, y2) = euler_from_quaternion(quaternion_from_euler(r, p, y));
             assert!((r - r2).abs() < 1e-9 && (p - p2).abs() < 1e-9 && (y - y2).abs() < 1e-9);

@@ -9,14 +9,14 @@
 //! crash, a stalled loop), the setpoints stop and the autopilot's own timeout takes over
 //! (ArduPilot GUIDED stops after 3 s without one, PX4 leaves OFFBOARD after COM_OF_LOSS_T).
 
-use crate::config::{GimbalProtocol, MavlinkConfig, ZoomKind};
+use crate::config::{GimbalProtocol, MavlinkConfig, Precland, ZoomKind};
 use crate::encode::{self, Targets};
 use crate::link::{self, Receiver, RecvError, Sender};
 use crate::modes::{Autopilot, FlightMode};
-use crate::state::{LinkState, Reaction};
+use crate::state::{ned_to_body, LinkState, Reaction};
 use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
 use alight_core::Sensor;
-use alight_vehicle::{Frame, Telemetry, Vehicle, VehicleError, VehicleEvent};
+use alight_vehicle::{Frame, LandingTarget, Telemetry, Vehicle, VehicleError, VehicleEvent};
 use mavlink::common::{MavCmd, MavMessage, MavResult};
 use mavlink::MessageData;
 use std::collections::VecDeque;
@@ -573,6 +573,25 @@ impl Vehicle for MavlinkVehicle {
     fn confirm_landing(&mut self) -> Result<(), VehicleError> {
         // MAVLink autopilots land without asking (no LandingConfirmationNeeded).
         Ok(())
+    }
+
+    fn landing_target(&mut self, target: &LandingTarget) -> Result<(), VehicleError> {
+        if self.config.precland != Precland::Autopilot {
+            return Ok(());
+        }
+        let attitude = {
+            let inner = self.shared.lock();
+            if !inner.link.link_up() {
+                return Err(VehicleError::LinkLost);
+            }
+            inner.link.attitude_at(target.captured_at)
+        };
+        // No attitude near the capture (a telemetry gap): the angles would be guesses.
+        let Some(q) = attitude else { return Ok(()) };
+        match encode::landing_target(ned_to_body(q, target.ray_ned), target.captured_at) {
+            Some(m) => self.send(&m),
+            None => Ok(()),
+        }
     }
 
     fn cancel_landing(&mut self) -> Result<(), VehicleError> {

@@ -12,7 +12,7 @@ use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
 use alight_core::GimbalAngles;
 use alight_mavlink::config::RawMavlinkConfig;
 use alight_mavlink::{Clock, FlightMode, MavlinkConfig, MavlinkVehicle};
-use alight_vehicle::{FlightStatus, Vehicle, VehicleError, VehicleEvent};
+use alight_vehicle::{FlightStatus, LandingTarget, Vehicle, VehicleError, VehicleEvent};
 use serde_json::{json, Value};
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
@@ -585,4 +585,59 @@ fn no_heartbeat_is_a_clear_error() {
             .contains("no heartbeat from system 1 component 1"),
         "{e}"
     );
+}
+
+#[test]
+fn landing_target_carries_the_detection_in_the_body_frame() {
+    let mut peer = Peer::start();
+    peer.heartbeat(ARDUPILOT, GUIDED);
+    let clock = clock();
+    let mut vehicle = MavlinkVehicle::connect(
+        config(peer.port, "[precland]\nmode = \"autopilot\"\n"),
+        clock.clone(),
+    )
+    .expect("connects");
+    // Heading east, level.
+    peer.send(
+        "ATTITUDE",
+        1,
+        json!({"time_boot_ms": 1, "roll": 0.0, "pitch": 0.0, "yaw": std::f64::consts::FRAC_PI_2,
+        "rollspeed": 0.0, "pitchspeed": 0.0, "yawspeed": 0.0}),
+    );
+    until_ok("attitude", || vehicle.telemetry());
+    // The pad 45 degrees down toward the north: to the aircraft's left.
+    let s = std::f64::consts::FRAC_1_SQRT_2;
+    let captured_at = clock();
+    vehicle
+        .landing_target(&LandingTarget {
+            captured_at,
+            ray_ned: [s, 0.0, s],
+        })
+        .unwrap();
+    let m = peer.expect("LANDING_TARGET", |m| m["type"] == "LANDING_TARGET");
+    // The geometry runs on the attitude's f32 yaw: within 1e-6 rad of the exact angles.
+    let f = &m["fields"];
+    assert!(
+        (f32_of(&f["angle_x"]) - (-45f32).to_radians()).abs() < 1e-6,
+        "{m}"
+    );
+    assert!(f32_of(&f["angle_y"]).abs() < 1e-6, "{m}");
+    fields_equal(&m, &[("distance", 0.0), ("size_x", 0.0)]);
+    let f = &m["fields"];
+    assert_eq!(f["frame"], 12, "MAV_FRAME_BODY_FRD");
+    assert_eq!(f["type"], 2, "LANDING_TARGET_TYPE_VISION_FIDUCIAL");
+    // An extension field: present only with the extensions emitted.
+    assert_eq!(f["position_valid"], 0);
+    assert_eq!(f["q"], json!([1.0, 0.0, 0.0, 0.0]));
+    assert_eq!(
+        f["time_usec"].as_u64(),
+        Some(captured_at.as_micros() as u64)
+    );
+    // A pad above the body plane has no angles: nothing is sent, and nothing fails.
+    vehicle
+        .landing_target(&LandingTarget {
+            captured_at: clock(),
+            ray_ned: [0.0, 0.0, -1.0],
+        })
+        .unwrap();
 }

@@ -12,6 +12,7 @@
 //! - [`Telemetry`], [`FlightStatus`], [`Sticks`]: what the aircraft reports.
 //! - [`Frame`], [`PixelFormat`]: decoded camera frames with capture time and sensor.
 //! - [`VehicleEvent`], [`VehicleError`]: asynchronous events and typed errors.
+//! - [`LandingTarget`]: a detection's direction, for autopilots that land on it themselves.
 
 use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
 use alight_core::{GimbalAngles, Sensor};
@@ -166,6 +167,18 @@ pub enum VehicleEvent {
     CommandFailed { call: String, error: String },
 }
 
+/// The direction to the pad from one frame, for an autopilot that flies its own precision
+/// landing on it (MAVLink's LANDING_TARGET). The loop sends one for each detection it takes.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LandingTarget {
+    /// The frame's capture, on the loop's clock (estimated from the arrival for frames stamped
+    /// on arrival).
+    pub captured_at: Duration,
+    /// Unit vector from the camera to the pad, north-east-down, from the calibrated camera and
+    /// the gimbal pointing at capture.
+    pub ray_ned: [f64; 3],
+}
+
 /// Typed errors at the vehicle boundary.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum VehicleError {
@@ -218,6 +231,12 @@ pub trait Vehicle: Send {
     /// Cancel a landing the flight controller is flying; the aircraft stops descending and
     /// hovers.
     fn cancel_landing(&mut self) -> Result<(), VehicleError>;
+
+    /// The newest detection's direction, while autonomy runs. Vehicles whose flight controller
+    /// has no use for it (DJI, the simulator) ignore it.
+    fn landing_target(&mut self, _target: &LandingTarget) -> Result<(), VehicleError> {
+        Ok(())
+    }
 }
 
 #[cfg(test)]
