@@ -4,6 +4,7 @@
 
 use crate::link::Endpoint;
 use crate::modes::Autopilot;
+use crate::video::VideoConfig;
 use alight_config::{ConfigError, ErrorKind};
 use alight_core::Sensor;
 use serde::Deserialize;
@@ -24,6 +25,14 @@ pub struct RawMavlinkConfig {
     pub camera: RawCamera,
     #[serde(default)]
     pub precland: RawPrecland,
+    pub video: Option<RawVideo>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawVideo {
+    pub url: String,
+    pub silence_s: Option<f64>,
 }
 
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -182,6 +191,8 @@ pub struct MavlinkConfig {
     /// The zoom factor at CAMERA_SETTINGS's zoom level 100 %.
     pub max_zoom: f64,
     pub precland: Precland,
+    /// The camera's stream; `None`: no frames (alight cannot see the pad and hovers).
+    pub video: Option<VideoConfig>,
 }
 
 /// Reads and validates `path`.
@@ -395,6 +406,18 @@ impl RawMavlinkConfig {
             zoom,
             max_zoom,
             precland: self.precland.mode.unwrap_or(Precland::Alight),
+            video: match self.video {
+                None => None,
+                Some(v) => {
+                    if v.url.trim().is_empty() || v.url.contains(char::is_whitespace) {
+                        return Err(out_of_range(file, "video.url", format!("must be a URL such as rtsp://192.168.144.25:8554/main.264 or udp://0.0.0.0:5600, got {:?}", v.url)));
+                    }
+                    Some(VideoConfig {
+                        url: v.url,
+                        silence: seconds(file, "video.silence_s", v.silence_s, 3.0, 0.5, 60.0)?,
+                    })
+                }
+            },
         })
     }
 }

@@ -24,6 +24,7 @@
 //! - [`encode`]: every message alight sends (pure).
 //! - [`state`]: every message alight reads, folded into telemetry, events and authority (pure).
 //! - [`vehicle`]: [`MavlinkVehicle`], its reader and heartbeat threads.
+//! - [`video`]: the camera's H.264 stream from a URL (RTSP, UDP), decoded, stamped on arrival.
 
 pub mod config;
 pub mod encode;
@@ -31,10 +32,11 @@ pub mod link;
 pub mod modes;
 pub mod state;
 pub mod vehicle;
+pub mod video;
 
 pub use config::MavlinkConfig;
 pub use modes::{Autopilot, FlightMode};
-pub use vehicle::{Clock, ConnectError, FrameSource, MavlinkVehicle};
+pub use vehicle::{Clock, ConnectError, MavlinkVehicle};
 
 /// Re-exported so tests and peers (the simulated autopilot) speak the same dialect.
 pub use mavlink;

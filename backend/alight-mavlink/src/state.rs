@@ -122,6 +122,11 @@ impl LinkState {
         }
     }
 
+    /// The zoom sensor's factor from the newest CAMERA_SETTINGS (1 before any).
+    pub fn zoom_factor(&self) -> f64 {
+        self.zoom_factor
+    }
+
     pub fn link_up(&self) -> bool {
         self.link_up
     }

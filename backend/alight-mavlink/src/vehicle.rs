@@ -14,6 +14,7 @@ use crate::encode::{self, Targets};
 use crate::link::{self, Receiver, RecvError, Sender};
 use crate::modes::{Autopilot, FlightMode};
 use crate::state::{ned_to_body, LinkState, Reaction};
+use crate::video::VideoStream;
 use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
 use alight_core::Sensor;
 use alight_vehicle::{Frame, LandingTarget, Telemetry, Vehicle, VehicleError, VehicleEvent};
@@ -27,11 +28,6 @@ use std::time::Duration;
 
 /// The loop's clock.
 pub type Clock = Arc<dyn Fn() -> Duration + Send + Sync>;
-
-/// Where decoded frames come from (the video stream); `None` until one is attached.
-pub trait FrameSource: Send {
-    fn latest(&mut self) -> Option<Frame>;
-}
 
 /// The telemetry streams alight asks for, and how often.
 pub const STREAMS: [(u32, Duration); 6] = [
@@ -81,6 +77,8 @@ pub enum ConnectError {
     },
     #[error("cannot start the {0} thread: {1}")]
     Thread(&'static str, std::io::Error),
+    #[error("video: {0}")]
+    Video(#[from] alight_psdk::video::VideoError),
 }
 
 struct Shared {
@@ -107,7 +105,7 @@ pub struct MavlinkVehicle {
     shared: Arc<Shared>,
     clock: Clock,
     targets: Targets,
-    frames: Option<Box<dyn FrameSource>>,
+    video: Option<VideoStream>,
     threads: Vec<JoinHandle<()>>,
 }
 
@@ -165,13 +163,22 @@ impl MavlinkVehicle {
                     .map_err(|e| ConnectError::Thread("mavlink-heartbeat", e))?,
             );
         }
+        let video = match &config.video {
+            Some(v) => Some(VideoStream::start(v, config.sensor, clock.clone())?),
+            None => {
+                tracing::warn!(
+                    "mavlink.toml has no [video]: no frames, so alight cannot see the pad"
+                );
+                None
+            }
+        };
         let vehicle = MavlinkVehicle {
             config,
             sender,
             shared,
             clock,
             targets,
-            frames: None,
+            video,
             threads,
         };
         // The first heartbeat, or the deadline.
@@ -199,12 +206,6 @@ impl MavlinkVehicle {
         drop(inner);
         tracing::info!(endpoint = %endpoint, autopilot = ?autopilot, "MAVLink autopilot connected");
         Ok(vehicle)
-    }
-
-    /// Frames from the camera's video stream.
-    pub fn with_frames(mut self, frames: Box<dyn FrameSource>) -> Self {
-        self.frames = Some(frames);
-        self
     }
 
     /// The flight mode of the newest heartbeat.
@@ -465,7 +466,12 @@ impl Vehicle for MavlinkVehicle {
     }
 
     fn latest_frame(&mut self) -> Option<Frame> {
-        self.frames.as_mut()?.latest()
+        let video = self.video.as_ref()?;
+        let (gimbal, zoom) = {
+            let inner = self.shared.lock();
+            (inner.link.gimbal, inner.link.zoom_factor())
+        };
+        video.latest(gimbal, zoom)
     }
 
     fn poll_event(&mut self) -> Option<VehicleEvent> {
