@@ -44,6 +44,11 @@ impl VehicleClock for alight_psdk::PsdkVehicle {
     fn advance(&mut self, _dt: Duration) {}
 }
 
+/// As the Payload SDK's: stamped by the clock given to `connect`.
+impl VehicleClock for alight_mavlink::MavlinkVehicle {
+    fn advance(&mut self, _dt: Duration) {}
+}
+
 /// Frames whose submission time is kept to measure detection time.
 const SUBMITTED_KEPT: usize = 16;
 
@@ -391,6 +396,24 @@ pub fn psdk_pilot(
         }
         other => ServiceError::Setup(other.to_string()),
     })?;
+    LoopPilot::from_config(vehicle, config, pad)
+}
+
+/// The MAVLink autopilot's pilot: `mavlink.toml` read, the link open, the first heartbeat in.
+pub fn mavlink_pilot(
+    config: &Config,
+    mavlink_file: &std::path::Path,
+    epoch: Instant,
+) -> Result<LoopPilot<alight_mavlink::MavlinkVehicle>, ServiceError> {
+    let pad = config
+        .selected()
+        .cloned()
+        .ok_or_else(|| ServiceError::Setup(format!("no pad `{}`", config.selected_pad)))?;
+    let settings = alight_mavlink::config::load(mavlink_file)
+        .map_err(|e| ServiceError::Setup(format!("MAVLink settings: {e}")))?;
+    let clock: alight_mavlink::Clock = Arc::new(move || epoch.elapsed());
+    let vehicle = alight_mavlink::MavlinkVehicle::connect(settings, clock)
+        .map_err(|e| ServiceError::Setup(format!("MAVLink: {e}")))?;
     LoopPilot::from_config(vehicle, config, pad)
 }
 

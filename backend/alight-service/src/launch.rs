@@ -17,6 +17,15 @@ pub enum VehicleKind {
     Sim,
     /// DJI Payload SDK (Matrice 350 + H20T).
     Psdk,
+    /// A PX4 or ArduPilot autopilot over MAVLink (`mavlink.toml`).
+    Mavlink,
+}
+
+impl VehicleKind {
+    /// A real aircraft: the loop runs in real time.
+    pub fn is_real(self) -> bool {
+        !matches!(self, VehicleKind::Sim)
+    }
 }
 
 /// The simulator scenario `alight serve` flies when none is given: the paper's active-IR start,
@@ -92,6 +101,20 @@ pub async fn run(
             options.loop_options.epoch = Some(epoch);
             server::serve(pilot, &settings(config, listen), options, shutdown).await
         }
+        VehicleKind::Mavlink => {
+            let epoch = std::time::Instant::now();
+            let cfg = config.clone();
+            let file = mavlink_config_path(config);
+            // Connecting waits for the autopilot's heartbeat (seconds): off the async workers.
+            let pilot = tokio::task::spawn_blocking(move || {
+                crate::flight::mavlink_pilot(&cfg, &file, epoch)
+            })
+            .await
+            .map_err(|e| ServiceError::Setup(e.to_string()))??;
+            let mut options = start_options(config, 1.0);
+            options.loop_options.epoch = Some(epoch);
+            server::serve(pilot, &settings(config, listen), options, shutdown).await
+        }
         VehicleKind::Sim => {
             let path = scenario_path(config, scenario);
             let scenario = alight_sim::Scenario::load(&path)
@@ -128,6 +151,16 @@ pub fn psdk_config_path(config: &Config) -> PathBuf {
         .parent()
         .unwrap_or(Path::new("."))
         .join("psdk.toml")
+}
+
+/// The MAVLink settings: `mavlink.toml` beside the service configuration (on the drone,
+/// `/etc/alight/mavlink.toml`; the repository holds `config/mavlink.example.toml`).
+pub fn mavlink_config_path(config: &Config) -> PathBuf {
+    let service_file = &config.sources.service;
+    service_file
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join("mavlink.toml")
 }
 
 /// The scenario file: `scenario` or [`DEFAULT_SCENARIO`], relative to the configuration's root.

@@ -631,6 +631,26 @@ async fn the_pad_schema_admits_only_the_configured_pad_ids() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn mavlink_without_its_settings_names_the_file() {
+    let config = common::config();
+    let err = alight_service::launch::run(
+        &config,
+        alight_service::launch::VehicleKind::Mavlink,
+        None,
+        Some("127.0.0.1:0".parse().unwrap()),
+        1.0,
+        std::future::pending::<()>(),
+    )
+    .await
+    .unwrap_err();
+    let text = err.to_string();
+    assert!(
+        text.contains("MAVLink settings") && text.contains("mavlink.toml"),
+        "{text}"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn psdk_without_the_feature_says_how_to_build_it() {
     let config = common::config();
     let err = alight_service::launch::run(

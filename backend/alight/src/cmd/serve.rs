@@ -12,6 +12,8 @@ pub enum Vehicle {
     Sim,
     /// DJI Payload SDK (needs a build with the `psdk` feature).
     Psdk,
+    /// A PX4 or ArduPilot autopilot over MAVLink (`mavlink.toml` beside the configuration).
+    Mavlink,
 }
 
 #[derive(clap::Args)]
@@ -44,9 +46,10 @@ pub fn run(args: Args) -> ExitCode {
     let vehicle = match args.vehicle {
         Vehicle::Sim => VehicleKind::Sim,
         Vehicle::Psdk => VehicleKind::Psdk,
+        Vehicle::Mavlink => VehicleKind::Mavlink,
     };
     if !(args.time_scale > 0.0 && args.time_scale <= 20.0)
-        || (vehicle == VehicleKind::Psdk && args.time_scale != 1.0)
+        || (vehicle.is_real() && args.time_scale != 1.0)
     {
         eprintln!("alight serve: --time-scale must be in (0, 20], and 1 with a real aircraft");
         return ExitCode::from(2);
