@@ -100,6 +100,7 @@ pub struct RawCamera {
     pub component: Option<u8>,
     pub sensor: Option<Sensor>,
     pub zoom: Option<ZoomKind>,
+    pub min_zoom: Option<f64>,
     pub max_zoom: Option<f64>,
 }
 
@@ -188,7 +189,8 @@ pub struct MavlinkConfig {
     /// The sensor the camera streams.
     pub sensor: Sensor,
     pub zoom: ZoomKind,
-    /// The zoom factor at CAMERA_SETTINGS's zoom level 100 %.
+    /// The zoom factors at CAMERA_SETTINGS's zoom levels 0 % and 100 %.
+    pub min_zoom: f64,
     pub max_zoom: f64,
     pub precland: Precland,
     /// The camera's stream; `None`: no frames (alight cannot see the pad and hovers).
@@ -351,6 +353,17 @@ impl RawMavlinkConfig {
             1.0,
         )?;
         let zoom = self.camera.zoom.unwrap_or(ZoomKind::Continuous);
+        let min_zoom = match zoom {
+            ZoomKind::None => 1.0,
+            ZoomKind::Continuous => self.camera.min_zoom.unwrap_or(1.0),
+        };
+        if !(min_zoom.is_finite() && min_zoom >= 1.0) {
+            return Err(out_of_range(
+                file,
+                "camera.min_zoom",
+                format!("must be >= 1, got {min_zoom}"),
+            ));
+        }
         let max_zoom = match (zoom, self.camera.max_zoom) {
             (ZoomKind::None, Some(z)) if z != 1.0 => {
                 return Err(out_of_range(
@@ -369,11 +382,11 @@ impl RawMavlinkConfig {
                 ));
             }
             (ZoomKind::Continuous, Some(z)) => {
-                if !(z.is_finite() && z > 1.0 && z <= 200.0) {
+                if !(z.is_finite() && z > min_zoom && z <= 200.0) {
                     return Err(out_of_range(
                         file,
                         "camera.max_zoom",
-                        format!("must be in (1, 200], got {z}"),
+                        format!("must be in (camera.min_zoom = {min_zoom}, 200], got {z}"),
                     ));
                 }
                 z
@@ -404,6 +417,7 @@ impl RawMavlinkConfig {
             camera_component: nonzero(file, "camera.component", self.camera.component, 100)?,
             sensor: self.camera.sensor.unwrap_or(Sensor::Zoom),
             zoom,
+            min_zoom,
             max_zoom,
             precland: self.precland.mode.unwrap_or(Precland::Alight),
             video: match self.video {

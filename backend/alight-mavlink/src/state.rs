@@ -59,6 +59,7 @@ pub struct LinkState {
     heartbeat_timeout: Duration,
     rc: RcMap,
     zoom: ZoomKind,
+    min_zoom: f64,
     max_zoom: f64,
     sensor: alight_core::Sensor,
 
@@ -99,6 +100,7 @@ impl LinkState {
             heartbeat_timeout: config.heartbeat_timeout,
             rc: config.rc,
             zoom: config.zoom,
+            min_zoom: config.min_zoom,
             max_zoom: config.max_zoom,
             sensor: config.sensor,
             autopilot: config.autopilot,
@@ -115,7 +117,7 @@ impl LinkState {
             sticks: Sticks::default(),
             gimbal: GimbalAngles::DOWN,
             gimbal_v2: false,
-            zoom_factor: 1.0,
+            zoom_factor: config.min_zoom,
             pending_guided: false,
             control: None,
             acks: Vec::new(),
@@ -298,7 +300,7 @@ impl LinkState {
                     && c.zoomLevel.is_finite() =>
             {
                 let level = (c.zoomLevel as f64).clamp(0.0, 100.0) / 100.0;
-                self.zoom_factor = 1.0 + level * (self.max_zoom - 1.0);
+                self.zoom_factor = self.min_zoom + level * (self.max_zoom - self.min_zoom);
             }
             MavMessage::COMMAND_ACK(ack) => {
                 self.acks.retain(|a| a.command != ack.command);
