@@ -33,6 +33,8 @@
 //!   arrival through H.264 and stamped as the PSDK backend stamps them.
 //! - [`effects`]: what the camera does to a frame after it is drawn (`[effects]`: motion blur,
 //!   defocus, exposure, shadow, glare, IR fixed pattern and noise).
+//! - [`mavlink_fc`]: the simulator behind a MAVLink endpoint on loopback UDP, as an ArduCopter
+//!   flight controller (for alight's MAVLink backend, through real sockets).
 //! - [`Sim`] (this file): the whole aircraft, the `Vehicle` implementation, truth, touchdown.
 
 pub mod aircraft;
@@ -44,6 +46,7 @@ pub mod error;
 pub mod faults;
 pub mod hardware;
 pub mod liveview;
+pub mod mavlink_fc;
 pub mod optics;
 pub mod payload;
 pub mod pose;
@@ -377,6 +380,11 @@ impl Sim {
     }
 
     /// Simulated time since the start.
+    /// The flight controller's status (on the ground, motors running, in the air).
+    pub fn flight_status(&self) -> FlightStatus {
+        self.drone.status
+    }
+
     pub fn now(&self) -> Duration {
         self.now
     }

@@ -1,0 +1,177 @@
+//! alight's MAVLink backend against the simulated ArduCopter (`alight_sim::mavlink_fc`) through
+//! loopback UDP: the world reads MAVLink on its own terms, so a sign or frame alight's backend
+//! got wrong shows as the aircraft doing something else than alight asked.
+
+use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
+use alight_core::PadLayout;
+use alight_mavlink::config::RawMavlinkConfig;
+use alight_mavlink::{Clock, FlightMode, MavlinkConfig, MavlinkVehicle};
+use alight_sim::mavlink_fc::SimAutopilot;
+use alight_sim::{Hardware, Scenario, Sim};
+use alight_vehicle::{FlightStatus, Vehicle, VehicleError};
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// World seconds per wall second: both ends run on this clock.
+const SCALE: f64 = 4.0;
+/// Wall time any condition gets, generous for a loaded 2-core machine.
+const DEADLINE: Duration = Duration::from_secs(60);
+
+fn pads() -> BTreeMap<String, PadLayout> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/pads");
+    alight_config::pad::load_pads_dir(&dir, &dir, "pads_dir").unwrap()
+}
+
+fn world() -> Sim {
+    let text = r#"name = "mavlink"
+conditions = "ideal"
+seed = 3
+time_limit_s = 600
+[start]
+distance_m = 20
+altitude_m = 25
+bearing_deg = 0
+heading_deg = 30
+gimbal_pitch_deg = -45
+[pad]
+id = "visual"
+side_m = 1.0
+[camera]
+sensor = "zoom"
+"#;
+    let s = Scenario::parse(text, Path::new("mavlink.toml")).unwrap();
+    Sim::new(&s, Hardware::h20t(), pads()[&s.pad.id].clone()).unwrap()
+}
+
+fn config(port: u16) -> MavlinkConfig {
+    let text = format!(
+        "[link]\nconnection = \"udpout:127.0.0.1:{port}\"\nheartbeat_timeout_s = 3\n\
+         connect_timeout_s = 30\n[camera]\nzoom = \"continuous\"\nmin_zoom = 2.0\nmax_zoom = 23.0\n"
+    );
+    let path = Path::new("mavlink.toml");
+    let raw: RawMavlinkConfig = alight_config::parse_toml(&text, path).unwrap();
+    raw.validate(path).unwrap()
+}
+
+/// Calls `f` every 50 ms of wall time (a control tick at 1x) until it returns `Some`.
+fn until<T>(what: &str, mut f: impl FnMut() -> Option<T>) -> T {
+    let until = Instant::now() + DEADLINE;
+    loop {
+        if let Some(v) = f() {
+            return v;
+        }
+        assert!(Instant::now() < until, "never: {what}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn ok<T>(r: Result<T, VehicleError>) -> Option<T> {
+    r.ok()
+}
+
+#[test]
+fn the_simulated_arducopter_flies_what_alight_sends() {
+    let epoch = Instant::now();
+    let clock: Clock = Arc::new(move || epoch.elapsed().mul_f64(SCALE));
+    let fc = SimAutopilot::start(world(), clock.clone()).unwrap();
+    let mut vehicle = MavlinkVehicle::connect(config(fc.port()), clock.clone()).expect("connects");
+
+    // Telemetry: heading and gimbal as the world has them.
+    let t = until("telemetry", || ok(vehicle.telemetry()));
+    assert!(
+        (t.heading_deg() - 30.0).abs() < 2.0,
+        "heading {}",
+        t.heading_deg()
+    );
+    until("the gimbal's attitude", || {
+        let g = vehicle.telemetry().ok()?.gimbal;
+        ((g.dji_pitch_deg() + 45.0).abs() < 2.0).then_some(())
+    });
+    assert_eq!(t.flight_status, FlightStatus::InAir);
+
+    // GUIDED, then forward 2 m/s and up 1 m/s: the world's aircraft moves along its heading
+    // and climbs.
+    until("GUIDED", || ok(vehicle.obtain_authority()));
+    let command = Velocity {
+        forward_mps: 2.0,
+        right_mps: 0.0,
+        up_mps: 1.0,
+        yaw_rate_dps: 0.0,
+    };
+    until("the aircraft flying the setpoint", || {
+        vehicle.send_velocity(command).ok()?;
+        let truth = fc.sim().truth();
+        let [vn, ve, vd] = truth.velocity_ned_mps;
+        let h = truth.heading_deg.to_radians();
+        let forward = vn * h.cos() + ve * h.sin();
+        ((forward - 2.0).abs() < 0.2 && (vd + 1.0).abs() < 0.2).then_some(())
+    });
+    // alight's velocity telemetry says the same.
+    let v = vehicle.telemetry().unwrap().velocity_ned_mps;
+    assert!((v[2] + 1.0).abs() < 0.3, "{v:?}");
+
+    // No setpoint: ArduCopter holds the last one for GUID_TIMEOUT (3 s), then stops.
+    vehicle.send_velocity(command).unwrap();
+    let last = fc.sim().now();
+    until("1.5 s after the last setpoint", || {
+        (fc.sim().now() >= last + Duration::from_millis(1500)).then_some(())
+    });
+    let held = fc.sim().truth().velocity_ned_mps;
+    assert!((held[2] + 1.0).abs() < 0.3, "the target is held: {held:?}");
+    until("the stop after the timeout", || {
+        let s = fc.sim();
+        let [vn, ve, vd] = s.truth().velocity_ned_mps;
+        (s.now() > last + Duration::from_secs(3) && (vn * vn + ve * ve + vd * vd).sqrt() < 0.2)
+            .then_some(())
+    });
+
+    // The gimbal: a tilt toward the horizon raises the MAVLink pitch; down is down.
+    vehicle
+        .gimbal(GimbalCommand::RelativeAngle {
+            pan_deg: 20.0,
+            tilt_deg: 15.0,
+        })
+        .unwrap();
+    until("the gimbal turned", || {
+        let g = fc.sim().truth().gimbal;
+        ((g.theta_g_deg - 60.0).abs() < 2.0 && (g.phi_g_deg - 20.0).abs() < 2.0).then_some(())
+    });
+    vehicle.gimbal(GimbalCommand::Down).unwrap();
+    until("the gimbal down", || {
+        (fc.sim().truth().gimbal.theta_g_deg.abs() < 2.0).then_some(())
+    });
+
+    // Zoom in: CAMERA_SETTINGS brings the new factor back.
+    let z0 = vehicle.telemetry().unwrap().zoom;
+    vehicle.zoom(ZoomAction::In).unwrap();
+    until("the zoom factor up", || {
+        (vehicle.telemetry().ok()?.zoom > z0 + 1.0).then_some(())
+    });
+    vehicle.zoom(ZoomAction::Stop).unwrap();
+
+    // Let go: LOITER in the heartbeat.
+    vehicle.release_authority().unwrap();
+    until("LOITER", || {
+        (vehicle.flight_mode() == Some(FlightMode::Loiter)).then_some(())
+    });
+    assert!(matches!(
+        vehicle.send_velocity(command),
+        Err(VehicleError::NoAuthority)
+    ));
+
+    // The commit: LAND to the ground, no confirmation asked; alight keeps authority through it.
+    until("GUIDED again", || ok(vehicle.obtain_authority()));
+    vehicle.start_landing().unwrap();
+    until("LAND", || {
+        (vehicle.flight_mode() == Some(FlightMode::Land)).then_some(())
+    });
+    until("on the ground", || {
+        (fc.sim().flight_status() != FlightStatus::InAir).then_some(())
+    });
+    until("alight reads it", || {
+        (vehicle.telemetry().ok()?.flight_status != FlightStatus::InAir).then_some(())
+    });
+    assert!(fc.sim().touchdown().is_some());
+}
