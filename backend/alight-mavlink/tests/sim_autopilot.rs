@@ -75,7 +75,7 @@ fn ok<T>(r: Result<T, VehicleError>) -> Option<T> {
 fn the_simulated_arducopter_flies_what_alight_sends() {
     let epoch = Instant::now();
     let clock: Clock = Arc::new(move || epoch.elapsed().mul_f64(SCALE));
-    let fc = SimAutopilot::start(world(), clock.clone()).unwrap();
+    let fc = SimAutopilot::start(world(), clock.clone(), None).unwrap();
     let mut vehicle = MavlinkVehicle::connect(config(fc.port()), clock.clone()).expect("connects");
 
     // Telemetry: heading and gimbal as the world has them.

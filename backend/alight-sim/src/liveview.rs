@@ -271,34 +271,26 @@ pub struct Decoded {
     pub height: u32,
 }
 
-/// Encoder (libx264) and the PSDK backend's decoder, one frame in, one frame out.
-pub struct H264Link {
+/// libx264 as a camera's encoder: gray frames in, Annex-B access units out (a new stream, with
+/// its SPS, whenever the size or the frame rate changes). Gradual decoder refresh, no IDR
+/// after the first picture, one frame's bit budget per frame, as the H20T streams.
+pub struct H264Encoder {
     spec: H264Spec,
     /// The open encoder with its width, height and frame rate (Hz, rounded).
     encoder: Option<(u32, u32, i32, ff::encoder::Video)>,
-    decoder: H264Decoder,
     pts: i64,
-    /// Bytes of the last encoded frame (for tests and figures).
-    pub last_encoded_bytes: usize,
 }
 
-impl H264Link {
-    pub fn new(spec: H264Spec) -> Result<H264Link, VideoError> {
-        Ok(H264Link {
+impl H264Encoder {
+    pub fn new(spec: H264Spec) -> H264Encoder {
+        H264Encoder {
             spec,
             encoder: None,
-            decoder: H264Decoder::new()?,
             pts: 0,
-            last_encoded_bytes: 0,
-        })
+        }
     }
 
-    fn open_encoder(
-        &self,
-        width: u32,
-        height: u32,
-        fps: i32,
-    ) -> Result<ff::encoder::Video, VideoError> {
+    fn open(&self, width: u32, height: u32, fps: i32) -> Result<ff::encoder::Video, VideoError> {
         ff::init()?;
         let codec = ff::encoder::find_by_name("libx264").ok_or(VideoError::NoEncoder)?;
         let mut enc = ff::codec::Context::new_with_codec(codec)
@@ -332,16 +324,16 @@ impl H264Link {
         Ok(enc.open_as_with(codec, opts)?)
     }
 
-    /// Encode a gray frame (as Y, neutral chroma) of a stream at `frame_rate_hz` and decode
-    /// it; returns the decoded picture as the PSDK backend delivers it (I420), or `None` if
-    /// the decoder produced nothing.
-    pub fn round_trip(
+    /// Encodes a gray frame (`width * height` bytes, rows contiguous) of a stream at
+    /// `frame_rate_hz`: the access unit's bytes, ending with an access unit delimiter so a
+    /// parser downstream completes the picture at once.
+    pub fn encode(
         &mut self,
         gray: &[u8],
         width: u32,
         height: u32,
         frame_rate_hz: f64,
-    ) -> Result<Option<Decoded>, VideoError> {
+    ) -> Result<Vec<u8>, VideoError> {
         let fps = frame_rate_hz.round().clamp(1.0, 240.0) as i32;
         if self
             .encoder
@@ -349,10 +341,10 @@ impl H264Link {
             .is_none_or(|(w, h, f, _)| (*w, *h, *f) != (width, height, fps))
         {
             // A new resolution starts a new stream (on the aircraft: a new SPS after a switch).
-            self.encoder = Some((width, height, fps, self.open_encoder(width, height, fps)?));
+            self.encoder = Some((width, height, fps, self.open(width, height, fps)?));
         }
         let Some((_, _, _, enc)) = self.encoder.as_mut() else {
-            return Ok(None);
+            return Ok(Vec::new());
         };
         let mut pic = gray_picture(gray, width, height);
         pic.set_pts(Some(self.pts));
@@ -363,8 +355,42 @@ impl H264Link {
         while enc.receive_packet(&mut packet).is_ok() {
             bytes.extend_from_slice(packet.data().unwrap_or_default());
         }
-        self.last_encoded_bytes = bytes.len();
-        bytes.extend_from_slice(&ACCESS_UNIT_DELIMITER);
+        if !bytes.is_empty() {
+            bytes.extend_from_slice(&ACCESS_UNIT_DELIMITER);
+        }
+        Ok(bytes)
+    }
+}
+
+/// Encoder (libx264) and the PSDK backend's decoder, one frame in, one frame out.
+pub struct H264Link {
+    encoder: H264Encoder,
+    decoder: H264Decoder,
+    /// Bytes of the last encoded frame (for tests and figures).
+    pub last_encoded_bytes: usize,
+}
+
+impl H264Link {
+    pub fn new(spec: H264Spec) -> Result<H264Link, VideoError> {
+        Ok(H264Link {
+            encoder: H264Encoder::new(spec),
+            decoder: H264Decoder::new()?,
+            last_encoded_bytes: 0,
+        })
+    }
+
+    /// Encode a gray frame (as Y, neutral chroma) of a stream at `frame_rate_hz` and decode
+    /// it; returns the decoded picture as the PSDK backend delivers it (I420), or `None` if
+    /// the decoder produced nothing.
+    pub fn round_trip(
+        &mut self,
+        gray: &[u8],
+        width: u32,
+        height: u32,
+        frame_rate_hz: f64,
+    ) -> Result<Option<Decoded>, VideoError> {
+        let bytes = self.encoder.encode(gray, width, height, frame_rate_hz)?;
+        self.last_encoded_bytes = bytes.len().saturating_sub(ACCESS_UNIT_DELIMITER.len());
         let mut out = None;
         self.decoder.decode(&bytes, &mut |p| {
             let (format, data) = p.to_bytes();

@@ -15,11 +15,15 @@
 //! - a pilot's stick (the scenario's `pilot_sticks` fault) takes the aircraft: the mode becomes
 //!   LOITER, as a pilot switching mode to fly would leave it;
 //! - a link dropout (`telemetry_dropout`) silences the link both ways;
-//! - telemetry at the rates MAV_CMD_SET_MESSAGE_INTERVAL asks for.
+//! - telemetry at the rates MAV_CMD_SET_MESSAGE_INTERVAL asks for;
+//! - the camera's video, when asked for: each frame the world delivers (late, as its
+//!   `[liveview]` says), encoded with libx264 as raw H.264 over UDP in datagrams of at most
+//!   [`VIDEO_DATAGRAM`] bytes, as a camera's stream to `udp://` reaches a companion computer.
 //!
 //! The world's clock follows the `clock` given to [`SimAutopilot::start`] (the loop's, so
 //! arrival stamps and the world agree), stepped in [`STEP`]s.
 
+use crate::liveview::{H264Encoder, H264Spec};
 use crate::Sim;
 use alight_core::angle::wrap_deg;
 use alight_core::{GimbalCommand, Velocity, ZoomAction};
@@ -50,6 +54,9 @@ const LAND: u32 = 9;
 const POSHOLD: u32 = 16;
 const BRAKE: u32 = 17;
 
+/// The largest video datagram (an Ethernet MTU's worth).
+pub const VIDEO_DATAGRAM: usize = 1400;
+
 /// The clock the world follows.
 pub type Clock = Arc<dyn Fn() -> Duration + Send + Sync>;
 
@@ -63,7 +70,8 @@ pub struct SimAutopilot {
 
 impl SimAutopilot {
     /// Binds 127.0.0.1 on a free port and starts the world; the aircraft starts in LOITER.
-    pub fn start(sim: Sim, clock: Clock) -> io::Result<SimAutopilot> {
+    /// `video_to`: where the camera's H.264 goes (none: no frames are rendered).
+    pub fn start(sim: Sim, clock: Clock, video_to: Option<SocketAddr>) -> io::Result<SimAutopilot> {
         let socket = UdpSocket::bind("127.0.0.1:0")?;
         socket.set_read_timeout(Some(Duration::from_millis(2)))?;
         let port = socket.local_addr()?.port();
@@ -74,7 +82,7 @@ impl SimAutopilot {
             std::thread::Builder::new()
                 .name("sim-autopilot".into())
                 .spawn(move || {
-                    let mut fc = FlightController::new(socket);
+                    let mut fc = FlightController::new(socket, video_to);
                     while !stop.load(Ordering::SeqCst) {
                         fc.run_once(&sim, &clock);
                     }
@@ -119,6 +127,7 @@ struct FlightController {
     intervals: HashMap<u32, Duration>,
     last_sent: HashMap<u32, Duration>,
     link_down: bool,
+    video: Option<(SocketAddr, H264Encoder)>,
 }
 
 fn lock(sim: &Mutex<Sim>) -> MutexGuard<'_, Sim> {
@@ -126,7 +135,7 @@ fn lock(sim: &Mutex<Sim>) -> MutexGuard<'_, Sim> {
 }
 
 impl FlightController {
-    fn new(socket: UdpSocket) -> FlightController {
+    fn new(socket: UdpSocket, video_to: Option<SocketAddr>) -> FlightController {
         let mut intervals = HashMap::new();
         // What ArduCopter streams before anyone asks (its SRx defaults, roughly).
         intervals.insert(HEARTBEAT_DATA::ID, Duration::from_secs(1));
@@ -142,6 +151,13 @@ impl FlightController {
             intervals,
             last_sent: HashMap::new(),
             link_down: false,
+            video: video_to.map(|to| {
+                let spec = H264Spec {
+                    bitrate_bps: 4_000_000,
+                    refresh_frames: 30,
+                };
+                (to, H264Encoder::new(spec))
+            }),
         }
     }
 
@@ -176,6 +192,42 @@ impl FlightController {
         }
         if !self.link_down {
             self.stream(s);
+        }
+        if self.video.is_some() {
+            if let Some(frame) = s.latest_frame() {
+                let rate = s.hardware().camera.frame_rate(frame.sensor);
+                self.send_frame(&frame, rate);
+            }
+        }
+    }
+
+    fn send_frame(&mut self, frame: &alight_vehicle::Frame, rate_hz: f64) {
+        let Some((to, encoder)) = self.video.as_mut() else {
+            return;
+        };
+        let Some(plane) = frame.gray_plane() else {
+            return;
+        };
+        let (w, h) = (frame.width as usize, frame.height as usize);
+        let gray: std::borrow::Cow<[u8]> = if frame.stride == w {
+            plane[..w * h].into()
+        } else {
+            (0..h)
+                .flat_map(|r| {
+                    plane[r * frame.stride..r * frame.stride + w]
+                        .iter()
+                        .copied()
+                })
+                .collect::<Vec<u8>>()
+                .into()
+        };
+        match encoder.encode(&gray, frame.width, frame.height, rate_hz) {
+            Ok(bytes) => {
+                for chunk in bytes.chunks(VIDEO_DATAGRAM) {
+                    let _ = self.socket.send_to(chunk, *to);
+                }
+            }
+            Err(e) => tracing::warn!(error = %e, "simulated camera: H.264 encoding failed"),
         }
     }
 
