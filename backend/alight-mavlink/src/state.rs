@@ -81,6 +81,9 @@ pub struct LinkState {
     pub gimbal: GimbalAngles,
     /// GIMBAL_DEVICE_ATTITUDE_STATUS has been seen (gimbal protocol v2).
     pub gimbal_v2: bool,
+    /// The gimbal has reported its attitude (either protocol): until then `gimbal` is a
+    /// placeholder, and no command may be computed from it.
+    pub gimbal_known: bool,
     zoom_factor: f64,
 
     /// alight asked for GUIDED and has no answer yet: a heartbeat in GUIDED grants it.
@@ -117,6 +120,7 @@ impl LinkState {
             sticks: Sticks::default(),
             gimbal: GimbalAngles::DOWN,
             gimbal_v2: false,
+            gimbal_known: false,
             zoom_factor: config.min_zoom,
             pending_guided: false,
             control: None,
@@ -271,6 +275,7 @@ impl LinkState {
             }
             MavMessage::GIMBAL_DEVICE_ATTITUDE_STATUS(g) => {
                 self.gimbal_v2 = true;
+                self.gimbal_known = true;
                 let [w, x, y, z] = g.q.map(|v| v as f64);
                 let (_, pitch, yaw) = euler_from_quaternion([w, x, y, z]);
                 let earth = g
@@ -292,6 +297,7 @@ impl LinkState {
             }
             #[allow(deprecated)]
             MavMessage::MOUNT_ORIENTATION(m) if !self.gimbal_v2 => {
+                self.gimbal_known = true;
                 self.gimbal = GimbalAngles::from_dji(m.pitch as f64, m.yaw as f64);
             }
             MavMessage::CAMERA_SETTINGS(c)

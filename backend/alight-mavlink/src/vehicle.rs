@@ -530,10 +530,29 @@ impl Vehicle for MavlinkVehicle {
     }
 
     fn gimbal(&mut self, command: GimbalCommand) -> Result<(), VehicleError> {
-        let (now, v2) = {
+        let (now, v2, known) = {
             let inner = self.shared.lock();
-            (inner.link.gimbal, inner.link.gimbal_v2)
+            (
+                inner.link.gimbal,
+                inner.link.gimbal_v2,
+                inner.link.gimbal_known,
+            )
         };
+        // Angles are absolute on the wire: a relative move, or the mount's angle for a hold or
+        // a speed, is computed from where the gimbal points, which must have been reported.
+        // (Before that, `Hold` holds by sending nothing; a first version sent the placeholder's
+        // nadir as the mount's hold and turned the camera away from the pad at start-up.)
+        if !known {
+            match command {
+                GimbalCommand::Hold => return Ok(()),
+                GimbalCommand::Down => {}
+                GimbalCommand::Speed { .. }
+                    if v2 || self.config.gimbal_protocol == GimbalProtocol::V2 => {}
+                _ => return Err(VehicleError::Timeout(
+                    "the gimbal's attitude (GIMBAL_DEVICE_ATTITUDE_STATUS or MOUNT_ORIENTATION)",
+                )),
+            }
+        }
         let message = match (self.config.gimbal_protocol, v2) {
             (GimbalProtocol::V2, _) | (GimbalProtocol::Auto, true) => {
                 encode::gimbal_v2(self.targets, command, now)

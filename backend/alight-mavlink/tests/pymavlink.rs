@@ -511,6 +511,16 @@ fn px4_offboard_and_the_mount_protocol() {
         clock(),
     )
     .expect("connects");
+    // Before the mount reports its attitude: a hold sends nothing, a relative move is refused
+    // (the mount's angles are absolute, and where it points is not known).
+    vehicle.gimbal(GimbalCommand::Hold).unwrap();
+    assert!(matches!(
+        vehicle.gimbal(GimbalCommand::RelativeAngle {
+            pan_deg: 1.0,
+            tilt_deg: 0.0
+        }),
+        Err(VehicleError::Timeout(_))
+    ));
     peer.send(
         "ATTITUDE",
         1,
