@@ -12,6 +12,8 @@
 //!   simulator by default), detection on its own thread.
 //! - [`jpeg`]: the video view's annotation and JPEG encoding (OpenCV).
 //! - [`launch`]: `alight serve` as a library call ([`launch::run`], [`launch::VehicleKind`]).
+//! - [`mavlink_sim`]: a scenario flown through the MAVLink path (the simulated ArduCopter on
+//!   loopback UDP, alight's MAVLink backend, the loop on the scaled wall clock).
 //! - [`runner`]: the loop thread: pacing, operator requests, publishing.
 //! - [`recorder`]: one JSON-lines flight log per armed flight, written off the loop thread.
 //! - [`metrics`]: lock-free Prometheus metrics.
@@ -26,6 +28,7 @@ pub mod error;
 pub mod flight;
 pub mod jpeg;
 pub mod launch;
+pub mod mavlink_sim;
 pub mod metrics;
 pub mod notify;
 pub mod pilot;

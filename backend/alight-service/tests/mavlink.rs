@@ -7,17 +7,10 @@
 mod common;
 
 use alight_core::Mode;
-use alight_mavlink::config::RawMavlinkConfig;
-use alight_mavlink::MavlinkVehicle;
-use alight_service::flight::LoopPilot;
+use alight_service::mavlink_sim::{self, MavlinkWorld};
 use alight_service::{launch, server};
-use alight_sim::mavlink_fc::SimAutopilot;
-use alight_sim::{Hardware, Sim};
 use common::{Service, LANDINGS, SCENARIO, TOKEN};
-use std::net::UdpSocket;
-use std::path::Path;
-use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// World (and loop) seconds per wall second. Lower than the lock-step tests' 4: here every
 /// frame is rendered, encoded, sent and decoded in real time.
@@ -30,43 +23,17 @@ async fn a_landing_through_mavlink_on_the_simulated_arducopter() {
     let _one = LANDINGS.lock().await;
     let config = common::config();
     let scenario = alight_sim::Scenario::load(&common::repo().join(SCENARIO)).expect("scenario");
-    let pad = config.pads[&scenario.pad.id].clone();
-    let hardware = Hardware::from_camera_file(&alight_config::camera::CameraFile {
-        rig: config.camera.clone(),
-        timing: config.camera_timing,
-        gimbal: config.gimbal,
-    });
-    let sim = Sim::new(&scenario, hardware, pad.clone()).expect("world");
-
-    let epoch = Instant::now();
-    let clock: alight_mavlink::Clock = Arc::new(move || epoch.elapsed().mul_f64(SCALE));
-    let video_port = UdpSocket::bind("127.0.0.1:0")
+    let cfg = config.clone();
+    let world = tokio::task::spawn_blocking(move || mavlink_sim::world(&cfg, &scenario, SCALE))
+        .await
         .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let fc = SimAutopilot::start(
-        sim,
-        clock.clone(),
-        Some(([127, 0, 0, 1], video_port).into()),
-    )
-    .expect("the simulated flight controller starts");
-
-    // The IR sensor streams (the active-IR pad's); a fixed lens.
-    let text = format!(
-        "[link]\nconnection = \"udpout:127.0.0.1:{}\"\nconnect_timeout_s = 60\n\
-         [camera]\nsensor = \"ir\"\nzoom = \"none\"\n[video]\nurl = \"udp://127.0.0.1:{video_port}\"\n",
-        fc.port()
-    );
-    let path = Path::new("mavlink.toml");
-    let raw: RawMavlinkConfig = alight_config::parse_toml(&text, path).unwrap();
-    let settings_file = raw.validate(path).unwrap();
-    let vehicle =
-        tokio::task::spawn_blocking(move || MavlinkVehicle::connect(settings_file, clock))
-            .await
-            .unwrap()
-            .expect("connects to the simulated flight controller");
-    let pilot = LoopPilot::from_config(vehicle, &config, pad).expect("pilot");
+        .expect("the world and alight's backend connected to it");
+    let MavlinkWorld {
+        autopilot,
+        pilot,
+        epoch,
+        ..
+    } = world;
 
     let data = tempfile::tempdir().expect("temp dir");
     let mut settings = launch::settings(&config, Some("127.0.0.1:0".parse().unwrap()));
@@ -99,7 +66,10 @@ async fn a_landing_through_mavlink_on_the_simulated_arducopter() {
         "the landing ended in {}",
         landed.mode
     );
-    let touchdown = fc.sim().touchdown().expect("the world saw the touchdown");
+    let touchdown = autopilot
+        .sim()
+        .touchdown()
+        .expect("the world saw the touchdown");
     println!("MAVLink landing: touchdown {touchdown:?}");
     assert!(
         touchdown.on_pad,

@@ -16,6 +16,7 @@
 //! reason, exit code 2.
 
 use alight_config::Config;
+use alight_core::Mode;
 use alight_sim::{Conditions, Scenario};
 use alight_trials::parallel::{default_workers, run_jobs};
 use alight_trials::table::{render_text, table, Table, TableBases};
@@ -103,6 +104,20 @@ pub struct Args {
     /// The zoom factor of --calibration-views (zoom sensor; default its lowest).
     #[arg(long, requires = "calibration_views")]
     pub zoom: Option<f64>,
+    /// What flies the scenario: `sim`, the simulator in lock-step (default), or `mavlink`, the
+    /// simulated ArduCopter on loopback UDP with alight's MAVLink backend on the other end and
+    /// the loop on the wall clock (one scenario; runs one after another).
+    #[arg(long, value_enum, default_value_t = SimVehicle::Sim, conflicts_with_all = ["table", "calibration_views"])]
+    pub vehicle: SimVehicle,
+    /// --vehicle mavlink: world seconds per wall second, (0, 8].
+    #[arg(long, default_value_t = 2.0)]
+    pub time_scale: f64,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SimVehicle {
+    Sim,
+    Mavlink,
 }
 
 #[derive(clap::Subcommand)]
@@ -200,9 +215,88 @@ fn fly(args: &Args) -> Result<(), Failure> {
     if args.table {
         return table_runs(args, &setup, batch);
     }
-    match &args.scenario {
-        Some(path) => scenario_runs(args, path, &setup, batch),
-        None => Err(Failure::Input("give a scenario file or --table".into())),
+    match (&args.scenario, args.vehicle) {
+        (Some(path), SimVehicle::Sim) => scenario_runs(args, path, &setup, batch),
+        (Some(path), SimVehicle::Mavlink) => mavlink_runs(args, path, &config),
+        (None, _) => Err(Failure::Input("give a scenario file or --table".into())),
+    }
+}
+
+/// `--vehicle mavlink`: each run through the MAVLink path in real time (scaled), scored as the
+/// lock-step runs are; the same JSON. The frame-to-command latency goes to stderr.
+fn mavlink_runs(args: &Args, path: &Path, config: &Config) -> Result<(), Failure> {
+    if !(args.time_scale > 0.0 && args.time_scale <= 8.0) {
+        return Err(Failure::Input(format!(
+            "--time-scale: {} is outside (0, 8]",
+            args.time_scale
+        )));
+    }
+    if args.shard.is_some() || args.log.is_some() {
+        return Err(Failure::Input(
+            "--vehicle mavlink flies whole batches without --log".into(),
+        ));
+    }
+    let scenario = load(path, args.conditions)?;
+    let first = args.seed.unwrap_or(scenario.seed);
+    let mut runs = Vec::new();
+    let mut latencies = Vec::new();
+    for k in 0..args.runs {
+        let seed = first.wrapping_add(k);
+        let flight =
+            alight_service::mavlink_sim::fly(config, &scenario.with_seed(seed), args.time_scale)
+                .map_err(|e| Failure::Run(e.to_string()))?;
+        latencies.extend(flight.frame_to_command.iter().copied());
+        let td = flight.touchdown;
+        let planned = flight.modes.iter().any(|(_, m)| *m == Mode::Commit);
+        let outcome = match (flight.mode, td) {
+            (_, Some(td))
+                if !planned
+                    || td.vertical_speed_mps > alight_trials::run::CRASH_VERTICAL_SPEED_MPS =>
+            {
+                alight_trials::Outcome::Crashed
+            }
+            (Mode::Landed, _) => alight_trials::Outcome::Landed,
+            (Mode::Aborted, _) => alight_trials::Outcome::Aborted,
+            _ => alight_trials::Outcome::Timeout,
+        };
+        let run = RunResult {
+            seed,
+            outcome,
+            on_pad: td.is_some_and(|t| t.on_pad),
+            error_m: td.map(|t| t.error_m),
+            sim_s: flight.sim_s,
+            wall_s: flight.wall_s,
+            modes: flight.modes,
+        };
+        if !args.json {
+            println!("{}", run_line(&run));
+        }
+        runs.push(run);
+    }
+    latencies.sort();
+    let at = |q: f64| latencies.get(((latencies.len() as f64 - 1.0) * q).round() as usize);
+    if let (Some(p50), Some(p99)) = (at(0.5), at(0.99)) {
+        eprintln!(
+            "frame to command through MAVLink: p50 {:.1} ms, p99 {:.1} ms over {} detections",
+            p50.as_secs_f64() * 1e3,
+            p99.as_secs_f64() * 1e3,
+            latencies.len()
+        );
+    }
+    let out = ScenarioOutput {
+        scenario: scenario.name.clone(),
+        conditions: scenario.conditions,
+        first_seed: first,
+        runs_total: args.runs,
+        shard: None,
+        summary: summarize(&runs),
+        runs,
+    };
+    if args.json {
+        print_json(&out)
+    } else {
+        println!("{}", summary_line(&out));
+        Ok(())
     }
 }
 
@@ -563,6 +657,8 @@ mod tests {
             calibration_views: None,
             sensor: None,
             zoom: None,
+            vehicle: SimVehicle::Sim,
+            time_scale: 2.0,
         }
     }
 

@@ -1,0 +1,170 @@
+//! A scenario flown through the MAVLink path: the simulated ArduCopter
+//! ([`alight_sim::mavlink_fc`]) on loopback UDP, alight's MAVLink backend on the other end, the
+//! camera's H.264 over UDP between them, and the loop ticking on the wall clock (scaled), as it
+//! does on a real aircraft. `alight sim SCENARIO --vehicle mavlink` and the service's MAVLink
+//! landing test fly it.
+
+use crate::error::ServiceError;
+use crate::flight::LoopPilot;
+use crate::pilot::{OperatorActions, Pilot};
+use alight_config::Config;
+use alight_core::{Mode, Sensor};
+use alight_mavlink::config::RawMavlinkConfig;
+use alight_mavlink::MavlinkVehicle;
+use alight_sim::mavlink_fc::SimAutopilot;
+use alight_sim::{Hardware, Scenario, Sim, Touchdown};
+use std::net::UdpSocket;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// The world, the pilot flying it, and their common clock.
+pub struct MavlinkWorld {
+    pub autopilot: SimAutopilot,
+    pub pilot: LoopPilot<MavlinkVehicle>,
+    /// The loop's (and the world's) clock reads zero here...
+    pub epoch: Instant,
+    /// ...and runs this many times faster than the wall clock.
+    pub time_scale: f64,
+}
+
+/// The `mavlink.toml` of a simulated world: the flight controller's port, the scenario's
+/// streaming sensor (its zoom range from the camera file), the video port.
+fn settings_text(autopilot_port: u16, video_port: u16, sensor: Sensor, zoom: (f64, f64)) -> String {
+    let camera = match sensor {
+        Sensor::Zoom => format!(
+            "sensor = \"zoom\"\nzoom = \"continuous\"\nmin_zoom = {}\nmax_zoom = {}",
+            zoom.0, zoom.1
+        ),
+        other => format!("sensor = \"{}\"\nzoom = \"none\"", other.as_str()),
+    };
+    format!(
+        "[link]\nconnection = \"udpout:127.0.0.1:{autopilot_port}\"\nconnect_timeout_s = 60\n\
+         [camera]\n{camera}\n[video]\nurl = \"udp://127.0.0.1:{video_port}\"\n"
+    )
+}
+
+/// Builds the world for `scenario` and connects alight's MAVLink backend to it (blocking: up to
+/// the connect timeout).
+pub fn world(
+    config: &Config,
+    scenario: &Scenario,
+    time_scale: f64,
+) -> Result<MavlinkWorld, ServiceError> {
+    let setup = |e: String| ServiceError::Setup(e);
+    let pad = config.pads.get(&scenario.pad.id).cloned().ok_or_else(|| {
+        setup(format!(
+            "the scenario's pad `{}` is not in the configuration",
+            scenario.pad.id
+        ))
+    })?;
+    let hardware = Hardware::from_camera_file(&alight_config::camera::CameraFile {
+        rig: config.camera.clone(),
+        timing: config.camera_timing,
+        gimbal: config.gimbal,
+    });
+    let zoom_range = hardware.rig.zoom.zoom_range();
+    let sim =
+        Sim::new(scenario, hardware, pad.clone()).map_err(|e| setup(format!("simulator: {e}")))?;
+    let epoch = Instant::now();
+    let clock: alight_mavlink::Clock = Arc::new(move || epoch.elapsed().mul_f64(time_scale));
+    let video_port = UdpSocket::bind("127.0.0.1:0")
+        .and_then(|s| s.local_addr())
+        .map_err(|e| setup(format!("a port for the video: {e}")))?
+        .port();
+    let autopilot = SimAutopilot::start(
+        sim,
+        clock.clone(),
+        Some(([127, 0, 0, 1], video_port).into()),
+    )
+    .map_err(|e| setup(format!("the simulated flight controller: {e}")))?;
+    let text = settings_text(autopilot.port(), video_port, scenario.sensor, zoom_range);
+    let path = Path::new("mavlink.toml (simulated)");
+    let raw: RawMavlinkConfig =
+        alight_config::parse_toml(&text, path).map_err(|e| setup(e.to_string()))?;
+    let settings = raw.validate(path).map_err(|e| setup(e.to_string()))?;
+    let vehicle =
+        MavlinkVehicle::connect(settings, clock).map_err(|e| setup(format!("MAVLink: {e}")))?;
+    let pilot = LoopPilot::from_config(vehicle, config, pad)?;
+    Ok(MavlinkWorld {
+        autopilot,
+        pilot,
+        epoch,
+        time_scale,
+    })
+}
+
+/// One flight through the MAVLink path.
+#[derive(Debug, Clone)]
+pub struct MavlinkFlight {
+    /// The last tick's mode: Landed, Aborted, or whatever it was at the time limit.
+    pub mode: Mode,
+    pub touchdown: Option<Touchdown>,
+    /// Mode changes: `[time_s, mode]`.
+    pub modes: Vec<(f64, Mode)>,
+    /// World seconds flown, and the wall seconds they took.
+    pub sim_s: f64,
+    pub wall_s: f64,
+    /// Frame to command (the vehicle handing a frame over to the command its detection
+    /// steered being sent), wall time, for every detection taken while armed.
+    pub frame_to_command: Vec<Duration>,
+}
+
+/// Arms at once and ticks at the control rate on the scaled wall clock until Landed, Aborted,
+/// a touchdown outside them, or `time_limit` of world time.
+pub fn fly(
+    config: &Config,
+    scenario: &Scenario,
+    time_scale: f64,
+) -> Result<MavlinkFlight, ServiceError> {
+    let wall = Instant::now();
+    let MavlinkWorld {
+        autopilot,
+        mut pilot,
+        epoch,
+        time_scale,
+    } = world(config, scenario, time_scale)?;
+    let wall_period = config.service.control_period().div_f64(time_scale);
+    let mut due = Instant::now();
+    let mut modes: Vec<(f64, Mode)> = Vec::new();
+    let mut frame_to_command = Vec::new();
+    let mut armed = false;
+    let (mode, now) = loop {
+        let t = Instant::now();
+        if t < due {
+            std::thread::sleep(due - t);
+        }
+        due = due.max(Instant::now() - wall_period) + wall_period;
+        let now = epoch.elapsed().mul_f64(time_scale);
+        let out = pilot.tick(
+            now,
+            OperatorActions {
+                arm: !armed,
+                ..OperatorActions::default()
+            },
+        );
+        armed = true;
+        if let Some(d) = out.frame_to_command {
+            frame_to_command.push(d);
+        }
+        if modes.last().map(|m| m.1) != Some(out.mode) {
+            modes.push((out.time_s, out.mode));
+        }
+        let touched = autopilot.sim().touchdown().is_some();
+        if matches!(out.mode, Mode::Landed | Mode::Aborted)
+            || (touched && out.mode != Mode::Commit)
+            || now >= scenario.time_limit
+        {
+            break (out.mode, now);
+        }
+    };
+    let touchdown = autopilot.sim().touchdown();
+    Ok(MavlinkFlight {
+        mode,
+        touchdown,
+        modes,
+        sim_s: now.as_secs_f64(),
+        wall_s: wall.elapsed().as_secs_f64(),
+        frame_to_command,
+    })
+}
