@@ -201,51 +201,37 @@ pub fn open(
     ))
 }
 
+/// Both halves on one UDP socket: answering whoever sent last (`to` = `None`, udpin) or only
+/// `to` (udpout).
+fn udp_halves(socket: UdpSocket, to: Option<SocketAddr>) -> io::Result<(Writer, Source)> {
+    socket.set_read_timeout(Some(READ_TIMEOUT))?;
+    let peer = std::sync::Arc::new(Mutex::new(to));
+    let reader = socket.try_clone()?;
+    Ok((
+        Writer::Udp {
+            socket,
+            peer: peer.clone(),
+        },
+        Source::Udp {
+            socket: reader,
+            datagram: vec![0; 65_536],
+            at: 0,
+            len: 0,
+            peer,
+            fixed: to.is_some(),
+        },
+    ))
+}
+
 fn halves(endpoint: &Endpoint) -> io::Result<(Writer, Source)> {
-    let peer = std::sync::Arc::new(Mutex::new(None));
     Ok(match endpoint {
-        Endpoint::UdpIn(addr) => {
-            let socket = UdpSocket::bind(addr)?;
-            socket.set_read_timeout(Some(READ_TIMEOUT))?;
-            let reader = socket.try_clone()?;
-            (
-                Writer::Udp {
-                    socket,
-                    peer: peer.clone(),
-                },
-                Source::Udp {
-                    socket: reader,
-                    datagram: vec![0; 65_536],
-                    at: 0,
-                    len: 0,
-                    peer,
-                    fixed: false,
-                },
-            )
-        }
+        Endpoint::UdpIn(addr) => udp_halves(UdpSocket::bind(addr)?, None)?,
         Endpoint::UdpOut(address) => {
             let to = resolve(address)?;
             let local: SocketAddr = if to.is_ipv4() { "0.0.0.0:0" } else { "[::]:0" }
                 .parse()
                 .expect("literal");
-            let socket = UdpSocket::bind(local)?;
-            socket.set_read_timeout(Some(READ_TIMEOUT))?;
-            *peer.lock().unwrap_or_else(|e| e.into_inner()) = Some(to);
-            let reader = socket.try_clone()?;
-            (
-                Writer::Udp {
-                    socket,
-                    peer: peer.clone(),
-                },
-                Source::Udp {
-                    socket: reader,
-                    datagram: vec![0; 65_536],
-                    at: 0,
-                    len: 0,
-                    peer,
-                    fixed: true,
-                },
-            )
+            udp_halves(UdpSocket::bind(local)?, Some(to))?
         }
         Endpoint::Tcp(address) => {
             let stream = TcpStream::connect_timeout(&resolve(address)?, Duration::from_secs(3))?;

@@ -86,34 +86,18 @@ pub async fn run(
 ) -> Result<(), ServiceError> {
     match vehicle {
         VehicleKind::Psdk => {
-            // One epoch for the loop's clock and the SDK's timestamps, so telemetry and frame
-            // ages are measured on one clock.
-            let epoch = std::time::Instant::now();
             let cfg = config.clone();
-            let psdk_file = psdk_config_path(config);
-            // Connecting talks to the aircraft over UART (seconds): keep it off the async workers.
-            let pilot = tokio::task::spawn_blocking(move || {
-                crate::flight::psdk_pilot(&cfg, &psdk_file, epoch)
+            serve_aircraft(config, listen, shutdown, move |epoch| {
+                crate::flight::psdk_pilot(&cfg, &psdk_config_path(&cfg), epoch)
             })
             .await
-            .map_err(|e| ServiceError::Setup(e.to_string()))??;
-            let mut options = start_options(config, 1.0);
-            options.loop_options.epoch = Some(epoch);
-            server::serve(pilot, &settings(config, listen), options, shutdown).await
         }
         VehicleKind::Mavlink => {
-            let epoch = std::time::Instant::now();
             let cfg = config.clone();
-            let file = mavlink_config_path(config);
-            // Connecting waits for the autopilot's heartbeat (seconds): off the async workers.
-            let pilot = tokio::task::spawn_blocking(move || {
-                crate::flight::mavlink_pilot(&cfg, &file, epoch)
+            serve_aircraft(config, listen, shutdown, move |epoch| {
+                crate::flight::mavlink_pilot(&cfg, &mavlink_config_path(&cfg), epoch)
             })
             .await
-            .map_err(|e| ServiceError::Setup(e.to_string()))??;
-            let mut options = start_options(config, 1.0);
-            options.loop_options.epoch = Some(epoch);
-            server::serve(pilot, &settings(config, listen), options, shutdown).await
         }
         VehicleKind::Sim => {
             let path = scenario_path(config, scenario);
@@ -141,6 +125,24 @@ pub async fn run(
             .await
         }
     }
+}
+
+/// A real aircraft: `connect` (seconds: the UART, the first heartbeat) runs off the async
+/// workers, with one epoch for the loop's clock and the vehicle's timestamps, so telemetry and
+/// frame ages are measured on one clock; the loop runs in real time.
+async fn serve_aircraft<P: crate::pilot::Pilot>(
+    config: &Config,
+    listen: Option<SocketAddr>,
+    shutdown: impl Future<Output = ()>,
+    connect: impl FnOnce(std::time::Instant) -> Result<P, ServiceError> + Send + 'static,
+) -> Result<(), ServiceError> {
+    let epoch = std::time::Instant::now();
+    let pilot = tokio::task::spawn_blocking(move || connect(epoch))
+        .await
+        .map_err(|e| ServiceError::Setup(e.to_string()))??;
+    let mut options = start_options(config, 1.0);
+    options.loop_options.epoch = Some(epoch);
+    server::serve(pilot, &settings(config, listen), options, shutdown).await
 }
 
 /// The Payload SDK's settings: `psdk.toml` beside the service configuration (on the drone,

@@ -630,20 +630,25 @@ async fn the_pad_schema_admits_only_the_configured_pad_ids() {
     s.running.stop().await.unwrap();
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn mavlink_without_its_settings_names_the_file() {
-    let config = common::config();
-    let err = alight_service::launch::run(
-        &config,
-        alight_service::launch::VehicleKind::Mavlink,
+/// `alight serve --vehicle KIND` with the shipped configuration: the start-up error.
+async fn serve_error(kind: alight_service::launch::VehicleKind) -> alight_service::ServiceError {
+    alight_service::launch::run(
+        &common::config(),
+        kind,
         None,
         Some("127.0.0.1:0".parse().unwrap()),
         1.0,
         std::future::pending::<()>(),
     )
     .await
-    .unwrap_err();
-    let text = err.to_string();
+    .unwrap_err()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn mavlink_without_its_settings_names_the_file() {
+    let text = serve_error(alight_service::launch::VehicleKind::Mavlink)
+        .await
+        .to_string();
     assert!(
         text.contains("MAVLink settings") && text.contains("mavlink.toml"),
         "{text}"
@@ -652,17 +657,7 @@ async fn mavlink_without_its_settings_names_the_file() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn psdk_without_the_feature_says_how_to_build_it() {
-    let config = common::config();
-    let err = alight_service::launch::run(
-        &config,
-        alight_service::launch::VehicleKind::Psdk,
-        None,
-        Some("127.0.0.1:0".parse().unwrap()),
-        1.0,
-        std::future::pending::<()>(),
-    )
-    .await
-    .unwrap_err();
+    let err = serve_error(alight_service::launch::VehicleKind::Psdk).await;
     let text = err.to_string();
     assert!(matches!(
         err,
