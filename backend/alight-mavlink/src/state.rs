@@ -376,8 +376,7 @@ impl LinkState {
     }
 
     fn heading_rad(&self) -> Option<f64> {
-        let [w, x, y, z] = self.attitude_wxyz?;
-        Some((2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z)))
+        Some(euler_from_quaternion(self.attitude_wxyz?).2)
     }
 
     /// The telemetry sample, once attitude has arrived on a live link.

@@ -96,6 +96,31 @@ impl Shared {
     fn lock(&self) -> MutexGuard<'_, Inner> {
         self.state.lock().unwrap_or_else(|e| e.into_inner())
     }
+
+    /// Waits up to `within` (woken by each message the reader folds in) for `ready` to give
+    /// a value; `None` at the deadline.
+    fn wait_for<T>(
+        &self,
+        within: Duration,
+        mut ready: impl FnMut(&Inner) -> Option<T>,
+    ) -> Option<T> {
+        let deadline = std::time::Instant::now() + within;
+        let mut inner = self.lock();
+        loop {
+            if let Some(v) = ready(&inner) {
+                return Some(v);
+            }
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            if left.is_zero() {
+                return None;
+            }
+            inner = self
+                .changed
+                .wait_timeout(inner, left)
+                .unwrap_or_else(|e| e.into_inner())
+                .0;
+        }
+    }
 }
 
 /// A MAVLink autopilot with a gimbal camera.
@@ -182,28 +207,19 @@ impl MavlinkVehicle {
             threads,
         };
         // The first heartbeat, or the deadline.
-        let deadline = std::time::Instant::now() + vehicle.config.connect_timeout;
-        let mut inner = vehicle.shared.lock();
-        while !inner.link.link_up() {
-            let left = deadline.saturating_duration_since(std::time::Instant::now());
-            if left.is_zero() {
-                drop(inner);
-                return Err(ConnectError::NoHeartbeat {
-                    endpoint: endpoint.to_string(),
-                    system: vehicle.config.target_system,
-                    component: vehicle.config.target_component,
-                    waited: vehicle.config.connect_timeout,
-                });
-            }
-            inner = vehicle
-                .shared
-                .changed
-                .wait_timeout(inner, left)
-                .unwrap_or_else(|e| e.into_inner())
-                .0;
-        }
-        let autopilot = inner.link.autopilot;
-        drop(inner);
+        let Some(autopilot) = vehicle
+            .shared
+            .wait_for(vehicle.config.connect_timeout, |i| {
+                i.link.link_up().then_some(i.link.autopilot)
+            })
+        else {
+            return Err(ConnectError::NoHeartbeat {
+                endpoint: endpoint.to_string(),
+                system: vehicle.config.target_system,
+                component: vehicle.config.target_component,
+                waited: vehicle.config.connect_timeout,
+            });
+        };
         tracing::info!(endpoint = %endpoint, autopilot = ?autopilot, "MAVLink autopilot connected");
         Ok(vehicle)
     }
@@ -249,30 +265,18 @@ impl MavlinkVehicle {
             ))?;
         let asked = (self.clock)();
         self.send(&encode::set_mode(self.targets, params))?;
-        let deadline = std::time::Instant::now() + self.config.command_ack_wait;
-        let mut inner = self.shared.lock();
-        loop {
-            match inner.link.ack_since(MavCmd::MAV_CMD_DO_SET_MODE, asked) {
-                Some(MavResult::MAV_RESULT_ACCEPTED) => return Ok(true),
-                Some(MavResult::MAV_RESULT_IN_PROGRESS) | None => {}
-                Some(other) => {
-                    return Err(VehicleError::Rejected {
+        self.shared
+            .wait_for(self.config.command_ack_wait, |i| {
+                match i.link.ack_since(MavCmd::MAV_CMD_DO_SET_MODE, asked)? {
+                    MavResult::MAV_RESULT_ACCEPTED => Some(Ok(true)),
+                    MavResult::MAV_RESULT_IN_PROGRESS => None,
+                    other => Some(Err(VehicleError::Rejected {
                         what: "the mode change",
                         reason: format!("{} answered {other:?}", autopilot.name(mode)),
-                    })
+                    })),
                 }
-            }
-            let left = deadline.saturating_duration_since(std::time::Instant::now());
-            if left.is_zero() {
-                return Ok(false);
-            }
-            inner = self
-                .shared
-                .changed
-                .wait_timeout(inner, left)
-                .unwrap_or_else(|e| e.into_inner())
-                .0;
-        }
+            })
+            .unwrap_or(Ok(false))
     }
 
     /// Switches to GUIDED / OFFBOARD and holds authority once the autopilot accepts (or a

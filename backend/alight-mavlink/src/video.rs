@@ -212,14 +212,15 @@ mod tests {
     use alight_vehicle::PixelFormat;
     use std::net::UdpSocket;
 
+    /// A free port for the stream (bound, read, let go).
+    fn free_port() -> u16 {
+        let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+        socket.local_addr().unwrap().port()
+    }
+
     #[test]
     fn an_h264_stream_over_udp_becomes_frames_stamped_on_arrival() {
-        // A free port for the stream (bound, read, let go).
-        let port = UdpSocket::bind("127.0.0.1:0")
-            .unwrap()
-            .local_addr()
-            .unwrap()
-            .port();
+        let port = free_port();
         let config = VideoConfig {
             url: format!("udp://127.0.0.1:{port}"),
             silence: Duration::from_secs(3),
@@ -260,11 +261,7 @@ mod tests {
 
     #[test]
     fn a_silent_stream_lets_go_on_drop() {
-        let port = UdpSocket::bind("127.0.0.1:0")
-            .unwrap()
-            .local_addr()
-            .unwrap()
-            .port();
+        let port = free_port();
         let config = VideoConfig {
             url: format!("udp://127.0.0.1:{port}"),
             silence: Duration::from_secs(60),

@@ -128,6 +128,8 @@ struct FlightController {
     last_sent: HashMap<u32, Duration>,
     link_down: bool,
     video: Option<(SocketAddr, H264Encoder)>,
+    /// The receive buffer (a UDP datagram's largest size).
+    datagram: Vec<u8>,
 }
 
 fn lock(sim: &Mutex<Sim>) -> MutexGuard<'_, Sim> {
@@ -151,6 +153,7 @@ impl FlightController {
             intervals,
             last_sent: HashMap::new(),
             link_down: false,
+            datagram: vec![0; 65_536],
             video: video_to.map(|to| {
                 let spec = H264Spec {
                     bitrate_bps: 4_000_000,
@@ -246,12 +249,12 @@ impl FlightController {
     }
 
     fn receive(&mut self, sim: &Mutex<Sim>) {
-        let mut buf = vec![0u8; 65_536];
+        // One buffer for the thread's life: this runs every couple of milliseconds.
+        let mut buf = std::mem::take(&mut self.datagram);
         // Everything waiting, then back to the world.
         for _ in 0..64 {
-            let (n, from) = match self.socket.recv_from(&mut buf) {
-                Ok(r) => r,
-                Err(_) => return,
+            let Ok((n, from)) = self.socket.recv_from(&mut buf) else {
+                break;
             };
             if self.link_down {
                 continue;
@@ -262,6 +265,7 @@ impl FlightController {
                 self.handle(&message, sim);
             }
         }
+        self.datagram = buf;
     }
 
     fn handle(&mut self, message: &MavMessage, sim: &Mutex<Sim>) {
@@ -476,19 +480,29 @@ impl FlightController {
             })
             .map(|(id, _)| *id)
             .collect();
+        if due.is_empty() {
+            return;
+        }
+        // One reading of the aircraft for every message due now.
+        let Ok(telemetry) = s.telemetry() else { return };
+        let truth = s.truth();
         for id in due {
             self.last_sent.insert(id, now);
-            let Some((component, message)) = self.message(id, s) else {
+            let Some((component, message)) = self.message(id, s, &telemetry, &truth) else {
                 continue;
             };
             self.send(component, &message);
         }
     }
 
-    fn message(&self, id: u32, s: &mut Sim) -> Option<(u8, MavMessage)> {
-        let truth = s.truth();
+    fn message(
+        &self,
+        id: u32,
+        s: &Sim,
+        telemetry: &alight_vehicle::Telemetry,
+        truth: &crate::Truth,
+    ) -> Option<(u8, MavMessage)> {
         let time_boot_ms = s.now().as_millis() as u32;
-        let telemetry = s.telemetry().ok()?;
         let [w, x, y, z] = telemetry.attitude_wxyz;
         Some(match id {
             HEARTBEAT_DATA::ID => (AUTOPILOT, self.heartbeat(s)),

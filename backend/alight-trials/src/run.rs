@@ -197,6 +197,13 @@ pub fn loop_config(setup: &Setup, pad: PadLayout) -> LoopConfig {
     }
 }
 
+/// A touchdown is a crash when the loop was not landing (Commit or Landed at that tick) or it
+/// came down faster than [`CRASH_VERTICAL_SPEED_MPS`].
+pub fn crashed(touchdown: &alight_sim::Touchdown, mode: Mode) -> bool {
+    !matches!(mode, Mode::Commit | Mode::Landed)
+        || touchdown.vertical_speed_mps > CRASH_VERTICAL_SPEED_MPS
+}
+
 /// Fly `scenario` with `seed` until landed, crashed, aborted or the time limit. With
 /// `log_dir`, every tick's record and the true pose go to `DIR/<name>-seed<seed>.jsonl`.
 ///
@@ -282,11 +289,8 @@ pub fn run_with(
         if modes.last().map(|m| m.1) != Some(record.mode) {
             modes.push((record.time_s, record.mode));
         }
-        if let Some(td) = sim.touchdown() {
-            let planned = matches!(record.mode, Mode::Commit | Mode::Landed);
-            if !planned || td.vertical_speed_mps > CRASH_VERTICAL_SPEED_MPS {
-                break Outcome::Crashed;
-            }
+        if sim.touchdown().is_some_and(|td| crashed(&td, record.mode)) {
+            break Outcome::Crashed;
         }
         match record.mode {
             Mode::Landed => break Outcome::Landed,

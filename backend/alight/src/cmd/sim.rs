@@ -247,12 +247,10 @@ fn mavlink_runs(args: &Args, path: &Path, config: &Config) -> Result<(), Failure
                 .map_err(|e| Failure::Run(e.to_string()))?;
         latencies.extend(flight.frame_to_command.iter().copied());
         let td = flight.touchdown;
-        let planned = flight.modes.iter().any(|(_, m)| *m == Mode::Commit);
+        // The flight ends at the tick of a touchdown outside Commit, or at Landed: its last
+        // mode is the one the lock-step runs judge the touchdown by.
         let outcome = match (flight.mode, td) {
-            (_, Some(td))
-                if !planned
-                    || td.vertical_speed_mps > alight_trials::run::CRASH_VERTICAL_SPEED_MPS =>
-            {
+            (mode, Some(td)) if alight_trials::run::crashed(&td, mode) => {
                 alight_trials::Outcome::Crashed
             }
             (Mode::Landed, _) => alight_trials::Outcome::Landed,
