@@ -46,6 +46,8 @@ pub struct Contact {
     pub vertical_speed_mps: f64,
     /// Horizontal speed at contact, m/s.
     pub horizontal_speed_mps: f64,
+    /// Horizontal velocity at contact, m/s north and east.
+    pub velocity_ne: [f64; 2],
 }
 
 /// Adaptation time of the velocity loop's wind estimate.
@@ -251,7 +253,8 @@ impl Drone {
         // Ground contact: the skids stop at the ground.
         if self.height_above(ground_m) <= 0.0 {
             let vertical_speed = self.velocity_ned.z.max(0.0);
-            let horizontal_speed = self.velocity_ned.x.hypot(self.velocity_ned.y);
+            let velocity_ne = [self.velocity_ned.x, self.velocity_ned.y];
+            let horizontal_speed = velocity_ne[0].hypot(velocity_ne[1]);
             self.position_ned.z = -ground_m;
             self.velocity_ned = Vector3::zeros();
             self.loop_velocity_ned = Vector3::zeros();
@@ -265,6 +268,7 @@ impl Drone {
                     heading_deg: self.heading_deg,
                     vertical_speed_mps: vertical_speed,
                     horizontal_speed_mps: horizontal_speed,
+                    velocity_ne,
                 });
             }
             if self.landing == Landing::Confirmed && self.motors_stop_at.is_none() {

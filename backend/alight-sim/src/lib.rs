@@ -47,6 +47,7 @@ pub mod faults;
 pub mod hardware;
 pub mod liveview;
 pub mod mavlink_fc;
+pub mod motion;
 pub mod optics;
 pub mod payload;
 pub mod pose;
@@ -106,6 +107,8 @@ pub struct Truth {
     pub pad_east_m: f64,
     pub pad_height_m: f64,
     pub pad_yaw_deg: f64,
+    /// The pad's ground velocity, m/s north and east (zero unless `[pad.motion]`).
+    pub pad_velocity_ne_mps: [f64; 2],
     /// Horizontal distance from the point under the camera to the pad centre, m.
     pub pad_distance_m: f64,
     /// True direction from the camera to the pad centre (SPEC §3): pan from the heading.
@@ -161,6 +164,29 @@ pub struct Touchdown {
     /// Vertical speed at contact, m/s downward.
     pub vertical_speed_mps: f64,
     pub horizontal_speed_mps: f64,
+    /// How fast the skids and the surface under them closed, m/s: the vertical speed plus the
+    /// rate the surface rose there (a heaving deck). The vertical speed on still ground.
+    pub closing_speed_mps: f64,
+    /// Horizontal speed relative to the pad at contact, m/s (the horizontal speed on a pad that
+    /// lies still).
+    pub relative_speed_mps: f64,
+    /// The pad's own speed at contact, m/s.
+    pub pad_speed_mps: f64,
+    /// The surface closed faster than [`HARD_TOUCHDOWN_CLOSING_MPS`].
+    pub hard: bool,
+}
+
+/// A touchdown that closes on its surface faster than this is hard, m/s: about one and a half
+/// times the flight controller's own landing speed (0.7 m/s on the M350), what a deck rising
+/// at its fastest adds to it in a moderate sea.
+pub const HARD_TOUCHDOWN_CLOSING_MPS: f64 = 1.1;
+
+/// The pad at the first contact, and how fast the surface under the skids rose then.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ContactPad {
+    pose: PadPose,
+    velocity_ne: [f64; 2],
+    surface_rise_mps: f64,
 }
 
 fn secs<S: serde::Serializer>(d: &Duration, s: S) -> Result<S::Ok, S::Error> {
@@ -189,7 +215,16 @@ pub struct Sim {
     wind: Wind,
     terrain: Terrain,
     faults: FaultSchedule,
+    /// The pad now: where it started, the scripted moves, and its own motion.
     pad: PadPose,
+    /// The pad without its own motion: the start and the scripted moves.
+    pad_base: PadPose,
+    /// Its trajectory (`[pad.motion]`), and its ground velocity now, m/s north and east.
+    pad_motion: Option<motion::PadMotion>,
+    pad_velocity_ne: [f64; 2],
+    /// The pad at the start of the last step.
+    pad_before_step: PadPose,
+    contact_pad: Option<ContactPad>,
     renderer: Renderer,
     effects: effects::Effects,
     /// The camera's angular rate (rad/s) and velocity (m/s) in its own axes over the last step.
@@ -258,6 +293,7 @@ impl Sim {
             height_m: scenario.pad.height_m,
             yaw_deg: wrap_deg(scenario.pad.yaw_deg),
             side_m: scenario.pad.side_m,
+            slope_ne: [0.0, 0.0],
         };
         let terrain = Terrain::new(scenario.terrain, scenario.seed);
         let start_up = scenario.pad.height_m + s.altitude_m;
@@ -331,6 +367,11 @@ impl Sim {
             camera,
             terrain,
             pad,
+            pad_base: pad,
+            pad_motion: scenario.pad.motion.map(motion::PadMotion::new),
+            pad_velocity_ne: [0.0, 0.0],
+            pad_before_step: pad,
+            contact_pad: None,
             frame: Mat::default(),
             authority: false,
             last_velocity: None,
@@ -376,6 +417,7 @@ impl Sim {
         self.camera_motion = (Vector3::zeros(), Vector3::zeros());
         self.authority = false;
         self.last_velocity = None;
+        self.contact_pad = None;
         self.record_capture();
     }
 
@@ -456,11 +498,7 @@ impl Sim {
     /// Advance the world by `dt`: faults, wind, the airframe, the gimbal, the camera.
     pub fn advance(&mut self, dt: Duration) {
         let (t0, t1) = (self.now, self.now + dt);
-        for (dn, de, dyaw) in self.faults.pad_moves(t0, t1) {
-            self.pad.north_m += dn;
-            self.pad.east_m += de;
-            self.pad.yaw_deg = wrap_deg(self.pad.yaw_deg + dyaw);
-        }
+        self.move_pad(t0, t1, dt);
         let down = self.faults.link_down(t0);
         if down != self.link_down {
             self.link_down = down;
@@ -509,7 +547,17 @@ impl Sim {
         // the airframe tilts for.
         let loop_before = self.drone.loop_velocity_ned();
         let air = self.wind.velocity_ne();
+        let had_contact = self.drone.first_contact.is_some();
         self.drone.advance(t0, dt, command, air, ground);
+        if !had_contact {
+            if let Some(c) = self.drone.first_contact {
+                self.contact_pad = Some(ContactPad {
+                    pose: self.pad,
+                    velocity_ne: self.pad_velocity_ne,
+                    surface_rise_mps: self.surface_rise_mps(c.north_m, c.east_m, dt),
+                });
+            }
+        }
         let (lv, v) = (self.drone.loop_velocity_ned(), self.drone.velocity_ned);
         let dts = dt.as_secs_f64();
         self.attitude = if self.drone.status.on_ground() || dts <= 0.0 {
@@ -533,6 +581,54 @@ impl Sim {
         }
         self.now = t1;
         self.record_capture();
+    }
+
+    /// Move the pad over `[t0, t1]`: the scripted moves, then its own motion. An aircraft
+    /// standing on it rides along.
+    fn move_pad(&mut self, t0: Duration, t1: Duration, dt: Duration) {
+        for (dn, de, dyaw) in self.faults.pad_moves(t0, t1) {
+            self.pad_base.north_m += dn;
+            self.pad_base.east_m += de;
+            self.pad_base.yaw_deg = wrap_deg(self.pad_base.yaw_deg + dyaw);
+        }
+        let before = self.pad;
+        self.pad_before_step = before;
+        self.pad = self.pad_base;
+        if let Some(m) = self.pad_motion.as_mut() {
+            m.advance(dt);
+            let o = m.offset(m.start_course_deg());
+            self.pad.north_m += o.north_m;
+            self.pad.east_m += o.east_m;
+            self.pad.height_m += o.up_m;
+            self.pad.yaw_deg = wrap_deg(self.pad.yaw_deg + o.yaw_deg);
+            self.pad.slope_ne = o.slope_ne;
+            self.pad_velocity_ne = o.velocity_ne;
+        }
+        if self.drone.status.on_ground() && self.pad_motion.is_some() {
+            let p = self.drone.position_ned;
+            let on_deck = (p.x - before.north_m).hypot(p.y - before.east_m) <= before.side_m + 2.0;
+            if on_deck {
+                self.drone.position_ned.x += self.pad.north_m - before.north_m;
+                self.drone.position_ned.y += self.pad.east_m - before.east_m;
+                let q = self.drone.position_ned;
+                self.drone.position_ned.z = -self.terrain.height(q.x, q.y, &self.pad);
+            }
+        }
+    }
+
+    /// How fast the pad's surface rose over the last step (`dt`) under `(north, east)`, m/s,
+    /// the point followed along with the pad (its heave and tilt, not its travel).
+    fn surface_rise_mps(&self, north_m: f64, east_m: f64, dt: Duration) -> f64 {
+        let dts = dt.as_secs_f64();
+        if dts <= 0.0 {
+            return 0.0;
+        }
+        let (b, p) = (&self.pad_before_step, &self.pad);
+        let (n0, e0) = (
+            north_m - (p.north_m - b.north_m),
+            east_m - (p.east_m - b.east_m),
+        );
+        (p.surface_height(north_m, east_m) - b.surface_height(n0, e0)) / dts
     }
 
     /// Keep what a frame captured now would show, for the live view to render when (and if)
@@ -606,6 +702,7 @@ impl Sim {
             pad_east_m: self.pad.east_m,
             pad_height_m: self.pad.height_m,
             pad_yaw_deg: self.pad.yaw_deg,
+            pad_velocity_ne_mps: self.pad_velocity_ne,
             pad_distance_m: (p.x - self.pad.north_m).hypot(p.y - self.pad.east_m),
             phi_deg: phi,
             theta_deg: theta,
@@ -644,11 +741,18 @@ impl Sim {
         )
     }
 
-    /// The first ground contact, scored against the pad (where it is at that time).
+    /// The first ground contact, scored against the pad where it was at that time.
     pub fn touchdown(&self) -> Option<Touchdown> {
         let c = self.drone.first_contact?;
-        let error_m = (c.north_m - self.pad.north_m).hypot(c.east_m - self.pad.east_m);
+        let at = self.contact_pad.unwrap_or(ContactPad {
+            pose: self.pad,
+            velocity_ne: self.pad_velocity_ne,
+            surface_rise_mps: 0.0,
+        });
+        let pad = &at.pose;
+        let error_m = (c.north_m - pad.north_m).hypot(c.east_m - pad.east_m);
         let d = &self.scenario.drone;
+        let closing_speed_mps = c.vertical_speed_mps + at.surface_rise_mps;
         Some(Touchdown {
             error_m,
             on_pad: footprint_touches_pad(
@@ -656,11 +760,16 @@ impl Sim {
                 c.heading_deg,
                 d.skid_length_m,
                 d.skid_width_m,
-                &self.pad,
+                pad,
             ),
             time: c.time,
             vertical_speed_mps: c.vertical_speed_mps,
             horizontal_speed_mps: c.horizontal_speed_mps,
+            closing_speed_mps,
+            relative_speed_mps: (c.velocity_ne[0] - at.velocity_ne[0])
+                .hypot(c.velocity_ne[1] - at.velocity_ne[1]),
+            pad_speed_mps: at.velocity_ne[0].hypot(at.velocity_ne[1]),
+            hard: closing_speed_mps > HARD_TOUCHDOWN_CLOSING_MPS,
         })
     }
 

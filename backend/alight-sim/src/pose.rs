@@ -6,6 +6,7 @@
 //! Drone roll and pitch are ignored: the gimbal is stabilised.
 
 use crate::optics::Intrinsics;
+use crate::world::PadPose;
 use alight_core::geometry::{direction_of_ray, OffsetAngles};
 use alight_core::GimbalAngles;
 use nalgebra::{Matrix3, Vector3};
@@ -76,6 +77,18 @@ impl CameraPose {
         k * Matrix3::from_columns(&[rt.column(0).into_owned(), rt.column(1).into_owned(), t])
     }
 
+    /// The homography from pad units (`x` right, `y` down as drawn, homogeneous) to pixels of
+    /// the undistorted frame, the pad lying on its surface plane (tilted on a deck).
+    pub fn surface_homography(&self, camera: &Intrinsics, pad: &PadPose) -> Matrix3<f64> {
+        let (fx, fy, cx, cy) = (camera.fx_px, camera.fy_px, camera.cx_px, camera.cy_px);
+        let k = Matrix3::new(fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0);
+        let rt = self.rotation.transpose();
+        let o = pad.point_ned([0.0, 0.0]);
+        let ex = pad.point_ned([1.0, 0.0]) - o;
+        let ey = pad.point_ned([0.0, 1.0]) - o;
+        k * Matrix3::from_columns(&[rt * ex, rt * ey, rt * (o - self.position_ned)])
+    }
+
     /// Pixel of a world point through `camera` (distortion included), or `None` behind the
     /// camera.
     pub fn pixel_of(&self, camera: &Intrinsics, p_ned: &Vector3<f64>) -> Option<(f64, f64)> {
@@ -122,6 +135,35 @@ mod tests {
         assert!(o.theta_v_deg > 5.0 && o.phi_u_deg.abs() < 1e-9, "{o:?}");
         let o = pose.offset_of(&Vector3::new(0.0, 1.0, 0.0)).unwrap();
         assert!(o.phi_u_deg > 5.0 && o.theta_v_deg.abs() < 1e-9, "{o:?}");
+    }
+
+    #[test]
+    fn surface_homography_agrees_with_point_projection_on_a_tilted_deck() {
+        let hw = crate::hardware::Hardware::h20t();
+        let g = GimbalAngles {
+            phi_g_deg: 5.0,
+            theta_g_deg: 20.0,
+        };
+        let pose = CameraPose::new(Vector3::new(1.0, 2.0, -15.0), 30.0, g);
+        let camera = Intrinsics::of_model(&hw.rig.wide, 1.0);
+        let pad = PadPose {
+            north_m: 4.0,
+            east_m: 3.0,
+            height_m: 0.4,
+            yaw_deg: 25.0,
+            side_m: 1.5,
+            slope_ne: [0.08, -0.05],
+        };
+        let h = pose.surface_homography(&camera, &pad);
+        for p in [[0.3, -0.2], [-0.5, 0.5], [0.0, 0.0]] {
+            let (u, v) = camera_pinhole(&camera, &pose.to_camera(&pad.point_ned(p)));
+            let q = h * Vector3::new(p[0], p[1], 1.0);
+            assert!((q.x / q.z - u).abs() < 1e-6 && (q.y / q.z - v).abs() < 1e-6);
+        }
+    }
+
+    fn camera_pinhole(c: &Intrinsics, p: &Vector3<f64>) -> (f64, f64) {
+        (c.fx_px * p.x / p.z + c.cx_px, c.fy_px * p.y / p.z + c.cy_px)
     }
 
     #[test]

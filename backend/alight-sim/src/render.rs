@@ -670,20 +670,6 @@ impl Renderer {
             0.0,
             1.0,
         );
-        let o = pad.pad_to_world([0.0, 0.0]);
-        let ex = pad.pad_to_world([1.0, 0.0]);
-        let ey = pad.pad_to_world([0.0, 1.0]);
-        let pad_to_ground = Matrix3::new(
-            ex[0] - o[0],
-            ey[0] - o[0],
-            o[0],
-            ex[1] - o[1],
-            ey[1] - o[1],
-            o[1],
-            0.0,
-            0.0,
-            1.0,
-        );
         let shift = Matrix3::new(
             1.0,
             0.0,
@@ -695,8 +681,7 @@ impl Renderer {
             0.0,
             1.0,
         );
-        let hmat =
-            shift * scene.pose.plane_homography(camera, pad.height_m) * pad_to_ground * tex_to_pad;
+        let hmat = shift * scene.pose.surface_homography(camera, pad) * tex_to_pad;
         let heat = if look == 2 { heat } else { None };
         let roi_rect = Rect::new(x0 as i32, y0 as i32, (x1 - x0) as i32, (y1 - y0) as i32);
         let cached = self.pad_texture(k, look)?;
@@ -737,8 +722,8 @@ pub fn pad_corners_px(
     max_range_m: f64,
 ) -> Option<[[f64; 2]; 4]> {
     let mut px = [[0.0; 2]; 4];
-    for (i, c) in pad.corners().iter().enumerate() {
-        let cam = pose.to_camera(&Vector3::new(c[0], c[1], -pad.height_m));
+    for (i, c) in alight_core::PadLayout::CORNERS.iter().enumerate() {
+        let cam = pose.to_camera(&pad.point_ned(*c));
         if cam.z < 0.05 || cam.z > max_range_m {
             return None;
         }

@@ -56,6 +56,9 @@ pub struct RawPad {
     /// drone's own heat). Default `none`.
     #[serde(default)]
     pub ir: PadIr,
+    /// The pad's own motion (`crate::motion`). Default: it lies still.
+    #[serde(default)]
+    pub motion: Option<crate::motion::RawPadMotion>,
 }
 
 /// Raw `[[decoys]]`: a copy of the pad's tags lying in the scene (a pad for another aircraft,
@@ -343,6 +346,8 @@ pub struct PadPlacement {
     pub yaw_deg: f64,
     pub height_m: f64,
     pub ir: PadIr,
+    /// Its trajectory; `None`: it lies still.
+    pub motion: Option<crate::motion::MotionSpec>,
 }
 
 /// Validated terrain.
@@ -538,7 +543,7 @@ pub(crate) struct Check<'a> {
 }
 
 impl Check<'_> {
-    fn err(&self, key: impl Into<String>, reason: impl Into<String>) -> ConfigError {
+    pub(crate) fn err(&self, key: impl Into<String>, reason: impl Into<String>) -> ConfigError {
         ConfigError::new(ErrorKind::OutOfRange, PathBuf::from(self.file), key, reason)
     }
 
@@ -559,7 +564,7 @@ impl Check<'_> {
     }
 
     /// `value` finite and within `(lo, hi]`.
-    fn above(
+    pub(crate) fn above(
         &self,
         key: &str,
         value: f64,
@@ -652,6 +657,7 @@ impl RawScenario {
             yaw_deg: c.range("pad.yaw_deg", p.yaw_deg, -360.0, 360.0, "deg")?,
             height_m: c.range("pad.height_m", p.height_m, -200.0, 200.0, "m")?,
             ir: p.ir,
+            motion: p.motion.as_ref().map(|m| m.validate(&c)).transpose()?,
         };
         let zoom = c.range("camera.zoom", self.camera.zoom, 1.0, 200.0, "")?;
         let w = &self.wind;

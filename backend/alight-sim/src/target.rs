@@ -135,8 +135,7 @@ impl TargetDrawing {
             (x1 + 0.5, y1 + 0.5),
         ];
         corners.iter().all(|&(x, y)| {
-            let ne = pad.pad_to_world([x / n - 0.5, y / n - 0.5]);
-            let world = Vector3::new(ne[0], ne[1], -pad.height_m);
+            let world = pad.point_ned([x / n - 0.5, y / n - 0.5]);
             camera
                 .project(&pose.to_camera(&world))
                 .is_some_and(|(u, v)| u > mu && u < w - mu && v > mv && v < h - mv)
@@ -290,6 +289,7 @@ pub fn target_views(
             height_m: 0.0,
             yaw_deg: heading_deg,
             side_m: target.side_m,
+            slope_ne: [0.0, 0.0],
         };
         // Only views that show the whole board with a square's margin inside the frame: a
         // board cut by the frame's edge is not a view a user would keep.

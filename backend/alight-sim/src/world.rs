@@ -69,9 +69,25 @@ pub struct PadPose {
     /// Direction the top of the pad's drawing points, degrees clockwise from north.
     pub yaw_deg: f64,
     pub side_m: f64,
+    /// Slope of its surface (a deck that rolls and pitches): metres up per metre north and per
+    /// metre east from the centre. Level: zero.
+    pub slope_ne: [f64; 2],
 }
 
 impl PadPose {
+    /// Height of the pad's surface plane at `(north, east)`, m up.
+    pub fn surface_height(&self, north_m: f64, east_m: f64) -> f64 {
+        self.height_m
+            + self.slope_ne[0] * (north_m - self.north_m)
+            + self.slope_ne[1] * (east_m - self.east_m)
+    }
+
+    /// NED position of a point in pad units on the pad's surface.
+    pub fn point_ned(&self, p: [f64; 2]) -> nalgebra::Vector3<f64> {
+        let ne = self.pad_to_world(p);
+        nalgebra::Vector3::new(ne[0], ne[1], -self.surface_height(ne[0], ne[1]))
+    }
+
     /// World `(north, east)` of a point in pad units (`x` right, `y` down as drawn).
     pub fn pad_to_world(&self, p: [f64; 2]) -> [f64; 2] {
         let (s, c) = self.yaw_deg.to_radians().sin_cos();
@@ -141,8 +157,9 @@ impl Terrain {
         self.raw_height(north, east) - self.origin_offset_m
     }
 
-    /// Ground height with the pad's plateau: flat at the pad's height within a radius of one
-    /// pad side (plus 2 m) around its centre, blending to the natural ground over 10 m more.
+    /// Ground height with the pad's plateau: the pad's surface plane (level unless a deck
+    /// tilts it) within a radius of one pad side (plus 2 m) around its centre, blending to the
+    /// natural ground over 10 m more.
     pub fn height(&self, north: f64, east: f64, pad: &PadPose) -> f64 {
         let natural = self.natural_height(north, east);
         let r = (north - pad.north_m).hypot(east - pad.east_m);
@@ -156,7 +173,7 @@ impl Terrain {
             let t = (outer - r) / (outer - inner);
             t * t * (3.0 - 2.0 * t)
         };
-        natural + w * (pad.height_m - natural)
+        natural + w * (pad.surface_height(north, east) - natural)
     }
 }
 
@@ -231,6 +248,7 @@ mod tests {
             height_m: 10.0,
             yaw_deg: 30.0,
             side_m: 2.0,
+            slope_ne: [0.0, 0.0],
         }
     }
 

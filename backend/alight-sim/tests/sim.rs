@@ -746,6 +746,11 @@ fn every_preset_parses_and_builds() {
             "active-ir-15m",
             "active-ir-15m-realistic",
             "antagonistic",
+            "moving-boat-realistic",
+            "moving-car-realistic",
+            "moving-ir-crossing-realistic",
+            "moving-stop-and-go-realistic",
+            "moving-turn-realistic",
             "passive-ir-14m",
             "passive-ir-14m-realistic",
             "rough-terrain",
@@ -800,4 +805,123 @@ fn realistic_frames_repeat_with_the_seed_and_the_pad_is_still_read() {
     );
     let mut det = Detector::new(&pads()["visual"], &DetectorSettings::default()).unwrap();
     assert!(det.detect(&frame).unwrap().pad.is_some());
+}
+
+/// The detected pad's centre and the truth's (the mean of their corners), pixels.
+fn centres(found: &[[f64; 2]; 4], truth: &[[f64; 2]; 4]) -> ([f64; 2], [f64; 2]) {
+    let mean = |c: &[[f64; 2]; 4]| {
+        [
+            c.iter().map(|p| p[0]).sum::<f64>() / 4.0,
+            c.iter().map(|p| p[1]).sum::<f64>() / 4.0,
+        ]
+    };
+    (mean(found), mean(truth))
+}
+
+#[test]
+fn a_moving_pad_is_drawn_where_it_is_and_the_detector_finds_it_there() {
+    // A 2 m pad below the hovering drone drives east at 2 m/s; the wide camera looks down.
+    let s = scenario(
+        "",
+        "distance_m = 0.0\naltitude_m = 20.0\nbearing_deg = 0\nheading_deg = 0",
+        "id = \"visual\"\nside_m = 2.0\n[pad.motion]\nkind = \"constant\"\nspeed_mps = 2.0\ncourse_deg = 90.0",
+        "sensor = \"wide\"",
+    );
+    let mut sim = sim(&s);
+    let mut det = Detector::new(sim.layout(), &DetectorSettings::default()).unwrap();
+    let mut first: Option<[f64; 2]> = None;
+    for _ in 0..3 {
+        sim.advance(Duration::from_secs(1));
+        let frame = next_frame(&mut sim);
+        let pad = det.detect(&frame).unwrap().pad.expect("the pad is in view");
+        let truth = sim.delivered_corners_px().expect("drawn");
+        let (found, true_centre) = centres(&pad.corners_px, &truth);
+        let off = (found[0] - true_centre[0]).hypot(found[1] - true_centre[1]);
+        assert!(off < 1.5, "detected {found:?}, drawn at {true_centre:?}");
+        first.get_or_insert(found);
+        let t = sim.truth();
+        let [vn, ve] = t.pad_velocity_ne_mps;
+        assert!(vn.abs() < 1e-9 && (ve - 2.0).abs() < 1e-9, "{t:?}");
+        assert!(
+            (t.pad_east_m - 2.0 * sim.now().as_secs_f64()).abs() < 1e-6,
+            "{t:?}"
+        );
+    }
+    // Two seconds on, 4 m east of where it was: well over a hundred pixels to the right.
+    let last = sim.pad_corners_px().unwrap();
+    let moved = centres(&last, &last).0[0] - first.unwrap()[0];
+    assert!(moved > 100.0, "{moved}");
+}
+
+#[test]
+fn a_boat_deck_is_drawn_tilted_and_heaving_and_the_touchdown_is_scored_where_it_was() {
+    // A deck rolling 10 deg and heaving 0.5 m at an 8 s period, 0.25 m/s ahead (north); the
+    // drone 6 m above it descends straight down at 1 m/s without following it.
+    let s = scenario(
+        "",
+        "distance_m = 0.0\naltitude_m = 6.0\nbearing_deg = 0\nheading_deg = 0",
+        "id = \"visual\"\nside_m = 1.5\n[pad.motion]\nkind = \"boat\"\nspeed_mps = 0.25\ncourse_deg = 0.0\nperiod_s = 8.0\nheave_m = 0.5\nroll_deg = 10.0",
+        "sensor = \"wide\"",
+    );
+    let mut sim = sim(&s);
+    let mut det = Detector::new(sim.layout(), &DetectorSettings::default()).unwrap();
+    // At 4 s the roll peaks (starboard down): the drawn pad is a trapezoid, and the detector
+    // finds its corners where the tilted deck puts them.
+    sim.advance(Duration::from_secs(4));
+    let frame = next_frame(&mut sim);
+    let pad = det.detect(&frame).unwrap().pad.expect("in view");
+    let truth = sim.delivered_corners_px().unwrap();
+    let (found, drawn) = centres(&pad.corners_px, &truth);
+    assert!(
+        (found[0] - drawn[0]).hypot(found[1] - drawn[1]) < 1.5,
+        "{found:?} {drawn:?}"
+    );
+    let side = |c: &[[f64; 2]; 4], i: usize| {
+        let (a, b) = (c[i], c[(i + 1) % 4]);
+        (a[0] - b[0]).hypot(a[1] - b[1])
+    };
+    // The starboard (east, image right) edge lies lower, farther from the camera: shorter.
+    let (left, right) = (side(&truth, 3), side(&truth, 1));
+    assert!(right < left * 0.99, "left {left} right {right}");
+
+    sim.obtain_authority().unwrap();
+    let down = Velocity {
+        up_mps: -1.0,
+        ..Velocity::ZERO
+    };
+    while sim.touchdown().is_none() && sim.now() < Duration::from_secs(30) {
+        sim.send_velocity(down).unwrap();
+        sim.advance(DT);
+    }
+    let td = sim.touchdown().expect("touched the deck");
+    // Scored where the pad was at contact: it had driven on since the drone left its start.
+    let at_contact = td.time.as_secs_f64();
+    assert!((td.pad_speed_mps - 0.25).abs() < 0.01, "{td:?}");
+    assert!(td.error_m > 0.25 * 4.0, "{td:?}");
+    // The deck's own rise adds to the descent, by at most the heave's peak rate.
+    let peak_rise = 0.5 * std::f64::consts::TAU / 8.0;
+    let rise = td.closing_speed_mps - td.vertical_speed_mps;
+    assert!(rise.abs() <= peak_rise * 1.1 + 0.1, "{td:?}");
+    assert_eq!(
+        td.hard,
+        td.closing_speed_mps > alight_sim::HARD_TOUCHDOWN_CLOSING_MPS
+    );
+    assert!(
+        (td.relative_speed_mps - 0.25).abs() < 0.15,
+        "slid across it: {td:?}"
+    );
+    // Later the pad has driven on with the drone on it; the touchdown stays what it was.
+    let before = td;
+    for _ in 0..40 {
+        sim.advance(DT);
+    }
+    let later = sim.touchdown().unwrap();
+    assert_eq!(later, before);
+    let t = sim.truth();
+    assert!(t.pad_north_m > 0.25 * (at_contact + 1.5), "{t:?}");
+    let rode = (t.position_ned_m[0] - t.pad_north_m).abs();
+    assert!(
+        (rode - before.error_m).abs() < 0.3,
+        "rides along: {rode} {before:?}"
+    );
 }

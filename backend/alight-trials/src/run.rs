@@ -314,5 +314,7 @@ pub fn run_with(
         sim_s: sim.now().as_secs_f64(),
         wall_s: wall.elapsed().as_secs_f64(),
         modes,
+        closing_speed_mps: touchdown.map(|t| t.closing_speed_mps),
+        hard: touchdown.is_some_and(|t| t.hard),
     })
 }

@@ -33,6 +33,13 @@ pub struct RunResult {
     pub wall_s: f64,
     /// Mode changes: `[time_s, mode]`, starting with the first tick's mode.
     pub modes: Vec<(f64, Mode)>,
+    /// How fast the skids and the surface under them closed at touchdown, m/s (a heaving deck
+    /// adds its rise to the descent); `None` without a touchdown.
+    #[serde(default)]
+    pub closing_speed_mps: Option<f64>,
+    /// The touchdown was hard (`alight_sim::HARD_TOUCHDOWN_CLOSING_MPS`).
+    #[serde(default)]
+    pub hard: bool,
 }
 
 impl RunResult {
@@ -54,6 +61,12 @@ pub struct Summary {
     pub std_error_m: Option<f64>,
     /// Simulated seconds per wall-clock second over all runs.
     pub real_time_factor: f64,
+    /// Touchdowns that were hard.
+    #[serde(default)]
+    pub hard_touchdowns: usize,
+    /// The fastest closing speed at touchdown, m/s (`None` without any touchdown).
+    #[serde(default)]
+    pub max_closing_speed_mps: Option<f64>,
 }
 
 /// Mean and sample standard deviation (n - 1), as the paper's table reports.
@@ -86,6 +99,11 @@ pub fn summarize(runs: &[RunResult]) -> Summary {
         mean_error_m,
         std_error_m,
         real_time_factor: if wall > 0.0 { sim / wall } else { 0.0 },
+        hard_touchdowns: runs.iter().filter(|r| r.hard).count(),
+        max_closing_speed_mps: runs
+            .iter()
+            .filter_map(|r| r.closing_speed_mps)
+            .reduce(f64::max),
     }
 }
 
@@ -102,6 +120,8 @@ mod tests {
             sim_s: 60.0,
             wall_s: 10.0,
             modes: vec![(0.0, Mode::StaticSearch)],
+            closing_speed_mps: error_m.map(|_| 0.5),
+            hard: false,
         }
     }
 

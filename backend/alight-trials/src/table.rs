@@ -477,6 +477,8 @@ mod tests {
                 sim_s: 1.0,
                 wall_s: 1.0,
                 modes: Vec::new(),
+                closing_speed_mps: Some(0.6),
+                hard: false,
             },
         };
         let t = table(&[

@@ -112,6 +112,17 @@ pub struct Args {
     /// --vehicle mavlink: world seconds per wall second, (0, 8].
     #[arg(long, default_value_t = 2.0)]
     pub time_scale: f64,
+    /// Fly the scenario, whose pad moves (`[pad.motion]`), at each of these pad speeds, m/s
+    /// (comma-separated, each in [0, 15]), --runs landings each, and print success and error per
+    /// speed.
+    #[arg(
+        long,
+        value_name = "SPEEDS",
+        value_delimiter = ',',
+        requires = "scenario",
+        conflicts_with_all = ["table", "calibration_views", "shard"]
+    )]
+    pub sweep: Option<Vec<f64>>,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -216,6 +227,9 @@ fn fly(args: &Args) -> Result<(), Failure> {
         return table_runs(args, &setup, batch);
     }
     match (&args.scenario, args.vehicle) {
+        (Some(path), SimVehicle::Sim) if args.sweep.is_some() => {
+            sweep_runs(args, path, &setup, batch)
+        }
         (Some(path), SimVehicle::Sim) => scenario_runs(args, path, &setup, batch),
         (Some(path), SimVehicle::Mavlink) => mavlink_runs(args, path, &config),
         (None, _) => Err(Failure::Input("give a scenario file or --table".into())),
@@ -265,6 +279,8 @@ fn mavlink_runs(args: &Args, path: &Path, config: &Config) -> Result<(), Failure
             sim_s: flight.sim_s,
             wall_s: flight.wall_s,
             modes: flight.modes,
+            closing_speed_mps: td.map(|t| t.closing_speed_mps),
+            hard: td.is_some_and(|t| t.hard),
         };
         if !args.json {
             println!("{}", run_line(&run));
@@ -381,6 +397,94 @@ fn print_json(value: &impl Serialize) -> Result<(), Failure> {
 
 fn scenario_runs(args: &Args, path: &Path, setup: &Setup, batch: Batch) -> Result<(), Failure> {
     let scenario = load(path, args.conditions)?;
+    let out = fly_scenario(args, &scenario, setup, batch)?;
+    if args.json {
+        print_json(&out)
+    } else {
+        println!("{}", summary_line(&out));
+        Ok(())
+    }
+}
+
+/// `--json` of `--sweep`: the scenario flown at each pad speed.
+#[derive(Debug, Serialize, Deserialize, PartialEq)]
+pub struct SweepOutput {
+    pub scenario: String,
+    pub speeds: Vec<SweepRow>,
+}
+
+#[derive(Debug, Serialize, Deserialize, PartialEq)]
+pub struct SweepRow {
+    /// The pad's cruising speed, m/s.
+    pub speed_mps: f64,
+    pub output: ScenarioOutput,
+}
+
+/// `--sweep`: the scenario's pad trajectory at each speed (the same course, turn, cycle or
+/// waves), the same seeds at every speed.
+fn sweep_runs(args: &Args, path: &Path, setup: &Setup, batch: Batch) -> Result<(), Failure> {
+    let scenario = load(path, args.conditions)?;
+    let Some(motion) = scenario.pad.motion else {
+        return Err(Failure::Input(format!(
+            "{}: --sweep varies the pad's speed, and this scenario's pad lies still (add a [pad.motion] table)",
+            path.display()
+        )));
+    };
+    let speeds = args.sweep.clone().unwrap_or_default();
+    if let Some(bad) = speeds
+        .iter()
+        .find(|v| !(v.is_finite() && (0.0..=15.0).contains(*v)))
+    {
+        return Err(Failure::Input(format!(
+            "--sweep: {bad} m/s is outside [0, 15]"
+        )));
+    }
+    let mut rows = Vec::with_capacity(speeds.len());
+    for speed in speeds {
+        let mut at = scenario.clone();
+        at.pad.motion = Some(motion.with_speed(speed));
+        at.name = format!("{}@{speed}mps", scenario.name);
+        let output = fly_scenario(args, &at, setup, batch)?;
+        if !args.json {
+            println!("{}", summary_line(&output));
+        }
+        rows.push(SweepRow {
+            speed_mps: speed,
+            output,
+        });
+    }
+    let out = SweepOutput {
+        scenario: scenario.name,
+        speeds: rows,
+    };
+    if args.json {
+        return print_json(&out);
+    }
+    println!("pad speed  success  mean error  std    hard  max closing");
+    for r in &out.speeds {
+        let s = &r.output.summary;
+        let m = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.3}"));
+        println!(
+            "{:>5.1} m/s  {:>5.0} %  {:>8} m  {:>5}  {:>4}  {:>6} m/s",
+            r.speed_mps,
+            s.success_rate * 100.0,
+            m(s.mean_error_m),
+            m(s.std_error_m),
+            s.hard_touchdowns,
+            s.max_closing_speed_mps
+                .map_or("-".to_string(), |v| format!("{v:.2}")),
+        );
+    }
+    Ok(())
+}
+
+/// Fly `scenario` --runs times (the run lines printed unless --json).
+fn fly_scenario(
+    args: &Args,
+    scenario: &Scenario,
+    setup: &Setup,
+    batch: Batch,
+) -> Result<ScenarioOutput, Failure> {
     let first = args.seed.unwrap_or(scenario.seed);
     let total = usize::try_from(args.runs).unwrap_or(usize::MAX);
     let jobs = batch.shard.jobs(total);
@@ -390,7 +494,7 @@ fn scenario_runs(args: &Args, path: &Path, setup: &Setup, batch: Batch) -> Resul
         batch.workers,
         |k| {
             run_scenario(
-                &scenario,
+                scenario,
                 setup,
                 first.wrapping_add(k as u64),
                 args.log.as_deref(),
@@ -412,12 +516,7 @@ fn scenario_runs(args: &Args, path: &Path, setup: &Setup, batch: Batch) -> Resul
         summary: summarize(&runs),
         runs,
     };
-    if json {
-        print_json(&out)
-    } else {
-        println!("{}", summary_line(&out));
-        Ok(())
-    }
+    Ok(out)
 }
 
 fn summary_line(out: &ScenarioOutput) -> String {
@@ -657,6 +756,7 @@ mod tests {
             zoom: None,
             vehicle: SimVehicle::Sim,
             time_scale: 2.0,
+            sweep: None,
         }
     }
 
@@ -685,6 +785,26 @@ mod tests {
         );
     }
 
+    #[test]
+    fn a_sweep_needs_a_moving_pad_and_speeds_in_range() {
+        let config = repo("config/alight.toml");
+        let sweep = |scenario: &str, speeds: Vec<f64>| {
+            let mut a = args(repo(scenario), config.clone());
+            a.sweep = Some(speeds);
+            match fly(&a) {
+                Err(Failure::Input(msg)) => msg,
+                other => panic!("{scenario}: {:?}", other.is_ok()),
+            }
+        };
+        let still = sweep("config/scenarios/active-ir-15m.toml", vec![1.0]);
+        assert!(still.contains("[pad.motion]"), "{still}");
+        let fast = sweep(
+            "config/scenarios/moving-boat-realistic.toml",
+            vec![1.0, 20.0],
+        );
+        assert!(fast.contains("--sweep: 20"), "{fast}");
+    }
+
     fn result(seed: u64) -> RunResult {
         RunResult {
             seed,
@@ -694,6 +814,8 @@ mod tests {
             sim_s: 10.0,
             wall_s: 1.0,
             modes: Vec::new(),
+            closing_speed_mps: Some(0.6),
+            hard: false,
         }
     }
 
