@@ -31,7 +31,7 @@ use alight_core::estimate::{EstimateUpdate, PadEstimate, PadEstimator, RayObserv
 use alight_core::geometry::{
     direction_of_ray, offset_of_ray, pixel_of_offset, ray_level_frame, turn_ray,
 };
-use alight_core::observation::GroundOffset;
+use alight_core::observation::{GroundOffset, GroundVelocity};
 use alight_core::policy::guards::{gimbal_down, present_detection};
 use alight_core::policy::Policy;
 use alight_core::{CameraRig, GimbalAngles, Mode, Observation, PadDetection, PadLayout};
@@ -555,6 +555,20 @@ impl ControlLoop {
                     sigma_m: g.sigma_m,
                 }
             });
+            let own = self
+                .telemetry
+                .as_ref()
+                .map_or([0.0; 3], |t| t.velocity_ned_mps);
+            let pad_velocity = e.pad_velocity.map(|w| {
+                let along = turn_ray(&[w.north_mps, w.east_mps, 0.0].into(), now.heading_deg);
+                GroundVelocity {
+                    forward_mps: along.x,
+                    right_mps: along.y,
+                    sigma_mps: w.sigma_mps,
+                    moving: w.moving(),
+                    relative_speed_mps: (own[0] - w.north_mps).hypot(own[1] - w.east_mps),
+                }
+            });
             return Some(PadDetection {
                 offset: offset_of_ray(now.gimbal, &ray).unwrap_or(carried.offset),
                 phi_deg,
@@ -562,6 +576,7 @@ impl ControlLoop {
                 estimate_sigma_deg: Some(e.sigma_deg),
                 ground,
                 height_m: e.height_m,
+                pad_velocity,
                 ..carried
             });
         }
@@ -800,6 +815,7 @@ impl ControlLoop {
                 sigma_deg: e.sigma_deg,
                 height_m: e.height_m,
                 ground: observation.detection.as_ref().and_then(|d| d.ground),
+                pad_velocity: observation.detection.as_ref().and_then(|d| d.pad_velocity),
             }),
             estimate_update: self.estimate_update,
             command,

@@ -99,6 +99,7 @@ pub fn to_pad_detection(
         estimate_sigma_deg: None,
         ground: None,
         height_m: None,
+        pad_velocity: None,
     };
     Some((detection, tags))
 }

@@ -4,7 +4,7 @@
 
 use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
 use alight_core::estimate::EstimateUpdate;
-use alight_core::observation::GroundOffset;
+use alight_core::observation::{GroundOffset, GroundVelocity};
 use alight_core::{Mode, PadDetection, Sensor, TagFamily};
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
@@ -65,6 +65,10 @@ pub struct EstimateRecord {
     /// height was learnt).
     #[serde(default)]
     pub ground: Option<GroundOffset>,
+    /// The pad's own velocity over the ground, along the heading, and whether it moves (none
+    /// until the height was learnt).
+    #[serde(default)]
+    pub pad_velocity: Option<GroundVelocity>,
 }
 
 /// A tag seen as part of the selected pad.

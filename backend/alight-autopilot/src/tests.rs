@@ -1124,8 +1124,14 @@ fn detection_along(at: Duration, gimbal: GimbalAngles, ray: nalgebra::Vector3<f6
 #[test]
 fn a_detection_is_carried_through_the_aircrafts_translation_once_the_motion_told_the_height() {
     // The aircraft flies north at 1 m/s toward a pad 10 m below it and 10 m ahead; the gimbal
-    // looks 45 deg down the heading. Detections for 3 s, then none for 1 s.
-    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    // looks 45 deg down the heading. Detections for 3 s, then none for 1 s. At a steady
+    // velocity the motion tells the height only of a pad known to lie still (a moving one's
+    // own velocity would turn the direction alike: `alight_core::estimate`).
+    let mut params = PolicyParams::default();
+    params.estimator.pad_speed_sigma_mps = 0.0;
+    params.estimator.pad_accel_sigma_mps2 = 0.0;
+    let mut lp = ControlLoop::new(LoopConfig::new(params, CameraRig::h20t(), pad("visual")));
+    let mut v = RecordingVehicle::new();
     let gimbal = GimbalAngles {
         phi_g_deg: 0.0,
         theta_g_deg: 45.0,

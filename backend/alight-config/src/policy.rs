@@ -54,6 +54,7 @@ pub struct RawThresholds {
     pub horizontal_deg: f64,
     pub descent_cone_deg: f64,
     pub reflecting_standoff_sides: f64,
+    pub matched_mps: f64,
     pub gimbal_down_deg: f64,
 }
 
@@ -116,6 +117,8 @@ pub struct RawEstimator {
     pub inverse_height_sigma_per_m: f64,
     pub gate_sigma: f64,
     pub reset_after_s: f64,
+    pub pad_speed_sigma_mps: f64,
+    pub pad_accel_sigma_mps2: f64,
 }
 
 /// A `{ min = .., max = .. }` table.
@@ -134,6 +137,7 @@ pub struct RawClamps {
     pub up_mps: RawLimits,
     pub yaw_rate_dps: RawLimits,
     pub accel_mps2: f64,
+    pub horizontal_mps: f64,
 }
 
 /// Longest timeout accepted, seconds: anything longer is a unit mistake (ms written as s).
@@ -183,6 +187,7 @@ impl RawPolicy {
             descent_cone_deg: t.descent_cone_deg,
             gimbal_down_deg: t.gimbal_down_deg,
             reflecting_standoff_sides: t.reflecting_standoff_sides,
+            matched_mps: t.matched_mps,
         };
         for (key, v) in [
             ("thresholds.aim_camera_deg", th.aim_camera_deg),
@@ -206,6 +211,7 @@ impl RawPolicy {
             0.0,
             2.0,
         )?;
+        c.in_range_open_closed("thresholds.matched_mps", th.matched_mps, 0.0, 5.0)?;
 
         let r = self.gains;
         let g = Gains {
@@ -289,6 +295,15 @@ impl RawPolicy {
                 c.in_range_open_closed("clamps.accel_mps2", self.clamps.accel_mps2, 0.0, 20.0)?;
                 self.clamps.accel_mps2
             },
+            horizontal_mps: {
+                c.in_range_open_closed(
+                    "clamps.horizontal_mps",
+                    self.clamps.horizontal_mps,
+                    0.0,
+                    30.0,
+                )?;
+                self.clamps.horizontal_mps
+            },
         };
 
         let s = SearchSweep {
@@ -350,6 +365,18 @@ impl RawPolicy {
         }
         // Below 3 sigmas the gate rejects good detections every few seconds.
         c.in_range_closed("estimator.gate_sigma", e.gate_sigma, 3.0, 100.0)?;
+        c.in_range_closed(
+            "estimator.pad_speed_sigma_mps",
+            e.pad_speed_sigma_mps,
+            0.0,
+            30.0,
+        )?;
+        c.in_range_closed(
+            "estimator.pad_accel_sigma_mps2",
+            e.pad_accel_sigma_mps2,
+            0.0,
+            10.0,
+        )?;
         let estimator = EstimatorParams {
             center_sigma_px: e.center_sigma_px,
             direction_floor_deg: e.direction_floor_deg,
@@ -358,6 +385,8 @@ impl RawPolicy {
             inverse_height_sigma_per_m: e.inverse_height_sigma_per_m,
             gate_sigma: e.gate_sigma,
             reset_after: timeout("estimator.reset_after_s", e.reset_after_s)?,
+            pad_speed_sigma_mps: e.pad_speed_sigma_mps,
+            pad_accel_sigma_mps2: e.pad_accel_sigma_mps2,
         };
 
         Ok(PolicyParams {

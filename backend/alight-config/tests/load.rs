@@ -542,6 +542,18 @@ fn estimator_noise_must_be_positive_and_its_gate_not_too_tight() {
             "estimator.reset_after_s",
             "(0, 600]",
         ),
+        (
+            "pad_speed_sigma_mps = 3.0",
+            "pad_speed_sigma_mps = -1.0",
+            "estimator.pad_speed_sigma_mps",
+            "[0, 30]",
+        ),
+        (
+            "pad_accel_sigma_mps2 = 0.2",
+            "pad_accel_sigma_mps2 = 11.0",
+            "estimator.pad_accel_sigma_mps2",
+            "[0, 10]",
+        ),
     ] {
         let t = Tree::new();
         t.edit("config/policy.toml", from, to);

@@ -13,12 +13,26 @@
 //! estimator.
 //!
 //! # Motion
-//! Between two instants the aircraft moves by `d` (north, east, down), integrated from the
-//! telemetry's velocity. The pad stays, so with `g = 1 - rho d_down`:
-//! `u' = (u - rho d_north) / g`, `v' = (v - rho d_east) / g`, `rho' = rho / g`.
+//! Between two instants, `dt` apart, the aircraft moves by `d` (north, east, down), integrated
+//! from the telemetry's velocity, and the pad by its own velocity `w` (a car roof, a boat deck;
+//! level). Two more states carry that velocity as the direction's own rate, `(a, b) = rho w`
+//! (1/s: what the pad's motion alone would do to `(u, v)` each second, zero far away). With
+//! `g = 1 - rho d_down`:
+//! `u' = (u + a dt - rho d_north) / g`, `v' = (v + b dt - rho d_east) / g`, `rho' = rho / g`,
+//! `a' = a / g`, `b' = b / g`.
 //! An extended Kalman filter carries the state and its covariance through this, with process
 //! noise for the velocity's error (it moves the direction by `rho` times the displacement's
-//! error) and for a slow drift of the direction (attitude and timing errors).
+//! error), for a slow drift of the direction (attitude and timing errors) and for the pad's
+//! acceleration (`pad_accel_sigma_mps2`). The pad's velocity starts at zero with an
+//! uncertainty of `pad_speed_sigma_mps`; zero for both keeps the pad still, as before the
+//! velocity states.
+//!
+//! The pad's velocity relative to the ground is `w = (a, b) / rho`: the direction's rate, less
+//! what the aircraft's own motion explains, scaled by the height. It is known once the height
+//! roughly is, and the pad is *moving* when its speed is at least [`MOVING_MIN_SPEED_MPS`] and three
+//! sigmas. While the aircraft flies at a steady velocity its motion and the pad's look alike
+//! (both turn the direction at a steady rate); its accelerations and its descent tell them
+//! apart.
 //!
 //! # Observations
 //! A detection gives the ray at its capture, placed with the gimbal and heading read there. The
@@ -31,7 +45,7 @@
 //! Rays within `MAX_THETA_DEG` of the horizon are not estimated (the plane is too far along
 //! them): the estimate is dropped, and the loop carries such detections through rotations only.
 
-use nalgebra::{Matrix2, Matrix2x3, Matrix3, Vector2, Vector3};
+use nalgebra::{Matrix2, Matrix2x5, Matrix5, Vector2, Vector3, Vector5};
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
 
@@ -57,6 +71,12 @@ pub struct EstimatorParams {
     pub gate_sigma: f64,
     /// Every detection rejected for this long: start again from the newest.
     pub reset_after: Duration,
+    /// The pad's speed before anything is known of it, m/s (1 sigma, each axis); 0: the pad
+    /// lies still.
+    pub pad_speed_sigma_mps: f64,
+    /// How fast the pad's velocity changes, m/s² (1 sigma, each axis; a car braking, a boat's
+    /// surge).
+    pub pad_accel_sigma_mps2: f64,
 }
 
 impl Default for EstimatorParams {
@@ -69,6 +89,8 @@ impl Default for EstimatorParams {
             inverse_height_sigma_per_m: 0.1,
             gate_sigma: 5.0,
             reset_after: Duration::from_secs(2),
+            pad_speed_sigma_mps: 3.0,
+            pad_accel_sigma_mps2: 0.2,
         }
     }
 }
@@ -122,6 +144,33 @@ pub struct PadEstimate {
     /// Where the pad is on the ground relative to the point below the aircraft; known with the
     /// height.
     pub ground: Option<GroundPosition>,
+    /// The pad's velocity relative to the ground; known once the height roughly is (its
+    /// inverse beyond one sigma of zero).
+    pub pad_velocity: Option<PadVelocity>,
+}
+
+/// A pad slower than this never counts as moving, m/s.
+pub const MOVING_MIN_SPEED_MPS: f64 = 0.3;
+
+/// The pad's own velocity over the ground, m/s.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PadVelocity {
+    pub north_mps: f64,
+    pub east_mps: f64,
+    /// Its uncertainty, m/s (1 sigma, the larger axis).
+    pub sigma_mps: f64,
+}
+
+impl PadVelocity {
+    pub fn speed_mps(&self) -> f64 {
+        self.north_mps.hypot(self.east_mps)
+    }
+
+    /// Whether the pad is moving: at least [`MOVING_MIN_SPEED_MPS`] and three sigmas.
+    pub fn moving(&self) -> bool {
+        let speed = self.speed_mps();
+        speed >= MOVING_MIN_SPEED_MPS && speed >= 3.0 * self.sigma_mps
+    }
 }
 
 /// The pad's horizontal position relative to the point below the aircraft, m. The filter's
@@ -142,9 +191,9 @@ struct State {
     time: Duration,
     /// The aircraft's odometry there.
     odometry: Vector3<f64>,
-    /// `(u, v, rho)`.
-    x: Vector3<f64>,
-    p: Matrix3<f64>,
+    /// `(u, v, rho, a, b)`.
+    x: Vector5<f64>,
+    p: Matrix5<f64>,
 }
 
 /// The filter (see the module doc). Pure: time and motion are passed in.
@@ -196,7 +245,7 @@ impl PadEstimator {
         }
         let predicted =
             self.predicted(&state, obs.captured_at, obs.odometry_ned_m - state.odometry);
-        let h = Matrix2x3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
+        let h = Matrix2x5::new(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0);
         let innovation = z - Vector2::new(predicted.x.x, predicted.x.y);
         let s = h * predicted.p * h.transpose() + r;
         let Some(s_inv) = s.try_inverse() else {
@@ -218,12 +267,12 @@ impl PadEstimator {
         let k = predicted.p * h.transpose() * s_inv;
         let mut x = predicted.x + k * innovation;
         // Joseph form: stays symmetric and positive.
-        let a = Matrix3::identity() - k * h;
+        let a = Matrix5::identity() - k * h;
         let mut p = a * predicted.p * a.transpose() + k * r * k.transpose();
         p = (p + p.transpose()) * 0.5;
-        if x.z < 0.0 {
+        if x[2] < 0.0 {
             // Beyond the horizon is no height: the nearest physical value.
-            x.z = 0.0;
+            x[2] = 0.0;
         }
         self.state = Some(State {
             time: obs.captured_at,
@@ -243,7 +292,7 @@ impl PadEstimator {
             time.max(state.time),
             odometry_ned_m - state.odometry,
         );
-        let (u, v, rho) = (at.x.x, at.x.y, at.x.z);
+        let (u, v, rho) = (at.x[0], at.x[1], at.x[2]);
         let ray_ned = Vector3::new(u, v, 1.0).normalize();
         // Back from the plane to angles: d(tan theta) = d theta / cos^2 theta.
         let cos2 = ray_ned.z * ray_ned.z;
@@ -257,46 +306,91 @@ impl PadEstimator {
             sigma_deg,
             height_m: known.then(|| 1.0 / rho),
             ground,
+            pad_velocity: Self::pad_velocity(&state),
+        })
+    }
+
+    /// The pad's velocity `(a, b) / rho` at `state`, once the height is roughly known there
+    /// (`rho` beyond one sigma): its own uncertainty says how far to trust it. Near the ground
+    /// `rho`'s sigma grows with the descent faster than `rho` itself, while `(a, b) / rho`, which
+    /// the direction's rate over the aircraft's own velocity fixes, stays well known.
+    fn pad_velocity(state: &State) -> Option<PadVelocity> {
+        let x = &state.x;
+        let (rho, a, b) = (x[2], x[3], x[4]);
+        if !(rho > 0.0 && rho > state.p[(2, 2)].max(0.0).sqrt()) {
+            return None;
+        }
+        // (a / rho, b / rho) and its Jacobian in (u, v, rho, a, b).
+        let j = Matrix2x5::new(
+            0.0,
+            0.0,
+            -a / (rho * rho),
+            1.0 / rho,
+            0.0,
+            0.0,
+            0.0,
+            -b / (rho * rho),
+            0.0,
+            1.0 / rho,
+        );
+        let var = (j * state.p * j.transpose()).symmetric_eigenvalues().max();
+        Some(PadVelocity {
+            north_mps: a / rho,
+            east_mps: b / rho,
+            sigma_mps: var.max(0.0).sqrt(),
         })
     }
 
     /// The pad's ground position at `time`, the aircraft having moved by `d` since `state`'s
-    /// capture: the position there, less the displacement. Read from the state at the capture,
-    /// where the height was learnt, not from the prediction, whose height the displacement's
-    /// error can carry past the pad. Its uncertainty grows with the velocity's error.
+    /// capture: the position there, moved on by the pad's velocity, less the displacement.
+    /// Read from the state at the capture, where the height was learnt, not from the
+    /// prediction, whose height the displacement's error can carry past the pad. Its
+    /// uncertainty grows with the velocity's error.
     fn ground(&self, state: &State, time: Duration, d: Vector3<f64>) -> Option<GroundPosition> {
-        let (u, v, rho) = (state.x.x, state.x.y, state.x.z);
+        let x = &state.x;
+        let (u, v, rho, a, b) = (x[0], x[1], x[2], x[3], x[4]);
         if !(rho > 0.0 && rho > 2.0 * state.p[(2, 2)].max(0.0).sqrt()) {
             return None;
         }
-        // (u / rho, v / rho) and its Jacobian in (u, v, rho).
-        let j = Matrix2x3::new(
-            1.0 / rho,
-            0.0,
-            -u / (rho * rho),
-            0.0,
-            1.0 / rho,
-            -v / (rho * rho),
-        );
         let dt = time.saturating_sub(state.time).as_secs_f64();
-        let moved = self.params.velocity_sigma_mps.powi(2) * dt;
+        // ((u + a dt) / rho, (v + b dt) / rho) and its Jacobian in (u, v, rho, a, b).
+        let (un, vn) = (u + a * dt, v + b * dt);
+        let j = Matrix2x5::new(
+            1.0 / rho,
+            0.0,
+            -un / (rho * rho),
+            dt / rho,
+            0.0,
+            0.0,
+            1.0 / rho,
+            -vn / (rho * rho),
+            0.0,
+            dt / rho,
+        );
+        let moved = (self.params.velocity_sigma_mps.powi(2)
+            + (self.params.pad_accel_sigma_mps2 * dt).powi(2))
+            * dt;
         let at_capture = (j * state.p * j.transpose()).symmetric_eigenvalues().max();
         Some(GroundPosition {
-            north_m: u / rho - d.x,
-            east_m: v / rho - d.y,
+            north_m: un / rho - d.x,
+            east_m: vn / rho - d.y,
             sigma_m: (at_capture.max(0.0) + moved).sqrt(),
         })
     }
 
     fn start(&mut self, obs: &RayObservation, z: Vector2<f64>, r: Matrix2<f64>) {
         let rho_sigma = self.params.inverse_height_sigma_per_m;
-        let mut p = Matrix3::zeros();
+        let mut p = Matrix5::zeros();
         p.fixed_view_mut::<2, 2>(0, 0).copy_from(&r);
         p[(2, 2)] = rho_sigma * rho_sigma;
+        // `(a, b) = rho w`: the pad's speed at the height's prior uncertainty.
+        let rate_sigma = self.params.pad_speed_sigma_mps * rho_sigma;
+        p[(3, 3)] = rate_sigma * rate_sigma;
+        p[(4, 4)] = rate_sigma * rate_sigma;
         self.state = Some(State {
             time: obs.captured_at,
             odometry: obs.odometry_ned_m,
-            x: Vector3::new(z.x, z.y, 0.0),
+            x: Vector5::new(z.x, z.y, 0.0, 0.0, 0.0),
             p,
         });
         self.rejecting_since = None;
@@ -311,26 +405,39 @@ impl PadEstimator {
 
     /// `state` moved to `time` through the aircraft's displacement `d` since its capture.
     fn predicted(&self, state: &State, time: Duration, d: Vector3<f64>) -> State {
-        let (u, v, rho) = (state.x.x, state.x.y, state.x.z);
-        let g = (1.0 - rho * d.z).max(MIN_GAIN_DENOMINATOR);
-        let x = Vector3::new((u - rho * d.x) / g, (v - rho * d.y) / g, rho / g);
-        let f = Matrix3::new(
-            1.0 / g,
-            0.0,
-            (-d.x + x.x * d.z) / g,
-            0.0,
-            1.0 / g,
-            (-d.y + x.y * d.z) / g,
-            0.0,
-            0.0,
-            1.0 / (g * g),
-        );
+        let s = &state.x;
+        let (u, v, rho, a, b) = (s[0], s[1], s[2], s[3], s[4]);
         let dt = time.saturating_sub(state.time).as_secs_f64();
-        let drift = self.params.drift_deg_per_sqrt_s.to_radians() * (1.0 + x.x * x.x + x.y * x.y);
-        let moved = self.params.velocity_sigma_mps * x.z;
+        let g = (1.0 - rho * d.z).max(MIN_GAIN_DENOMINATOR);
+        let x = Vector5::new(
+            (u + a * dt - rho * d.x) / g,
+            (v + b * dt - rho * d.y) / g,
+            rho / g,
+            a / g,
+            b / g,
+        );
+        #[rustfmt::skip]
+        let f = Matrix5::new(
+            1.0 / g, 0.0, (-d.x + x[0] * d.z) / g, dt / g, 0.0,
+            0.0, 1.0 / g, (-d.y + x[1] * d.z) / g, 0.0, dt / g,
+            0.0, 0.0, 1.0 / (g * g), 0.0, 0.0,
+            0.0, 0.0, x[3] * d.z / g, 1.0 / g, 0.0,
+            0.0, 0.0, x[4] * d.z / g, 0.0, 1.0 / g,
+        );
+        let drift =
+            self.params.drift_deg_per_sqrt_s.to_radians() * (1.0 + x[0] * x[0] + x[1] * x[1]);
+        let moved = self.params.velocity_sigma_mps * x[2];
         let q_plane = (drift * drift + moved * moved) * dt;
-        let q_rho = (self.params.velocity_sigma_mps * x.z * x.z).powi(2) * dt;
-        let q = Matrix3::from_diagonal(&Vector3::new(q_plane, q_plane, q_rho));
+        let q_rho = (self.params.velocity_sigma_mps * x[2] * x[2]).powi(2) * dt;
+        // The pad's acceleration, as a rate of `(a, b)` at the height (at least the prior's
+        // uncertainty of it, so that far away, `rho` near zero, the rate can still be learnt).
+        let rho_for_accel = x[2].max(0.0)
+            + self
+                .params
+                .inverse_height_sigma_per_m
+                .min(state.p[(2, 2)].max(0.0).sqrt());
+        let q_rate = (self.params.pad_accel_sigma_mps2 * rho_for_accel).powi(2) * dt;
+        let q = Matrix5::from_diagonal(&Vector5::new(q_plane, q_plane, q_rho, q_rate, q_rate));
         State {
             time,
             odometry: state.odometry + d,
@@ -368,6 +475,84 @@ mod tests {
         }
     }
 
+    /// A pad known to lie still: flying at a steady velocity, the aircraft's motion is told
+    /// apart from the pad's only because the pad cannot move.
+    fn still() -> EstimatorParams {
+        EstimatorParams {
+            pad_speed_sigma_mps: 0.0,
+            pad_accel_sigma_mps2: 0.0,
+            ..EstimatorParams::default()
+        }
+    }
+
+    /// Aircraft and pad positions (NED, m) at `t` s, both level paths.
+    type Path = fn(f64) -> Vector3<f64>;
+
+    /// Detections at 10 Hz for `seconds` of an aircraft on `aircraft` and a pad on `pad`.
+    fn fly(est: &mut PadEstimator, seconds: f64, aircraft: Path, pad: Path) {
+        for i in 0..=(seconds * 10.0).round() as u32 {
+            let t = f64::from(i) * 0.1;
+            let o = obs(u64::from(i) * 100, aircraft(t), pad(t));
+            assert!(est.update(&o).taken(), "{t}");
+        }
+    }
+
+    #[test]
+    fn learns_a_moving_pads_velocity_while_the_aircraft_manoeuvres_and_predicts_where_it_goes() {
+        // A car 15 m below drives east at 3 m/s; the aircraft, hovering at first, speeds up
+        // after it at 1 m/s² and descends at 0.5 m/s (the approach's own manoeuvres).
+        let pad: Path = |t| Vector3::new(10.0, -4.0 + 3.0 * t, 15.0);
+        let aircraft: Path = |t| {
+            let east = if t < 1.0 {
+                0.0
+            } else {
+                0.5 * (t - 1.0).min(4.0).powi(2) + 4.0 * (t - 5.0).max(0.0)
+            };
+            Vector3::new(0.0, east, 0.5 * t.min(10.0))
+        };
+        let mut est = PadEstimator::new(EstimatorParams::default());
+        fly(&mut est, 8.0, aircraft, pad);
+        let e = est.estimate(Duration::from_secs(8), aircraft(8.0)).unwrap();
+        let w = e.pad_velocity.expect("known with the height");
+        assert!(
+            w.north_mps.abs() < 0.3 && (w.east_mps - 3.0).abs() < 0.3,
+            "{w:?}"
+        );
+        assert!(w.moving(), "{w:?}");
+        let h = e.height_m.expect("the height is learnt");
+        assert!((h - 11.0).abs() < 1.0, "{h}");
+        // A second on, without a detection: the pad is where its velocity took it.
+        let later = aircraft(9.0);
+        let e = est.estimate(Duration::from_secs(9), later).unwrap();
+        let truth = ray(later, pad(9.0));
+        assert!(angle_deg(&e.ray_ned, &truth) < 0.5, "{e:?}");
+        let g = e.ground.unwrap();
+        let rel = pad(9.0) - later;
+        // 10 m off to the north its scale carries the height's error (about 10 % after eight
+        // seconds), and says so.
+        let miss = (g.north_m - rel.x).hypot(g.east_m - rel.y);
+        assert!(miss < 1.0 && miss < 2.0 * g.sigma_m, "{g:?} {rel:?}");
+    }
+
+    #[test]
+    fn a_still_pad_is_not_reported_moving() {
+        // The same manoeuvres over a pad that lies still.
+        let pad: Path = |_| Vector3::new(10.0, 20.0, 15.0);
+        let aircraft: Path = |t| {
+            let east = if t < 1.0 {
+                0.0
+            } else {
+                0.5 * (t - 1.0).min(4.0).powi(2) + 4.0 * (t - 5.0).max(0.0)
+            };
+            Vector3::new(0.0, east, 0.5 * t.min(10.0))
+        };
+        let mut est = PadEstimator::new(EstimatorParams::default());
+        fly(&mut est, 8.0, aircraft, pad);
+        let e = est.estimate(Duration::from_secs(8), aircraft(8.0)).unwrap();
+        let w = e.pad_velocity.expect("known with the height");
+        assert!(w.speed_mps() < 0.3 && !w.moving(), "{w:?}");
+    }
+
     fn angle_deg(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
         a.normalize()
             .dot(&b.normalize())
@@ -380,7 +565,7 @@ mod tests {
     fn learns_the_height_from_motion_and_carries_the_direction_through_translation() {
         // A pad 20 m below; the aircraft flies north at 1 m/s while descending at 0.5 m/s.
         let pad = Vector3::new(5.0, -3.0, 20.0);
-        let mut est = PadEstimator::new(EstimatorParams::default());
+        let mut est = PadEstimator::new(still());
         let at = |t: f64| Vector3::new(t, 0.0, 0.5 * t);
         for i in 0..=60u32 {
             let t = f64::from(i) * 0.1;
@@ -419,7 +604,7 @@ mod tests {
         // the descent passed the height the filter had learnt (an odometry that reads 10 %
         // long is what a low learnt height looks like).
         let pad = Vector3::new(1.0, 4.0, 10.0);
-        let mut est = PadEstimator::new(EstimatorParams::default());
+        let mut est = PadEstimator::new(still());
         let at = |t: f64| Vector3::new(0.0, 0.5 * t, 0.0);
         for i in 0..=40u32 {
             let t = f64::from(i) * 0.1;

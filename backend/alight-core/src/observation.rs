@@ -45,6 +45,24 @@ pub struct PadDetection {
     /// motion (never measured).
     #[serde(default)]
     pub height_m: Option<f64>,
+    /// The pad estimator's velocity of the pad over the ground, once it has learnt the height.
+    #[serde(default)]
+    pub pad_velocity: Option<GroundVelocity>,
+}
+
+/// The pad's own velocity over the ground, m/s, along the heading of now (see
+/// `estimate::PadVelocity`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GroundVelocity {
+    pub forward_mps: f64,
+    pub right_mps: f64,
+    /// Its uncertainty, m/s (1 sigma).
+    pub sigma_mps: f64,
+    /// The estimator is sure the pad moves (`estimate::PadVelocity::moving`).
+    pub moving: bool,
+    /// How fast the aircraft moves relative to the pad, m/s: the telemetry's velocity less the
+    /// pad's.
+    pub relative_speed_mps: f64,
 }
 
 /// Where the pad is on the ground relative to the point below the aircraft, m, along the

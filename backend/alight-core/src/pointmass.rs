@@ -279,6 +279,9 @@ struct Sim<'a> {
     gimbal_yaw_deg: f64,
     gimbal_theta_deg: f64,
     gimbal_mode: GimbalMotion,
+    /// The last gimbal command taken: as the control loop does, a command is acted on when it
+    /// changes (a relative move repeated while it runs is the same move).
+    last_gimbal: Option<GimbalCommand>,
     sensor: Sensor,
     /// The zoom sensor's factor (kept while another sensor streams).
     zoom: f64,
@@ -341,6 +344,7 @@ impl<'a> Sim<'a> {
                 .theta_g_deg
                 .clamp(90.0 + pitch_min, 90.0 + pitch_max),
             gimbal_mode: GimbalMotion::Still,
+            last_gimbal: None,
             sensor: start.sensor,
             zoom: camera.zoom.clamp_zoom(start.zoom),
             zoom_direction: 0.0,
@@ -408,7 +412,10 @@ impl<'a> Sim<'a> {
             ];
             self.target_yaw_rate_dps = v.yaw_rate_dps;
         }
+        let changed = self.last_gimbal != Some(cmd.gimbal);
+        self.last_gimbal = Some(cmd.gimbal);
         match cmd.gimbal {
+            _ if !changed => {}
             GimbalCommand::Hold => {
                 if matches!(self.gimbal_mode, GimbalMotion::Speed { .. }) {
                     self.gimbal_mode = GimbalMotion::Still;
@@ -569,6 +576,7 @@ impl<'a> Sim<'a> {
             theta_deg,
             estimate_sigma_deg: None,
             ground: None,
+            pad_velocity: None,
             height_m: None,
         })
     }

@@ -189,6 +189,14 @@ fn pad_10m_above_takeoff_on_rough_terrain_lands() {
 #[test]
 fn computed_direction_matches_the_true_direction_within_0_2_deg_at_capture_0_3_now() {
     let s = preset("active-ir-15m.toml");
+    // A pad known to lie still (`estimator.pad_speed_sigma_mps = 0`): before the height is
+    // learnt, the estimate carries the direction through the aircraft's turn only, which the
+    // comparison at the capture below assumes. A pad that may move has its direction's rate
+    // extrapolated from the first detections on (a first rate from two detections 0.3 s
+    // apart, noisy by a few tenths of a degree per second).
+    let mut setup = setup();
+    setup.policy.estimator.pad_speed_sigma_mps = 0.0;
+    setup.policy.estimator.pad_accel_sigma_mps2 = 0.0;
     // The truth at every tick, by time. Once the pad estimator has learnt the height from the
     // aircraft's motion, the loop's angles are the pad's direction now, and are compared with
     // the truth now. Before, it can carry a detection only through the aircraft's turn: its
@@ -198,7 +206,6 @@ fn computed_direction_matches_the_true_direction_within_0_2_deg_at_capture_0_3_n
     let mut compared = 0;
     let mut now_compared = 0;
     let mut worst: f64 = 0.0;
-    let setup = setup();
     let rig = setup.hardware.rig.clone();
     let r = run_with(&s, &setup, s.seed, None, |record, truth| {
         let key = (truth.time_s * 1000.0).round() as u64;

@@ -282,6 +282,13 @@ impl CommitPoints {
 
 /// Commit: zoomed out below `Z_min` and the pad larger than `S_max` of the wide frame, carried
 /// to the detection's sensor ([`CommitPoints`]).
+/// The aircraft flies with the pad: the pad is not known to move, or the aircraft's velocity is
+/// within `matched_mps` of the pad's.
+pub fn matched(d: &PadDetection, th: &Thresholds) -> bool {
+    d.pad_velocity
+        .is_none_or(|w| !w.moving || w.relative_speed_mps < th.matched_mps)
+}
+
 pub fn commit_condition(d: &PadDetection, c: &CommitPoints) -> bool {
     policy_zoom(d) < c.zoom_below && d.area_fraction > c.area_above(d.sensor, d.zoom)
 }
@@ -308,6 +315,7 @@ mod tests {
             phi_deg: phi,
             estimate_sigma_deg: None,
             ground: None,
+            pad_velocity: None,
             height_m: None,
             theta_deg: theta,
         }

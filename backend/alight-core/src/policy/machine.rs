@@ -6,11 +6,12 @@
 //! 6 pad present. Arm and abort requests are operator transitions handled before the table
 //! (see [`super::Policy::step`]).
 
+use crate::command::GimbalCommand;
 use crate::mode::Mode;
 use crate::observation::{Observation, PadDetection};
 use crate::policy::guards::{
     above_pad, aimed, commit_condition, drone_aimed, gimbal_down, horizontally_aligned,
-    last_seen_above_pad, last_seen_aligned, yaw_aligned, CommitPoints, Standoff,
+    last_seen_above_pad, last_seen_aligned, matched, yaw_aligned, CommitPoints, Standoff,
 };
 use crate::policy::params::PolicyParams;
 use crate::policy::zoom::ZoomControl;
@@ -34,6 +35,10 @@ pub(crate) enum State {
         /// When the last relative gimbal move was issued: only a detection captured after it
         /// may issue the next one (a frame from before the move would double the correction).
         moved_at: Option<Duration>,
+        /// That move, repeated while waiting for such a detection: the loop sends a command
+        /// only when it changes, and a Hold sent now would stop the gimbal short of the move
+        /// (a relative move takes the gimbal a while; Hold is a speed of zero).
+        last_move: Option<GimbalCommand>,
     },
     AimDrone {
         since: Duration,
@@ -88,6 +93,7 @@ impl Resume {
             Resume::AimCamera => State::AimCamera {
                 since: now,
                 moved_at: None,
+                last_move: None,
             },
             Resume::AimDrone => State::AimDrone { since: now },
             Resume::Approach => State::Approach { since: now },
@@ -217,6 +223,7 @@ pub(crate) fn next(
     let aim_camera = State::AimCamera {
         since: now,
         moved_at: None,
+        last_move: None,
     };
     let horizontal = State::HorizontalAlignment { since: now };
     match *state {
@@ -290,7 +297,8 @@ pub(crate) fn next(
             None => Some(State::ZoomOut2 { since: now }),
             Some(d)
                 if horizontally_aligned(d, &obs.gimbal, th, standoff)
-                    && commit_condition(d, commit) =>
+                    && commit_condition(d, commit)
+                    && matched(d, th) =>
             {
                 Some(State::Commit { since: now })
             }

@@ -47,6 +47,19 @@
 //! is the pad estimator's estimate for now when there is one (`crate::estimate`), not the frame's
 //! direction at its capture.
 //!
+//! A pad that moves (a car roof, a boat deck; SPEC's pads lie still): while the pad estimator
+//! is sure of the pad's velocity, every state from Aim Camera to Commit, and Zoom Out and Ascent
+//! after losing it, flies with the pad ([`signals::follow`]): the table's velocity becomes the
+//! velocity relative to the pad, clamped as before, and the pad's velocity is added, the sum
+//! bounded by `clamps.horizontal_mps`; the pad's part changes at [`signals::FOLLOW_ACCEL_MPS2`].
+//! Descent commits only while the aircraft moves with the pad (`thresholds.matched_mps`,
+//! [`guards::matched`]), and Commit goes on following it (the flight controller's landing
+//! holds its position over the ground, not over the pad). Approach's forward speed is taken at
+//! the pad's forward share, `cos(phi)`, so a pad that drove abeam is not flown past. And Aim
+//! Camera repeats its last relative move while it waits for a frame captured after it (the loop
+//! sends a command only when it changes): SPEC's Hold there is a speed of zero that stopped the
+//! gimbal short of each move, and a moving pad drove out of the frame while it crept after it.
+//!
 //! # Layout
 //! - [`params`]: every threshold, gain, clamp, timeout and zoom band, with units and defaults.
 //! - `machine`: the states (an enum with per-state data) and the transition table.
@@ -71,7 +84,7 @@ pub use zoom::{FrameEdges, SwitchPoints, ZoomPolicy};
 use crate::camera::CameraRig;
 use crate::command::{Command, GimbalCommand, Velocity};
 use crate::mode::Mode;
-use crate::observation::Observation;
+use crate::observation::{Observation, PadDetection};
 use crate::pad::PadLayout;
 use machine::State;
 use std::time::Duration;
@@ -93,7 +106,19 @@ pub struct Policy {
     /// `clamps.accel_mps2`. Every inactive tick hovers, so a landing armed again ramps from
     /// zero.
     last_velocity: (Duration, Velocity),
+    /// The part of it that follows a moving pad ([`signals::follow`]), slewed on its own at
+    /// [`signals::FOLLOW_ACCEL_MPS2`].
+    last_follow: Velocity,
+    /// Yaw Alignment over a moving pad: when `psi` was last integrated, and its integral,
+    /// deg s ([`YAW_INTEGRAL_TIME_S`]).
+    yaw_integral: (Duration, f64),
 }
+
+/// Yaw Alignment over a pad the estimator reports moving adds `psi`'s integral over this time
+/// constant to SPEC's proportional yaw rate: a pad that turns with its vehicle (6 deg/s on a
+/// car driving a circle) otherwise stays `rate / gain` (6 deg) behind, never within `Theta_y`.
+/// Not in SPEC (a pad lies still there, where the proportional law is kept).
+pub const YAW_INTEGRAL_TIME_S: f64 = 4.0;
 
 impl Policy {
     /// A policy in Idle for a pad that does not mirror the drone (SPEC §5 as written). The
@@ -108,6 +133,8 @@ impl Policy {
             reflecting_pad: false,
             standoff: None,
             last_velocity: (Duration::ZERO, Velocity::ZERO),
+            last_follow: Velocity::ZERO,
+            yaw_integral: (Duration::ZERO, 0.0),
         }
     }
 
@@ -176,7 +203,38 @@ impl Policy {
     fn hover(&mut self, mode: Mode, now: Duration) -> Command {
         self.zoom.note_stopped();
         self.last_velocity = (now, Velocity::ZERO);
+        self.last_follow = Velocity::ZERO;
         Command::hover(mode)
+    }
+
+    /// The integral part of Yaw Alignment's yaw rate over a moving pad ([`YAW_INTEGRAL_TIME_S`]),
+    /// deg/s; zero elsewhere, where the integral is forgotten. Bounded to the yaw clamp.
+    fn yaw_integral_term(&mut self, det: Option<&PadDetection>, now: Duration) -> f64 {
+        let measured = match self.state {
+            State::YawAlignment { gimbal_down_at, .. } => det.filter(|d| {
+                machine::psi_measured(gimbal_down_at, d)
+                    && d.psi_deg.is_finite()
+                    && d.pad_velocity.is_some_and(|w| w.moving)
+            }),
+            _ => None,
+        };
+        let Some(d) = measured else {
+            self.yaw_integral = (now, 0.0);
+            return 0.0;
+        };
+        let (then, sum) = self.yaw_integral;
+        let dt = now.saturating_sub(then).as_secs_f64().min(0.2);
+        let gain = self.params.gains.yaw_alignment_dps_per_deg;
+        let limit = self
+            .params
+            .clamps
+            .yaw_rate_dps
+            .max
+            .max(-self.params.clamps.yaw_rate_dps.min);
+        let bound = limit * YAW_INTEGRAL_TIME_S / gain;
+        let sum = (sum + d.psi_deg * dt).clamp(-bound, bound);
+        self.yaw_integral = (now, sum);
+        gain * sum / YAW_INTEGRAL_TIME_S
     }
 
     /// One control tick: transition, then the new state's command. `now` is the loop's clock
@@ -218,21 +276,49 @@ impl Policy {
             &self.zoom,
             self.standoff.as_ref(),
         );
-        if let (State::AimCamera { moved_at, .. }, GimbalCommand::RelativeAngle { .. }) =
-            (&mut self.state, row.gimbal)
+        if let (
+            State::AimCamera {
+                moved_at,
+                last_move,
+                ..
+            },
+            GimbalCommand::RelativeAngle { .. },
+        ) = (&mut self.state, row.gimbal)
         {
-            *moved_at = Some(now);
+            if *last_move != Some(row.gimbal) {
+                *moved_at = Some(now);
+                *last_move = Some(row.gimbal);
+            }
         }
+        let mut row = row;
+        row.velocity.yaw_rate_dps += self.yaw_integral_term(det, now);
         let (zoom, stream) = self.zoom.decide(row.zoom, obs, det, now);
         let clamps = &self.params.clamps;
         let (then, last) = self.last_velocity;
-        let velocity = signals::slew(
-            last,
-            signals::clamp(row.velocity, clamps),
-            clamps.accel_mps2,
-            now.saturating_sub(then),
+        let dt = now.saturating_sub(then);
+        let follow = signals::slew(
+            self.last_follow,
+            signals::follow(&self.state, obs, det),
+            signals::FOLLOW_ACCEL_MPS2,
+            dt,
+        );
+        let relative = Velocity {
+            forward_mps: last.forward_mps - self.last_follow.forward_mps,
+            right_mps: last.right_mps - self.last_follow.right_mps,
+            ..last
+        };
+        let velocity = signals::with_pad(
+            signals::slew(
+                relative,
+                signals::clamp(row.velocity, clamps),
+                clamps.accel_mps2,
+                dt,
+            ),
+            follow,
+            clamps,
         );
         self.last_velocity = (now, velocity);
+        self.last_follow = follow;
         Command {
             mode,
             velocity,

@@ -75,6 +75,9 @@ pub struct Thresholds {
     /// of its own sides to the right of nadir on IR, clear of the drone's mirrored heat
     /// ([`super::guards::Standoff`]); 0 holds it at nadir (SPEC §5). Pad sides (0.8).
     pub reflecting_standoff_sides: f64,
+    /// A moving pad: Descent commits only while the aircraft's velocity is within this of the
+    /// pad's, m/s.
+    pub matched_mps: f64,
 }
 
 /// Gains of the control-signal table (SPEC §5).
@@ -132,6 +135,9 @@ pub struct Clamps {
     /// The most a commanded speed (forward, right, up) changes per second while alight flies,
     /// m/s². Stops (hover on abort, stale inputs, leaving autonomy) are immediate.
     pub accel_mps2: f64,
+    /// The most horizontal speed over the ground, m/s: the other horizontal clamps bound the
+    /// velocity relative to a moving pad, this one the sum with the pad's velocity.
+    pub horizontal_mps: f64,
 }
 
 /// Search sweep range of the gimbal axis, `theta_g` degrees from nadir (DJI pitch [-90, 0]).
@@ -212,6 +218,7 @@ impl Default for PolicyParams {
                 descent_cone_deg: 8.0,
                 gimbal_down_deg: 1.0,
                 reflecting_standoff_sides: 0.8,
+                matched_mps: 0.3,
             },
             gains: Gains {
                 aim_camera: 1.2,
@@ -236,6 +243,7 @@ impl Default for PolicyParams {
                 up_mps: Limits::new(-0.5, 1.0),
                 yaw_rate_dps: Limits::new(-10.0, 10.0),
                 accel_mps2: 1.0,
+                horizontal_mps: 10.0,
             },
             search: SearchSweep {
                 min_theta_g_deg: 0.0,

@@ -5,7 +5,7 @@
 use crate::command::{GimbalCommand, Velocity};
 use crate::estimate::MAX_THETA_DEG;
 use crate::geometry::OffsetAngles;
-use crate::observation::{Observation, PadDetection};
+use crate::observation::{GroundVelocity, Observation, PadDetection};
 use crate::policy::guards::{held_offset, sink_share, Standoff};
 use crate::policy::machine::{captured_after_move, psi_measured, State};
 use crate::policy::params::{Clamps, Gains, PolicyParams};
@@ -76,13 +76,17 @@ pub(crate) fn signals(
             gimbal: search_tilt(obs, p, 1.0),
             zoom: ZoomPolicy::None,
         },
-        State::AimCamera { moved_at, .. } => {
+        State::AimCamera {
+            moved_at,
+            last_move,
+            ..
+        } => {
             let gimbal = match det.filter(|d| captured_after_move(moved_at, d)) {
                 Some(d) => finite_gimbal(GimbalCommand::RelativeAngle {
                     pan_deg: g.aim_camera * d.offset.phi_u_deg,
                     tilt_deg: g.aim_camera * d.offset.theta_v_deg,
                 }),
-                None => GimbalCommand::Hold,
+                None => last_move.unwrap_or(GimbalCommand::Hold),
             };
             Signals::still(gimbal, ZoomPolicy::Auto)
         }
@@ -206,14 +210,17 @@ fn known_height(d: &PadDetection) -> Option<f64> {
 /// Approach's forward speed: SPEC's `approach_forward_mps * sin(theta)`, raised, once the pad
 /// estimator knows the height `h`, to [`Gains::ground_mps_per_m`] per metre of the pad's ground
 /// distance `h tan(theta)` (near the pad SPEC's law closes the distance by a factor e every
-/// `h / 2.8` seconds: 53 s from 150 m up). The clamps bound both.
+/// `h / 2.8` seconds: 53 s from 150 m up). The clamps bound both. Either is taken at the pad's
+/// forward share, `cos(phi)` (not in SPEC, where Aim Drone leaves `phi` within 3 deg and it
+/// stays there): a pad that drove abeam is not flown past, and one behind is flown back to.
 fn approach_forward(d: &PadDetection, g: &Gains) -> f64 {
     let theta = d.theta_deg.to_radians();
     let spec = g.approach_forward_mps * theta.sin();
-    match known_height(d) {
+    let speed = match known_height(d) {
         Some(h) if d.theta_deg < MAX_THETA_DEG => spec.max(g.ground_mps_per_m * h * theta.tan()),
         _ => spec,
-    }
+    };
+    speed * d.phi_deg.to_radians().cos()
 }
 
 /// Horizontal speed toward the pad after it left the view: by the pad estimator's ground
@@ -280,6 +287,78 @@ fn finite_gimbal(cmd: GimbalCommand) -> GimbalCommand {
         cmd
     } else {
         GimbalCommand::Hold
+    }
+}
+
+/// The pad's own velocity, along the heading of now, for a state that flies with it: every
+/// state that tracks the pad (Aim Camera to Commit) and the recoveries from its loss above it
+/// (Zoom Out, Ascent: the pad drives on while it is looked for), while the pad estimator is
+/// sure the pad moves. The searches hover. Not in SPEC (a pad lies still there).
+pub(crate) fn follow(state: &State, obs: &Observation, det: Option<&PadDetection>) -> Velocity {
+    let tracked = match state {
+        State::Idle
+        | State::Landed
+        | State::Aborted
+        | State::StaticSearch { .. }
+        | State::SearchDown { .. }
+        | State::SearchUp { .. } => return Velocity::ZERO,
+        _ => det.or(obs.detection.as_ref()),
+    };
+    let Some(w) = tracked.and_then(|d| d.pad_velocity) else {
+        return Velocity::ZERO;
+    };
+    let share = follow_share(&w);
+    if !(share > 0.0 && w.forward_mps.is_finite() && w.right_mps.is_finite()) {
+        return Velocity::ZERO;
+    }
+    Velocity {
+        forward_mps: share * w.forward_mps,
+        right_mps: share * w.right_mps,
+        ..Velocity::ZERO
+    }
+}
+
+/// How much of the pad's estimated velocity is flown: none while the speed is within
+/// [`FOLLOW_FROM_SIGMAS`] of its uncertainty (a pad that lies still is estimated moving at
+/// about its uncertainty, and that noise is not flown), all of it from one sigma more, in
+/// between in proportion; none below [`crate::estimate::MOVING_MIN_SPEED_MPS`].
+fn follow_share(w: &GroundVelocity) -> f64 {
+    let speed = w.forward_mps.hypot(w.right_mps);
+    if speed.is_nan() || speed < crate::estimate::MOVING_MIN_SPEED_MPS {
+        return 0.0;
+    }
+    if w.sigma_mps <= 0.0 {
+        return 1.0;
+    }
+    (speed / w.sigma_mps - FOLLOW_FROM_SIGMAS).clamp(0.0, 1.0)
+}
+
+/// The pad's velocity is flown from this many sigmas of its estimate ([`follow_share`]).
+pub const FOLLOW_FROM_SIGMAS: f64 = 2.0;
+
+/// The most the pad-following part of a command changes per second, m/s² (the rest changes
+/// at most at `clamps.accel_mps2`). Faster than the corrections: after a hover (stale frames
+/// during a stream switch) the aircraft must catch up with a pad that drove on, or lose it;
+/// 3 m/s² tilts it about 17 deg for a second.
+pub const FOLLOW_ACCEL_MPS2: f64 = 3.0;
+
+/// `relative` (already clamped) flown on top of the pad's velocity `pad`, the horizontal sum
+/// scaled back to at most `clamps.horizontal_mps` over the ground.
+pub(crate) fn with_pad(relative: Velocity, pad: Velocity, c: &Clamps) -> Velocity {
+    let (f, r) = (
+        relative.forward_mps + pad.forward_mps,
+        relative.right_mps + pad.right_mps,
+    );
+    let h = f.hypot(r);
+    let scale = if h > c.horizontal_mps {
+        c.horizontal_mps / h
+    } else {
+        1.0
+    };
+    Velocity {
+        forward_mps: f * scale,
+        right_mps: r * scale,
+        ..relative
     }
 }
 

@@ -6,7 +6,7 @@ use crate::camera::tests::h20t;
 use crate::camera::Sensor;
 use crate::command::{StreamSwitch, Velocity, ZoomAction};
 use crate::geometry::{GimbalAngles, OffsetAngles};
-use crate::observation::{GroundOffset, PadDetection};
+use crate::observation::{GroundOffset, GroundVelocity, PadDetection};
 
 fn s(secs: f64) -> Duration {
     Duration::from_secs_f64(secs)
@@ -27,6 +27,7 @@ struct Det {
     estimate_sigma: Option<f64>,
     ground: Option<GroundOffset>,
     height: Option<f64>,
+    pad_velocity: Option<GroundVelocity>,
 }
 
 impl Det {
@@ -44,6 +45,21 @@ impl Det {
             estimate_sigma: None,
             ground: None,
             height: None,
+            pad_velocity: None,
+        }
+    }
+    /// The pad estimator's velocity of the pad (forward, right; m/s), sure it moves, and the
+    /// aircraft's speed relative to it.
+    fn moving_at(self, forward_mps: f64, right_mps: f64, relative_speed_mps: f64) -> Det {
+        Det {
+            pad_velocity: Some(GroundVelocity {
+                forward_mps,
+                right_mps,
+                sigma_mps: 0.05,
+                moving: true,
+                relative_speed_mps,
+            }),
+            ..self
         }
     }
     /// The pad estimator's height above the pad, m.
@@ -112,6 +128,7 @@ impl Det {
             estimate_sigma_deg: self.estimate_sigma,
             ground: self.ground,
             height_m: self.height,
+            pad_velocity: self.pad_velocity,
         }
     }
 }
@@ -158,6 +175,7 @@ fn every_state() -> Vec<State> {
         State::AimCamera {
             since: t,
             moved_at: None,
+            last_move: None,
         },
         State::AimDrone { since: t },
         State::Approach { since: t },
@@ -186,6 +204,7 @@ fn every_transition_in_rule_order() {
     let aim = State::AimCamera {
         since,
         moved_at: None,
+        last_move: None,
     };
     let yaw_down = State::YawAlignment {
         since,
@@ -683,6 +702,7 @@ fn zoom_out_1_resumes_the_state_the_pad_was_lost_in() {
             State::AimCamera {
                 since: s(10.0),
                 moved_at: None,
+                last_move: None,
             },
             Resume::AimCamera,
             Mode::AimCamera,
@@ -833,6 +853,7 @@ fn each_state_sends_its_row_of_the_signal_table() {
             State::AimCamera {
                 since,
                 moved_at: None,
+                last_move: None,
             },
             obs(Some(far)),
             vel(0.0, 0.0, 0.0, 0.0),
@@ -854,7 +875,13 @@ fn each_state_sends_its_row_of_the_signal_table() {
             "approach",
             State::Approach { since },
             obs(Some(far)),
-            vel(2.82 * sin(30.0), 1.41 * sin(6.0), 0.0, 0.0),
+            // SPEC's row, the forward speed at the pad's forward share cos(phi) (not in SPEC).
+            vel(
+                2.82 * sin(30.0) * 6f64.to_radians().cos(),
+                1.41 * sin(6.0),
+                0.0,
+                0.0,
+            ),
             speed(10.0, -7.5),
             ZoomAction::None,
         ),
@@ -1169,6 +1196,7 @@ fn aim_camera_moves_once_per_frame_captured_after_its_last_move() {
     let mut p = policy_in(State::AimCamera {
         since: s(10.0),
         moved_at: None,
+        last_move: None,
     });
     let first = Det::at(10.0).offset(5.0, -4.0);
     let relative = |d: Det| GimbalCommand::RelativeAngle {
@@ -1176,28 +1204,27 @@ fn aim_camera_moves_once_per_frame_captured_after_its_last_move() {
         tilt_deg: 1.2 * d.theta_v,
     };
     assert_eq!(p.step(&obs(Some(first)), s(10.10)).gimbal, relative(first));
-    // The same frame on the next ticks: hold, the move is under way.
-    assert_eq!(
-        p.step(&obs(Some(first)), s(10.15)).gimbal,
-        GimbalCommand::Hold
-    );
-    assert_eq!(
-        p.step(&obs(Some(first)), s(10.20)).gimbal,
-        GimbalCommand::Hold
-    );
-    // A new frame, but captured before the move was issued (detector latency): hold.
+    // The same frame on the next ticks: the same move, which the loop does not send again
+    // (it sends a command when it changes), so the move goes on; a Hold (speed zero) would
+    // stop the gimbal short of it.
+    assert_eq!(p.step(&obs(Some(first)), s(10.15)).gimbal, relative(first));
+    assert_eq!(p.step(&obs(Some(first)), s(10.20)).gimbal, relative(first));
+    // A new frame, but captured before the move was issued (detector latency): still that move.
     let late = Det::at(10.05).offset(4.5, -3.5);
-    assert_eq!(
-        p.step(&obs(Some(late)), s(10.25)).gimbal,
-        GimbalCommand::Hold
-    );
+    assert_eq!(p.step(&obs(Some(late)), s(10.25)).gimbal, relative(first));
     // A frame captured after the move: the next correction.
     let next = Det::at(10.3).offset(-0.8, 0.6);
     assert_eq!(p.step(&obs(Some(next)), s(10.35)).gimbal, relative(next));
-    assert_eq!(
-        p.step(&obs(Some(next)), s(10.40)).gimbal,
-        GimbalCommand::Hold
-    );
+    assert_eq!(p.step(&obs(Some(next)), s(10.40)).gimbal, relative(next));
+    // Before its first move it holds.
+    let entered = policy_in(State::AimCamera {
+        since: s(10.0),
+        moved_at: None,
+        last_move: None,
+    })
+    .step(&obs(None), s(10.1))
+    .gimbal;
+    assert_eq!(entered, GimbalCommand::Hold);
 }
 
 #[test]
@@ -2179,4 +2206,101 @@ fn the_wait_to_switch_to_zoom_starts_again_after_any_other_zoom_policy() {
         decide(zoom::ZoomPolicy::Auto, 7.5),
         Some(StreamSwitch { to: Sensor::Zoom })
     );
+}
+
+#[test]
+fn a_moving_pad_is_followed_and_the_clamps_bound_the_velocity_relative_to_it() {
+    // Descent over a pad the estimator is sure drives forward at 4 m/s and right at 1 m/s,
+    // the pad 1 deg ahead of nadir: the correction is SPEC's, on top of the pad's velocity.
+    let d = Det::at(11.0)
+        .offset(0.0, 1.0)
+        .dir(0.0, 1.0)
+        .on(Sensor::Wide, 1.0)
+        .moving_at(4.0, 1.0, 1.5);
+    // Fresh detections every tick, as the estimator's estimate for now.
+    let at = |d: Det, t: f64| Det { at: t, ..d };
+    let mut p = policy_in(State::Descent { since: s(10.0) });
+    let mut cmd = p.step(&down(obs(Some(d))), s(11.0));
+    // The pad's part ramps at FOLLOW_ACCEL_MPS2, the correction at clamps.accel_mps2: 5 s on
+    // both have arrived.
+    for k in 1..=100 {
+        let t = 11.0 + 0.05 * f64::from(k);
+        cmd = p.step(&down(obs(Some(at(d, t)))), s(t));
+    }
+    assert_eq!(cmd.mode, Mode::Descent);
+    let g = PolicyParams::default().gains;
+    let v = cmd.velocity;
+    assert!(
+        (v.forward_mps - (4.0 + g.descent_horizontal_mps_per_deg)).abs() < 1e-9,
+        "{v:?}"
+    );
+    assert!((v.right_mps - 1.0).abs() < 1e-9, "{v:?}");
+    // A pad far off to the side: the correction is clamped to 2 m/s relative to the pad, and
+    // the sum to clamps.horizontal_mps over the ground.
+    let far = Det { phi_u: 40.0, ..d }.moving_at(10.0, 0.0, 1.5);
+    let mut p = policy_in(State::HorizontalAlignment { since: s(10.0) });
+    for k in 0..=200 {
+        let t = 11.0 + 0.05 * f64::from(k);
+        cmd = p.step(&down(obs(Some(at(far, t)))), s(t));
+    }
+    let v = cmd.velocity;
+    let c = PolicyParams::default().clamps;
+    assert!(
+        (v.forward_mps.hypot(v.right_mps) - c.horizontal_mps).abs() < 1e-6,
+        "{v:?}"
+    );
+    // Scaled back along the sum: the correction to the right keeps about its 2 m/s.
+    assert!(v.right_mps > 1.9 && v.right_mps <= 2.0, "{v:?}");
+}
+
+#[test]
+fn a_pad_whose_speed_is_within_its_uncertainty_is_not_followed() {
+    let base = Det::at(11.0)
+        .offset(0.0, 0.0)
+        .dir(0.0, 0.5)
+        .on(Sensor::Wide, 1.0);
+    let with = |speed: f64, sigma: f64| {
+        let mut d = base.moving_at(speed, 0.0, 0.0);
+        if let Some(w) = d.pad_velocity.as_mut() {
+            w.sigma_mps = sigma;
+        }
+        let mut p = policy_in(State::Descent { since: s(10.0) });
+        let mut cmd = p.step(&down(obs(Some(d))), s(11.0));
+        for k in 1..=60 {
+            cmd = p.step(&down(obs(Some(d))), s(11.0 + 0.05 * f64::from(k)));
+        }
+        cmd.velocity.forward_mps
+    };
+    // Two sigmas or less: noise, not flown; three or more: all of it; between, in proportion.
+    assert_eq!(with(0.8, 0.4), 0.0);
+    assert!((with(1.2, 0.4) - 1.2).abs() < 1e-9);
+    assert!((with(1.0, 0.4) - 0.5).abs() < 1e-9);
+    // Below the least speed that counts as moving, never.
+    assert_eq!(with(0.25, 0.01), 0.0);
+}
+
+#[test]
+fn descent_commits_over_a_moving_pad_only_while_matched_with_it() {
+    let d = Det::at(11.0)
+        .offset(0.1, 0.1)
+        .dir(0.0, 0.5)
+        .area(0.05)
+        .on(Sensor::Wide, 1.0);
+    let th = PolicyParams::default().thresholds;
+    // Sliding across the pad faster than `matched_mps`: keep descending in velocity mode.
+    let sliding = d.moving_at(3.0, 0.0, th.matched_mps * 2.0);
+    let mut p = policy_in(State::Descent { since: s(10.0) });
+    let cmd = p.step(&down(obs(Some(sliding))), s(11.0));
+    assert_eq!((cmd.mode, cmd.land), (Mode::Descent, false));
+    // Matched: commit, and the flight controller's landing goes on following the pad.
+    let matched = d.moving_at(3.0, 0.0, th.matched_mps * 0.5);
+    let cmd = p.step(&down(obs(Some(matched))), s(11.05));
+    assert_eq!((cmd.mode, cmd.land), (Mode::Commit, true));
+    let mut v = cmd.velocity;
+    for k in 2..=40 {
+        v = p
+            .step(&down(obs(Some(matched))), s(11.0 + 0.05 * f64::from(k)))
+            .velocity;
+    }
+    assert!(v.forward_mps > 2.9, "{v:?}");
 }
