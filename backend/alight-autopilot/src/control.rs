@@ -546,9 +546,11 @@ impl ControlLoop {
             let carried =
                 c.detection
                     .carried(c.gimbal, wrap_deg(now.heading_deg - then), now.gimbal);
+            // North-east to the heading's frame of now, as the ray.
+            let along_heading =
+                |north: f64, east: f64| turn_ray(&[north, east, 0.0].into(), now.heading_deg);
             let ground = e.ground.map(|g| {
-                // North-east to the heading's frame of now, as the ray.
-                let along = turn_ray(&[g.north_m, g.east_m, 0.0].into(), now.heading_deg);
+                let along = along_heading(g.north_m, g.east_m);
                 GroundOffset {
                     forward_m: along.x,
                     right_m: along.y,
@@ -560,7 +562,7 @@ impl ControlLoop {
                 .as_ref()
                 .map_or([0.0; 3], |t| t.velocity_ned_mps);
             let pad_velocity = e.pad_velocity.map(|w| {
-                let along = turn_ray(&[w.north_mps, w.east_mps, 0.0].into(), now.heading_deg);
+                let along = along_heading(w.north_mps, w.east_mps);
                 GroundVelocity {
                     forward_mps: along.x,
                     right_mps: along.y,

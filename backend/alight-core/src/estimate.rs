@@ -497,19 +497,23 @@ mod tests {
         }
     }
 
+    /// Hovering for a second, then east at 1 m/s² up to 4 m/s, descending at 0.5 m/s for 10 s
+    /// (an approach's own manoeuvres).
+    fn manoeuvring(t: f64) -> Vector3<f64> {
+        let east = if t < 1.0 {
+            0.0
+        } else {
+            0.5 * (t - 1.0).min(4.0).powi(2) + 4.0 * (t - 5.0).max(0.0)
+        };
+        Vector3::new(0.0, east, 0.5 * t.min(10.0))
+    }
+
     #[test]
     fn learns_a_moving_pads_velocity_while_the_aircraft_manoeuvres_and_predicts_where_it_goes() {
         // A car 15 m below drives east at 3 m/s; the aircraft, hovering at first, speeds up
         // after it at 1 m/s² and descends at 0.5 m/s (the approach's own manoeuvres).
         let pad: Path = |t| Vector3::new(10.0, -4.0 + 3.0 * t, 15.0);
-        let aircraft: Path = |t| {
-            let east = if t < 1.0 {
-                0.0
-            } else {
-                0.5 * (t - 1.0).min(4.0).powi(2) + 4.0 * (t - 5.0).max(0.0)
-            };
-            Vector3::new(0.0, east, 0.5 * t.min(10.0))
-        };
+        let aircraft: Path = manoeuvring;
         let mut est = PadEstimator::new(EstimatorParams::default());
         fly(&mut est, 8.0, aircraft, pad);
         let e = est.estimate(Duration::from_secs(8), aircraft(8.0)).unwrap();
@@ -538,14 +542,7 @@ mod tests {
     fn a_still_pad_is_not_reported_moving() {
         // The same manoeuvres over a pad that lies still.
         let pad: Path = |_| Vector3::new(10.0, 20.0, 15.0);
-        let aircraft: Path = |t| {
-            let east = if t < 1.0 {
-                0.0
-            } else {
-                0.5 * (t - 1.0).min(4.0).powi(2) + 4.0 * (t - 5.0).max(0.0)
-            };
-            Vector3::new(0.0, east, 0.5 * t.min(10.0))
-        };
+        let aircraft: Path = manoeuvring;
         let mut est = PadEstimator::new(EstimatorParams::default());
         fly(&mut est, 8.0, aircraft, pad);
         let e = est.estimate(Duration::from_secs(8), aircraft(8.0)).unwrap();
