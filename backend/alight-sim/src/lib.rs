@@ -596,7 +596,7 @@ impl Sim {
         self.pad = self.pad_base;
         if let Some(m) = self.pad_motion.as_mut() {
             m.advance(dt);
-            let o = m.offset(m.start_course_deg());
+            let o = m.offset();
             self.pad.north_m += o.north_m;
             self.pad.east_m += o.east_m;
             self.pad.height_m += o.up_m;

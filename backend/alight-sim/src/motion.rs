@@ -109,6 +109,16 @@ impl MotionSpec {
         }
     }
 
+    /// Where the pad heads at the start, degrees clockwise from north.
+    pub fn course_deg(&self) -> f64 {
+        match *self {
+            MotionSpec::Constant { course_deg, .. }
+            | MotionSpec::Turn { course_deg, .. }
+            | MotionSpec::StopAndGo { course_deg, .. }
+            | MotionSpec::Boat { course_deg, .. } => course_deg,
+        }
+    }
+
     /// The same trajectory at another cruising speed.
     pub fn with_speed(self, speed: f64) -> MotionSpec {
         match self {
@@ -282,34 +292,13 @@ pub struct PadMotion {
 
 impl PadMotion {
     pub fn new(spec: MotionSpec) -> PadMotion {
-        let (course_deg, speed_mps) = match spec {
-            MotionSpec::Constant {
-                course_deg,
-                speed_mps,
-            }
-            | MotionSpec::Turn {
-                course_deg,
-                speed_mps,
-                ..
-            }
-            | MotionSpec::StopAndGo {
-                course_deg,
-                speed_mps,
-                ..
-            }
-            | MotionSpec::Boat {
-                course_deg,
-                speed_mps,
-                ..
-            } => (course_deg, speed_mps),
-        };
         PadMotion {
             spec,
             elapsed_s: 0.0,
             north_m: 0.0,
             east_m: 0.0,
-            course_deg,
-            speed_mps,
+            course_deg: spec.course_deg(),
+            speed_mps: spec.speed_mps(),
         }
     }
 
@@ -350,13 +339,13 @@ impl PadMotion {
     }
 
     /// The pad's offset from its start now.
-    pub fn offset(&self, start_course_deg: f64) -> PadOffset {
+    pub fn offset(&self) -> PadOffset {
         let (s, c) = self.course_deg.to_radians().sin_cos();
         let mut along_velocity = self.speed_mps;
         let mut o = PadOffset {
             north_m: self.north_m,
             east_m: self.east_m,
-            yaw_deg: self.course_deg - start_course_deg,
+            yaw_deg: self.course_deg - self.spec.course_deg(),
             ..PadOffset::default()
         };
         if let MotionSpec::Boat { waves: w, .. } = self.spec {
@@ -376,16 +365,6 @@ impl PadMotion {
         }
         o.velocity_ne = [along_velocity * c, along_velocity * s];
         o
-    }
-
-    /// The course at the start, degrees.
-    pub fn start_course_deg(&self) -> f64 {
-        match self.spec {
-            MotionSpec::Constant { course_deg, .. }
-            | MotionSpec::Turn { course_deg, .. }
-            | MotionSpec::StopAndGo { course_deg, .. }
-            | MotionSpec::Boat { course_deg, .. } => course_deg,
-        }
     }
 }
 
@@ -410,7 +389,7 @@ mod tests {
             course_deg: 90.0,
         };
         let m = run(spec, 10.0);
-        let o = m.offset(90.0);
+        let o = m.offset();
         assert!(
             o.north_m.abs() < 1e-9 && (o.east_m - 30.0).abs() < 1e-9,
             "{o:?}"
@@ -426,7 +405,7 @@ mod tests {
             course_deg: 0.0,
             turn_rate_dps: 10.0,
         };
-        let half = run(spec, 18.0).offset(0.0);
+        let half = run(spec, 18.0).offset();
         let r = 2.0 / 10f64.to_radians();
         assert!(
             half.north_m.abs() < 1e-3 && (half.east_m - 2.0 * r).abs() < 1e-3,
@@ -434,7 +413,7 @@ mod tests {
         );
         assert!((half.yaw_deg - 180.0).abs() < 1e-6);
         assert!((half.velocity_ne[0] + 2.0).abs() < 1e-6, "{half:?}");
-        let full = run(spec, 36.0).offset(0.0);
+        let full = run(spec, 36.0).offset();
         assert!(full.north_m.hypot(full.east_m) < 1e-3, "{full:?}");
     }
 
@@ -448,10 +427,10 @@ mod tests {
         };
         // Starts at speed, drives 10 s, brakes for 2 s (3 m) and stands until 20 s.
         let m = run(spec, 19.0);
-        let o = m.offset(0.0);
+        let o = m.offset();
         assert!((o.north_m - 33.0).abs() < 0.05, "{o:?}");
         assert_eq!(o.velocity_ne, [0.0, 0.0]);
-        let m = run(spec, 21.0).offset(0.0);
+        let m = run(spec, 21.0).offset();
         assert!(m.velocity_ne[0] > 1.0 && m.velocity_ne[0] < 3.0, "{m:?}");
     }
 
@@ -468,16 +447,16 @@ mod tests {
                 pitch_deg: 2.0,
             },
         };
-        let crest = run(spec, 2.0).offset(0.0);
+        let crest = run(spec, 2.0).offset();
         assert!((crest.up_m - 0.5).abs() < 1e-9, "{crest:?}");
         // A quarter period after the heave's crest the roll peaks: starboard (east) down.
-        let rolled = run(spec, 4.0).offset(0.0);
+        let rolled = run(spec, 4.0).offset();
         assert!(rolled.up_m.abs() < 1e-9);
         assert!(
             (rolled.slope_ne[1] + 5f64.to_radians().tan()).abs() < 1e-9,
             "{rolled:?}"
         );
-        let again = run(spec, 10.0).offset(0.0);
+        let again = run(spec, 10.0).offset();
         assert!((again.up_m - 0.5).abs() < 1e-9 && (again.north_m - 10.0).abs() < 1e-9);
     }
 
