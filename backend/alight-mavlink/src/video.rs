@@ -10,15 +10,31 @@
 //! The stream is opened again whenever it ends or goes silent for `silence_s`, so a camera that
 //! restarts, or starts after alight, is picked up. A libavformat interrupt callback ends every
 //! blocking open and read on stop and on silence.
+//!
+//! Opening probes briefly ([`PROBE_BYTES`], [`ANALYZE_DURATION`]) and keeps nothing it read
+//! while probing (`AVFMT_FLAG_NOBUFFER`). libavformat's defaults probe up to 5 s of stream and
+//! wait for a decoded picture to learn the pixel format, which a stream without keyframes (the
+//! H20T's kind: intra refresh, no IDR) joined mid-stream never gives: the open then lasted until
+//! the silence interrupt ended it, the first read was interrupted at once, and the stream was
+//! opened again, every `silence_s`, each time handing over the seconds buffered while probing
+//! in one burst, stamped as arriving together. What the stream is (H.264, its size, SPS and
+//! PPS) the decoder learns from the packets themselves.
 
 use alight_core::{GimbalAngles, Sensor};
 use alight_psdk::video::{DecodedFrame, VideoError, VideoInput, VideoPipeline};
 use alight_vehicle::{Frame, FrameStamp};
 use ffmpeg_next as ff;
+use std::ffi::{c_int, c_void, CString};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
+
+/// Most bytes libavformat reads to tell what the stream is before the first packet is read.
+pub const PROBE_BYTES: i64 = 1 << 20;
+/// Most stream time libavformat reads to tell what the stream is, µs (libavformat's
+/// `max_analyze_duration`; its default is 5 s).
+pub const ANALYZE_DURATION: Duration = Duration::from_millis(500);
 
 /// The validated `[video]` table.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -34,7 +50,14 @@ pub struct VideoStream {
     pipeline: VideoPipeline,
     stop: Arc<AtomicBool>,
     reader: Option<JoinHandle<()>>,
-    frames: Arc<AtomicU64>,
+    counts: Arc<Counts>,
+}
+
+/// What the reader thread did, for tests and diagnostics.
+#[derive(Debug, Default)]
+struct Counts {
+    packets: AtomicU64,
+    opens: AtomicU64,
 }
 
 impl VideoStream {
@@ -50,19 +73,19 @@ impl VideoStream {
             .input()
             .ok_or_else(|| VideoError::Thread("the decoder has no input".into()))?;
         let stop = Arc::new(AtomicBool::new(false));
-        let frames = Arc::new(AtomicU64::new(0));
+        let counts = Arc::new(Counts::default());
         let reader = {
-            let (config, stop, frames) = (config.clone(), stop.clone(), frames.clone());
+            let (config, stop, counts) = (config.clone(), stop.clone(), counts.clone());
             std::thread::Builder::new()
                 .name("mavlink-video".into())
-                .spawn(move || read_loop(&config, sensor, &clock, &input, stop, &frames))
+                .spawn(move || read_loop(&config, sensor, &clock, &input, stop, &counts))
                 .map_err(|e| VideoError::Thread(e.to_string()))?
         };
         Ok(VideoStream {
             pipeline,
             stop,
             reader: Some(reader),
-            frames,
+            counts,
         })
     }
 
@@ -93,7 +116,12 @@ impl VideoStream {
 
     /// Packets handed to the decoder so far.
     pub fn packets(&self) -> u64 {
-        self.frames.load(Ordering::Relaxed)
+        self.counts.packets.load(Ordering::Relaxed)
+    }
+
+    /// Times the stream was opened: 1 while it flows, one more after each end or silence.
+    pub fn opens(&self) -> u64 {
+        self.counts.opens.load(Ordering::Relaxed)
     }
 }
 
@@ -106,39 +134,112 @@ impl Drop for VideoStream {
     }
 }
 
+/// When libavformat's blocking calls give up: on stop, and after `silence` without a packet.
+/// Read by [`interrupt`] on libavformat's side, touched by the reader on each packet.
+struct Watch {
+    stop: Arc<AtomicBool>,
+    epoch: Instant,
+    silence: Duration,
+    /// The newest sign of life (an open begun, a packet read), since `epoch`, ms.
+    alive_ms: AtomicU64,
+}
+
+impl Watch {
+    fn touch(&self) {
+        self.alive_ms
+            .store(self.epoch.elapsed().as_millis() as u64, Ordering::SeqCst);
+    }
+
+    fn quiet(&self) -> Duration {
+        let alive = Duration::from_millis(self.alive_ms.load(Ordering::SeqCst));
+        self.epoch.elapsed().saturating_sub(alive)
+    }
+
+    fn stopped(&self) -> bool {
+        self.stop.load(Ordering::SeqCst)
+    }
+
+    fn interrupted(&self) -> bool {
+        self.stopped() || self.quiet() > self.silence
+    }
+}
+
+/// libavformat's interrupt callback: `opaque` is the reader's [`Watch`].
+extern "C" fn interrupt(opaque: *mut c_void) -> c_int {
+    // SAFETY: `opaque` is the `Watch` given in `open`, which outlives every context opened
+    // with it (the reader drops each context before the watch); only read through `&`.
+    let watch = unsafe { &*(opaque as *const Watch) };
+    c_int::from(watch.interrupted())
+}
+
+/// Opens `url` with the watch's interrupt, probing briefly and buffering nothing (module doc).
+fn open(url: &CString, watch: &Watch) -> Result<ff::format::context::Input, ff::Error> {
+    // SAFETY: the context is allocated here and either handed to `Input` (which closes it) or
+    // freed by libavformat on a failed open / closed here on a failed probe; the interrupt's
+    // opaque pointer is the watch, alive for as long as the context (see `interrupt`).
+    unsafe {
+        let mut ctx = ff::ffi::avformat_alloc_context();
+        if ctx.is_null() {
+            return Err(ff::Error::Other {
+                errno: ff::util::error::ENOMEM,
+            });
+        }
+        (*ctx).interrupt_callback = ff::ffi::AVIOInterruptCB {
+            callback: Some(interrupt),
+            opaque: watch as *const Watch as *mut c_void,
+        };
+        (*ctx).probesize = PROBE_BYTES;
+        (*ctx).max_analyze_duration = ANALYZE_DURATION.as_micros() as i64;
+        (*ctx).flags |= ff::ffi::AVFMT_FLAG_NOBUFFER;
+        let opened = ff::ffi::avformat_open_input(
+            &mut ctx,
+            url.as_ptr(),
+            std::ptr::null(),
+            std::ptr::null_mut(),
+        );
+        if opened != 0 {
+            // avformat_open_input freed the context.
+            return Err(ff::Error::from(opened));
+        }
+        let probed = ff::ffi::avformat_find_stream_info(ctx, std::ptr::null_mut());
+        if probed < 0 {
+            ff::ffi::avformat_close_input(&mut ctx);
+            return Err(ff::Error::from(probed));
+        }
+        Ok(ff::format::context::Input::wrap(ctx))
+    }
+}
+
 fn read_loop(
     config: &VideoConfig,
     sensor: Sensor,
     clock: &crate::Clock,
     input: &VideoInput,
     stop: Arc<AtomicBool>,
-    packets: &AtomicU64,
+    counts: &Counts,
 ) {
     if let Err(e) = ff::init() {
         tracing::error!(error = %e, "libavformat would not start: no video");
         return;
     }
-    // Read by the interrupt callback: the newest packet's arrival, ms since `epoch`.
-    let epoch = Instant::now();
-    let last = Arc::new(AtomicU64::new(0));
+    let Ok(url) = CString::new(config.url.as_str()) else {
+        tracing::error!(url = %config.url, "the video URL holds a NUL byte: no video");
+        return;
+    };
+    // Declared before any context, so it outlives them all (the interrupt reads it).
+    let watch = Watch {
+        stop,
+        epoch: Instant::now(),
+        silence: config.silence,
+        alive_ms: AtomicU64::new(0),
+    };
     let mut logged_failure = false;
-    while !stop.load(Ordering::SeqCst) {
-        last.store(epoch.elapsed().as_millis() as u64, Ordering::SeqCst);
-        let interrupt = {
-            let last = last.clone();
-            let silence = config.silence.as_millis() as u64;
-            let stop = stop.clone();
-            move || {
-                stop.load(Ordering::SeqCst)
-                    || (epoch.elapsed().as_millis() as u64)
-                        .saturating_sub(last.load(Ordering::SeqCst))
-                        > silence
-            }
-        };
-        let mut context = match ff::format::input_with_interrupt(&config.url, interrupt) {
+    while !watch.stopped() {
+        watch.touch();
+        let mut context = match open(&url, &watch) {
             Ok(c) => c,
             Err(e) => {
-                if !logged_failure && !stop.load(Ordering::SeqCst) {
+                if !logged_failure && !watch.stopped() {
                     tracing::warn!(url = %config.url, error = %e, "video stream would not open; trying again");
                     logged_failure = true;
                 }
@@ -146,6 +247,9 @@ fn read_loop(
                 continue;
             }
         };
+        // Silence counts from here: the open's probing is not the stream going quiet.
+        watch.touch();
+        counts.opens.fetch_add(1, Ordering::Relaxed);
         let Some(stream) = context.streams().best(ff::media::Type::Video) else {
             tracing::warn!(url = %config.url, "no video in the stream; trying again");
             drop(context);
@@ -174,7 +278,6 @@ fn read_loop(
         logged_failure = false;
         // Not `Input::packets()`: it retries every error but the end of the stream forever,
         // the interrupt's AVERROR_EXIT included, so it never ends on stop or silence.
-        let silence_ms = config.silence.as_millis() as u64;
         let mut packet = ff::Packet::empty();
         loop {
             match packet.read(&mut context) {
@@ -182,24 +285,22 @@ fn read_loop(
                     if packet.stream() != index {
                         continue;
                     }
-                    last.store(epoch.elapsed().as_millis() as u64, Ordering::SeqCst);
+                    watch.touch();
                     if let Some(data) = packet.data() {
                         input.push(clock(), sensor, data);
-                        packets.fetch_add(1, Ordering::Relaxed);
+                        counts.packets.fetch_add(1, Ordering::Relaxed);
                     }
                 }
                 Err(ff::Error::Eof | ff::Error::Exit) => break,
                 // A damaged packet: the next one may be whole.
                 Err(_) => {
-                    let quiet = (epoch.elapsed().as_millis() as u64)
-                        .saturating_sub(last.load(Ordering::SeqCst));
-                    if stop.load(Ordering::SeqCst) || quiet > silence_ms {
+                    if watch.interrupted() {
                         break;
                     }
                 }
             }
         }
-        if !stop.load(Ordering::SeqCst) {
+        if !watch.stopped() {
             tracing::warn!(url = %config.url, "video stream ended or went silent; opening it again");
         }
     }
@@ -256,6 +357,73 @@ mod tests {
         );
         assert!(frame.captured_at <= clock());
         assert!(frame.gray_plane().is_some());
+        drop(stream);
+    }
+
+    /// A receiver tuning in to a stream without keyframes (intra refresh, no IDR, no
+    /// recovery-point SEI, as the H20T sends): the first frame comes within a probe's time, the
+    /// stream opens once and its frames come as they are sent. With libavformat's default
+    /// probing the open lasted until the silence interrupt ended it.
+    #[test]
+    fn a_stream_without_keyframes_opens_once_and_flows() {
+        use alight_psdk::video::synthetic::{nal_types, strip_nals};
+        let port = free_port();
+        let silence = Duration::from_secs(3);
+        let config = VideoConfig {
+            url: format!("udp://127.0.0.1:{port}"),
+            silence,
+        };
+        let epoch = Instant::now();
+        let clock: crate::Clock = Arc::new(move || epoch.elapsed());
+        let stream = VideoStream::start(&config, Sensor::Ir, clock).unwrap();
+        let packets = encode_gdr_stream(320, 240, 60).unwrap();
+        let start = (5..packets.len())
+            .find(|&i| nal_types(&packets[i]).contains(&7))
+            .expect("repeated SPS");
+        let tail: Vec<Vec<u8>> = packets[start..]
+            .iter()
+            .map(|p| strip_nals(p, &[5, 6]))
+            .collect();
+        let sender = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let gimbal = GimbalAngles::from_dji(-90.0, 0.0);
+        // Three silences' worth of stream at 30 frames a second, the frames taken as they come.
+        let until = Instant::now() + 2 * silence;
+        let sent_from = epoch.elapsed();
+        let mut arrivals = Vec::new();
+        for p in tail.iter().cycle() {
+            sender.send_to(p, ("127.0.0.1", port)).unwrap();
+            std::thread::sleep(Duration::from_millis(33));
+            if let Some(f) = stream.latest(gimbal, 1.0) {
+                arrivals.push(f.captured_at);
+            }
+            if Instant::now() >= until {
+                break;
+            }
+        }
+        assert_eq!(
+            stream.opens(),
+            1,
+            "opened again while the stream flowed ({} frames taken)",
+            arrivals.len()
+        );
+        let first = arrivals
+            .first()
+            .expect("frames from the stream")
+            .saturating_sub(sent_from);
+        assert!(
+            first < silence / 2,
+            "the first frame {first:?} after the stream began (probing {ANALYZE_DURATION:?})"
+        );
+        let longest_gap = arrivals
+            .windows(2)
+            .map(|w| w[1].saturating_sub(w[0]))
+            .max()
+            .unwrap_or_default();
+        assert!(
+            longest_gap < silence / 2,
+            "frames in bursts: {longest_gap:?} between two of {}",
+            arrivals.len()
+        );
         drop(stream);
     }
 
