@@ -12,7 +12,7 @@ use alight_core::{Mode, Sensor};
 use alight_mavlink::config::RawMavlinkConfig;
 use alight_mavlink::MavlinkVehicle;
 use alight_sim::mavlink_fc::SimAutopilot;
-use alight_sim::{Hardware, Scenario, Sim, Touchdown};
+use alight_sim::{liveview, Hardware, Scenario, Sim, Touchdown};
 use std::net::UdpSocket;
 use std::path::Path;
 use std::sync::Arc;
@@ -64,6 +64,7 @@ pub fn world(
         gimbal: config.gimbal,
     });
     let zoom_range = hardware.rig.zoom.zoom_range();
+    let scenario = &streamed(scenario);
     let sim =
         Sim::new(scenario, hardware, pad.clone()).map_err(|e| setup(format!("simulator: {e}")))?;
     let epoch = Instant::now();
@@ -92,6 +93,22 @@ pub fn world(
         epoch,
         time_scale,
     })
+}
+
+/// The scenario as a network camera shows it. A camera's stream is never instantaneous, and
+/// the receiver stamps frames on arrival and takes the capture as the arrival less its
+/// configured latency: a scenario without a live-view latency (the ideal conditions, where the
+/// direct simulator stamps frames at their capture) streams with the simulator's realistic
+/// latency and jitter here, the world's own figures. Without it the world's frames arrived
+/// 0.25 s after alight believed they were captured: every gimbal move then read as the pad
+/// moving, and on a loaded machine the landing lost the pad to the estimate's phantom velocity.
+fn streamed(scenario: &Scenario) -> Scenario {
+    let mut s = scenario.clone();
+    if s.liveview.latency.is_zero() && s.liveview.jitter.is_zero() {
+        s.liveview.latency = Duration::from_secs_f64(liveview::REALISTIC_LATENCY_S);
+        s.liveview.jitter = Duration::from_secs_f64(liveview::REALISTIC_JITTER_S);
+    }
+    s
 }
 
 /// One flight through the MAVLink path.
@@ -167,4 +184,35 @@ pub fn fly(
         wall_s: wall.elapsed().as_secs_f64(),
         frame_to_command,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scenario(name: &str) -> Scenario {
+        let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        Scenario::load(&repo.join("config/scenarios").join(name)).expect("scenario")
+    }
+
+    #[test]
+    fn a_network_camera_is_late_even_in_ideal_conditions() {
+        let ideal = scenario("active-ir-15m.toml");
+        assert!(
+            ideal.liveview.latency.is_zero(),
+            "premise: the ideal preset"
+        );
+        let s = streamed(&ideal);
+        assert_eq!(
+            (s.liveview.latency, s.liveview.jitter),
+            (
+                Duration::from_secs_f64(liveview::REALISTIC_LATENCY_S),
+                Duration::from_secs_f64(liveview::REALISTIC_JITTER_S)
+            )
+        );
+        // The scenario's own figures stand where it has them.
+        let realistic = scenario("active-ir-15m-realistic.toml");
+        assert!(!realistic.liveview.latency.is_zero());
+        assert_eq!(streamed(&realistic).liveview, realistic.liveview);
+    }
 }
