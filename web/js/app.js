@@ -251,6 +251,35 @@ function renderCommand(s) {
   setText('command', parts.join(' \u00b7 '));
 }
 
+/** The pad estimator's estimate: direction uncertainty, height above the pad, where the pad
+ * lies along the heading, and whether it moves (the record's `estimate`). */
+function renderEstimate(s) {
+  const e = s.estimate;
+  if (!e) {
+    setText('estimate', '\u2014');
+    return;
+  }
+  const parts = [`direction \u00b1${fmt(e.sigma_deg, 2)}\u00b0`];
+  const h = num(e.height_m);
+  if (h !== null) parts.push(`${fmt(h, 1)} m above the pad`);
+  const g = e.ground;
+  if (g) {
+    parts.push(
+      `pad ${fmt(g.forward_m, 1)} m ahead, ${fmt(g.right_m, 1)} m right (\u00b1${fmt(g.sigma_m, 1)} m)`,
+    );
+  }
+  const w = e.pad_velocity;
+  if (w) {
+    const speed = Math.hypot(num(w.forward_mps) ?? 0, num(w.right_mps) ?? 0);
+    parts.push(
+      w.moving
+        ? `pad moving ${fmt(speed, 1)} m/s (\u00b1${fmt(w.sigma_mps, 1)})`
+        : `pad still (\u00b1${fmt(w.sigma_mps, 1)} m/s)`,
+    );
+  }
+  setText('estimate', parts.join(' \u00b7 '));
+}
+
 function linkText(link) {
   if (link === true) return 'ok';
   if (link === false) return 'lost';
@@ -315,6 +344,7 @@ function renderStatus(s) {
   setText('r-zoom', num(s.zoom) === null ? '\u2014' : `\u00d7${fmt(s.zoom, 1)}`);
 
   renderDetection(s);
+  renderEstimate(s);
   renderCommand(s);
   renderVehicle(s);
   renderFaults(s);

@@ -106,6 +106,24 @@ if (!window.__modes) {
 return { ok: true, seen: window.__modes };
 "#;
 
+/// Starts a recorder of what the page's pad estimate line has said (a MutationObserver on it):
+/// whether it ever gave the height above the pad, and the pad as still or moving.
+const RECORD_ESTIMATES: &str = r#"
+if (!window.__estimate) {
+  window.__estimate = { height: false, still: false, moving: false };
+  const el = document.getElementById('estimate');
+  const note = () => {
+    const t = el.textContent;
+    if (t.includes('m above the pad')) window.__estimate.height = true;
+    if (t.includes('pad still')) window.__estimate.still = true;
+    if (t.includes('pad moving')) window.__estimate.moving = true;
+  };
+  note();
+  new MutationObserver(note).observe(el, { childList: true, characterData: true, subtree: true });
+}
+return { ok: true, seen: window.__estimate };
+"#;
+
 /// The mode changes in the page's event log, oldest first: `[from of the first, to, to, ...]`.
 /// Every change arrives as its own event, so none is missed (the 10 Hz status may skip a mode
 /// that lasts one tick).
@@ -185,12 +203,15 @@ fn passes_through_requires_the_order() {
 struct Seen {
     shown: Vec<String>,
     logged: Vec<String>,
+    /// What the pad estimate line said ([`RECORD_ESTIMATES`]), if recorded.
+    estimate: Value,
 }
 
 async fn seen(b: &Browser) -> Result<Seen, HarnessError> {
     Ok(Seen {
         shown: modes_of(&b.js(RECORD_MODES).await?),
         logged: modes_of(&b.js(LOGGED_MODES).await?),
+        estimate: b.js(RECORD_ESTIMATES).await?["seen"].clone(),
     })
 }
 
@@ -324,6 +345,9 @@ async fn dashboard_lands_the_simulated_drone() {
         "{:?}",
         seen.logged
     );
+    // The pad estimate line showed the height the motion implied and the (still) pad.
+    assert_eq!(seen.estimate["height"], true, "{}", seen.estimate);
+    assert_eq!(seen.estimate["still"], true, "{}", seen.estimate);
 }
 
 async fn land(b: &mut Browser, service: &Service) -> Result<Seen, HarnessError> {
@@ -354,6 +378,7 @@ async fn land(b: &mut Browser, service: &Service) -> Result<Seen, HarnessError> 
     b.screenshot("pad-selected").await?;
 
     b.js(RECORD_MODES).await?;
+    b.js(RECORD_ESTIMATES).await?;
     arm(b).await?;
     wait_message(b, "Armed").await?;
     let stages: &[(&str, &[&str])] = &[
