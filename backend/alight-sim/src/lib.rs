@@ -481,6 +481,12 @@ impl Sim {
         self.render_error.take()
     }
 
+    /// Where the gimbal stands in its travel: DJI pitch and yaw relative to the nose, degrees,
+    /// the yaw unwrapped (a gimbal of +-320 deg at +320 is not at -40 for its stops).
+    pub fn gimbal_travel_deg(&self) -> (f64, f64) {
+        self.gimbal.dji_deg()
+    }
+
     /// Ground height at `(north, east)`, m up from the take-off ground.
     pub fn ground_height(&self, north_m: f64, east_m: f64) -> f64 {
         self.terrain.height(north_m, east_m, &self.pad)

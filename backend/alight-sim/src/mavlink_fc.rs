@@ -357,14 +357,25 @@ impl FlightController {
     }
 
     /// An absolute pointing (MAVLink pitch: 0 horizon, -90 down; yaw right of the nose) as the
-    /// simulated gimbal's commands.
+    /// simulated gimbal's commands. A yaw names a direction, not a turn: the gimbal goes to the
+    /// turn of it inside its travel nearest where it stands (a gimbal of +-320 deg at +320,
+    /// told -23, turns back 343 deg: +337 is beyond its stop).
     fn point(&self, sim: &Mutex<Sim>, pitch_deg: f64, yaw_deg: f64) -> GimbalCommand {
         if (pitch_deg + 90.0).abs() < 0.01 && yaw_deg.abs() < 0.01 {
             return GimbalCommand::Down;
         }
-        let now = lock(sim).truth().gimbal_reported;
+        let s = lock(sim);
+        let now = s.truth().gimbal_reported;
+        let limits = s.hardware().gimbal;
+        let (_, travel_deg) = s.gimbal_travel_deg();
+        let pan_deg = turn_within(
+            wrap_deg(yaw_deg - now.phi_g_deg),
+            travel_deg,
+            limits.yaw_min_deg,
+            limits.yaw_max_deg,
+        );
         GimbalCommand::RelativeAngle {
-            pan_deg: wrap_deg(yaw_deg - now.phi_g_deg),
+            pan_deg,
             tilt_deg: (pitch_deg + 90.0) - now.theta_g_deg,
         }
     }
@@ -642,5 +653,35 @@ impl FlightController {
             }
             _ => return None,
         })
+    }
+}
+
+/// The turn to a direction `short_deg` away (the short way, wrapped) that ends inside the
+/// travel `[min_deg, max_deg]` from `travel_deg` (where the gimbal stands in it, unwrapped), the
+/// smallest of those; the short way when none does (the gimbal then stops at its limit).
+fn turn_within(short_deg: f64, travel_deg: f64, min_deg: f64, max_deg: f64) -> f64 {
+    [short_deg, short_deg - 360.0, short_deg + 360.0]
+        .into_iter()
+        .filter(|turn| (min_deg..=max_deg).contains(&(travel_deg + turn)))
+        .min_by(|a, b| a.abs().total_cmp(&b.abs()))
+        .unwrap_or(short_deg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::turn_within;
+
+    #[test]
+    fn a_yaw_is_reached_inside_the_gimbals_travel() {
+        // The short way where it fits.
+        assert_eq!(turn_within(30.0, 10.0, -320.0, 320.0), 30.0);
+        assert_eq!(turn_within(20.0, 170.0, -320.0, 320.0), 20.0);
+        // At +320 (reported as -40), told -23 (17 the short way): +337 is past the stop, so
+        // back 343.
+        assert_eq!(turn_within(17.0, 320.0, -320.0, 320.0), -343.0);
+        // At -315, told 30 (-15 the short way): -330 is past the stop, so on 345.
+        assert_eq!(turn_within(-15.0, -315.0, -320.0, 320.0), 345.0);
+        // Nowhere inside: the short way, to the stop.
+        assert_eq!(turn_within(170.0, 0.0, -90.0, 90.0), 170.0);
     }
 }
