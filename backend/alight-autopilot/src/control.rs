@@ -136,7 +136,8 @@ pub struct ControlLoop {
     sent_gimbal: Option<GimbalCommand>,
     /// When (telemetry clock) `sent_gimbal` was sent.
     gimbal_sent_at: Option<Duration>,
-    sent_zoom: ZoomAction,
+    /// The zoom action last sent; `None` when unknown (the link was lost since).
+    sent_zoom: Option<ZoomAction>,
     requested_stream: Option<Sensor>,
     landing_started: bool,
     confirmation_pending: bool,
@@ -193,7 +194,7 @@ impl ControlLoop {
             hold_next: false,
             sent_gimbal: None,
             gimbal_sent_at: None,
-            sent_zoom: ZoomAction::Stop,
+            sent_zoom: Some(ZoomAction::Stop),
             requested_stream: None,
             landing_started: false,
             confirmation_pending: false,
@@ -372,6 +373,7 @@ impl ControlLoop {
             Err(e) => {
                 if e == VehicleError::LinkLost && self.link {
                     self.link = false;
+                    self.forget_sent();
                     log.events.push(LoopEvent::LinkLost);
                 }
                 log.faults.push(Fault::Vehicle {
@@ -394,12 +396,14 @@ impl ControlLoop {
                         log.events.push(LoopEvent::LinkLost);
                     }
                     self.link = false;
+                    self.forget_sent();
                 }
                 VehicleEvent::LinkRestored => {
                     if !self.link {
                         log.events.push(LoopEvent::LinkRestored);
                     }
                     self.link = true;
+                    self.forget_sent();
                 }
                 VehicleEvent::LandingConfirmationNeeded => self.confirmation_pending = true,
                 VehicleEvent::CommandFailed { call, error } => {
@@ -685,6 +689,15 @@ impl ControlLoop {
         }
     }
 
+    /// The link was lost, or is back: what was sent since it went quiet may never have arrived
+    /// (over UDP a send succeeds until the heartbeat's timeout tells the loss), so the gimbal
+    /// and zoom commands are sent again, changed or not. A gimbal speed the aircraft
+    /// never saw stopped would otherwise turn on through the loss and after it.
+    fn forget_sent(&mut self) {
+        self.sent_gimbal = None;
+        self.sent_zoom = None;
+    }
+
     /// Gimbal commands are sent when they change (a relative move is sent once per new value,
     /// so a detection is not acted on twice). `Down` is sent again, at most every
     /// [`DOWN_RESEND_AFTER`], while the telemetry says the gimbal is not down: its yaw reading
@@ -729,8 +742,8 @@ impl ControlLoop {
             ZoomAction::None => ZoomAction::Stop,
             other => other,
         };
-        if action != self.sent_zoom && log.call("zoom", vehicle.zoom(action)) {
-            self.sent_zoom = action;
+        if self.sent_zoom != Some(action) && log.call("zoom", vehicle.zoom(action)) {
+            self.sent_zoom = Some(action);
             sent.zoom = Some(action);
         }
     }
@@ -764,7 +777,7 @@ impl ControlLoop {
         // Released or not, alight no longer flies: never retry into a pilot's hands.
         self.authority = false;
         if log.call("zoom", vehicle.zoom(ZoomAction::Stop)) {
-            self.sent_zoom = ZoomAction::Stop;
+            self.sent_zoom = Some(ZoomAction::Stop);
             sent.zoom = Some(ZoomAction::Stop);
         }
         if log.call("gimbal", vehicle.gimbal(GimbalCommand::Down)) {

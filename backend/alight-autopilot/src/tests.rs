@@ -451,6 +451,33 @@ fn link_lost_hovers_until_restored() {
     assert!(r.faults.is_empty() && r.vehicle.link, "{r:?}");
 }
 
+/// Gimbal and zoom commands go out when they change; across a lost link (which over UDP is
+/// told seconds late, the commands sent meanwhile lost) they go out again, changed or not.
+#[test]
+fn after_a_lost_link_the_gimbal_and_zoom_commands_are_sent_again() {
+    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    let gimbal = |v: &RecordingVehicle| v.count(|c| matches!(c, Call::Gimbal(_)));
+    let zoom = |v: &RecordingVehicle| v.count(|c| matches!(c, Call::Zoom(_)));
+    tick(&mut lp, &mut v, ms(0), None, arm());
+    tick(&mut lp, &mut v, ms(50), None, OperatorInput::default());
+    let (g, z) = (gimbal(&v), zoom(&v));
+    assert!(g > 0, "a gimbal command while searching: {:?}", v.calls);
+    tick(&mut lp, &mut v, ms(100), None, OperatorInput::default());
+    assert_eq!((gimbal(&v), zoom(&v)), (g, z), "unchanged: not sent again");
+    v.events.push_back(VehicleEvent::LinkLost);
+    tick(&mut lp, &mut v, ms(150), None, OperatorInput::default());
+    v.events.push_back(VehicleEvent::LinkRestored);
+    let before = v.calls.len();
+    let r = tick(&mut lp, &mut v, ms(200), None, OperatorInput::default());
+    assert!(r.vehicle.link);
+    let after = &v.calls[before..];
+    assert!(
+        after.iter().any(|c| matches!(c, Call::Gimbal(_)))
+            && after.iter().any(|c| matches!(c, Call::Zoom(_))),
+        "not sent again after the link came back: {after:?}"
+    );
+}
+
 #[test]
 fn vehicle_errors_become_faults_and_the_next_tick_hovers() {
     let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
