@@ -1,28 +1,39 @@
-//! A whole landing through alight's MAVLink backend: the service (loop thread, detector, API)
+//! Whole landings through alight's MAVLink backend: the service (loop thread, detector, API)
 //! flies `MavlinkVehicle` against the simulated ArduCopter (`alight_sim::mavlink_fc`) over
 //! loopback UDP, the camera's frames rendered by the world, encoded with libx264 and streamed
 //! over UDP to the backend's libavformat reader. Nothing is lock-step: the world follows the
-//! clock on its own thread, as a flight controller does.
+//! clock on its own thread, as a flight controller does. Besides the landing: the link lost
+//! during the approach, the pilot taking the aircraft, and an operator's abort.
 
 mod common;
 
 use alight_core::Mode;
 use alight_service::mavlink_sim::{self, MavlinkWorld};
 use alight_service::{launch, server};
+use alight_sim::mavlink_fc::SimAutopilot;
+use alight_sim::scenario::{Fault, Scenario};
 use common::{Service, LANDINGS, SCENARIO, TOKEN};
 use std::time::Duration;
 
 /// World (and loop) seconds per wall second. Lower than the lock-step tests' 4: here every
 /// frame is rendered, encoded, sent and decoded in real time.
 const SCALE: f64 = 2.0;
-/// Generous wall-clock limit for the landing on a loaded machine (about 45 s at 2x).
+/// Generous wall-clock limit for the landing on a loaded machine (about 31 s at 2x beside two
+/// busy loops).
 const LANDING_LIMIT: Duration = Duration::from_secs(600);
+/// For a change that takes the loop a few ticks (an abort, the pilot's override), wall clock.
+const SHORT: Duration = Duration::from_secs(60);
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_landing_through_mavlink_on_the_simulated_arducopter() {
-    let _one = LANDINGS.lock().await;
+/// A world for `scenario` behind the simulated ArduCopter, alight's service flying it.
+struct Flight {
+    s: Service,
+    autopilot: SimAutopilot,
+}
+
+async fn fly(faults: Vec<Fault>) -> Flight {
     let config = common::config();
-    let scenario = alight_sim::Scenario::load(&common::repo().join(SCENARIO)).expect("scenario");
+    let mut scenario = Scenario::load(&common::repo().join(SCENARIO)).expect("scenario");
+    scenario.faults.extend(faults);
     let cfg = config.clone();
     let world = tokio::task::spawn_blocking(move || mavlink_sim::world(&cfg, &scenario, SCALE))
         .await
@@ -52,11 +63,52 @@ async fn a_landing_through_mavlink_on_the_simulated_arducopter() {
         http: reqwest::Client::new(),
         data,
     };
-
     let r = s.post("/api/arm").await;
     assert_eq!(r.status(), 200, "{}", r.text().await.unwrap_or_default());
-    let landed = s
-        .wait_for("landed", LANDING_LIMIT, |st| {
+    Flight { s, autopilot }
+}
+
+fn seconds(s: f64) -> Duration {
+    Duration::from_secs_f64(s)
+}
+
+fn command_is_zero(line: &serde_json::Value) -> bool {
+    ["forward", "right", "up", "yaw"]
+        .iter()
+        .all(|k| line["command"][k].as_f64() == Some(0.0))
+}
+
+fn has_event(line: &serde_json::Value, kind: &str) -> bool {
+    line["events"]
+        .as_array()
+        .is_some_and(|evs| evs.iter().any(|e| e["kind"] == kind))
+}
+
+/// The world's horizontal speed, m/s.
+fn world_speed(autopilot: &SimAutopilot) -> f64 {
+    let v = autopilot.sim().truth().velocity_ned_mps;
+    v[0].hypot(v[1])
+}
+
+/// Waits (wall clock) until the world's aircraft hovers: below 0.2 m/s horizontally.
+async fn wait_for_hover(autopilot: &SimAutopilot, what: &str) {
+    let deadline = tokio::time::Instant::now() + SHORT;
+    loop {
+        let speed = world_speed(autopilot);
+        if speed < 0.2 {
+            return;
+        }
+        assert!(
+            tokio::time::Instant::now() < deadline,
+            "the aircraft still flies at {speed:.2} m/s {what}"
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+async fn landed_on_the_pad(f: &Flight) {
+    let landed =
+        f.s.wait_for("landed", LANDING_LIMIT, |st| {
             matches!(st.mode, Mode::Landed | Mode::Aborted)
         })
         .await;
@@ -66,7 +118,8 @@ async fn a_landing_through_mavlink_on_the_simulated_arducopter() {
         "the landing ended in {}",
         landed.mode
     );
-    let touchdown = autopilot
+    let touchdown = f
+        .autopilot
         .sim()
         .touchdown()
         .expect("the world saw the touchdown");
@@ -75,5 +128,112 @@ async fn a_landing_through_mavlink_on_the_simulated_arducopter() {
         touchdown.on_pad,
         "the aircraft touched down off the pad: {touchdown:?}"
     );
-    s.running.stop().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_landing_through_mavlink_on_the_simulated_arducopter() {
+    let _one = LANDINGS.lock().await;
+    let f = fly(Vec::new()).await;
+    landed_on_the_pad(&f).await;
+    f.s.running.stop().await.unwrap();
+}
+
+/// The link silent both ways for 8 s of the approach (the aircraft's heartbeat times out after
+/// 3 s): alight commands no motion from the loss to the link's return, and then lands.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_link_lost_during_the_approach_holds_and_the_landing_goes_on() {
+    let _one = LANDINGS.lock().await;
+    let f = fly(vec![Fault::TelemetryDropout {
+        from: seconds(9.0),
+        to: seconds(17.0),
+    }])
+    .await;
+    landed_on_the_pad(&f).await;
+    f.s.running.stop().await.unwrap();
+    let lines = common::flight_lines(f.s.data.path());
+    let lost = lines
+        .iter()
+        .position(|l| has_event(l, "link_lost"))
+        .expect("the loss recorded");
+    let restored = lines[lost..]
+        .iter()
+        .position(|l| has_event(l, "link_restored"))
+        .map(|i| lost + i)
+        .expect("the return recorded");
+    let still = &lines[lost..restored];
+    assert!(
+        still.iter().all(command_is_zero),
+        "motion commanded while the link was down: {:?}",
+        still
+            .iter()
+            .find(|l| !command_is_zero(l))
+            .map(|l| &l["command"])
+    );
+    let t = |i: usize| lines[i]["time_s"].as_f64().unwrap();
+    assert!(
+        t(restored) - t(lost) > 3.0,
+        "the link was down {:.1} s of the 8",
+        t(restored) - t(lost)
+    );
+}
+
+/// The pilot's sticks during the approach: the simulated ArduCopter leaves GUIDED for LOITER,
+/// alight sees authority gone, aborts, and sends no more motion; the aircraft hovers.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_pilot_taking_the_aircraft_during_the_approach_ends_the_landing() {
+    let _one = LANDINGS.lock().await;
+    let f = fly(vec![Fault::StickOverride {
+        from: seconds(10.0),
+        to: seconds(11.0),
+        sticks: alight_vehicle::Sticks {
+            pitch: 0.5,
+            ..Default::default()
+        },
+    }])
+    .await;
+    let st =
+        f.s.wait_for("aborted", LANDING_LIMIT, |st| {
+            matches!(st.mode, Mode::Aborted | Mode::Landed)
+        })
+        .await;
+    assert_eq!(st.mode, Mode::Aborted, "the pilot's sticks did not end it");
+    assert_eq!(st.record["vehicle"]["authority"], false);
+    wait_for_hover(&f.autopilot, "after the pilot let go of the sticks").await;
+    f.s.running.stop().await.unwrap();
+    let lines = common::flight_lines(f.s.data.path());
+    let i = lines
+        .iter()
+        .position(|l| l["mode"] == "aborted")
+        .expect("the abort recorded");
+    assert!(
+        lines[i..].iter().all(command_is_zero),
+        "motion commanded after the pilot took the aircraft"
+    );
+}
+
+/// An operator's abort during the approach: Aborted at once, authority released, the aircraft
+/// hovers.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_abort_during_the_approach_hovers() {
+    let _one = LANDINGS.lock().await;
+    let f = fly(Vec::new()).await;
+    f.s.wait_for("approach", LANDING_LIMIT, |st| st.mode == Mode::Approach)
+        .await;
+    // Flying the approach: the aircraft moves before the abort.
+    let r = f.s.post("/api/abort").await;
+    assert_eq!(r.status(), 202);
+    let st =
+        f.s.wait_for("aborted", SHORT, |st| st.mode == Mode::Aborted)
+            .await;
+    assert!(!st.armed);
+    assert_eq!(st.record["vehicle"]["authority"], false);
+    wait_for_hover(&f.autopilot, "after the abort").await;
+    f.s.running.stop().await.unwrap();
+    let lines = common::flight_lines(f.s.data.path());
+    let i = lines
+        .iter()
+        .position(|l| l["mode"] == "aborted")
+        .expect("the abort recorded");
+    assert_eq!(lines[i - 1]["mode"], "approach");
+    assert!(lines[i..].iter().all(command_is_zero));
 }
