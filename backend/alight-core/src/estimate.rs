@@ -306,12 +306,11 @@ impl PadEstimator {
             sigma_deg,
             height_m: known.then(|| 1.0 / rho),
             ground,
-            pad_velocity: Self::pad_velocity(&at),
+            pad_velocity: Self::pad_velocity(&state),
         })
     }
 
-    /// The pad's velocity `(a, b) / rho` at `state` (the estimate's time: its uncertainty grows
-    /// while the pad is unseen), once the height is roughly known there
+    /// The pad's velocity `(a, b) / rho` at `state`, once the height is roughly known there
     /// (`rho` beyond one sigma): its own uncertainty says how far to trust it. Near the ground
     /// `rho`'s sigma grows with the descent faster than `rho` itself, while `(a, b) / rho`, which
     /// the direction's rate over the aircraft's own velocity fixes, stays well known.
@@ -537,24 +536,6 @@ mod tests {
         // seconds), and says so.
         let miss = (g.north_m - rel.x).hypot(g.east_m - rel.y);
         assert!(miss < 1.0 && miss < 2.0 * g.sigma_m, "{g:?} {rel:?}");
-    }
-
-    #[test]
-    fn a_pads_velocity_grows_uncertain_while_it_is_unseen() {
-        // The car of the test above, then nothing seen for 20 s (a search after a loss): the
-        // velocity reported is the estimate's at that time, its sigma grown by the pad's
-        // acceleration noise, no longer the last detection's.
-        let pad: Path = |t| Vector3::new(10.0, -4.0 + 3.0 * t, 15.0);
-        let aircraft: Path = manoeuvring;
-        let mut est = PadEstimator::new(EstimatorParams::default());
-        fly(&mut est, 8.0, aircraft, pad);
-        let seen = est.estimate(Duration::from_secs(8), aircraft(8.0)).unwrap();
-        let unseen = est
-            .estimate(Duration::from_secs(28), aircraft(8.0))
-            .unwrap();
-        let (w0, w1) = (seen.pad_velocity.unwrap(), unseen.pad_velocity.unwrap());
-        assert!(w1.sigma_mps > 2.0 * w0.sigma_mps, "{w0:?} then {w1:?}");
-        assert!(w0.moving() && !w1.moving(), "{w0:?} then {w1:?}");
     }
 
     #[test]
