@@ -366,7 +366,7 @@ mod tests {
     /// probing the open lasted until the silence interrupt ended it.
     #[test]
     fn a_stream_without_keyframes_opens_once_and_flows() {
-        use alight_psdk::video::synthetic::{nal_types, strip_nals};
+        use alight_psdk::video::synthetic::joined_mid_stream;
         let port = free_port();
         let silence = Duration::from_secs(3);
         let config = VideoConfig {
@@ -377,16 +377,10 @@ mod tests {
         let clock: crate::Clock = Arc::new(move || epoch.elapsed());
         let stream = VideoStream::start(&config, Sensor::Ir, clock).unwrap();
         let packets = encode_gdr_stream(320, 240, 60).unwrap();
-        let start = (5..packets.len())
-            .find(|&i| nal_types(&packets[i]).contains(&7))
-            .expect("repeated SPS");
-        let tail: Vec<Vec<u8>> = packets[start..]
-            .iter()
-            .map(|p| strip_nals(p, &[5, 6]))
-            .collect();
+        let tail = joined_mid_stream(&packets).expect("repeated SPS");
         let sender = UdpSocket::bind("127.0.0.1:0").unwrap();
         let gimbal = GimbalAngles::from_dji(-90.0, 0.0);
-        // Three silences' worth of stream at 30 frames a second, the frames taken as they come.
+        // Two silences' worth of stream at 30 frames a second, the frames taken as they come.
         let until = Instant::now() + 2 * silence;
         let sent_from = epoch.elapsed();
         let mut arrivals = Vec::new();

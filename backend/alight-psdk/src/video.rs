@@ -415,6 +415,20 @@ pub mod synthetic {
         Ok(packets)
     }
 
+    /// `packets` of [`encode_gdr_stream`] as a receiver tuning in mid-stream gets them: from
+    /// the first picture after the fifth that repeats SPS/PPS (recovery-point pictures carry
+    /// them), with no IDR and no recovery-point SEI, so nothing tells the decoder where a clean
+    /// picture begins, as with the H20T's stream. `None` if no picture repeats SPS.
+    pub fn joined_mid_stream(packets: &[Vec<u8>]) -> Option<Vec<Vec<u8>>> {
+        let start = (5..packets.len()).find(|&i| nal_types(&packets[i]).contains(&7))?;
+        Some(
+            packets[start..]
+                .iter()
+                .map(|p| strip_nals(p, &[5, 6]))
+                .collect(),
+        )
+    }
+
     /// NAL unit types in an Annex-B buffer.
     pub fn nal_types(data: &[u8]) -> Vec<u8> {
         let mut types = Vec::new();
@@ -458,7 +472,7 @@ pub mod synthetic {
 
 #[cfg(test)]
 pub(crate) mod tests {
-    use super::synthetic::{nal_types, strip_nals};
+    use super::synthetic::nal_types;
     use super::*;
 
     pub fn encode_gdr_stream(width: u32, height: u32, frames: usize) -> Vec<Vec<u8>> {
@@ -490,17 +504,8 @@ pub(crate) mod tests {
             !idr_after_first,
             "intra refresh: no IDR after the first picture"
         );
-        // Join mid-stream like a receiver tuning in: skip the IDR and the next few pictures, but
-        // start where SPS/PPS are repeated (recovery-point pictures carry them).
-        let start = (5..packets.len())
-            .find(|&i| nal_types(&packets[i]).contains(&7))
-            .expect("repeated SPS");
-        // No IDR and no recovery-point SEI either: nothing tells the decoder where a clean
-        // picture begins, as with the H20T's stream.
-        let tail: Vec<Vec<u8>> = packets[start..]
-            .iter()
-            .map(|p| strip_nals(p, &[5, 6]))
-            .collect();
+        // Join mid-stream like a receiver tuning in, no IDR and no recovery-point SEI.
+        let tail = super::synthetic::joined_mid_stream(&packets).expect("repeated SPS");
         assert!(tail
             .iter()
             .all(|p| !nal_types(p).contains(&5) && !nal_types(p).contains(&6)));

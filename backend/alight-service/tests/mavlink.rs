@@ -106,6 +106,28 @@ async fn wait_for_hover(autopilot: &SimAutopilot, what: &str) {
     }
 }
 
+/// The landing ended in `st` (Aborted): authority released, the world's aircraft hovers, no
+/// motion commanded from the abort on. Returns the flight log and the abort's line.
+async fn ended_in_a_hover(
+    f: Flight,
+    st: &alight_service::runner::Status,
+    what: &str,
+) -> (Vec<serde_json::Value>, usize) {
+    assert_eq!(st.record["vehicle"]["authority"], false);
+    wait_for_hover(&f.autopilot, what).await;
+    f.s.running.stop().await.unwrap();
+    let lines = common::flight_lines(f.s.data.path());
+    let i = lines
+        .iter()
+        .position(|l| l["mode"] == "aborted")
+        .expect("the abort recorded");
+    assert!(
+        lines[i..].iter().all(command_is_zero),
+        "motion commanded {what}"
+    );
+    (lines, i)
+}
+
 async fn landed_on_the_pad(f: &Flight) {
     let landed =
         f.s.wait_for("landed", LANDING_LIMIT, |st| {
@@ -197,18 +219,7 @@ async fn the_pilot_taking_the_aircraft_during_the_approach_ends_the_landing() {
         })
         .await;
     assert_eq!(st.mode, Mode::Aborted, "the pilot's sticks did not end it");
-    assert_eq!(st.record["vehicle"]["authority"], false);
-    wait_for_hover(&f.autopilot, "after the pilot let go of the sticks").await;
-    f.s.running.stop().await.unwrap();
-    let lines = common::flight_lines(f.s.data.path());
-    let i = lines
-        .iter()
-        .position(|l| l["mode"] == "aborted")
-        .expect("the abort recorded");
-    assert!(
-        lines[i..].iter().all(command_is_zero),
-        "motion commanded after the pilot took the aircraft"
-    );
+    ended_in_a_hover(f, &st, "after the pilot took the aircraft").await;
 }
 
 /// An operator's abort during the approach: Aborted at once, authority released, the aircraft
@@ -219,21 +230,12 @@ async fn an_abort_during_the_approach_hovers() {
     let f = fly(Vec::new()).await;
     f.s.wait_for("approach", LANDING_LIMIT, |st| st.mode == Mode::Approach)
         .await;
-    // Flying the approach: the aircraft moves before the abort.
     let r = f.s.post("/api/abort").await;
     assert_eq!(r.status(), 202);
     let st =
         f.s.wait_for("aborted", SHORT, |st| st.mode == Mode::Aborted)
             .await;
     assert!(!st.armed);
-    assert_eq!(st.record["vehicle"]["authority"], false);
-    wait_for_hover(&f.autopilot, "after the abort").await;
-    f.s.running.stop().await.unwrap();
-    let lines = common::flight_lines(f.s.data.path());
-    let i = lines
-        .iter()
-        .position(|l| l["mode"] == "aborted")
-        .expect("the abort recorded");
+    let (lines, i) = ended_in_a_hover(f, &st, "after the abort").await;
     assert_eq!(lines[i - 1]["mode"], "approach");
-    assert!(lines[i..].iter().all(command_is_zero));
 }
