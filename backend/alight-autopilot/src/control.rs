@@ -372,9 +372,7 @@ impl ControlLoop {
             }
             Err(e) => {
                 if e == VehicleError::LinkLost && self.link {
-                    self.link = false;
-                    self.forget_sent();
-                    log.events.push(LoopEvent::LinkLost);
+                    self.lose_link(log);
                 }
                 log.faults.push(Fault::Vehicle {
                     call: "telemetry".into(),
@@ -391,13 +389,7 @@ impl ControlLoop {
                         *abort_reason = Some("authority_lost");
                     }
                 }
-                VehicleEvent::LinkLost => {
-                    if self.link {
-                        log.events.push(LoopEvent::LinkLost);
-                    }
-                    self.link = false;
-                    self.forget_sent();
-                }
+                VehicleEvent::LinkLost => self.lose_link(log),
                 VehicleEvent::LinkRestored => {
                     if !self.link {
                         log.events.push(LoopEvent::LinkRestored);
@@ -687,6 +679,16 @@ impl ControlLoop {
                 log.events.push(LoopEvent::LandingConfirmed);
             }
         }
+    }
+
+    /// The link is down (a failed call or the vehicle's event said so): logged once, and what
+    /// was sent is forgotten ([`ControlLoop::forget_sent`]).
+    fn lose_link(&mut self, log: &mut TickLog) {
+        if self.link {
+            log.events.push(LoopEvent::LinkLost);
+        }
+        self.link = false;
+        self.forget_sent();
     }
 
     /// The link was lost, or is back: what was sent since it went quiet may never have arrived

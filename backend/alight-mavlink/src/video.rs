@@ -32,8 +32,8 @@ use std::time::{Duration, Instant};
 
 /// Most bytes libavformat reads to tell what the stream is before the first packet is read.
 pub const PROBE_BYTES: i64 = 1 << 20;
-/// Most stream time libavformat reads to tell what the stream is, µs (libavformat's
-/// `max_analyze_duration`; its default is 5 s).
+/// Most stream time libavformat reads to tell what the stream is (its `max_analyze_duration`,
+/// 5 s by default).
 pub const ANALYZE_DURATION: Duration = Duration::from_millis(500);
 
 /// The validated `[video]` table.

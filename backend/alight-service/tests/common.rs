@@ -139,6 +139,21 @@ impl Service {
     }
 }
 
+/// A flight-log line's command is zero velocity on every axis.
+pub fn command_is_zero(line: &serde_json::Value) -> bool {
+    ["forward", "right", "up", "yaw"]
+        .iter()
+        .all(|k| line["command"][k].as_f64() == Some(0.0))
+}
+
+/// A flight-log line has an event of `kind` (and `action`, if given).
+pub fn has_event(line: &serde_json::Value, kind: &str, action: Option<&str>) -> bool {
+    line["events"].as_array().is_some_and(|evs| {
+        evs.iter()
+            .any(|e| e["kind"] == kind && action.is_none_or(|a| e["action"] == a))
+    })
+}
+
 /// The single flight log in `dir`, parsed.
 pub fn flight_lines(dir: &std::path::Path) -> Vec<serde_json::Value> {
     let flights = alight_service::recorder::list_flights(dir).expect("list");

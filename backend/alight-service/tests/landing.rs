@@ -9,7 +9,7 @@
 mod common;
 
 use alight_core::Mode;
-use common::{start, Service, LANDINGS, SCENARIO, SPEED, TOKEN};
+use common::{command_is_zero, has_event, start, Service, LANDINGS, SCENARIO, SPEED, TOKEN};
 use futures_util::StreamExt;
 use std::sync::atomic::Ordering;
 use std::time::Duration;
@@ -21,19 +21,6 @@ const LANDING_LIMIT: Duration = Duration::from_secs(600);
 async fn arm(s: &Service) {
     let r = s.post("/api/arm").await;
     assert_eq!(r.status(), 200, "{}", r.text().await.unwrap_or_default());
-}
-
-fn command_is_zero(line: &serde_json::Value) -> bool {
-    ["forward", "right", "up", "yaw"]
-        .iter()
-        .all(|k| line["command"][k].as_f64() == Some(0.0))
-}
-
-fn has_event(line: &serde_json::Value, kind: &str, action: Option<&str>) -> bool {
-    line["events"].as_array().is_some_and(|evs| {
-        evs.iter()
-            .any(|e| e["kind"] == kind && action.is_none_or(|a| e["action"] == a))
-    })
 }
 
 /// Fly to Landed with `clients` WebSocket clients reading all along; returns the tick-time

@@ -12,7 +12,7 @@ use alight_service::mavlink_sim::{self, MavlinkWorld};
 use alight_service::{launch, server};
 use alight_sim::mavlink_fc::SimAutopilot;
 use alight_sim::scenario::{Fault, Scenario};
-use common::{Service, LANDINGS, SCENARIO, TOKEN};
+use common::{command_is_zero, has_event, Service, LANDINGS, SCENARIO, TOKEN};
 use std::time::Duration;
 
 /// World (and loop) seconds per wall second. Lower than the lock-step tests' 4: here every
@@ -70,18 +70,6 @@ async fn fly(faults: Vec<Fault>) -> Flight {
 
 fn seconds(s: f64) -> Duration {
     Duration::from_secs_f64(s)
-}
-
-fn command_is_zero(line: &serde_json::Value) -> bool {
-    ["forward", "right", "up", "yaw"]
-        .iter()
-        .all(|k| line["command"][k].as_f64() == Some(0.0))
-}
-
-fn has_event(line: &serde_json::Value, kind: &str) -> bool {
-    line["events"]
-        .as_array()
-        .is_some_and(|evs| evs.iter().any(|e| e["kind"] == kind))
 }
 
 /// The world's horizontal speed, m/s.
@@ -175,11 +163,11 @@ async fn a_link_lost_during_the_approach_holds_and_the_landing_goes_on() {
     let lines = common::flight_lines(f.s.data.path());
     let lost = lines
         .iter()
-        .position(|l| has_event(l, "link_lost"))
+        .position(|l| has_event(l, "link_lost", None))
         .expect("the loss recorded");
     let restored = lines[lost..]
         .iter()
-        .position(|l| has_event(l, "link_restored"))
+        .position(|l| has_event(l, "link_restored", None))
         .map(|i| lost + i)
         .expect("the return recorded");
     let still = &lines[lost..restored];
