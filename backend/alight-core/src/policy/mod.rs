@@ -175,6 +175,11 @@ impl Policy {
         }
     }
 
+    /// Whether the policy lands on a pad that mirrors the drone's heat (see [`Policy::for_pad`]).
+    pub fn for_reflecting_pad(&self) -> bool {
+        self.reflecting_pad
+    }
+
     /// The current mode.
     pub fn mode(&self) -> Mode {
         self.state.mode()
@@ -197,6 +202,19 @@ impl Policy {
 
     pub fn params(&self) -> &PolicyParams {
         &self.params
+    }
+
+    /// Arming: Static Search, with nothing carried over from an earlier flight (the velocity
+    /// ramps from zero from this tick, no stream switch is held off, no yaw integral). So a
+    /// flight depends only on the parameters, the camera, the pad and what the policy is given
+    /// from its arming tick on, and `alight replay` reproduces a recorded flight from its log
+    /// with a fresh policy.
+    fn start_flight(&mut self, now: Duration) {
+        self.state = State::StaticSearch { since: now };
+        self.last_velocity = (now, Velocity::ZERO);
+        self.last_follow = Velocity::ZERO;
+        self.yaw_integral = (now, 0.0);
+        self.zoom.forget_flight();
     }
 
     /// Hover in `mode`: zero velocity at once, zoom stopped.
@@ -250,7 +268,7 @@ impl Policy {
         let before = self.state;
         let det = guards::present_detection(obs, now, &self.params.timeouts);
         if obs.arm_requested && !before.mode().is_active() {
-            self.state = State::StaticSearch { since: now };
+            self.start_flight(now);
         } else {
             self.state.observe(obs, now, &self.params);
             let rules = machine::Rules {

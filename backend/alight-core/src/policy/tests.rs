@@ -2037,6 +2037,69 @@ fn speeds_ramp_at_the_acceleration_limit_and_stops_are_immediate() {
     assert!((cmd.velocity.forward_mps - 0.05).abs() < 1e-9, "{cmd:?}");
 }
 
+#[test]
+fn a_landing_armed_again_decides_as_a_fresh_policy_would() {
+    // A flight depends only on what the policy is given from its arming tick on: `alight
+    // replay` starts a fresh policy there. Fly on the wide stream until the policy asks for the
+    // zoom stream, abort, tick on unarmed, arm again while the newest detection is from before
+    // that request: every command equals a fresh policy's over the same observations (a policy
+    // that remembered its request would ignore that frame, and time its own request later).
+    let wide = |captured: f64| Observation {
+        detection: Some(
+            Det::at(captured)
+                .offset(0.0, 0.0)
+                .dir(0.0, 45.0)
+                .area(0.0005)
+                .on(Sensor::Wide, 1.0)
+                .build(),
+        ),
+        gimbal: TILTED,
+        zoom: 1.0,
+        sensor: Some(Sensor::Wide),
+        ..Observation::default()
+    };
+    let armed = |o: Observation| Observation {
+        arm_requested: true,
+        ..o
+    };
+    let mut flown = policy_in(State::Idle);
+    flown.step(&armed(wide(0.0)), s(0.0));
+    let mut requested = None;
+    for k in 1..=200 {
+        let t = 0.05 * f64::from(k);
+        if flown.step(&wide(t), s(t)).stream.is_some() {
+            requested = Some(t);
+            break;
+        }
+    }
+    let tr = requested.expect("the wide stream's pad fits the zoom stream: a switch is asked");
+    let abort = Observation {
+        abort_requested: true,
+        ..wide(tr + 0.05)
+    };
+    flown.step(&abort, s(tr + 0.05));
+    for k in 2..=6 {
+        let t = tr + 0.05 * f64::from(k);
+        flown.step(&wide(t), s(t));
+    }
+    let mut fresh = policy_in(State::Idle);
+    let mut switched = 0;
+    for k in 0..=120 {
+        let t = tr + 0.35 + 0.05 * f64::from(k);
+        // The first half second sees a frame captured just before the request.
+        let o = if t < tr + 0.85 {
+            wide(tr - 0.2)
+        } else {
+            wide(t)
+        };
+        let o = if k == 0 { armed(o) } else { o };
+        let (a, b) = (flown.step(&o, s(t)), fresh.step(&o, s(t)));
+        assert_eq!(a, b, "tick {k} at {t:.2} s");
+        switched += usize::from(a.stream.is_some());
+    }
+    assert!(switched > 0, "the stretch asks for the zoom stream again");
+}
+
 /// The velocity `state` settles to (past the acceleration limit) with `d` in view every tick,
 /// the gimbal down when `gimbal_down`; and the mode it is in then.
 fn settled(state: State, d: Det, gimbal_down: bool) -> (Mode, Velocity) {

@@ -312,6 +312,13 @@ impl ZoomControl {
     }
 
     /// The caller sent `ZoomAction::Stop` itself (hover).
+    /// A new flight: no zoom in progress, no switch requested, no dwell under way.
+    pub(crate) fn forget_flight(&mut self) {
+        self.zooming = false;
+        self.switch_requested_at = None;
+        self.zoom_fits_since = None;
+    }
+
     pub(crate) fn note_stopped(&mut self) {
         self.zooming = false;
     }
