@@ -217,6 +217,11 @@ impl ControlLoop {
         &self.cfg
     }
 
+    /// The policy the loop steps (for the selected pad).
+    pub fn policy(&self) -> &Policy {
+        &self.policy
+    }
+
     /// Whether the last tick took a new detection of the selected pad: its command is the first
     /// computed from that frame (the service measures frame-to-command latency on such ticks).
     /// False when the tick had no result, or one for another pad, a failed run, a frame without
@@ -257,9 +262,10 @@ impl ControlLoop {
                 // for the new one starts.
                 self.cancel_landing(vehicle, &mut log);
             }
+            // A fresh policy for the new pad (whether it mirrors the drone's heat is the
+            // pad's); an active landing restarts from Static Search, armed again this tick.
+            self.policy = Policy::for_pad(self.cfg.policy, &self.cfg.camera, &self.cfg.pad);
             if self.mode.is_active() {
-                // Restart from Static Search: a fresh policy, armed again this tick.
-                self.policy = Policy::for_pad(self.cfg.policy, &self.cfg.camera, &self.cfg.pad);
                 arm = true;
             }
         }

@@ -707,6 +707,34 @@ fn detections_for_another_pad_are_ignored_and_selection_restarts_search() {
 }
 
 #[test]
+fn a_pad_selected_before_arming_is_the_pad_the_policy_lands_on() {
+    // A passive IR pad mirrors the drone's heat; the policy's rules for it (SPEC §4) must be
+    // the ones flown when it is chosen in Idle, not those of the pad the loop started with.
+    let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
+    assert!(!lp.policy().for_reflecting_pad());
+    let passive = PadLayout {
+        sensor: Sensor::Ir,
+        ..pad("passive-ir")
+    };
+    assert!(passive.reflects_drone_heat());
+    let r = tick(
+        &mut lp,
+        &mut v,
+        ms(0),
+        None,
+        OperatorInput {
+            select_pad: Some(passive),
+            ..OperatorInput::default()
+        },
+    );
+    assert_eq!((r.mode, r.pad.as_str()), (Mode::Idle, "passive-ir"));
+    assert!(lp.policy().for_reflecting_pad());
+    let r = tick(&mut lp, &mut v, ms(50), None, arm());
+    assert_eq!(r.mode, Mode::StaticSearch);
+    assert!(lp.policy().for_reflecting_pad());
+}
+
+#[test]
 fn selecting_another_pad_during_commit_cancels_the_landing_and_searches_again() {
     let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
     let t = fly_to_commit(&mut lp, &mut v);
