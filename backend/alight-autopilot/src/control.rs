@@ -22,8 +22,8 @@ use crate::detection::{
 };
 use crate::history::{Pose, PoseHistory};
 use crate::record::{
-    Angles, CommandRecord, DetectionRecord, EstimateRecord, Fault, LoopEvent, TagRecord,
-    TickRecord, VehicleRecord,
+    Angles, CommandRecord, DetectionRecord, EstimateRecord, Fault, LoopEvent, PolicyStep,
+    TagRecord, TickRecord, VehicleRecord,
 };
 use alight_core::angle::wrap_deg;
 use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
@@ -250,6 +250,7 @@ impl ControlLoop {
         let mut arm = operator.arm;
         let mut abort_reason: Option<&str> = operator.abort.then_some("operator");
 
+        let restarted = operator.select_pad.is_some();
         if let Some(pad) = operator.select_pad {
             log.events
                 .push(LoopEvent::PadSelected { id: pad.id.clone() });
@@ -361,7 +362,13 @@ impl ControlLoop {
         }
         self.hold_next = log.faults.len() > before;
 
-        self.record(now, &observation, estimate, sent, log)
+        let step = PolicyStep {
+            now,
+            restarted,
+            observation,
+            command,
+        };
+        self.record(step, estimate, sent, log)
     }
 
     /// Read telemetry and drain the vehicle's events.
@@ -813,12 +820,12 @@ impl ControlLoop {
 
     fn record(
         &self,
-        now: Duration,
-        observation: &Observation,
+        step: PolicyStep,
         estimate: Option<PadEstimate>,
         command: CommandRecord,
         log: TickLog,
     ) -> TickRecord {
+        let (now, observation) = (step.now, &step.observation);
         let present = present_detection(observation, now, &self.cfg.policy.timeouts);
         let tags = self.current.as_ref().map_or(&[][..], |c| &c.tags[..]);
         let t = self.telemetry.as_ref();
@@ -849,6 +856,7 @@ impl ControlLoop {
             },
             events: log.events,
             faults,
+            policy: step,
         }
     }
 }

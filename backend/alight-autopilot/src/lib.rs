@@ -15,18 +15,24 @@
 //! - [`pacing`]: when the detector runs: [`DetectionPacer`] (lock-step, simulated latency) and
 //!   [`DetectionWorker`] (a thread with a single-slot mailbox, real time).
 //! - [`record`]: [`TickRecord`] and its parts, [`LoopEvent`], [`Fault`].
+//! - [`replay`]: a flight log's [`FlightHeader`] and [`replay`] of its policy steps.
 
 pub mod control;
 pub mod detection;
 pub mod history;
 pub mod pacing;
 pub mod record;
+pub mod replay;
 
 pub use control::{ControlLoop, LoopConfig, OperatorInput};
 pub use detection::{to_pad_detection, Detected, FrameMeta};
 pub use pacing::{DetectionPacer, DetectionWorker, PadDetector, WorkerError};
 pub use record::{
-    Angles, CommandRecord, DetectionRecord, EstimateRecord, Fault, LoopEvent, TickRecord,
+    Angles, CommandRecord, DetectionRecord, EstimateRecord, Fault, LoopEvent, PolicyStep,
+    TickRecord,
+};
+pub use replay::{
+    read_log, replay, FlightHeader, ReplayError, ReplayReport, ReplayTick, FLIGHT_LOG_VERSION,
 };
 
 #[cfg(test)]

@@ -5,7 +5,7 @@
 use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
 use alight_core::estimate::EstimateUpdate;
 use alight_core::observation::{GroundOffset, GroundVelocity};
-use alight_core::{Mode, PadDetection, Sensor, TagFamily};
+use alight_core::{Command, Mode, Observation, PadDetection, Sensor, TagFamily};
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
 
@@ -39,6 +39,21 @@ pub struct TickRecord {
     pub events: Vec<LoopEvent>,
     /// Faults active this tick.
     pub faults: Vec<Fault>,
+    /// What the policy was given this tick and what it decided (before the loop's safety
+    /// holds): what `alight replay` feeds a policy again.
+    pub policy: PolicyStep,
+}
+
+/// One step of the policy: its input and its output, exactly as the loop handed them over.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PolicyStep {
+    /// The loop's clock at the tick (`time_s` to the nanosecond).
+    pub now: Duration,
+    /// The loop built a fresh policy for the selected pad before this step (a pad was
+    /// selected this tick).
+    pub restarted: bool,
+    pub observation: Observation,
+    pub command: Command,
 }
 
 /// SPEC §3's angles of one detection, degrees. `phi_g` and `theta_g` are the gimbal's at the

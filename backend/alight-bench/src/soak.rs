@@ -606,6 +606,9 @@ impl Pilot for Relaunching {
     fn can_arm(&self) -> Result<(), String> {
         self.inner.can_arm()
     }
+    fn flight_header(&self) -> alight_autopilot::FlightHeader {
+        self.inner.flight_header()
+    }
 
     fn tick(&mut self, now: Duration, operator: OperatorActions) -> TickOutput {
         let t0 = Instant::now();

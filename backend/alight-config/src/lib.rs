@@ -176,9 +176,7 @@ impl Config {
         }
 
         let policy_file = referenced_file(&sf.policy, path, "policy", "policy file")?;
-        let raw_policy: policy::RawPolicy = load_toml(&policy_file)?;
-        let policy = raw_policy.validate(&policy_file, &cam.gimbal)?;
-        check_commit_reachable(&policy, &cam.rig, &policy_file)?;
+        let policy = load_policy(&policy_file, &cam.gimbal, &cam.rig)?;
 
         Ok(Config {
             root: sf.root,
@@ -205,7 +203,19 @@ impl Config {
     }
 }
 
-/// A file named by `key` of `referenced_by`; a missing one is a reference error there.
+/// A policy file, checked for a camera with `gimbal`'s limits and `rig`'s sensors (as
+/// [`Config::load`] checks the one the service names; `alight replay --policy` reads another).
+pub fn load_policy(
+    path: &Path,
+    gimbal: &GimbalLimits,
+    rig: &CameraRig,
+) -> Result<PolicyParams, ConfigError> {
+    let raw: policy::RawPolicy = load_toml(path)?;
+    let policy = raw.validate(path, gimbal)?;
+    check_commit_reachable(&policy, rig, path)?;
+    Ok(policy)
+}
+
 /// `commit.area_above` is a fraction of the wide frame, carried to the other sensors by their
 /// fields of view ([`CommitPoints`]): on a fixed-lens sensor (wide, IR) it must stay below the
 /// largest fraction a square pad wholly in that frame can fill, or landing on it never commits.
@@ -237,6 +247,7 @@ fn check_commit_reachable(
     Ok(())
 }
 
+/// A file named by `key` of `referenced_by`; a missing one is a reference error there.
 fn referenced_file(
     file: &Path,
     referenced_by: &Path,

@@ -15,7 +15,7 @@
 use crate::error::ServiceError;
 use crate::pilot::{OperatorActions, PadSummary, Pilot, TickOutput, VideoFrame};
 use alight_autopilot::{
-    ControlLoop, Detected, DetectionWorker, LoopConfig, OperatorInput, TickRecord,
+    ControlLoop, Detected, DetectionWorker, FlightHeader, LoopConfig, OperatorInput, TickRecord,
 };
 use alight_config::Config;
 use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
@@ -182,6 +182,10 @@ impl<V: Vehicle + VehicleClock + 'static> Pilot for LoopPilot<V> {
                 selected: &p.id == selected,
             })
             .collect()
+    }
+
+    fn flight_header(&self) -> FlightHeader {
+        FlightHeader::new(self.control.config(), self.pads.values().cloned())
     }
 
     fn can_arm(&self) -> Result<(), String> {

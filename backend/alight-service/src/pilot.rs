@@ -5,6 +5,7 @@
 //! gathered since the last tick, and publishes what comes back. The implementation for the real
 //! loop (`alight-autopilot`'s `ControlLoop` over a `Vehicle`) lives in [`crate::flight`].
 
+use alight_autopilot::FlightHeader;
 use alight_core::{Mode, Sensor};
 use alight_vehicle::Frame;
 use serde::{Deserialize, Serialize};
@@ -84,6 +85,9 @@ pub trait Pilot: Send + 'static {
     fn pads(&self) -> Vec<PadSummary>;
     /// `Ok` when arming now would start a landing; otherwise the reason (HTTP 409).
     fn can_arm(&self) -> Result<(), String>;
+    /// The first line of a flight log started now: the camera, the policy's parameters and
+    /// every pad (what `alight replay` needs besides the ticks).
+    fn flight_header(&self) -> FlightHeader;
     /// One control tick at `now` on the loop's clock.
     fn tick(&mut self, now: Duration, operator: OperatorActions) -> TickOutput;
     /// Leave the aircraft safe before the service stops: zero velocity, zoom stopped, gimbal

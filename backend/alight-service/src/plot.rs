@@ -52,6 +52,19 @@ pub struct Sample {
     pub events: Vec<String>,
 }
 
+impl Sample {
+    /// A tick drawn from a policy's command (no events).
+    pub fn of_command(time_s: f64, c: &alight_core::Command) -> Sample {
+        let v = c.velocity;
+        Sample {
+            time_s,
+            mode: c.mode,
+            command: [v.forward_mps, v.right_mps, v.up_mps, v.yaw_rate_dps],
+            events: Vec::new(),
+        }
+    }
+}
+
 /// Read a flight log (JSON lines of tick records).
 pub fn read_flight(path: &Path) -> Result<Vec<Sample>, PlotError> {
     let read_error = |source| PlotError::Read {
@@ -82,6 +95,10 @@ pub fn parse_flight(text: &str) -> Result<Vec<Sample>, (usize, String)> {
         let err = |reason: String| (i + 1, reason);
         let v: serde_json::Value =
             serde_json::from_str(line).map_err(|e| err(format!("not JSON: {e}")))?;
+        if out.is_empty() && v.get("version").is_some() {
+            // The flight's header (`alight_autopilot::FlightHeader`): not a tick.
+            continue;
+        }
         let time_s = v["time_s"]
             .as_f64()
             .ok_or_else(|| err("no numeric `time_s`".into()))?;
@@ -187,15 +204,74 @@ pub fn draw(
         });
     };
     let text = font_ready(font);
-    let draw_err = |e: &dyn std::fmt::Display| PlotError::Draw {
+    let draw_err = |reason: String| PlotError::Draw {
         path: out.to_path_buf(),
-        reason: e.to_string(),
+        reason,
     };
-    let t0 = first.time_s;
-    let t1 = last.time_s.max(t0 + 1e-3);
+    let (t0, t1) = (first.time_s, last.time_s.max(first.time_s + 1e-3));
     let root = BitMapBackend::new(out, size).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| draw_err(&e))?;
-    let (top, bottom) = root.split_vertically(size.1 * 62 / 100);
+    root.fill(&WHITE).map_err(|e| draw_err(e.to_string()))?;
+    let caption = "alight flight: control signals by mode";
+    let events = draw_flight(&root, samples, (t0, t1), caption, text).map_err(draw_err)?;
+    root.present().map_err(|e| draw_err(e.to_string()))?;
+    Ok(PlotSummary {
+        ticks: samples.len(),
+        duration_s: t1 - t0,
+        events,
+        text,
+    })
+}
+
+/// Draw two flights over the same ticks one above the other, each named (`alight replay
+/// --plot`: the recorded commands and the replayed policy's).
+pub fn draw_comparison(
+    flights: [(&str, &[Sample]); 2],
+    out: &Path,
+    size: (u32, u32),
+    font: Option<&Path>,
+) -> Result<PlotSummary, PlotError> {
+    let times = flights.iter().flat_map(|(_, s)| s.iter().map(|s| s.time_s));
+    let (t0, t1) = times.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), t| {
+        (lo.min(t), hi.max(t))
+    });
+    if flights.iter().all(|(_, s)| s.is_empty()) {
+        return Err(PlotError::Empty {
+            path: out.to_path_buf(),
+        });
+    }
+    let t1 = t1.max(t0 + 1e-3);
+    let text = font_ready(font);
+    let draw_err = |reason: String| PlotError::Draw {
+        path: out.to_path_buf(),
+        reason,
+    };
+    let root = BitMapBackend::new(out, size).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| draw_err(e.to_string()))?;
+    let halves = root.split_evenly((2, 1));
+    let mut events = 0;
+    for (area, (name, samples)) in halves.iter().zip(flights) {
+        let caption = format!("{name}: control signals by mode");
+        events += draw_flight(area, samples, (t0, t1), &caption, text).map_err(draw_err)?;
+    }
+    root.present().map_err(|e| draw_err(e.to_string()))?;
+    Ok(PlotSummary {
+        ticks: flights[0].1.len(),
+        duration_s: t1 - t0,
+        events,
+        text,
+    })
+}
+
+/// One flight's two panels (velocity above, yaw rate below) over `t0..t1` on `area`; the
+/// number of events drawn.
+fn draw_flight<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    samples: &[Sample],
+    (t0, t1): (f64, f64),
+    caption: &str,
+    text: bool,
+) -> Result<usize, String> {
+    let (top, bottom) = area.split_vertically(area.dim_in_pixel().1 * 62 / 100);
     let velocity = samples
         .iter()
         .flat_map(|s| s.command[..3].iter().copied())
@@ -226,11 +302,11 @@ pub fn draw(
             .x_label_area_size(if text { 30 } else { 0 });
         builder.y_label_area_size(if text { 60 } else { 0 });
         if text && series.start == 0 {
-            builder.caption("alight flight: control signals by mode", ("sans-serif", 20));
+            builder.caption(caption, ("sans-serif", 20));
         }
         let mut chart = builder
             .build_cartesian_2d(t0..t1, y_range)
-            .map_err(|e| draw_err(&e))?;
+            .map_err(|e| e.to_string())?;
         // Mode background: one band per run of the same mode.
         let mut start = 0;
         for i in 1..=samples.len() {
@@ -243,14 +319,14 @@ pub fn draw(
                         [(x0, y_lo), (x1, y_hi)],
                         color,
                     )))
-                    .map_err(|e| draw_err(&e))?;
+                    .map_err(|e| e.to_string())?;
                 // Name the band where there is room (top panel only).
                 if text && series.start == 0 && (x1 - x0) / (t1 - t0) > 0.05 {
                     let label = samples[start].mode.as_str();
                     let at = (x0 + (t1 - t0) * 0.003, y_hi - (y_hi - y_lo) * 0.02);
                     chart
                         .draw_series(std::iter::once(Text::new(label, at, ("sans-serif", 12))))
-                        .map_err(|e| draw_err(&e))?;
+                        .map_err(|e| e.to_string())?;
                 }
                 start = i;
             }
@@ -262,7 +338,7 @@ pub fn draw(
         } else {
             mesh.x_labels(0).y_labels(0);
         }
-        mesh.draw().map_err(|e| draw_err(&e))?;
+        mesh.draw().map_err(|e| e.to_string())?;
         // Events: vertical lines.
         for s in samples.iter().filter(|s| !s.events.is_empty()) {
             if series.start == 0 {
@@ -273,7 +349,7 @@ pub fn draw(
                     vec![(s.time_s, y_lo), (s.time_s, y_hi)],
                     RGBColor(60, 60, 60).stroke_width(1),
                 )))
-                .map_err(|e| draw_err(&e))?;
+                .map_err(|e| e.to_string())?;
         }
         for k in series {
             let color = series_colors[k];
@@ -282,7 +358,7 @@ pub fn draw(
                     samples.iter().map(|s| (s.time_s, s.command[k])),
                     color.stroke_width(2),
                 ))
-                .map_err(|e| draw_err(&e))?;
+                .map_err(|e| e.to_string())?;
             if text {
                 line.label(series_names[k]).legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
@@ -296,16 +372,10 @@ pub fn draw(
                 .border_style(BLACK)
                 .position(SeriesLabelPosition::LowerRight)
                 .draw()
-                .map_err(|e| draw_err(&e))?;
+                .map_err(|e| e.to_string())?;
         }
     }
-    root.present().map_err(|e| draw_err(&e))?;
-    Ok(PlotSummary {
-        ticks: samples.len(),
-        duration_s: t1 - t0,
-        events: event_count,
-        text,
-    })
+    Ok(event_count)
 }
 
 /// Read `log` and draw it into `out` (PNG).
@@ -395,6 +465,39 @@ mod tests {
         let bytes = std::fs::read(&png).unwrap();
         assert_eq!(&bytes[1..4], b"PNG");
         assert!(bytes.len() > 5_000, "a real figure, {} bytes", bytes.len());
+    }
+
+    #[test]
+    fn a_header_line_is_not_a_tick_and_two_flights_draw_one_above_the_other() {
+        let text = [
+            r#"{"version":1,"pads":[]}"#.to_string(),
+            line(0.0, "approach", 1.0, "[]"),
+            line(0.05, "descent", 0.5, "[]"),
+        ]
+        .join("\n");
+        let samples = parse_flight(&text).expect("valid log");
+        assert_eq!(samples.len(), 2);
+        let dir = tempfile::tempdir().unwrap();
+        let png = dir.path().join("both.png");
+        let other = [Sample {
+            mode: Mode::Approach,
+            ..samples[1].clone()
+        }];
+        let summary = draw_comparison(
+            [("recorded", &samples), ("replayed", &other)],
+            &png,
+            (600, 700),
+            None,
+        )
+        .expect("plot");
+        assert_eq!(summary.ticks, 2);
+        let bytes = std::fs::read(&png).unwrap();
+        assert_eq!(&bytes[1..4], b"PNG");
+        let empty: [(&str, &[Sample]); 2] = [("a", &[]), ("b", &[])];
+        assert!(matches!(
+            draw_comparison(empty, &png, (600, 700), None),
+            Err(PlotError::Empty { .. })
+        ));
     }
 
     #[test]

@@ -13,6 +13,7 @@
 
 use crate::metrics::Metrics;
 use crate::settings::RecorderConfig;
+use alight_autopilot::{FlightHeader, FLIGHT_LOG_VERSION};
 use serde::Serialize;
 use std::collections::HashMap;
 use std::fs::File;
@@ -58,7 +59,11 @@ impl LogLine {
 }
 
 enum Message {
-    Start { id: String },
+    /// A flight begins; `header` is its log's first line.
+    Start {
+        id: String,
+        header: String,
+    },
     Line(LogLine),
     Finish,
 }
@@ -68,7 +73,7 @@ enum Message {
 pub struct FlightSummary {
     pub id: String,
     pub bytes: u64,
-    /// Number of lines (ticks) in the log.
+    /// Number of ticks in the log (its lines but the header).
     pub ticks: u64,
 }
 
@@ -115,20 +120,31 @@ impl Recorder {
         self.current.as_ref().map(|(id, _)| id.as_str())
     }
 
-    /// Record one tick: starts a flight when `armed` becomes true, ends it (after writing this
-    /// line) when it becomes false. Never blocks.
+    /// Record one tick: starts a flight when `armed` becomes true (its log's first line is
+    /// `header()`'s), ends it (after writing this line) when it becomes false. Never blocks.
     pub fn tick(
         &mut self,
         armed: bool,
         record: Arc<serde_json::Value>,
         events: Vec<Arc<serde_json::Value>>,
+        header: impl FnOnce() -> FlightHeader,
     ) {
         if self.current.is_none() {
             if !armed {
                 return;
             }
             let id = new_flight_id(&self.dir);
-            self.send(Message::Start { id: id.clone() });
+            // Written from the typed header, so that `version` comes first.
+            let header = serde_json::to_string(&header()).unwrap_or_else(|e| {
+                format!(
+                    "{{\"version\":{FLIGHT_LOG_VERSION},\"error\":{}}}",
+                    serde_json::Value::from(e.to_string())
+                )
+            });
+            self.send(Message::Start {
+                id: id.clone(),
+                header,
+            });
             self.current = Some((id, 0));
         }
         let Some((_, tick)) = self.current.as_mut() else {
@@ -203,6 +219,8 @@ struct Current {
     path: PathBuf,
     /// `None` while the file cannot be created (tried again at each budget check).
     file: Option<BufWriter<File>>,
+    /// The header, until it is written (before the first tick that is).
+    header: Option<String>,
     lines: u64,
     /// The free-space floor allows writing.
     writing: bool,
@@ -213,12 +231,13 @@ impl Writer {
         let mut current: Option<Current> = None;
         for m in rx {
             match m {
-                Message::Start { id } => {
+                Message::Start { id, header } => {
                     let path = log_file(&self.dir, &id);
                     let mut c = Current {
                         id,
                         path,
                         file: None,
+                        header: Some(header),
                         lines: 0,
                         writing: true,
                     };
@@ -239,9 +258,10 @@ impl Writer {
                             .fetch_add(1, Ordering::Relaxed);
                         continue;
                     };
-                    let written = serde_json::to_writer(&mut *w, &line.to_json())
-                        .map_err(std::io::Error::from)
-                        .and_then(|()| w.write_all(b"\n"))
+                    let header = c.header.take();
+                    let written = header
+                        .map_or(Ok(()), |h| writeln!(w, "{h}"))
+                        .and_then(|()| write_line(w, &line.to_json()))
                         .and_then(|()| w.flush());
                     match written {
                         Ok(()) => self.report(None),
@@ -569,6 +589,9 @@ impl FlightIndex {
             .rposition(|b| *b == b'\n')
             .map_or(0, |newline| newline + 1);
         c.lines += non_blank_lines(&fresh[..ended]);
+        if c.through == 0 && starts_with_header(&fresh[..ended]) {
+            c.lines -= 1;
+        }
         c.through += ended as u64;
         // The text after the last newline: a line still being written counts if it is whole.
         let (tail, _) = without_torn_line(&fresh[ended..]);
@@ -578,6 +601,21 @@ impl FlightIndex {
             c,
         ))
     }
+}
+
+/// Whether the log's first non-blank line is its header (a `version` first, as
+/// [`FlightHeader`] is written), which is not a tick.
+pub fn starts_with_header(bytes: &[u8]) -> bool {
+    bytes
+        .split(|b| *b == b'\n')
+        .find(|l| !l.iter().all(u8::is_ascii_whitespace))
+        .is_some_and(|l| l.trim_ascii_start().starts_with(b"{\"version\""))
+}
+
+/// One JSON line.
+fn write_line(w: &mut impl Write, value: &serde_json::Value) -> std::io::Result<()> {
+    serde_json::to_writer(&mut *w, value)?;
+    w.write_all(b"\n")
 }
 
 /// Lines of `bytes` with something other than whitespace in them.
@@ -721,7 +759,9 @@ mod tests {
         let now = dir.path().join("flight-20261223T130000Z.jsonl");
         let line = |t: u64| format!("{{\"tick\":{t}}}\n");
         let lines = |r: std::ops::Range<u64>| r.map(line).collect::<String>();
-        std::fs::write(&old, lines(0..100)).unwrap();
+        // The old log has a header (not a tick), the current one is from before headers.
+        let header = "{\"version\":1,\"pads\":[]}\n";
+        std::fs::write(&old, format!("{header}{}", lines(0..100))).unwrap();
         std::fs::write(&now, lines(0..10)).unwrap();
         let index = FlightIndex::default();
         let read = || index.read_bytes.load(Ordering::Relaxed);
@@ -736,7 +776,10 @@ mod tests {
         };
         assert_eq!(listed(&index), [100, 10]);
         let whole = read();
-        assert_eq!(whole, (lines(0..100).len() + lines(0..10).len()) as u64);
+        assert_eq!(
+            whole,
+            (header.len() + lines(0..100).len() + lines(0..10).len()) as u64
+        );
 
         // The current flight grows, and its last line is still being written.
         let mut f = std::fs::OpenOptions::new().append(true).open(&now).unwrap();
@@ -830,9 +873,9 @@ mod tests {
         let mut rec =
             Recorder::start(dir.path().to_path_buf(), budget(85_000, 0), metrics.clone()).unwrap();
         for i in 0..(3 * CHECK_EVERY_LINES) {
-            rec.tick(true, value(i), vec![]);
+            rec.tick(true, value(i), vec![], header);
         }
-        rec.tick(false, value(0), vec![]);
+        rec.tick(false, value(0), vec![], header);
         rec.close();
         let ids: Vec<String> = list_flights(dir.path())
             .unwrap()
@@ -854,8 +897,8 @@ mod tests {
         // start.
         let mut rec =
             Recorder::start(dir.path().to_path_buf(), budget(1_000, 0), metrics.clone()).unwrap();
-        rec.tick(true, value(0), vec![]);
-        rec.tick(false, value(1), vec![]);
+        rec.tick(true, value(0), vec![], header);
+        rec.tick(false, value(1), vec![], header);
         rec.close();
         let left = list_flights(dir.path()).unwrap();
         assert_eq!(left.len(), 1, "{left:?}");
@@ -868,6 +911,28 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         assert!(free_bytes(dir.path()).unwrap() > 0);
         assert!(free_bytes(&dir.path().join("missing")).is_err());
+    }
+
+    fn header() -> FlightHeader {
+        let pad = alight_core::PadLayout {
+            id: "visual".into(),
+            name: "visual".into(),
+            tags: vec![alight_core::PadTag {
+                id: 564,
+                family: alight_core::TagFamily::Tag36h11,
+                scale: 1.0,
+                offset: [0.0, 0.0],
+            }],
+            invert: alight_core::Inversion::default(),
+            sensor: alight_core::Sensor::Wide,
+            yaw_offset_deg: 0.0,
+        };
+        let cfg = alight_autopilot::LoopConfig::new(
+            alight_core::PolicyParams::default(),
+            alight_core::CameraRig::h20t(),
+            pad,
+        );
+        FlightHeader::new(&cfg, [])
     }
 
     fn value(i: u64) -> Arc<serde_json::Value> {
@@ -895,14 +960,14 @@ mod tests {
         let metrics = Arc::new(Metrics::default());
         let mut rec = Recorder::start(dir.path().to_path_buf(), NO_LIMIT, metrics.clone()).unwrap();
         // Idle ticks are not recorded.
-        rec.tick(false, value(0), vec![]);
+        rec.tick(false, value(0), vec![], header);
         assert!(rec.current_flight().is_none());
         for i in 1..=10 {
-            rec.tick(true, value(i), vec![]);
+            rec.tick(true, value(i), vec![], header);
         }
-        rec.tick(false, value(11), vec![value(99)]);
+        rec.tick(false, value(11), vec![value(99)], header);
         assert!(rec.current_flight().is_none());
-        rec.tick(false, value(12), vec![]);
+        rec.tick(false, value(12), vec![], header);
         rec.close();
         let flights = list_flights(dir.path()).unwrap();
         assert_eq!(flights.len(), 1);
@@ -913,12 +978,15 @@ mod tests {
             .lines()
             .map(|l| serde_json::from_str(l).unwrap())
             .collect();
-        for (n, l) in lines.iter().enumerate() {
+        let first: FlightHeader = serde_json::from_value(lines[0].clone()).unwrap();
+        assert_eq!(first, header(), "the first line is the flight's header");
+        assert_eq!(first.version, FLIGHT_LOG_VERSION);
+        for (n, l) in lines[1..].iter().enumerate() {
             assert_eq!(l["tick"], n as u64);
         }
-        assert_eq!(lines[3]["i"], 4, "the record's own fields are kept");
+        assert_eq!(lines[4]["i"], 4, "the record's own fields are kept");
         assert_eq!(
-            lines[10]["events"][0]["i"], 99,
+            lines[11]["events"][0]["i"], 99,
             "events are the tick's events"
         );
         assert_eq!(metrics.recorder_dropped.load(Ordering::Relaxed), 0);

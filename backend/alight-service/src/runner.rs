@@ -254,7 +254,9 @@ impl<P: Pilot> LoopState<P> {
             let _ = self.events_tx.send(Arc::from(msg.to_string()));
         }
         let record = Arc::new(out.record);
-        self.recorder.tick(out.armed, record.clone(), events);
+        let pilot = &self.pilot;
+        self.recorder
+            .tick(out.armed, record.clone(), events, || pilot.flight_header());
         self.status_tx.send_replace(Arc::new(Status {
             tick: self.tick,
             time_s: out.time_s,

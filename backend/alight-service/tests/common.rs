@@ -154,16 +154,42 @@ pub fn has_event(line: &serde_json::Value, kind: &str, action: Option<&str>) -> 
     })
 }
 
-/// The single flight log in `dir`, parsed.
-pub fn flight_lines(dir: &std::path::Path) -> Vec<serde_json::Value> {
+/// The text of the single flight log in `dir`.
+pub fn flight_log(dir: &std::path::Path) -> String {
     let flights = alight_service::recorder::list_flights(dir).expect("list");
     assert_eq!(flights.len(), 1, "one flight: {flights:?}");
     let path = dir.join(format!("{}.jsonl", flights[0].id));
-    std::fs::read_to_string(path)
-        .expect("flight log")
+    std::fs::read_to_string(path).expect("flight log")
+}
+
+/// The ticks of the single flight log in `dir`, parsed (its header line checked and left out).
+pub fn flight_lines(dir: &std::path::Path) -> Vec<serde_json::Value> {
+    let text = flight_log(dir);
+    let mut lines = text
         .lines()
-        .map(|l| serde_json::from_str(l).expect("JSON line"))
-        .collect()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).expect("JSON line"));
+    let header = lines.next().expect("a header line");
+    assert_eq!(
+        header["version"],
+        alight_autopilot::FLIGHT_LOG_VERSION,
+        "the first line is the header"
+    );
+    lines.collect()
+}
+
+/// `alight replay` of the single flight log in `dir` with its own policy reproduces every
+/// recorded command; returns the number of ticks replayed.
+pub fn replays_exactly(dir: &std::path::Path) -> usize {
+    let text = flight_log(dir);
+    let (header, ticks) = alight_autopilot::read_log(&text).expect("a replayable log");
+    let report = alight_autopilot::replay(&header, header.policy, &ticks).expect("replay");
+    assert_eq!(
+        (report.differing_ticks, &report.first_difference),
+        (0, &None),
+        "the recorded policy reproduces its flight"
+    );
+    assert_eq!(report.ticks, ticks.len());
+    report.ticks
 }
 
 /// Start the service flying `scenario` at `speed` x real time; `tweak` edits the settings.

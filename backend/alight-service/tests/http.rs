@@ -276,6 +276,9 @@ impl<P: Pilot> Pilot for Stalling<P> {
     fn can_arm(&self) -> Result<(), String> {
         self.inner.can_arm()
     }
+    fn flight_header(&self) -> alight_autopilot::FlightHeader {
+        self.inner.flight_header()
+    }
     fn tick(&mut self, now: Duration, operator: OperatorActions) -> TickOutput {
         while self.hold.load(Ordering::SeqCst) {
             self.held.store(true, Ordering::SeqCst);

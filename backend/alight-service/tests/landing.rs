@@ -75,6 +75,7 @@ async fn land(clients: usize) -> (f64, f64, Vec<serde_json::Value>) {
         assert!(received > clients as u64, "clients received the feed");
     }
     let lines = common::flight_lines(s.data.path());
+    assert_eq!(common::replays_exactly(s.data.path()), lines.len());
     (p50, p99, lines)
 }
 
@@ -241,6 +242,9 @@ async fn selecting_a_pad_during_a_landing_restarts_from_static_search() {
     assert_eq!(lines[i]["mode"], "static_search", "restarted");
     assert_eq!(lines[i]["pad"], "visual");
     assert!(has_event(&lines[i], "pad_selected", None));
+    assert_eq!(lines[i]["policy"]["restarted"], true);
+    // The replay builds the visual pad's policy where the loop did, and the abort replays.
+    common::replays_exactly(s.data.path());
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -7,7 +7,7 @@
 use crate::summary::{Outcome, RunResult};
 use alight_autopilot::Detected;
 use alight_autopilot::{ControlLoop, DetectionPacer, LoopConfig, OperatorInput, PadDetector};
-use alight_autopilot::{TickRecord, WorkerError};
+use alight_autopilot::{FlightHeader, TickRecord, WorkerError};
 use alight_config::camera::CameraFile;
 use alight_config::Config;
 use alight_core::{DetectorSettings, Mode, PadLayout, PolicyParams};
@@ -125,8 +125,17 @@ impl Log {
         })
     }
 
+    /// The log's first line: what `alight replay` needs besides the ticks.
+    fn header(&mut self, header: &FlightHeader) -> Result<(), TrialError> {
+        self.line(header)
+    }
+
     fn write(&mut self, record: &TickRecord, truth: &Truth) -> Result<(), TrialError> {
-        let line = serde_json::to_string(&LogLine { record, truth })
+        self.line(&LogLine { record, truth })
+    }
+
+    fn line(&mut self, value: &impl Serialize) -> Result<(), TrialError> {
+        let line = serde_json::to_string(value)
             .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, e));
         line.and_then(|l| writeln!(self.out, "{l}"))
             .map_err(|source| TrialError::Log {
@@ -239,7 +248,11 @@ pub fn run_with(
     let mut pacer = DetectionPacer::new(setup.detection_rate_hz, Duration::ZERO);
     let dt = Duration::from_secs_f64(1.0 / setup.control_rate_hz);
     let mut log = match log_dir {
-        Some(dir) => Some(Log::create(dir, &scenario.name, seed)?),
+        Some(dir) => {
+            let mut log = Log::create(dir, &scenario.name, seed)?;
+            log.header(&FlightHeader::new(control.config(), [pad.clone()]))?;
+            Some(log)
+        }
         None => None,
     };
 

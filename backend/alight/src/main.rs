@@ -43,6 +43,9 @@ enum Command {
     /// Bench check of the DJI aircraft link, propellers off: authority, joystick, gimbal, zoom
     /// and every stream, timed (needs a build with the `psdk` feature).
     PsdkProbe(cmd::psdk_probe::Args),
+    /// Feed a recorded flight through the policy again (the recorded one or `--policy FILE`)
+    /// and report where its commands and modes differ from the recorded ones.
+    Replay(cmd::replay::Args),
     /// Run the landing loop and the operator API (HTTP/WebSocket) with the simulator or a drone.
     Serve(cmd::serve::Args),
     /// Fly simulated landings headless (lock-step) and print their results, or the paper's table.
@@ -69,6 +72,7 @@ fn main() -> ExitCode {
         Command::GenCert(args) => cmd::gen_cert::run(args),
         Command::Plot(args) => cmd::plot::run(args),
         Command::PsdkProbe(args) => cmd::psdk_probe::run(args),
+        Command::Replay(args) => cmd::replay::run(args),
         Command::Serve(args) => cmd::serve::run(args),
         Command::Sim(args) => cmd::sim::run(args),
         Command::Soak(args) => cmd::soak::run(args),

@@ -188,16 +188,31 @@ fn a_killed_service_leaves_readable_logs_and_restarts_idle() {
         killed.push((target, log));
     }
 
-    // The logs read to their last complete line: every line a tick record, numbered from 0.
+    // The logs read to their last complete line: a header, then every line a tick record,
+    // numbered from 0; and a killed flight replays as far as it was written.
     let mut ticks = Vec::new();
     for (target, log) in &killed {
         let bytes = std::fs::read(log).expect("log");
         let (lines, _) = without_torn_line(&bytes);
-        let records: Vec<serde_json::Value> = lines
+        let mut records: Vec<serde_json::Value> = lines
             .split(|b| *b == b'\n')
             .filter(|l| !l.is_empty())
             .map(|l| serde_json::from_slice(l).expect("a complete line is JSON"))
             .collect();
+        let header = records.remove(0);
+        assert_eq!(
+            header["version"],
+            alight_autopilot::FLIGHT_LOG_VERSION,
+            "{target}"
+        );
+        let text = std::str::from_utf8(lines).expect("UTF-8");
+        let (header, replayable) = alight_autopilot::read_log(text).expect("replayable");
+        let replay = alight_autopilot::replay(&header, header.policy, &replayable).expect("replay");
+        assert_eq!(
+            (replay.ticks, replay.differing_ticks),
+            (records.len(), 0),
+            "{target}"
+        );
         for (n, r) in records.iter().enumerate() {
             assert_eq!(r["tick"].as_u64(), Some(n as u64), "{target}: {r}");
         }
@@ -226,6 +241,10 @@ fn a_killed_service_leaves_readable_logs_and_restarts_idle() {
     let id = list["flights"][2]["id"].as_str().expect("id");
     let (code, body) = served.request("GET", &format!("/api/flights/{id}"));
     assert_eq!(code, 200);
-    assert_eq!(body.lines().count() as u64, ticks[2]);
+    assert_eq!(
+        body.lines().count() as u64,
+        ticks[2] + 1,
+        "the header and every tick"
+    );
     served.kill();
 }

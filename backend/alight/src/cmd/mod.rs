@@ -8,6 +8,7 @@ pub mod detect;
 pub mod gen_cert;
 pub mod plot;
 pub mod psdk_probe;
+pub mod replay;
 pub mod serve;
 pub mod sim;
 pub mod soak;
