@@ -322,7 +322,9 @@ function renderStatus(s) {
   const name = $('mode-name');
   name.dataset.mode = mode;
   setText('mode-name', info.label);
-  setText('mode-wire', mode);
+  // Why an aborted landing was aborted (`abort_reason`, kept while it stays aborted).
+  const why = typeof s.abort_reason === 'string' ? ` \u00b7 ${s.abort_reason.replace(/_/g, ' ')}` : '';
+  setText('mode-wire', `${mode}${why}`);
   setText('mode-age', `t = ${fmt(s.time_s, 1)} s`);
   diagram.setMode(mode);
 

@@ -5,7 +5,8 @@
 //! loop never reads a clock and never blocks beyond the vehicle's own (prompt) calls.
 //!
 //! Safety, in the order it is applied each tick:
-//! - a pilot stick deflection over the threshold while armed aborts at once (reason `pilot`);
+//! - a pilot stick deflection over the threshold while armed aborts at once (reason
+//!   `pilot_override`);
 //! - the vehicle's `AuthorityLost` event aborts (reason `authority_lost`);
 //! - telemetry or frames older than the staleness limit while armed, a lost link, or a vehicle
 //!   call that failed on the previous tick make the observation `inputs_stale`: the loop sends
@@ -22,8 +23,8 @@ use crate::detection::{
 };
 use crate::history::{Pose, PoseHistory};
 use crate::record::{
-    Angles, CommandRecord, DetectionRecord, EstimateRecord, Fault, LoopEvent, PolicyStep,
-    TagRecord, TickRecord, VehicleRecord,
+    AbortReason, Angles, CommandRecord, DetectionRecord, EstimateRecord, Fault, LoopEvent,
+    PolicyStep, TagRecord, TickRecord, VehicleRecord,
 };
 use alight_core::angle::wrap_deg;
 use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
@@ -37,7 +38,7 @@ use alight_core::policy::Policy;
 use alight_core::{CameraRig, GimbalAngles, Mode, Observation, PadDetection, PadLayout};
 use alight_core::{PolicyParams, Sensor};
 use alight_vehicle::{
-    Frame, FrameStamp, LandingTarget, Telemetry, Vehicle, VehicleError, VehicleEvent,
+    Frame, FrameStamp, LandingTarget, Telemetry, Vehicle, VehicleCall, VehicleError, VehicleEvent,
 };
 use std::time::Duration;
 
@@ -79,8 +80,8 @@ impl LoopConfig {
 pub struct OperatorInput {
     /// Start the landing (from Idle, Aborted or Landed).
     pub arm: bool,
-    /// End autonomy: hover, authority released.
-    pub abort: bool,
+    /// End autonomy for this reason: hover, authority released.
+    pub abort: Option<AbortReason>,
     /// Follow this pad from now on; during a landing, restart from Static Search.
     pub select_pad: Option<PadLayout>,
 }
@@ -145,6 +146,8 @@ pub struct ControlLoop {
     took_detection: bool,
     /// The detection taken this tick, for [`Vehicle::landing_target`].
     landing_target: Option<LandingTarget>,
+    /// Why the last landing was aborted.
+    abort_reason: Option<AbortReason>,
 }
 
 /// The faults and events a tick collects as it goes.
@@ -155,12 +158,12 @@ struct TickLog {
 
 impl TickLog {
     /// Record a failed vehicle call.
-    fn call(&mut self, call: &str, result: Result<(), VehicleError>) -> bool {
+    fn call(&mut self, call: VehicleCall, result: Result<(), VehicleError>) -> bool {
         match result {
             Ok(()) => true,
             Err(e) => {
                 self.faults.push(Fault::Vehicle {
-                    call: call.to_string(),
+                    call,
                     error: e.to_string(),
                 });
                 false
@@ -200,6 +203,7 @@ impl ControlLoop {
             confirmation_pending: false,
             took_detection: false,
             landing_target: None,
+            abort_reason: None,
         }
     }
 
@@ -248,7 +252,7 @@ impl ControlLoop {
             faults: Vec::new(),
         };
         let mut arm = operator.arm;
-        let mut abort_reason: Option<&str> = operator.abort.then_some("operator");
+        let mut abort_reason = operator.abort;
 
         let restarted = operator.select_pad.is_some();
         if let Some(pad) = operator.select_pad {
@@ -276,7 +280,7 @@ impl ControlLoop {
         self.took_detection = self.take_detection(detection, &mut log);
         if let Some(target) = self.landing_target.take() {
             if self.mode.is_active() {
-                log.call("landing_target", vehicle.landing_target(&target));
+                log.call(VehicleCall::LandingTarget, vehicle.landing_target(&target));
             }
         }
         if let Some(t) = newest_frame_at {
@@ -305,7 +309,7 @@ impl ControlLoop {
                 let deflection = t.sticks.max_deflection();
                 if deflection > self.cfg.pilot_override_threshold {
                     log.events.push(LoopEvent::PilotOverride { deflection });
-                    abort_reason = Some("pilot");
+                    abort_reason = Some(AbortReason::PilotOverride);
                 }
             }
         }
@@ -331,9 +335,8 @@ impl ControlLoop {
         let observation = self.observation(arm, abort_reason.is_some(), hold, estimate);
         let command = self.policy.step(&observation, now);
         if let Some(reason) = abort_reason {
-            log.events.push(LoopEvent::Abort {
-                reason: reason.to_string(),
-            });
+            log.events.push(LoopEvent::Abort { reason });
+            self.abort_reason = Some(reason);
         }
 
         let previous = self.mode;
@@ -376,7 +379,7 @@ impl ControlLoop {
         &mut self,
         vehicle: &mut dyn Vehicle,
         log: &mut TickLog,
-        abort_reason: &mut Option<&str>,
+        abort_reason: &mut Option<AbortReason>,
     ) {
         match vehicle.telemetry() {
             Ok(t) => {
@@ -388,7 +391,7 @@ impl ControlLoop {
                     self.lose_link(log);
                 }
                 log.faults.push(Fault::Vehicle {
-                    call: "telemetry".into(),
+                    call: VehicleCall::Telemetry,
                     error: e.to_string(),
                 });
             }
@@ -399,7 +402,7 @@ impl ControlLoop {
                     self.authority = false;
                     log.events.push(LoopEvent::AuthorityLost { reason });
                     if self.mode.is_active() {
-                        *abort_reason = Some("authority_lost");
+                        *abort_reason = Some(AbortReason::AuthorityLost);
                     }
                 }
                 VehicleEvent::LinkLost => self.lose_link(log),
@@ -631,7 +634,7 @@ impl ControlLoop {
         log: &mut TickLog,
     ) {
         if !self.authority {
-            if log.call("obtain_authority", vehicle.obtain_authority()) {
+            if log.call(VehicleCall::ObtainAuthority, vehicle.obtain_authority()) {
                 self.authority = true;
                 log.events.push(LoopEvent::AuthorityObtained);
             } else {
@@ -649,7 +652,7 @@ impl ControlLoop {
                 if e == VehicleError::NoAuthority {
                     self.authority = false;
                 }
-                log.call("send_velocity", Err(e));
+                log.call(VehicleCall::SendVelocity, Err(e));
             }
         }
         let gimbal = if hold {
@@ -667,10 +670,10 @@ impl ControlLoop {
                 // Back to the sensor that streams while a switch away from it is still pending
                 // (or being retried by the vehicle): cancel that switch.
                 if self.requested_stream.take().is_some() {
-                    log.call("set_stream", vehicle.set_stream(switch.to));
+                    log.call(VehicleCall::SetStream, vehicle.set_stream(switch.to));
                 }
             } else if self.requested_stream != Some(switch.to)
-                && log.call("set_stream", vehicle.set_stream(switch.to))
+                && log.call(VehicleCall::SetStream, vehicle.set_stream(switch.to))
             {
                 self.requested_stream = Some(switch.to);
                 sent.stream = Some(switch.to);
@@ -680,7 +683,7 @@ impl ControlLoop {
         }
         if command.land
             && !self.landing_started
-            && log.call("start_landing", vehicle.start_landing())
+            && log.call(VehicleCall::StartLanding, vehicle.start_landing())
         {
             self.landing_started = true;
             sent.land = true;
@@ -688,7 +691,7 @@ impl ControlLoop {
         }
         if self.confirmation_pending && self.landing_started {
             self.confirmation_pending = false;
-            if log.call("confirm_landing", vehicle.confirm_landing()) {
+            if log.call(VehicleCall::ConfirmLanding, vehicle.confirm_landing()) {
                 log.events.push(LoopEvent::LandingConfirmed);
             }
         }
@@ -736,7 +739,8 @@ impl ControlLoop {
                 (Some(now), Some(at)) => now.saturating_sub(at) >= DOWN_RESEND_AFTER,
                 _ => false,
             };
-        if (self.sent_gimbal != Some(gimbal) || again) && log.call("gimbal", vehicle.gimbal(gimbal))
+        if (self.sent_gimbal != Some(gimbal) || again)
+            && log.call(VehicleCall::Gimbal, vehicle.gimbal(gimbal))
         {
             self.sent_gimbal = Some(gimbal);
             self.gimbal_sent_at = clock;
@@ -757,7 +761,7 @@ impl ControlLoop {
             ZoomAction::None => ZoomAction::Stop,
             other => other,
         };
-        if self.sent_zoom != Some(action) && log.call("zoom", vehicle.zoom(action)) {
+        if self.sent_zoom != Some(action) && log.call(VehicleCall::Zoom, vehicle.zoom(action)) {
             self.sent_zoom = Some(action);
             sent.zoom = Some(action);
         }
@@ -783,19 +787,24 @@ impl ControlLoop {
         }
         self.landing_started = false;
         self.confirmation_pending = false;
-        if self.authority && log.call("send_velocity", vehicle.send_velocity(Velocity::ZERO)) {
+        if self.authority
+            && log.call(
+                VehicleCall::SendVelocity,
+                vehicle.send_velocity(Velocity::ZERO),
+            )
+        {
             *sent = CommandRecord::idle();
         }
-        if self.authority && log.call("release_authority", vehicle.release_authority()) {
+        if self.authority && log.call(VehicleCall::ReleaseAuthority, vehicle.release_authority()) {
             log.events.push(LoopEvent::AuthorityReleased);
         }
         // Released or not, alight no longer flies: never retry into a pilot's hands.
         self.authority = false;
-        if log.call("zoom", vehicle.zoom(ZoomAction::Stop)) {
+        if log.call(VehicleCall::Zoom, vehicle.zoom(ZoomAction::Stop)) {
             self.sent_zoom = Some(ZoomAction::Stop);
             sent.zoom = Some(ZoomAction::Stop);
         }
-        if log.call("gimbal", vehicle.gimbal(GimbalCommand::Down)) {
+        if log.call(VehicleCall::Gimbal, vehicle.gimbal(GimbalCommand::Down)) {
             self.sent_gimbal = Some(GimbalCommand::Down);
             self.gimbal_sent_at = self.telemetry.as_ref().map(|t| t.time);
             sent.gimbal = Some(GimbalCommand::Down);
@@ -804,14 +813,14 @@ impl ControlLoop {
         // sensor that streams is requested instead, which ends it.
         if self.requested_stream.take().is_some() {
             if let Some(streaming) = self.telemetry.as_ref().map(|t| t.sensor) {
-                log.call("set_stream", vehicle.set_stream(streaming));
+                log.call(VehicleCall::SetStream, vehicle.set_stream(streaming));
             }
         }
     }
 
     /// Cancels the flight controller's landing; alight no longer waits to confirm it.
     fn cancel_landing(&mut self, vehicle: &mut dyn Vehicle, log: &mut TickLog) {
-        if log.call("cancel_landing", vehicle.cancel_landing()) {
+        if log.call(VehicleCall::CancelLanding, vehicle.cancel_landing()) {
             log.events.push(LoopEvent::LandingCancelled);
         }
         self.landing_started = false;
@@ -855,6 +864,7 @@ impl ControlLoop {
                 link: self.link,
             },
             events: log.events,
+            abort_reason: self.abort_reason.filter(|_| self.mode == Mode::Aborted),
             faults,
             policy: step,
         }

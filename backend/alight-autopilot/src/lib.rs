@@ -28,8 +28,8 @@ pub use control::{ControlLoop, LoopConfig, OperatorInput};
 pub use detection::{to_pad_detection, Detected, FrameMeta};
 pub use pacing::{DetectionPacer, DetectionWorker, PadDetector, WorkerError};
 pub use record::{
-    Angles, CommandRecord, DetectionRecord, EstimateRecord, Fault, LoopEvent, PolicyStep,
-    TickRecord,
+    AbortReason, Angles, CommandRecord, DetectionRecord, EstimateRecord, Fault, LoopEvent,
+    PolicyStep, TickRecord,
 };
 pub use replay::{
     read_log, replay, FlightHeader, ReplayError, ReplayReport, ReplayTick, FLIGHT_LOG_VERSION,

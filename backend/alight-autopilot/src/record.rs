@@ -6,6 +6,7 @@ use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
 use alight_core::estimate::EstimateUpdate;
 use alight_core::observation::{GroundOffset, GroundVelocity};
 use alight_core::{Command, Mode, Observation, PadDetection, Sensor, TagFamily};
+use alight_vehicle::VehicleCall;
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
 
@@ -37,6 +38,8 @@ pub struct TickRecord {
     pub vehicle: VehicleRecord,
     /// What happened this tick (mode changes, operator actions, safety actions).
     pub events: Vec<LoopEvent>,
+    /// Why the landing was aborted, while it stays aborted (none in every other mode).
+    pub abort_reason: Option<AbortReason>,
     /// Faults active this tick.
     pub faults: Vec<Fault>,
     /// What the policy was given this tick and what it decided (before the loop's safety
@@ -166,9 +169,9 @@ pub enum LoopEvent {
     },
     /// The operator armed the landing.
     Armed,
-    /// Autonomy ended by abort; `reason` is `operator`, `pilot` or `authority_lost`.
+    /// Autonomy ended by abort.
     Abort {
-        reason: String,
+        reason: AbortReason,
     },
     /// A stick was deflected past the override threshold (fraction of full range).
     PilotOverride {
@@ -200,6 +203,23 @@ pub enum LoopEvent {
     },
 }
 
+/// Why autonomy was ended by an abort.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AbortReason {
+    /// The operator asked (`POST /api/abort`, the dashboard's Abort).
+    Operator,
+    /// The last dashboard connection closed and the service is set to hover on client loss.
+    ClientLost,
+    /// The service is shutting down.
+    Shutdown,
+    /// A stick was deflected past the override threshold.
+    PilotOverride,
+    /// The vehicle took joystick authority away (the pilot's remote controller, a mode change
+    /// on the autopilot).
+    AuthorityLost,
+}
+
 /// A condition that makes the loop hold position, or a vehicle call that failed.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", tag = "kind")]
@@ -211,7 +231,7 @@ pub enum Fault {
     /// The vehicle reported the link lost.
     LinkLost,
     /// A vehicle call failed (the loop holds position for the next tick).
-    Vehicle { call: String, error: String },
+    Vehicle { call: VehicleCall, error: String },
     /// The detector failed on a frame.
     Detector { error: String },
 }

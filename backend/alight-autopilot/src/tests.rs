@@ -3,14 +3,14 @@
 use crate::control::{ControlLoop, LoopConfig, OperatorInput};
 use crate::detection::{Detected, FrameMeta};
 use crate::pacing::DetectionPacer;
-use crate::record::{Fault, LoopEvent, TickRecord};
+use crate::record::{AbortReason, Fault, LoopEvent, TickRecord};
 use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
 use alight_core::{
     CameraRig, GimbalAngles, Inversion, Mode, PadLayout, PadTag, PolicyParams, Sensor, TagFamily,
 };
 use alight_vehicle::{
     FlightStatus, Frame, FrameStamp, LandingTarget, PixelFormat, Sticks, Telemetry, Vehicle,
-    VehicleError, VehicleEvent,
+    VehicleCall, VehicleError, VehicleEvent,
 };
 use alight_vision::{FrameDetections, PadObservation, TagDetection};
 use std::collections::VecDeque;
@@ -248,7 +248,7 @@ fn arm() -> OperatorInput {
 
 fn abort() -> OperatorInput {
     OperatorInput {
-        abort: true,
+        abort: Some(AbortReason::Operator),
         ..OperatorInput::default()
     }
 }
@@ -278,8 +278,17 @@ fn authority_is_obtained_on_arm_and_released_on_abort() {
     assert_handed_back(&v);
     assert_eq!(v.count(|c| *c == Call::Obtain), 1);
     assert!(r.events.contains(&LoopEvent::Abort {
-        reason: "operator".into()
+        reason: AbortReason::Operator
     }));
+    assert_eq!(r.abort_reason, Some(AbortReason::Operator));
+    // The reason stays on the record while the landing stays aborted, and goes with a new one.
+    let r = tick(&mut lp, &mut v, ms(200), None, OperatorInput::default());
+    assert_eq!(
+        (r.mode, r.abort_reason),
+        (Mode::Aborted, Some(AbortReason::Operator))
+    );
+    let r = tick(&mut lp, &mut v, ms(250), None, arm());
+    assert_eq!((r.mode, r.abort_reason), (Mode::StaticSearch, None));
 }
 
 #[test]
@@ -411,8 +420,9 @@ fn pilot_override_aborts_with_reason_pilot() {
     let r = tick(&mut lp, &mut v, ms(100), None, OperatorInput::default());
     assert_eq!(r.mode, Mode::Aborted);
     assert!(r.events.contains(&LoopEvent::Abort {
-        reason: "pilot".into()
+        reason: AbortReason::PilotOverride
     }));
+    assert_eq!(r.abort_reason, Some(AbortReason::PilotOverride));
     assert!(r
         .events
         .iter()
@@ -431,8 +441,9 @@ fn authority_lost_event_aborts_without_releasing_again() {
     let r = tick(&mut lp, &mut v, ms(50), None, OperatorInput::default());
     assert_eq!(r.mode, Mode::Aborted);
     assert!(r.events.contains(&LoopEvent::Abort {
-        reason: "authority_lost".into()
+        reason: AbortReason::AuthorityLost
     }));
+    assert_eq!(r.abort_reason, Some(AbortReason::AuthorityLost));
     let exit = &v.calls[before..];
     assert!(!exit.contains(&Call::Release) && !exit.iter().any(|c| matches!(c, Call::Velocity(_))));
     assert!(exit.contains(&Call::Gimbal(GimbalCommand::Down)));
@@ -484,10 +495,9 @@ fn vehicle_errors_become_faults_and_the_next_tick_hovers() {
     v.failing.push("obtain_authority");
     let r = tick(&mut lp, &mut v, ms(0), None, arm());
     assert!(!r.vehicle.authority);
-    assert!(r
-        .faults
-        .iter()
-        .any(|f| matches!(f, Fault::Vehicle { call, .. } if call == "obtain_authority")));
+    assert!(r.faults.iter().any(
+        |f| matches!(f, Fault::Vehicle { call, .. } if *call == VehicleCall::ObtainAuthority)
+    ));
     assert!(!v.calls.iter().any(|c| matches!(c, Call::Velocity(_))));
     // Retried on the next tick, which holds position after the failure.
     v.failing.clear();
@@ -508,7 +518,7 @@ fn vehicle_errors_become_faults_and_the_next_tick_hovers() {
     assert!(r
         .faults
         .iter()
-        .any(|f| matches!(f, Fault::Vehicle { call, .. } if call == "telemetry")));
+        .any(|f| matches!(f, Fault::Vehicle { call, .. } if *call == VehicleCall::Telemetry)));
 }
 
 /// Centred detections take the policy through every state to Commit in about 45 ticks.
@@ -595,13 +605,13 @@ fn a_payload_command_failed_on_the_vehicle_is_a_fault() {
     let (mut lp, mut v) = (control_loop(), RecordingVehicle::new());
     tick(&mut lp, &mut v, ms(0), None, arm());
     v.events.push_back(VehicleEvent::CommandFailed {
-        call: "stream switch to ir".into(),
-        error: "PSDK error 0x00000000000000EC".into(),
+        call: VehicleCall::SetStream,
+        error: "to ir: PSDK error 0x00000000000000EC".into(),
     });
     let r = tick(&mut lp, &mut v, ms(50), None, OperatorInput::default());
     assert!(r.faults.contains(&Fault::Vehicle {
-        call: "stream switch to ir".into(),
-        error: "PSDK error 0x00000000000000EC".into(),
+        call: VehicleCall::SetStream,
+        error: "to ir: PSDK error 0x00000000000000EC".into(),
     }));
     assert!(r.armed, "a failed payload command does not end the landing");
 }

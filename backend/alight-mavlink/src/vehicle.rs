@@ -17,7 +17,9 @@ use crate::state::{ned_to_body, LinkState, Reaction};
 use crate::video::VideoStream;
 use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
 use alight_core::Sensor;
-use alight_vehicle::{Frame, LandingTarget, Telemetry, Vehicle, VehicleError, VehicleEvent};
+use alight_vehicle::{
+    Frame, LandingTarget, Telemetry, Vehicle, VehicleCall, VehicleError, VehicleEvent,
+};
 use mavlink::common::{MavCmd, MavMessage, MavResult};
 use mavlink::MessageData;
 use std::collections::VecDeque;
@@ -426,13 +428,13 @@ fn report_ack(ack: &mavlink::common::COMMAND_ACK_DATA, events: &mut Vec<VehicleE
             tracing::info!(result = ?ack.result, "MAVLink: a telemetry stream request was refused");
             return;
         }
-        MavCmd::MAV_CMD_NAV_LAND => "start_landing",
-        MavCmd::MAV_CMD_DO_MOUNT_CONTROL => "gimbal",
-        MavCmd::MAV_CMD_SET_CAMERA_ZOOM => "zoom",
+        MavCmd::MAV_CMD_NAV_LAND => VehicleCall::StartLanding,
+        MavCmd::MAV_CMD_DO_MOUNT_CONTROL => VehicleCall::Gimbal,
+        MavCmd::MAV_CMD_SET_CAMERA_ZOOM => VehicleCall::Zoom,
         _ => return,
     };
     events.push(VehicleEvent::CommandFailed {
-        call: call.into(),
+        call,
         error: format!("{:?} answered {:?}", ack.command, ack.result),
     });
 }

@@ -398,7 +398,7 @@ fn every_message_alight_sends_and_reads_agrees_with_pymavlink() {
         match wait_event_for(
             &mut vehicle,
             Duration::from_millis(500),
-            |e| matches!(e, VehicleEvent::CommandFailed { call, .. } if call == "zoom"),
+            |e| matches!(e, VehicleEvent::CommandFailed { call, .. } if *call == alight_vehicle::VehicleCall::Zoom),
         ) {
             true => Ok(()),
             false => Err(VehicleError::Timeout("CommandFailed")),

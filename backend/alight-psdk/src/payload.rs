@@ -25,7 +25,7 @@ use crate::convert::{self, GimbalCall, ZoomCall};
 use crate::sys::*;
 use alight_core::command::GimbalCommand;
 use alight_core::Sensor;
-use alight_vehicle::{VehicleError, VehicleEvent};
+use alight_vehicle::{VehicleCall, VehicleError, VehicleEvent};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -370,11 +370,12 @@ impl Worker {
         }
     }
 
-    fn report(&self, call: String, error: &VehicleError) {
-        tracing::warn!(%call, %error, "payload command failed");
+    /// `what`: the command as sent (its arguments), which goes into the event's error text.
+    fn report(&self, call: VehicleCall, what: String, error: &VehicleError) {
+        tracing::warn!(?call, %what, %error, "payload command failed");
         self.sink.event(VehicleEvent::CommandFailed {
             call,
-            error: error.to_string(),
+            error: format!("{what}: {error}"),
         });
     }
 
@@ -410,7 +411,7 @@ impl Worker {
                 // Unknown after a failure: the next command is sent whatever it is, and a
                 // failing speed rotation is not renewed into a stream of errors.
                 self.gimbal = GimbalState::Unknown;
-                self.report(format!("gimbal {command:?}"), &e);
+                self.report(VehicleCall::Gimbal, format!("{command:?}"), &e);
             }
         }
     }
@@ -454,7 +455,7 @@ impl Worker {
                 // A zoom left running would run to its end stop: a stop is tried again.
                 self.zoom_stop_retry =
                     matches!(call, ZoomCall::Stop).then(|| Instant::now() + ZOOM_STOP_RETRY);
-                self.report(format!("zoom {call:?}"), &e);
+                self.report(VehicleCall::Zoom, format!("{call:?}"), &e);
             }
         }
     }
@@ -478,7 +479,7 @@ impl Worker {
                     at: Instant::now() + wait,
                     wait,
                 });
-                self.report(format!("stream switch to {to}"), &e);
+                self.report(VehicleCall::SetStream, format!("to {to}"), &e);
             }
         }
     }

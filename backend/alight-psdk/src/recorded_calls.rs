@@ -9,7 +9,7 @@ use crate::sys::*;
 use crate::{Clock, PsdkError, PsdkVehicle};
 use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
 use alight_core::Sensor;
-use alight_vehicle::{FlightStatus, Vehicle, VehicleError, VehicleEvent};
+use alight_vehicle::{FlightStatus, Vehicle, VehicleCall, VehicleError, VehicleEvent};
 use serialport::{SerialPort, TTYPort};
 use std::io::Read;
 use std::path::Path;
@@ -751,8 +751,9 @@ fn sdk_rejections_become_typed_errors() {
     rig.settle();
     match rig.vehicle.poll_event() {
         Some(VehicleEvent::CommandFailed { call, error }) => {
-            assert!(call.starts_with("gimbal Speed"), "{call}");
-            assert_eq!(error, "gimbal timed out");
+            assert_eq!(call, VehicleCall::Gimbal);
+            assert!(error.starts_with("Speed"), "{error}");
+            assert!(error.ends_with(": gimbal timed out"), "{error}");
         }
         other => panic!("expected CommandFailed, got {other:?}"),
     }
@@ -1010,8 +1011,9 @@ fn a_failed_stream_start_keeps_the_old_sensor_streaming_and_is_retried() {
     let t = rig.vehicle.telemetry().expect("telemetry");
     assert_eq!(t.sensor, Sensor::Zoom, "the old sensor still streams");
     match rig.vehicle.poll_event() {
-        Some(VehicleEvent::CommandFailed { call, .. }) => {
-            assert_eq!(call, "stream switch to ir")
+        Some(VehicleEvent::CommandFailed { call, error }) => {
+            assert_eq!(call, VehicleCall::SetStream);
+            assert!(error.starts_with("to ir: "), "{error}");
         }
         other => panic!("expected CommandFailed, got {other:?}"),
     }

@@ -255,7 +255,7 @@ impl<V: Vehicle + VehicleClock + 'static> Pilot for LoopPilot<V> {
         }
         let input = OperatorInput {
             arm: operator.arm,
-            abort: operator.abort.is_some(),
+            abort: operator.abort,
             select_pad,
         };
         let mut stamped = SendStamp {

@@ -27,17 +27,10 @@ pub struct PadSummary {
     pub selected: bool,
 }
 
-/// Why autonomy was ended from the service side.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum AbortReason {
-    /// `POST /api/abort`.
-    Operator,
-    /// The last dashboard connection closed and `hover_on_client_loss` is set.
-    ClientLost,
-    /// The service is shutting down.
-    Shutdown,
-}
+/// Why autonomy was ended: the service asks with `Operator`, `ClientLost` or `Shutdown`; the
+/// loop's own safety gives the others. The reason reaches the loop's event, its record while
+/// the landing stays aborted (`abort_reason` of `/api/status`) and the flight log.
+pub use alight_autopilot::AbortReason;
 
 /// The operator's requests gathered for one tick.
 #[derive(Debug, Clone, Default, PartialEq)]

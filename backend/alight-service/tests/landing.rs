@@ -289,9 +289,20 @@ async fn losing_the_last_dashboard_aborts_only_when_configured() {
             })
         });
         assert_eq!(client_lost, hover, "client-loss abort iff configured");
+        // The loop's own abort says why, and so does the record while the landing stays
+        // aborted: the client's loss, or else the service's shutdown.
+        let why = if hover { "client_lost" } else { "shutdown" };
+        let loop_abort = lines.iter().any(|l| {
+            l["events"].as_array().is_some_and(|evs| {
+                evs.iter()
+                    .any(|e| e["kind"] == "abort" && e["reason"] == why)
+            })
+        });
+        assert!(loop_abort, "the loop's abort event has reason {why}");
         // Stopping the service ends autonomy safely either way.
         let last = lines.last().unwrap();
         assert_eq!(last["mode"], "aborted");
+        assert_eq!(last["abort_reason"], why);
         assert!(command_is_zero(last));
     }
 }

@@ -164,7 +164,25 @@ pub enum VehicleEvent {
     /// A command the vehicle accepted and carries out on its own thread (gimbal, zoom, stream
     /// switch) failed there. The state it would have changed stays as it was (a failed stream
     /// switch keeps the old sensor streaming); the vehicle retries where that is safe.
-    CommandFailed { call: String, error: String },
+    CommandFailed { call: VehicleCall, error: String },
+}
+
+/// A call of the [`Vehicle`] trait, by name: which one failed ([`VehicleEvent::CommandFailed`],
+/// the loop's vehicle fault).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VehicleCall {
+    Telemetry,
+    ObtainAuthority,
+    ReleaseAuthority,
+    SendVelocity,
+    Gimbal,
+    Zoom,
+    SetStream,
+    StartLanding,
+    CancelLanding,
+    ConfirmLanding,
+    LandingTarget,
 }
 
 /// The direction to the pad from one frame, for an autopilot that flies its own precision

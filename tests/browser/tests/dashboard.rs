@@ -442,6 +442,9 @@ async fn abort_during_approach(b: &mut Browser, service: &Service) -> Result<See
     wait_message(b, "Abort sent").await?;
     b.wait_text("#events", "abort: reason operator", SHORT)
         .await?;
+    // The mode line says why the landing was aborted.
+    b.wait_text("#mode-wire", "aborted \u{b7} operator", SHORT)
+        .await?;
     b.screenshot("aborted").await?;
     b.wait_js(
         "Aborted with zero velocity and no authority",
