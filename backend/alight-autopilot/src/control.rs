@@ -433,7 +433,9 @@ impl ControlLoop {
         let found = match &d.result {
             Ok(found) => found,
             Err(e) => {
-                log.faults.push(Fault::Detector { error: e.clone() });
+                log.faults.push(Fault::Detector {
+                    error: e.to_string(),
+                });
                 return false;
             }
         };

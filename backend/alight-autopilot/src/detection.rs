@@ -9,7 +9,8 @@ use crate::record::TagRecord;
 use alight_core::geometry::{direction_deg, offset_angles, undistorted_area_fraction};
 use alight_core::{CameraRig, GimbalAngles, PadDetection, Sensor};
 use alight_vehicle::{Frame, FrameStamp};
-use alight_vision::FrameDetections;
+use alight_vision::{FrameDetections, VisionError};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// What the angle computation needs to know about the frame a detection came from.
@@ -42,6 +43,22 @@ impl FrameMeta {
     }
 }
 
+/// Why a detector run has no result. Shared (`Arc`) so that a run's result can be handed on
+/// and kept as it is.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum DetectionError {
+    /// The detector failed on the frame.
+    #[error(transparent)]
+    Detector(Arc<VisionError>),
+    /// The detector for a newly selected pad could not be built (the frame was not examined).
+    #[error("detector for pad {pad}: {source}")]
+    PadDetector {
+        pad: String,
+        #[source]
+        source: Arc<VisionError>,
+    },
+}
+
 /// One detector run: the frame's metadata, the pad the detector was looking for, and what it
 /// found (or why it failed).
 #[derive(Debug, Clone)]
@@ -49,7 +66,7 @@ pub struct Detected {
     pub meta: FrameMeta,
     /// The id of the pad the detector was built for.
     pub pad_id: String,
-    pub result: Result<FrameDetections, String>,
+    pub result: Result<FrameDetections, DetectionError>,
     /// When the vehicle handed the frame over, wall clock: stamped by the real-time
     /// [`crate::DetectionWorker`] as the frame is submitted, for the service's frame-to-command
     /// latency. `None` in lock-step (the [`crate::DetectionPacer`] runs in simulated time).

@@ -25,7 +25,7 @@ pub mod record;
 pub mod replay;
 
 pub use control::{ControlLoop, LoopConfig, OperatorInput};
-pub use detection::{to_pad_detection, Detected, FrameMeta};
+pub use detection::{to_pad_detection, Detected, DetectionError, FrameMeta};
 pub use pacing::{DetectionPacer, DetectionWorker, PadDetector, WorkerError};
 pub use record::{
     AbortReason, Angles, CommandRecord, DetectionRecord, EstimateRecord, Fault, LoopEvent,

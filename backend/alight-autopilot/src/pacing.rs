@@ -10,7 +10,7 @@
 //!   takes frames from a single-slot mailbox and publishes results, each stamped with the wall
 //!   clock instant its frame was submitted ([`Detected::arrived_at`]).
 
-use crate::detection::{Detected, FrameMeta};
+use crate::detection::{Detected, DetectionError, FrameMeta};
 use alight_core::{CameraRig, DetectorSettings, PadLayout};
 use alight_vehicle::Frame;
 use alight_vision::{Tracker, TrackerSettings, VisionError};
@@ -84,7 +84,7 @@ impl PadDetector {
             result: self
                 .detector
                 .detect_expecting(frame, expected)
-                .map_err(|e| e.to_string()),
+                .map_err(|e| DetectionError::Detector(Arc::new(e))),
             arrived_at: None,
         }
     }
@@ -332,7 +332,7 @@ impl Drop for DetectionWorker {
 fn worker_loop(shared: &Shared, detector: &mut PadDetector) {
     // Set when the detector for a newly selected pad could not be built: every frame then
     // yields that error for the new pad, so the loop (which follows the new pad) shows a fault.
-    let mut broken: Option<(String, String)> = None;
+    let mut broken: Option<(String, DetectionError)> = None;
     loop {
         let (frame, pad) = {
             let mut m = shared.lock();
@@ -347,7 +347,13 @@ fn worker_loop(shared: &Shared, detector: &mut PadDetector) {
         if let Some(pad) = pad {
             broken = match detector.set_pad(&pad) {
                 Ok(()) => None,
-                Err(e) => Some((pad.id.clone(), format!("detector for pad {}: {e}", pad.id))),
+                Err(e) => Some((
+                    pad.id.clone(),
+                    DetectionError::PadDetector {
+                        pad: pad.id.clone(),
+                        source: Arc::new(e),
+                    },
+                )),
             };
         }
         if let Some((frame, arrived_at, expected)) = frame {

@@ -1026,7 +1026,9 @@ fn a_tick_reports_whether_it_took_a_new_detection_of_the_selected_pad() {
     }
     assert!(!took(250, Some(&missed)), "a frame without the pad");
     let failed = Detected {
-        result: Err("detector failed".into()),
+        result: Err(crate::DetectionError::Detector(Arc::new(
+            alight_vision::VisionError::DetectorCreate,
+        ))),
         ..centred_detection(ms(240), "visual")
     };
     assert!(!took(300, Some(&failed)), "a failed run");

@@ -49,7 +49,40 @@ pub enum ServiceError {
     /// the message says how to build one that can.
     #[error("{0}")]
     VehicleNotInBuild(String),
-    /// Setting up the vehicle, the simulator or the loop failed.
-    #[error("{0}")]
-    Setup(String),
+    /// Setting up the vehicle, the simulator or the loop failed: `what` could not be set up
+    /// because of `source`.
+    #[error("{what}: {source}")]
+    Setup {
+        what: &'static str,
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// A pad the configuration or the scenario names is not among the configured pads.
+    #[error("no pad `{id}` in the configuration (pads: {known})")]
+    UnknownPad { id: String, known: String },
+    /// The API token has whitespace or control characters in it.
+    #[error("the token must not contain whitespace or control characters")]
+    TokenCharacters,
+}
+
+impl ServiceError {
+    /// [`ServiceError::Setup`] of `what`, caused by `source`.
+    pub fn setup(
+        what: &'static str,
+        source: impl Into<Box<dyn std::error::Error + Send + Sync>>,
+    ) -> ServiceError {
+        ServiceError::Setup {
+            what,
+            source: source.into(),
+        }
+    }
+
+    /// [`ServiceError::UnknownPad`] for `id` among `known`.
+    pub fn unknown_pad<'a>(id: &str, known: impl IntoIterator<Item = &'a String>) -> ServiceError {
+        let known: Vec<&str> = known.into_iter().map(String::as_str).collect();
+        ServiceError::UnknownPad {
+            id: id.to_string(),
+            known: known.join(", "),
+        }
+    }
 }

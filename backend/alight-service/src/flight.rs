@@ -82,7 +82,7 @@ impl<V: Vehicle + VehicleClock + 'static> LoopPilot<V> {
         detector: DetectorSettings,
     ) -> Result<Self, ServiceError> {
         let worker = DetectionWorker::spawn(config.pad.clone(), detector, config.camera.clone())
-            .map_err(|e| ServiceError::Setup(e.to_string()))?;
+            .map_err(|e| ServiceError::setup("the detection worker", e))?;
         Ok(LoopPilot {
             control: ControlLoop::new(config),
             vehicle,
@@ -356,20 +356,18 @@ impl<V: Vehicle> Vehicle for SendStamp<'_, V> {
 /// The simulated drone flying `scenario`, with the loop following the scenario's pad (the pad
 /// that is in the simulated world) and every configured pad selectable.
 pub fn sim_pilot(config: &Config, scenario: &Scenario) -> Result<LoopPilot<Sim>, ServiceError> {
-    let pad = config.pads.get(&scenario.pad.id).cloned().ok_or_else(|| {
-        ServiceError::Setup(format!(
-            "the scenario's pad `{}` is not in the configuration (pads: {})",
-            scenario.pad.id,
-            config.pads.keys().cloned().collect::<Vec<_>>().join(", ")
-        ))
-    })?;
+    let pad = config
+        .pads
+        .get(&scenario.pad.id)
+        .cloned()
+        .ok_or_else(|| ServiceError::unknown_pad(&scenario.pad.id, config.pads.keys()))?;
     let hardware = Hardware::from_camera_file(&alight_config::camera::CameraFile {
         rig: config.camera.clone(),
         timing: config.camera_timing,
         gimbal: config.gimbal,
     });
     let sim = Sim::new(scenario, hardware, pad.clone())
-        .map_err(|e| ServiceError::Setup(format!("simulator: {e}")))?;
+        .map_err(|e| ServiceError::setup("the simulator", e))?;
     LoopPilot::from_config(sim, config, pad)
 }
 
@@ -390,15 +388,15 @@ pub fn psdk_pilot(
     let pad = config
         .selected()
         .cloned()
-        .ok_or_else(|| ServiceError::Setup(format!("no pad `{}`", config.selected_pad)))?;
+        .ok_or_else(|| ServiceError::unknown_pad(&config.selected_pad, config.pads.keys()))?;
     let psdk = alight_psdk::config::load(psdk_file)
-        .map_err(|e| ServiceError::Setup(format!("Payload SDK settings: {e}")))?;
+        .map_err(|e| ServiceError::setup("the Payload SDK settings", e))?;
     let clock: alight_psdk::Clock = Arc::new(move || epoch.elapsed());
     let vehicle = alight_psdk::connect(psdk, clock).map_err(|e| match e {
         PsdkError::NotBuilt | PsdkError::NotLinked => {
             ServiceError::VehicleNotInBuild(e.to_string())
         }
-        other => ServiceError::Setup(other.to_string()),
+        other => ServiceError::setup("the Payload SDK", other),
     })?;
     LoopPilot::from_config(vehicle, config, pad)
 }
@@ -412,12 +410,12 @@ pub fn mavlink_pilot(
     let pad = config
         .selected()
         .cloned()
-        .ok_or_else(|| ServiceError::Setup(format!("no pad `{}`", config.selected_pad)))?;
+        .ok_or_else(|| ServiceError::unknown_pad(&config.selected_pad, config.pads.keys()))?;
     let settings = alight_mavlink::config::load(mavlink_file)
-        .map_err(|e| ServiceError::Setup(format!("MAVLink settings: {e}")))?;
+        .map_err(|e| ServiceError::setup("the MAVLink settings", e))?;
     let clock: alight_mavlink::Clock = Arc::new(move || epoch.elapsed());
     let vehicle = alight_mavlink::MavlinkVehicle::connect(settings, clock)
-        .map_err(|e| ServiceError::Setup(format!("MAVLink: {e}")))?;
+        .map_err(|e| ServiceError::setup("the MAVLink link", e))?;
     LoopPilot::from_config(vehicle, config, pad)
 }
 
@@ -439,7 +437,9 @@ mod tests {
                 height: 512,
             },
             pad_id: "active-ir".into(),
-            result: Err("not run".into()),
+            result: Err(alight_autopilot::DetectionError::Detector(
+                std::sync::Arc::new(alight_vision::VisionError::DetectorCreate),
+            )),
             arrived_at,
         }
     }
@@ -458,6 +458,23 @@ mod tests {
         assert_eq!(frame_to_command(None, true, Some(sent)), None);
         let lock_step = detected(None);
         assert_eq!(frame_to_command(Some(&lock_step), true, Some(sent)), None);
+    }
+
+    #[test]
+    fn a_scenario_pad_missing_from_the_configuration_is_a_typed_error_naming_the_pads() {
+        let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let config = Config::load(&root.join("config/alight.toml")).expect("configuration");
+        let mut scenario =
+            Scenario::load(&root.join("config/scenarios/active-ir-15m.toml")).expect("scenario");
+        scenario.pad.id = "heliport".into();
+        match sim_pilot(&config, &scenario) {
+            Err(ServiceError::UnknownPad { id, known }) => {
+                assert_eq!(id, "heliport");
+                assert_eq!(known, "active-ir, passive-ir, visual");
+            }
+            Err(other) => panic!("another error: {other}"),
+            Ok(_) => panic!("a pilot for a pad that is not configured"),
+        }
     }
 
     /// The real pilot over the simulator: the arrival stamped by the detection worker reaches

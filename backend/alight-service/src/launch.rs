@@ -102,13 +102,13 @@ pub async fn run(
         VehicleKind::Sim => {
             let path = scenario_path(config, scenario);
             let scenario = alight_sim::Scenario::load(&path)
-                .map_err(|e| ServiceError::Setup(format!("scenario: {e}")))?;
+                .map_err(|e| ServiceError::setup("the scenario", e))?;
             // Building the simulator renders the pad texture: keep it off the async workers.
             let cfg = config.clone();
             let pilot =
                 tokio::task::spawn_blocking(move || crate::flight::sim_pilot(&cfg, &scenario))
                     .await
-                    .map_err(|e| ServiceError::Setup(e.to_string()))??;
+                    .map_err(|e| ServiceError::setup("the vehicle's set-up task", e))??;
             // The loop ticks every period / time_scale of wall time: wait as much less.
             let wait = config
                 .service
@@ -139,7 +139,7 @@ async fn serve_aircraft<P: crate::pilot::Pilot>(
     let epoch = std::time::Instant::now();
     let pilot = tokio::task::spawn_blocking(move || connect(epoch))
         .await
-        .map_err(|e| ServiceError::Setup(e.to_string()))??;
+        .map_err(|e| ServiceError::setup("the vehicle's set-up task", e))??;
     let mut options = start_options(config, 1.0);
     options.loop_options.epoch = Some(epoch);
     server::serve(pilot, &settings(config, listen), options, shutdown).await

@@ -51,13 +51,11 @@ pub fn world(
     scenario: &Scenario,
     time_scale: f64,
 ) -> Result<MavlinkWorld, ServiceError> {
-    let setup = |e: String| ServiceError::Setup(e);
-    let pad = config.pads.get(&scenario.pad.id).cloned().ok_or_else(|| {
-        setup(format!(
-            "the scenario's pad `{}` is not in the configuration",
-            scenario.pad.id
-        ))
-    })?;
+    let pad = config
+        .pads
+        .get(&scenario.pad.id)
+        .cloned()
+        .ok_or_else(|| ServiceError::unknown_pad(&scenario.pad.id, config.pads.keys()))?;
     let hardware = Hardware::from_camera_file(&alight_config::camera::CameraFile {
         rig: config.camera.clone(),
         timing: config.camera_timing,
@@ -65,27 +63,29 @@ pub fn world(
     });
     let zoom_range = hardware.rig.zoom.zoom_range();
     let scenario = &streamed(scenario);
-    let sim =
-        Sim::new(scenario, hardware, pad.clone()).map_err(|e| setup(format!("simulator: {e}")))?;
+    let sim = Sim::new(scenario, hardware, pad.clone())
+        .map_err(|e| ServiceError::setup("the simulator", e))?;
     let epoch = Instant::now();
     let clock: alight_mavlink::Clock = Arc::new(move || epoch.elapsed().mul_f64(time_scale));
     let video_port = UdpSocket::bind("127.0.0.1:0")
         .and_then(|s| s.local_addr())
-        .map_err(|e| setup(format!("a port for the video: {e}")))?
+        .map_err(|e| ServiceError::setup("a port for the video", e))?
         .port();
     let autopilot = SimAutopilot::start(
         sim,
         clock.clone(),
         Some(([127, 0, 0, 1], video_port).into()),
     )
-    .map_err(|e| setup(format!("the simulated flight controller: {e}")))?;
+    .map_err(|e| ServiceError::setup("the simulated flight controller", e))?;
     let text = settings_text(autopilot.port(), video_port, scenario.sensor, zoom_range);
     let path = Path::new("mavlink.toml (simulated)");
-    let raw: RawMavlinkConfig =
-        alight_config::parse_toml(&text, path).map_err(|e| setup(e.to_string()))?;
-    let settings = raw.validate(path).map_err(|e| setup(e.to_string()))?;
-    let vehicle =
-        MavlinkVehicle::connect(settings, clock).map_err(|e| setup(format!("MAVLink: {e}")))?;
+    let raw: RawMavlinkConfig = alight_config::parse_toml(&text, path)
+        .map_err(|e| ServiceError::setup("the MAVLink settings", e))?;
+    let settings = raw
+        .validate(path)
+        .map_err(|e| ServiceError::setup("the MAVLink settings", e))?;
+    let vehicle = MavlinkVehicle::connect(settings, clock)
+        .map_err(|e| ServiceError::setup("the MAVLink link", e))?;
     let pilot = LoopPilot::from_config(vehicle, config, pad)?;
     Ok(MavlinkWorld {
         autopilot,

@@ -110,9 +110,7 @@ pub fn resolve_token(
                 });
             }
             if t.chars().any(|c| c.is_whitespace() || c.is_control()) {
-                return Err(ServiceError::Setup(
-                    "the token must not contain whitespace or control characters".into(),
-                ));
+                return Err(ServiceError::TokenCharacters);
             }
             Ok(ResolvedToken {
                 token: t.to_string(),
@@ -157,7 +155,7 @@ fn random_token() -> Result<String, ServiceError> {
     let mut bytes = [0u8; 16];
     std::fs::File::open("/dev/urandom")
         .and_then(|mut f| f.read_exact(&mut bytes))
-        .map_err(|e| ServiceError::Setup(format!("cannot read /dev/urandom for a token: {e}")))?;
+        .map_err(|e| ServiceError::setup("a token from /dev/urandom", e))?;
     Ok(bytes.iter().map(|b| format!("{b:02x}")).collect())
 }
 
