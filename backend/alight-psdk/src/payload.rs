@@ -487,11 +487,13 @@ impl Worker {
     fn try_switch(&self, old: Sensor, to: Sensor) -> Result<(), VehicleError> {
         let pos = self.settings.mount_position;
         let check = crate::vehicle::vehicle_check;
-        // SAFETY (all calls below): by-value arguments and a 'static callback; the SDK is
+        // Every call below takes its arguments by value (and a 'static callback), and the SDK is
         // initialised while the worker runs.
+        // SAFETY: by-value arguments into the initialised SDK.
         check("stream source", unsafe {
             DjiCameraManager_SetStreamSource(pos, convert::stream_source(to))
         })?;
+        // SAFETY: by-value arguments into the initialised SDK.
         if let Err(e) = check("stop live view", unsafe {
             DjiLiveview_StopH264Stream(pos, convert::liveview_source(old))
         }) {
@@ -500,6 +502,7 @@ impl Worker {
         }
         // Frames decoded from here on belong to the new sensor.
         self.sink.frames_from(to);
+        // SAFETY: by-value arguments and a 'static callback into the initialised SDK.
         let started = check("start live view", unsafe {
             DjiLiveview_StartH264Stream(pos, convert::liveview_source(to), self.settings.on_h264)
         });
@@ -508,11 +511,13 @@ impl Worker {
             self.sink.frames_from(old);
             // The live view is restarted whatever the camera says to the source, so that a
             // second refusal does not leave the video dead.
+            // SAFETY: by-value arguments into the initialised SDK.
             if let Err(r) = check("stream source", unsafe {
                 DjiCameraManager_SetStreamSource(pos, convert::stream_source(old))
             }) {
                 tracing::error!(error = %r, sensor = %old, "setting the old stream source back failed");
             }
+            // SAFETY: by-value arguments and a 'static callback into the initialised SDK.
             if let Err(r) = check("start live view", unsafe {
                 DjiLiveview_StartH264Stream(
                     pos,

@@ -214,7 +214,8 @@ impl SdkSocket {
             DJI_SOCKET_MODE_TCP => libc::SOCK_STREAM,
             other => return Err(SocketError::UnknownMode(other)),
         };
-        // SAFETY: a plain socket(2) call; the descriptor is owned right away.
+        // SAFETY: socket(2) takes integers only; the descriptor it returns is owned right
+        // below.
         let raw = unsafe {
             libc::socket(
                 libc::AF_INET,
@@ -225,9 +226,9 @@ impl SdkSocket {
         if raw < 0 {
             return Err(SocketError::last_os("socket"));
         }
-        // SAFETY: `raw` is a fresh descriptor nothing else owns.
         let socket = SdkSocket {
             mode,
+            // SAFETY: `raw` is a fresh descriptor nothing else owns.
             fd: unsafe { OwnedFd::from_raw_fd(raw) },
         };
         match mode {
@@ -885,11 +886,9 @@ mod tests {
 
         /// Bound to 127.0.0.1 on an ephemeral port; returns the port.
         fn bind_loopback(&self) -> u16 {
-            // SAFETY: a live handle and a C string.
-            assert_eq!(
-                unsafe { H.Bind.unwrap()(self.0, c"127.0.0.1".as_ptr(), 0) },
-                0
-            );
+            // SAFETY: a live handle and a 'static C string.
+            let bound = unsafe { H.Bind.unwrap()(self.0, c"127.0.0.1".as_ptr(), 0) };
+            assert_eq!(bound, 0);
             self.port()
         }
 

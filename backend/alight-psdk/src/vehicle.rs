@@ -395,7 +395,9 @@ impl PsdkVehicle {
             longitude: self.config.remote_id.longitude_deg.to_radians(),
             altitude: self.config.remote_id.altitude_m,
         };
-        // SAFETY: plain SDK calls with 'static callbacks.
+        // SAFETY: the SDK core is initialised (DjiCore_Init succeeded before the modules start),
+        // the callbacks are 'static functions, and every other argument is by value or points
+        // to a local that outlives its call.
         unsafe {
             check("DjiFcSubscription_Init", DjiFcSubscription_Init())?;
             let topics: [(E_DjiFcSubscriptionTopic, u32, DjiReceiveDataOfTopicCallback); 7] = [
@@ -798,7 +800,8 @@ impl Vehicle for PsdkVehicle {
 
     fn release_authority(&mut self) -> Result<(), VehicleError> {
         let held = self.shared.authority.swap(false, Ordering::SeqCst);
-        // SAFETY: plain SDK calls.
+        // SAFETY: by-value arguments (a zeroed joystick command) into the initialised SDK, from
+        // the loop's thread, the only caller of the flight controller's joystick functions.
         unsafe {
             if held {
                 // Brake to a hover before handing back.
@@ -827,7 +830,8 @@ impl Vehicle for PsdkVehicle {
                 }),
             ),
         };
-        // SAFETY: plain SDK call.
+        // SAFETY: `command` goes by value (finite, or the zero command); the SDK is initialised
+        // and the loop's thread is the joystick's only caller.
         vehicle_check("velocity", unsafe {
             DjiFlightController_ExecuteJoystickAction(command)
         })?;

@@ -168,9 +168,9 @@ impl WorkerPool {
 /// `shared` points to a live, initialized [`Shared`] that outlives the thread.
 unsafe fn work(shared: SharedPtr) {
     let s = shared.0;
-    // SAFETY (whole body): every access to `*s` is under `raw.mutex`, which this thread holds
-    // except while it runs a task; fields are reached through raw pointers, never references,
-    // because the library writes some of them from the detecting thread.
+    // SAFETY: (the whole body) every access to `*s` is under `raw.mutex`, which this thread
+    // holds except while it runs a task; fields are reached through raw pointers, never
+    // references, because the library writes some of them from the detecting thread.
     unsafe {
         let raw = addr_of_mut!((*s).raw);
         let mutex = addr_of_mut!((*raw).mutex);
@@ -251,6 +251,8 @@ mod tests {
     /// What `workerpool_add_task` does in 3.3 (zarray_add: grow by doubling from 8 with
     /// realloc, copy, then count), without a lock, as the library does.
     unsafe fn add_task(pool: &WorkerPool, f: unsafe extern "C" fn(*mut c_void), p: *mut c_void) {
+        // SAFETY: the caller holds the pool between runs (no worker reads the task array), as
+        // the library's own caller does; the array is the pool's live zarray.
         unsafe {
             let za = (*pool.shared.get()).raw.tasks;
             if (*za).size + 1 > (*za).alloc {
@@ -270,6 +272,8 @@ mod tests {
 
     /// What `workerpool_run` does in 3.3 for `nthreads > 1`.
     unsafe fn run(pool: &WorkerPool) {
+        // SAFETY: the pool is live and initialised; the counters are touched under its mutex
+        // or, after the workers are done, by this thread alone, as in the library.
         unsafe {
             let raw = addr_of_mut!((*pool.shared.get()).raw);
             (*raw).end_count = 0;
@@ -286,6 +290,7 @@ mod tests {
 
     /// A spurious wake-up of every sleeping worker, as `pthread_cond_wait` may deliver.
     unsafe fn wake_all(pool: &WorkerPool) {
+        // SAFETY: the pool's mutex and condition variable are live and initialised.
         unsafe {
             let raw = addr_of_mut!((*pool.shared.get()).raw);
             libc::pthread_mutex_lock(addr_of_mut!((*raw).mutex));
