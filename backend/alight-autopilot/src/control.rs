@@ -54,7 +54,7 @@ pub struct LoopConfig {
     pub staleness_limit: Duration,
     /// A stick deflection above this fraction of full range, [0, 1], takes autonomy away at
     /// once (SPEC §6: 0.10).
-    pub pilot_override_threshold: f64,
+    pub pilot_override_fraction: f64,
     /// The capture-to-arrival delay assumed for frames stamped on arrival
     /// ([`FrameStamp::Arrival`]): their capture is estimated as the arrival minus this.
     pub liveview_latency: Duration,
@@ -69,7 +69,7 @@ impl LoopConfig {
             camera,
             pad,
             staleness_limit: Duration::from_millis(500),
-            pilot_override_threshold: 0.10,
+            pilot_override_fraction: 0.10,
             liveview_latency: Duration::from_millis(250),
         }
     }
@@ -307,7 +307,7 @@ impl ControlLoop {
             }
             if let Some(t) = &self.telemetry {
                 let deflection = t.sticks.max_deflection();
-                if deflection > self.cfg.pilot_override_threshold {
+                if deflection > self.cfg.pilot_override_fraction {
                     log.events.push(LoopEvent::PilotOverride { deflection });
                     abort_reason = Some(AbortReason::PilotOverride);
                 }

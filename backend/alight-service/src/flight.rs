@@ -113,7 +113,7 @@ impl<V: Vehicle + VehicleClock + 'static> LoopPilot<V> {
             camera: config.camera.clone(),
             pad,
             staleness_limit: config.service.staleness_limit,
-            pilot_override_threshold: config.service.pilot_override_fraction,
+            pilot_override_fraction: config.service.pilot_override_fraction,
             liveview_latency: config.service.liveview_latency,
         };
         // Half the control period: a detection that takes longer is used by the next tick,

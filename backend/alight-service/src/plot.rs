@@ -136,7 +136,7 @@ pub fn parse_flight(text: &str) -> Result<Vec<Sample>, (usize, String)> {
     Ok(out)
 }
 
-/// The dashboard's colour of each mode.
+/// The dashboard's colour of each mode (`web/js/modes.js`; a test keeps the two equal).
 pub fn mode_color(mode: Mode) -> RGBColor {
     let hex = match mode {
         Mode::Idle => 0xc8c8c8,
@@ -498,6 +498,45 @@ mod tests {
             draw_comparison(empty, &png, (600, 700), None),
             Err(PlotError::Empty { .. })
         ));
+    }
+
+    #[test]
+    fn each_mode_has_the_dashboards_colour() {
+        // web/js/modes.js is the dashboard's table (indicator, diagram, chart backgrounds):
+        // one line per mode, `{ id: 'wire_name', label: ..., color: '#rrggbb', ... }`.
+        let js = std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../web/js/modes.js"),
+        )
+        .expect("the dashboard's mode table");
+        let mut listed = Vec::new();
+        for line in js
+            .lines()
+            .map(str::trim)
+            .filter(|l| l.starts_with("{ id: '"))
+        {
+            let field = |key: &str| {
+                let start = line.find(&format!("{key}: '")).expect(key) + key.len() + 3;
+                let len = line[start..].find('\'').expect("closing quote");
+                line[start..start + len].to_string()
+            };
+            let (id, color) = (field("id"), field("color"));
+            let rgb = u32::from_str_radix(color.trim_start_matches('#'), 16).expect("#rrggbb");
+            listed.push((id, rgb));
+        }
+        let ours: Vec<(String, u32)> = Mode::ALL
+            .iter()
+            .map(|&m| {
+                let RGBColor(r, g, b) = mode_color(m);
+                (
+                    m.as_str().to_string(),
+                    u32::from(r) << 16 | u32::from(g) << 8 | u32::from(b),
+                )
+            })
+            .collect();
+        assert_eq!(
+            listed, ours,
+            "modes.js and plot.rs: every mode, in order, one colour"
+        );
     }
 
     #[test]

@@ -88,8 +88,11 @@ use std::sync::Arc;
 use std::time::Duration;
 use world::{PadPose, Terrain, Wind};
 
-/// A stick deflection over this fraction of the range takes autonomy away (SPEC §6).
-const PILOT_OVERRIDE_DEFLECTION: f64 = 0.1;
+/// The simulated aircraft's own rule: a stick deflection over this fraction of the range takes
+/// joystick authority back from the payload, whatever alight is set to (DJI's flight
+/// controller does; SPEC §6 gives the figure). The world's, not alight's
+/// `pilot_override_fraction`.
+const AIRCRAFT_STICK_OVERRIDE: f64 = 0.1;
 
 /// Ground truth at the current time, for scoring and logs (never for the landing loop).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -515,7 +518,7 @@ impl Sim {
             });
         }
         let sticks = self.faults.sticks(t0);
-        let pilot = sticks.max_deflection() > PILOT_OVERRIDE_DEFLECTION;
+        let pilot = sticks.max_deflection() > AIRCRAFT_STICK_OVERRIDE;
         if pilot {
             if self.authority {
                 self.authority = false;
@@ -1068,7 +1071,7 @@ impl Vehicle for Sim {
 
     fn obtain_authority(&mut self) -> Result<(), VehicleError> {
         self.check_link()?;
-        if self.faults.sticks(self.now).max_deflection() > PILOT_OVERRIDE_DEFLECTION {
+        if self.faults.sticks(self.now).max_deflection() > AIRCRAFT_STICK_OVERRIDE {
             return Err(VehicleError::Rejected {
                 what: "joystick authority",
                 reason: "the pilot is flying (sticks deflected)".into(),

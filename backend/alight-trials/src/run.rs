@@ -201,7 +201,7 @@ pub fn loop_config(setup: &Setup, pad: PadLayout) -> LoopConfig {
         camera: setup.hardware.rig.clone(),
         pad,
         staleness_limit: setup.staleness_limit,
-        pilot_override_threshold: setup.pilot_override_fraction,
+        pilot_override_fraction: setup.pilot_override_fraction,
         liveview_latency: setup.liveview_latency,
     }
 }
