@@ -52,21 +52,37 @@ $('token-form').addEventListener('submit', (ev) => {
 });
 showTokenState();
 
-/** The flights from GET /api/flights: a list of ids or of objects with `id`. */
+/**
+ * One entry of GET /api/flights (`FlightSummary` in /api/openapi.json).
+ * @typedef {{ id: string, bytes: number, ticks: number, started_utc: ?string,
+ *   duration_s: ?number, pad: ?string, outcome: string, abort_reason: ?string }} FlightSummary
+ */
+
+const OUTCOMES = { landed: 'landed', aborted: 'aborted', unfinished: 'not finished', empty: 'no ticks' };
+
+/** The flights of GET /api/flights (`{ flights: FlightSummary[] }`), each with its text. */
 export function flightsOf(body) {
-  const list = Array.isArray(body) ? body : Array.isArray(body?.flights) ? body.flights : [];
-  const out = [];
-  for (const f of list) {
-    if (typeof f === 'string') out.push({ id: f, meta: '' });
-    else if (f && typeof f === 'object' && (typeof f.id === 'string' || typeof f.id === 'number')) {
-      const meta = Object.entries(f)
-        .filter(([k, v]) => k !== 'id' && v !== null && typeof v !== 'object')
-        .map(([k, v]) => `${k}: ${v}`)
-        .join(' · ');
-      out.push({ id: String(f.id), meta });
-    }
-  }
-  return out;
+  const list = Array.isArray(body?.flights) ? body.flights : [];
+  return list
+    .filter((f) => f && typeof f.id === 'string')
+    .map((f) => ({ id: f.id, title: flightTitle(f), meta: describeFlight(f) }));
+}
+
+/** When the flight started ("2026-12-24 18:30:05 UTC"), else its id. */
+export function flightTitle(f) {
+  return typeof f.started_utc === 'string' ? f.started_utc.replace('T', ' ').replace('Z', ' UTC') : f.id;
+}
+
+/** "28.5 s · active-ir · aborted (pilot override) · 0.20 MB". */
+export function describeFlight(f) {
+  const parts = [];
+  if (typeof f.duration_s === 'number') parts.push(`${f.duration_s.toFixed(1)} s`);
+  if (typeof f.pad === 'string') parts.push(f.pad);
+  const outcome = OUTCOMES[f.outcome] ?? String(f.outcome);
+  const why = typeof f.abort_reason === 'string' ? ` (${f.abort_reason.replace(/_/g, ' ')})` : '';
+  parts.push(`${outcome}${why}`);
+  if (typeof f.bytes === 'number') parts.push(`${(f.bytes / 1e6).toFixed(2)} MB`);
+  return parts.join(' \u00b7 ');
 }
 
 let selectedId = null;
@@ -92,7 +108,8 @@ async function loadList() {
       const meta = document.createElement('span');
       meta.className = 'meta';
       meta.textContent = f.meta;
-      b.append(document.createTextNode(f.id), meta);
+      b.title = f.id;
+      b.append(document.createTextNode(f.title), meta);
       b.addEventListener('click', () => openFlight(f.id));
       li.append(b);
       list.append(li);

@@ -13,7 +13,7 @@
 
 use crate::metrics::Metrics;
 use crate::settings::RecorderConfig;
-use alight_autopilot::{FlightHeader, FLIGHT_LOG_VERSION};
+use alight_autopilot::{AbortReason, FlightHeader, FLIGHT_LOG_VERSION};
 use serde::Serialize;
 use std::collections::HashMap;
 use std::fs::File;
@@ -75,6 +75,42 @@ pub struct FlightSummary {
     pub bytes: u64,
     /// Number of ticks in the log (its lines but the header).
     pub ticks: u64,
+    /// When the flight was armed, UTC, ISO 8601 (from its id; none for a file named otherwise).
+    #[schema(example = "2026-12-24T18:30:05Z")]
+    pub started_utc: Option<String>,
+    /// From its first tick to its last, seconds (none before a tick is written).
+    pub duration_s: Option<f64>,
+    /// The selected pad at its last tick.
+    pub pad: Option<String>,
+    /// How it ended, read from its last tick.
+    pub outcome: FlightOutcome,
+    /// Why it was aborted, when it was (`operator`, `client_lost`, `shutdown`,
+    /// `pilot_override`, `authority_lost`).
+    #[schema(value_type = Option<String>, example = "pilot_override")]
+    pub abort_reason: Option<AbortReason>,
+}
+
+/// How a recorded flight ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum FlightOutcome {
+    Landed,
+    Aborted,
+    /// Its last tick is still armed: the flight being recorded, or one cut short (the service
+    /// was killed, or the disk filled).
+    Unfinished,
+    /// No tick readable yet.
+    Empty,
+}
+
+/// What a listing needs of a log's last tick.
+#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+struct LastTick {
+    time_s: f64,
+    mode: alight_core::Mode,
+    pad: Option<String>,
+    #[serde(default)]
+    abort_reason: Option<AbortReason>,
 }
 
 /// The loop thread's handle on the writer.
@@ -520,7 +556,7 @@ pub struct FlightIndex {
 }
 
 /// What has been counted of one log file.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 struct Counted {
     /// The file (device and inode): another file under the same name is counted afresh.
     file: (u64, u64),
@@ -528,6 +564,10 @@ struct Counted {
     through: u64,
     /// Non-blank lines in `..through`.
     lines: u64,
+    /// The first tick's clock, seconds.
+    first_time_s: Option<f64>,
+    /// The last whole tick in `..through`.
+    last: Option<LastTick>,
 }
 
 impl FlightIndex {
@@ -538,15 +578,27 @@ impl FlightIndex {
         counted.retain(|id, _| files.iter().any(|(f, _)| f == id));
         let mut out = Vec::with_capacity(files.len());
         for (id, path) in files {
-            let previous = counted.get(&id).copied();
+            let previous = counted.get(&id).cloned();
             match self.count(&path, previous) {
-                Ok((summary_ticks, bytes, now)) => {
-                    counted.insert(id.clone(), now);
+                Ok((summary_ticks, bytes, now, tail)) => {
+                    let first = now.first_time_s.or(tail.as_ref().map(|t| t.time_s));
+                    let last = tail.or(now.last.clone());
                     out.push(FlightSummary {
-                        id,
+                        started_utc: started_utc(&id),
+                        duration_s: first.zip(last.as_ref()).map(|(t0, l)| l.time_s - t0),
+                        pad: last.as_ref().and_then(|l| l.pad.clone()),
+                        outcome: match last.as_ref().map(|l| l.mode) {
+                            None => FlightOutcome::Empty,
+                            Some(alight_core::Mode::Landed) => FlightOutcome::Landed,
+                            Some(alight_core::Mode::Aborted) => FlightOutcome::Aborted,
+                            Some(_) => FlightOutcome::Unfinished,
+                        },
+                        abort_reason: last.as_ref().and_then(|l| l.abort_reason),
+                        id: id.clone(),
                         bytes,
                         ticks: summary_ticks,
                     });
+                    counted.insert(id, now);
                 }
                 // Deleted (by the budget) between the listing and the read.
                 Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
@@ -559,12 +611,13 @@ impl FlightIndex {
     }
 
     /// The log's ticks and length, reading from where `previous` stopped when it is the same
-    /// file and has not shrunk.
+    /// file and has not shrunk; and its last tick when that is the whole line after the last
+    /// newline (still being written: not kept in the returned [`Counted`]).
     fn count(
         &self,
         path: &Path,
         previous: Option<Counted>,
-    ) -> std::io::Result<(u64, u64, Counted)> {
+    ) -> std::io::Result<(u64, u64, Counted, Option<LastTick>)> {
         use std::io::{Read, Seek, SeekFrom};
         use std::os::unix::fs::MetadataExt;
         let mut f = File::open(path)?;
@@ -577,6 +630,8 @@ impl FlightIndex {
                 file,
                 through: 0,
                 lines: 0,
+                first_time_s: None,
+                last: None,
             },
         };
         f.seek(SeekFrom::Start(c.through))?;
@@ -592,13 +647,21 @@ impl FlightIndex {
         if c.through == 0 && starts_with_header(&fresh[..ended]) {
             c.lines -= 1;
         }
+        if c.first_time_s.is_none() {
+            c.first_time_s = first_tick(&fresh[..ended]).map(|t| t.time_s);
+        }
+        if let Some(last) = last_tick(&fresh[..ended]) {
+            c.last = Some(last);
+        }
         c.through += ended as u64;
         // The text after the last newline: a line still being written counts if it is whole.
         let (tail, _) = without_torn_line(&fresh[ended..]);
+        let tail_tick = last_tick(tail);
         Ok((
             c.lines + non_blank_lines(tail),
             c.through + fresh.len() as u64 - ended as u64,
             c,
+            tail_tick,
         ))
     }
 }
@@ -616,6 +679,38 @@ pub fn starts_with_header(bytes: &[u8]) -> bool {
 fn write_line(w: &mut impl Write, value: &serde_json::Value) -> std::io::Result<()> {
     serde_json::to_writer(&mut *w, value)?;
     w.write_all(b"\n")
+}
+
+/// The first line of `bytes` that reads as a tick (the header does not).
+fn first_tick(bytes: &[u8]) -> Option<LastTick> {
+    bytes
+        .split(|b| *b == b'\n')
+        .find_map(|l| serde_json::from_slice(l).ok())
+}
+
+/// The last line of `bytes` that reads as a tick.
+fn last_tick(bytes: &[u8]) -> Option<LastTick> {
+    bytes
+        .rsplit(|b| *b == b'\n')
+        .find_map(|l| serde_json::from_slice(l).ok())
+}
+
+/// `flight-YYYYMMDDTHHMMSSZ[-N]` as ISO 8601 (`YYYY-MM-DDTHH:MM:SSZ`).
+fn started_utc(id: &str) -> Option<String> {
+    let stamp = id.strip_prefix("flight-")?.get(..16)?;
+    let b = stamp.as_bytes();
+    let digits = |r: std::ops::Range<usize>| b[r].iter().all(u8::is_ascii_digit);
+    (digits(0..8) && b[8] == b'T' && digits(9..15) && b[15] == b'Z').then(|| {
+        format!(
+            "{}-{}-{}T{}:{}:{}Z",
+            &stamp[0..4],
+            &stamp[4..6],
+            &stamp[6..8],
+            &stamp[9..11],
+            &stamp[11..13],
+            &stamp[13..15]
+        )
+    })
 }
 
 /// Lines of `bytes` with something other than whitespace in them.
@@ -750,6 +845,55 @@ mod tests {
         let ticks: Vec<u64> = listed.iter().map(|f| f.ticks).collect();
         assert_eq!(ticks, [2, 3]);
         assert_eq!(listed[0].bytes, torn.len() as u64);
+    }
+
+    #[test]
+    fn a_listing_says_when_where_how_long_and_how_each_flight_ended() {
+        let dir = tempfile::tempdir().unwrap();
+        let id = "flight-20261224T183005Z-2";
+        let path = dir.path().join(format!("{id}.jsonl"));
+        let tick = |t: f64, mode: &str, extra: &str| {
+            format!("{{\"time_s\":{t},\"mode\":\"{mode}\",\"pad\":\"active-ir\"{extra}}}\n")
+        };
+        std::fs::write(&path, "{\"version\":1}\n").unwrap();
+        let index = FlightIndex::default();
+        let one = |index: &FlightIndex| index.list(dir.path()).unwrap().remove(0);
+        let f = one(&index);
+        assert_eq!(
+            (f.ticks, f.outcome, f.duration_s),
+            (0, FlightOutcome::Empty, None)
+        );
+        assert_eq!(f.started_utc.as_deref(), Some("2026-12-24T18:30:05Z"));
+        let mut file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .unwrap();
+        file.write_all(tick(12.5, "static_search", "").as_bytes())
+            .unwrap();
+        file.write_all(tick(40.0, "descent", "").as_bytes())
+            .unwrap();
+        let f = one(&index);
+        assert_eq!((f.ticks, f.outcome), (2, FlightOutcome::Unfinished));
+        assert_eq!(
+            (f.duration_s, f.pad.as_deref()),
+            (Some(27.5), Some("active-ir"))
+        );
+        // The last line, still without its newline, is the flight's end.
+        let aborted = tick(41.0, "aborted", ",\"abort_reason\":\"pilot_override\"");
+        file.write_all(aborted.trim_end().as_bytes()).unwrap();
+        let f = one(&index);
+        assert_eq!((f.ticks, f.outcome), (3, FlightOutcome::Aborted));
+        assert_eq!(f.abort_reason, Some(AbortReason::PilotOverride));
+        assert_eq!(f.duration_s, Some(28.5));
+        file.write_all(b"\n").unwrap();
+        let ended = FlightSummary {
+            bytes: f.bytes + 1,
+            ..f
+        };
+        assert_eq!(one(&index), ended, "the same, read incrementally");
+        assert_eq!(one(&FlightIndex::default()), ended, "and read whole");
+        assert_eq!(started_utc("flight-2026122T183005Z"), None);
+        assert_eq!(started_utc("notes"), None);
     }
 
     #[test]

@@ -397,6 +397,11 @@ async fn land(b: &mut Browser, service: &Service) -> Result<Seen, HarnessError> 
     b.goto(&format!("{}/flights.html", service.url())).await?;
     b.wait_js("a recorded flight in the list", FLIGHT_LISTED, SHORT)
         .await?;
+    // Listed by start time, with its duration, pad, outcome and size.
+    let listed = b.wait_text("#flight-list", " UTC", SHORT).await?;
+    for part in [" s \u{b7} ", service.pad.as_str(), "landed", " MB"] {
+        assert!(listed.contains(part), "{part:?} in {listed:?}");
+    }
     b.click(".flight-list button.flight").await?;
     b.wait_text("#flight-summary", "final mode Landed", SHORT)
         .await?;
