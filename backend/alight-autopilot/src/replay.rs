@@ -210,29 +210,18 @@ fn note_mode(modes: &mut Vec<ModeSpan>, time_s: f64, mode: Mode) {
 }
 
 fn differing_fields(a: &Command, b: &Command) -> Vec<&'static str> {
-    let mut out = Vec::new();
-    if a.mode != b.mode {
-        out.push("mode");
-    }
-    if a.velocity != b.velocity {
-        out.push("velocity");
-    }
-    if a.gimbal != b.gimbal {
-        out.push("gimbal");
-    }
-    if a.zoom != b.zoom {
-        out.push("zoom");
-    }
-    if a.stream != b.stream {
-        out.push("stream");
-    }
-    if a.land != b.land {
-        out.push("land");
-    }
-    if a.authority != b.authority {
-        out.push("authority");
-    }
-    out
+    [
+        ("mode", a.mode != b.mode),
+        ("velocity", a.velocity != b.velocity),
+        ("gimbal", a.gimbal != b.gimbal),
+        ("zoom", a.zoom != b.zoom),
+        ("stream", a.stream != b.stream),
+        ("land", a.land != b.land),
+        ("authority", a.authority != b.authority),
+    ]
+    .into_iter()
+    .filter_map(|(name, differs)| differs.then_some(name))
+    .collect()
 }
 
 impl std::fmt::Display for ReplayReport {
