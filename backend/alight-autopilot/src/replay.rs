@@ -167,17 +167,17 @@ pub fn replay(
     };
     for (k, t) in ticks.iter().enumerate() {
         let step = &t.policy;
-        if policy.is_none() || step.restarted {
-            let pad = header.pads.iter().find(|p| p.id == t.pad).ok_or_else(|| {
-                ReplayError::UnknownPad {
-                    tick: k,
-                    pad: t.pad.clone(),
-                }
-            })?;
-            policy = Some(Policy::for_pad(params, &header.camera, pad));
-        }
-        let Some(p) = policy.as_mut() else {
-            continue;
+        let p = match policy.as_mut() {
+            Some(p) if !step.restarted => p,
+            _ => {
+                let pad = header.pads.iter().find(|p| p.id == t.pad).ok_or_else(|| {
+                    ReplayError::UnknownPad {
+                        tick: k,
+                        pad: t.pad.clone(),
+                    }
+                })?;
+                policy.insert(Policy::for_pad(params, &header.camera, pad))
+            }
         };
         let replayed = p.step(&step.observation, step.now);
         let time_s = step.now.as_secs_f64();

@@ -67,18 +67,11 @@ impl Sample {
 
 /// Read a flight log (JSON lines of tick records).
 pub fn read_flight(path: &Path) -> Result<Vec<Sample>, PlotError> {
-    let read_error = |source| PlotError::Read {
+    let text = crate::recorder::read_complete_lines(path).map_err(|source| PlotError::Read {
         path: path.to_path_buf(),
         source,
-    };
-    let bytes = std::fs::read(path).map_err(read_error)?;
-    let (lines, torn) = crate::recorder::without_torn_line(&bytes);
-    if torn > 0 {
-        tracing::warn!(path = %path.display(), torn_bytes = torn, "the flight log ends in a torn line (the writer was cut off): it is left out");
-    }
-    let text = std::str::from_utf8(lines)
-        .map_err(|e| read_error(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))?;
-    parse_flight(text).map_err(|(line, reason)| PlotError::Parse {
+    })?;
+    parse_flight(&text).map_err(|(line, reason)| PlotError::Parse {
         path: path.to_path_buf(),
         line,
         reason,

@@ -13,7 +13,7 @@
 
 use crate::metrics::Metrics;
 use crate::settings::RecorderConfig;
-use alight_autopilot::{AbortReason, FlightHeader, FLIGHT_LOG_VERSION};
+use alight_autopilot::{AbortReason, FlightHeader};
 use serde::Serialize;
 use std::collections::HashMap;
 use std::fs::File;
@@ -62,7 +62,7 @@ enum Message {
     /// A flight begins; `header` is its log's first line.
     Start {
         id: String,
-        header: String,
+        header: Box<FlightHeader>,
     },
     Line(LogLine),
     Finish,
@@ -170,16 +170,9 @@ impl Recorder {
                 return;
             }
             let id = new_flight_id(&self.dir);
-            // Written from the typed header, so that `version` comes first.
-            let header = serde_json::to_string(&header()).unwrap_or_else(|e| {
-                format!(
-                    "{{\"version\":{FLIGHT_LOG_VERSION},\"error\":{}}}",
-                    serde_json::Value::from(e.to_string())
-                )
-            });
             self.send(Message::Start {
                 id: id.clone(),
-                header,
+                header: Box::new(header()),
             });
             self.current = Some((id, 0));
         }
@@ -256,7 +249,7 @@ struct Current {
     /// `None` while the file cannot be created (tried again at each budget check).
     file: Option<BufWriter<File>>,
     /// The header, until it is written (before the first tick that is).
-    header: Option<String>,
+    header: Option<Box<FlightHeader>>,
     lines: u64,
     /// The free-space floor allows writing.
     writing: bool,
@@ -294,9 +287,10 @@ impl Writer {
                             .fetch_add(1, Ordering::Relaxed);
                         continue;
                     };
+                    // Written from the typed header, so that `version` comes first.
                     let header = c.header.take();
                     let written = header
-                        .map_or(Ok(()), |h| writeln!(w, "{h}"))
+                        .map_or(Ok(()), |h| write_line(w, &*h))
                         .and_then(|()| write_line(w, &line.to_json()))
                         .and_then(|()| w.flush());
                     match written {
@@ -676,7 +670,7 @@ pub fn starts_with_header(bytes: &[u8]) -> bool {
 }
 
 /// One JSON line.
-fn write_line(w: &mut impl Write, value: &serde_json::Value) -> std::io::Result<()> {
+fn write_line(w: &mut impl Write, value: &impl Serialize) -> std::io::Result<()> {
     serde_json::to_writer(&mut *w, value)?;
     w.write_all(b"\n")
 }
@@ -719,6 +713,19 @@ fn non_blank_lines(bytes: &[u8]) -> u64 {
         .split(|b| *b == b'\n')
         .filter(|l| !l.iter().all(u8::is_ascii_whitespace))
         .count() as u64
+}
+
+/// A flight log's text up to its last complete line ([`without_torn_line`]; a torn line left
+/// out is logged as a warning), for `alight plot` and `alight replay`.
+pub fn read_complete_lines(path: &Path) -> std::io::Result<String> {
+    let bytes = std::fs::read(path)?;
+    let (lines, torn) = without_torn_line(&bytes);
+    if torn > 0 {
+        tracing::warn!(path = %path.display(), torn_bytes = torn, "the flight log ends in a torn line (the writer was cut off): it is left out");
+    }
+    let text = std::str::from_utf8(lines)
+        .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, e))?;
+    Ok(text.to_string())
 }
 
 /// A flight log's bytes without a torn last line, and the torn line's length. The writer ends
@@ -788,6 +795,7 @@ fn log_file(dir: &Path, id: &str) -> PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use alight_autopilot::FLIGHT_LOG_VERSION;
 
     const NO_LIMIT: RecorderConfig = RecorderConfig {
         max_total_bytes: u64::MAX,

@@ -96,11 +96,7 @@ fn replay(args: &Args) -> Result<ReplayReport, String> {
 
 /// The log's header and ticks, a torn last line left out (with a warning).
 fn read(path: &Path) -> Result<(FlightHeader, Vec<alight_autopilot::ReplayTick>), String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let (lines, torn) = alight_service::recorder::without_torn_line(&bytes);
-    if torn > 0 {
-        tracing::warn!(path = %path.display(), torn_bytes = torn, "the flight log ends in a torn line (the writer was cut off): it is left out");
-    }
-    let text = std::str::from_utf8(lines).map_err(|e| format!("{}: {e}", path.display()))?;
-    alight_autopilot::read_log(text).map_err(|e| format!("{}: {e}", path.display()))
+    let text = alight_service::recorder::read_complete_lines(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    alight_autopilot::read_log(&text).map_err(|e| format!("{}: {e}", path.display()))
 }
