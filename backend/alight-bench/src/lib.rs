@@ -20,15 +20,16 @@
 //! - `kornia` (feature `kornia-peer`): the pure-Rust kornia-apriltag detector beside the C
 //!   library (time, detections by pad size and range, corner agreement, the photo).
 
-use alight_autopilot::{ControlLoop, DetectionPacer, OperatorInput, PadDetector};
+use alight_autopilot::Detected;
 use alight_config::Config;
 use alight_core::{DetectorSettings, Mode, PadLayout, TagFamily};
-use alight_sim::Scenario;
-use alight_trials::run::{build_sim, loop_config};
-use alight_trials::Setup;
-use alight_vehicle::{Frame, PixelFormat, Vehicle};
+use alight_sim::{Scenario, Sim};
+use alight_trials::{run_watched, Setup, Tick, Watch};
+use alight_vehicle::{Frame, PixelFormat};
 use alight_vision::{ffi, load_gray, mat_gray_view, Detector, VisionError};
 use serde::Serialize;
+use std::collections::VecDeque;
+use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -320,112 +321,95 @@ fn cpu_time(clock: libc::clockid_t) -> Duration {
     Duration::new(t.tv_sec as u64, t.tv_nsec as u32)
 }
 
-/// One lock-step landing as `alight sim` flies it (the trials runner's loop) with `settings`,
-/// timed by parts; every frame the detector ran on is kept with the pad's true corners (then
-/// thinned to `opts.frames`, evenly in time).
+/// One lock-step landing as `alight sim` flies it (the trials runner's loop, `run_watched`)
+/// with `settings`, timed by parts; every frame the detector ran on is kept with the pad's true
+/// corners (then thinned to `opts.frames`, evenly in time).
 fn landing(
     scenario: &Scenario,
     setup: &Setup,
     settings: &DetectorSettings,
     opts: &BenchOptions,
 ) -> Result<Landing, BenchError> {
-    let wall = Instant::now();
     let cpu = process_cpu_time();
-    let (mut sim, pad) = build_sim(scenario, setup)?;
-    let mut control = ControlLoop::new(loop_config(setup, pad.clone()));
-    let mut detector = PadDetector::new(&pad, settings, &setup.hardware.rig)?;
-    let mut pacer = DetectionPacer::new(setup.detection_rate_hz, Duration::ZERO);
-    let dt = Duration::from_secs_f64(1.0 / setup.control_rate_hz);
-    let limit = Duration::from_secs_f64(opts.max_sim_s).min(scenario.time_limit);
-    let (mut render, mut detect, mut tick) = (Duration::ZERO, Duration::ZERO, Duration::ZERO);
-    let mut kept: Vec<(Frame, Option<[[f64; 2]; 4]>)> = Vec::new();
-    // The true corners of the frames rendered lately, by capture time.
-    let mut rendered: std::collections::VecDeque<(Duration, Option<[[f64; 2]; 4]>)> =
-        std::collections::VecDeque::new();
-    let mut latency_ms = Vec::new();
-    let mut tick_us = Vec::new();
-    let mut armed = false;
-    // Wall time of the detection delivered later (lock-step latency is simulated time).
-    let mut pending_detect: Option<Duration> = None;
-    let mode = loop {
-        let now = sim.now();
-        let frame = if pacer.is_free(now) {
-            let t0 = Instant::now();
-            let f = sim.latest_frame();
-            render += t0.elapsed();
-            if let Some(f) = &f {
-                rendered.push_back((f.captured_at, sim.delivered_corners_px()));
-                if rendered.len() > 64 {
-                    rendered.pop_front();
-                }
-            }
-            if let Some(e) = sim.take_render_error() {
-                return Err(alight_trials::TrialError::from(e).into());
-            }
-            f
-        } else {
-            None
-        };
-        let newest = frame.as_ref().map(|f| f.captured_at);
-        let mut this_detect = None;
-        let detected = pacer.step_costed(now, frame, |f| {
-            let t0 = Instant::now();
-            let d = detector.run(f);
-            this_detect = Some(t0.elapsed());
-            let truth = rendered
-                .iter()
-                .rev()
-                .find(|(t, _)| *t == f.captured_at)
-                .and_then(|(_, c)| *c);
-            kept.push((f.clone(), truth));
-            let cost = alight_trials::run::detection_cost(scenario, &detector, f, &d);
-            (d, cost)
-        });
-        if let Some(d) = this_detect {
-            detect += d;
-            pending_detect = Some(d);
-        }
-        let operator = OperatorInput {
-            arm: !armed,
-            ..OperatorInput::default()
-        };
-        armed = true;
-        let t0 = Instant::now();
-        let record = control.tick(&mut sim, now, detected.as_ref(), newest, operator);
-        let took = t0.elapsed();
-        tick += took;
-        tick_us.push(took.as_secs_f64() * 1e6);
-        if detected.is_some() {
-            if let Some(d) = pending_detect.take() {
-                latency_ms.push((d + took).as_secs_f64() * 1e3);
-            }
-        }
-        let ended = matches!(record.mode, Mode::Landed | Mode::Aborted)
-            || sim.touchdown().is_some()
-            || now >= limit;
-        if ended {
-            break record.mode;
-        }
-        sim.advance(dt);
+    let mut scenario = scenario.clone();
+    scenario.time_limit = Duration::from_secs_f64(opts.max_sim_s).min(scenario.time_limit);
+    let setup = Setup {
+        detector: *settings,
+        ..setup.clone()
     };
-    let sim_s = sim.now().as_secs_f64();
-    let wall_s = wall.elapsed().as_secs_f64();
+    let mut watch = Timings::default();
+    let run = run_watched(&scenario, &setup, scenario.seed, None, &mut watch)?;
     let cpu_s = process_cpu_time().saturating_sub(cpu).as_secs_f64();
-    let (frames, truth) = thin(kept, opts.frames).into_iter().unzip();
+    let pad = setup
+        .pads
+        .get(&scenario.pad.id)
+        .cloned()
+        .ok_or_else(|| BenchError::Scenario(format!("no pad `{}`", scenario.pad.id)))?;
+    let (frames, truth) = thin(watch.kept, opts.frames).into_iter().unzip();
     Ok(Landing {
         pad,
         frames,
         truth,
         cpu_s,
-        latency_ms,
-        tick_us,
-        sim_s,
-        wall_s,
-        render_s: render.as_secs_f64(),
-        detect_s: detect.as_secs_f64(),
-        tick_s: tick.as_secs_f64(),
-        mode,
+        latency_ms: watch.latency_ms,
+        tick_us: watch.tick_us,
+        sim_s: run.sim_s,
+        wall_s: run.wall_s,
+        render_s: watch.render.as_secs_f64(),
+        detect_s: watch.detect.as_secs_f64(),
+        tick_s: watch.tick.as_secs_f64(),
+        mode: run.modes.last().map_or(Mode::Idle, |m| m.1),
     })
+}
+
+/// What the bench measures of a lock-step landing as it is flown.
+#[derive(Default)]
+struct Timings {
+    render: Duration,
+    detect: Duration,
+    tick: Duration,
+    /// Each frame the detector read, with the pad's true corners in it.
+    kept: Vec<(Frame, Option<[[f64; 2]; 4]>)>,
+    /// The true corners of the frames rendered lately, by capture time.
+    rendered: VecDeque<(Duration, Option<[[f64; 2]; 4]>)>,
+    latency_ms: Vec<f64>,
+    tick_us: Vec<f64>,
+    /// Wall time of the detection delivered later (lock-step latency is simulated time).
+    pending_detect: Option<Duration>,
+}
+
+impl Watch for Timings {
+    fn rendered(&mut self, frame: &Frame, sim: &Sim, took: Duration) {
+        self.render += took;
+        self.rendered
+            .push_back((frame.captured_at, sim.delivered_corners_px()));
+        if self.rendered.len() > 64 {
+            self.rendered.pop_front();
+        }
+    }
+
+    fn detected(&mut self, frame: &Frame, _: &Detected, took: Duration) {
+        self.detect += took;
+        self.pending_detect = Some(took);
+        let truth = self
+            .rendered
+            .iter()
+            .rev()
+            .find(|(t, _)| *t == frame.captured_at)
+            .and_then(|(_, c)| *c);
+        self.kept.push((frame.clone(), truth));
+    }
+
+    fn ticked(&mut self, tick: &Tick<'_>) -> ControlFlow<()> {
+        self.tick += tick.took;
+        self.tick_us.push(tick.took.as_secs_f64() * 1e6);
+        if tick.delivered {
+            if let Some(d) = self.pending_detect.take() {
+                self.latency_ms.push((d + tick.took).as_secs_f64() * 1e3);
+            }
+        }
+        ControlFlow::Continue(())
+    }
 }
 
 /// Frames kept for the detector figures: groups of [`GROUP`] consecutive detector frames

@@ -238,7 +238,58 @@ pub fn run_with(
     setup: &Setup,
     seed: u64,
     log_dir: Option<&Path>,
-    mut observe: impl FnMut(&TickRecord, &Truth) -> ControlFlow<()>,
+    observe: impl FnMut(&TickRecord, &Truth) -> ControlFlow<()>,
+) -> Result<RunResult, TrialError> {
+    struct Observer<F>(F);
+    impl<F: FnMut(&TickRecord, &Truth) -> ControlFlow<()>> Watch for Observer<F> {
+        fn ticked(&mut self, tick: &Tick<'_>) -> ControlFlow<()> {
+            (self.0)(tick.record, tick.truth)
+        }
+    }
+    run_watched(scenario, setup, seed, log_dir, &mut Observer(observe))
+}
+
+/// What a lock-step run shows a caller that measures it as it goes (`alight bench` times
+/// rendering, detection and ticks, and keeps the frames the detector read with their truth).
+/// Every method does nothing by default.
+pub trait Watch {
+    /// The simulator rendered `frame` for the detector in `took` (wall clock); `sim` is as it
+    /// was right after (its [`Sim::delivered_corners_px`] are `frame`'s true corners).
+    fn rendered(&mut self, frame: &Frame, sim: &Sim, took: Duration) {
+        let _ = (frame, sim, took);
+    }
+
+    /// The detector read `frame` in `took` (wall clock).
+    fn detected(&mut self, frame: &Frame, detection: &Detected, took: Duration) {
+        let _ = (frame, detection, took);
+    }
+
+    /// A control tick ended. `Break` ends the run there, as the time limit would (outcome
+    /// `timeout`).
+    fn ticked(&mut self, tick: &Tick<'_>) -> ControlFlow<()> {
+        let _ = tick;
+        ControlFlow::Continue(())
+    }
+}
+
+/// One control tick of a lock-step run, as [`Watch::ticked`] sees it.
+#[derive(Debug)]
+pub struct Tick<'a> {
+    pub record: &'a TickRecord,
+    pub truth: &'a Truth,
+    /// A detection reached the loop at this tick.
+    pub delivered: bool,
+    /// Wall-clock time of [`ControlLoop::tick`].
+    pub took: Duration,
+}
+
+/// [`run_scenario`] with a [`Watch`]: the one lock-step loop every run goes through.
+pub fn run_watched(
+    scenario: &Scenario,
+    setup: &Setup,
+    seed: u64,
+    log_dir: Option<&Path>,
+    watch: &mut impl Watch,
 ) -> Result<RunResult, TrialError> {
     let wall = Instant::now();
     let scenario = scenario.with_seed(seed);
@@ -270,9 +321,14 @@ pub fn run_with(
         // monitor): take it without rendering.
         let (frame, newest) = if pacer.is_free(now) {
             last_fetch = Some(now);
+            let t0 = Instant::now();
             let frame = sim.latest_frame();
+            let took = t0.elapsed();
             if let Some(e) = sim.take_render_error() {
                 return Err(e.into());
+            }
+            if let Some(f) = &frame {
+                watch.rendered(f, &sim, took);
             }
             let stamp = frame.as_ref().map(|f| f.captured_at);
             (frame, stamp)
@@ -284,7 +340,9 @@ pub fn run_with(
         };
         let expected = frame.as_ref().and_then(|f| control.expected_pad_px(f));
         let detected = pacer.step_costed(now, frame, |f| {
+            let t0 = Instant::now();
             let d = detector.run_expecting(f, expected);
+            watch.detected(f, &d, t0.elapsed());
             let cost = detection_cost(&scenario, &detector, f, &d);
             (d, cost)
         });
@@ -293,9 +351,16 @@ pub fn run_with(
             ..OperatorInput::default()
         };
         armed = true;
+        let t0 = Instant::now();
         let record = control.tick(&mut sim, now, detected.as_ref(), newest, operator);
+        let took = t0.elapsed();
         let truth = sim.truth();
-        let flow = observe(&record, &truth);
+        let flow = watch.ticked(&Tick {
+            record: &record,
+            truth: &truth,
+            delivered: detected.is_some(),
+            took,
+        });
         if let Some(log) = log.as_mut() {
             log.write(&record, &truth)?;
         }
