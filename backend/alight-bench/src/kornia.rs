@@ -89,7 +89,7 @@ const PHOTO_CLOSE_PX: f64 = 1.0;
 const PHOTO_MAX_HAMMING: u32 = 2;
 
 /// kornia beside the C library.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct KorniaPeer {
     pub kornia_version: &'static str,
     /// kornia's tile threshold split used (C: 0.5).
@@ -114,7 +114,7 @@ pub struct KorniaPeer {
 }
 
 /// Both detectors over one set of frames.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct PeerSet {
     pub pad: String,
     pub frames: usize,
@@ -153,7 +153,7 @@ pub struct PeerSet {
 }
 
 /// Frames where the pad was found, in one band of pad sizes.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct PeerBin {
     pub min_side_px: f64,
     pub max_side_px: f64,
@@ -182,7 +182,7 @@ pub struct Rung {
 
 /// The real photograph against the C library's reference detections (decimate 1,
 /// refine_edges off, 2 corrected bits), one thread.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct PhotoPeer {
     pub reference: usize,
     pub c_d1: PhotoRun,

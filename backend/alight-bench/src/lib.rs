@@ -13,6 +13,7 @@
 //! - [`run`]: everything, in order, into one [`Report`] (a field per figure).
 //! - [`BenchOptions`]: the scenario, configuration and how many frames and repetitions.
 //! - [`BenchError`]: the typed error.
+//! - `text`: the report as text (its `Display`: `alight bench` without `--json`).
 //! - `bare`: libapriltag's detector driven directly (the reference of the ratio).
 //! - [`service_load`] (`service`): the running service (`alight serve`'s router and loop
 //!   runner, in-process) under `/api/status` load, with the loop's tick time and its
@@ -35,6 +36,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 mod service;
+mod text;
 pub use service::{service_load, ServiceLoad, ServiceLoadOptions};
 
 mod soak;
