@@ -406,7 +406,7 @@ impl<P: Pilot> Pilot for Observed<P> {
         self.inner.pads()
     }
 
-    fn can_arm(&self) -> Result<(), String> {
+    fn can_arm(&self) -> Result<(), alight_service::ArmRefused> {
         self.inner.can_arm()
     }
     fn flight_header(&self) -> alight_autopilot::FlightHeader {

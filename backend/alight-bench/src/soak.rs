@@ -603,7 +603,7 @@ impl Pilot for Relaunching {
         self.inner.pads()
     }
 
-    fn can_arm(&self) -> Result<(), String> {
+    fn can_arm(&self) -> Result<(), alight_service::ArmRefused> {
         self.inner.can_arm()
     }
     fn flight_header(&self) -> alight_autopilot::FlightHeader {

@@ -13,7 +13,7 @@
 //! detection, the wait for the next tick and the tick up to the send.
 
 use crate::error::ServiceError;
-use crate::pilot::{OperatorActions, PadSummary, Pilot, TickOutput, VideoFrame};
+use crate::pilot::{ArmRefused, OperatorActions, PadSummary, Pilot, TickOutput, VideoFrame};
 use alight_autopilot::{
     ControlLoop, Detected, DetectionWorker, FlightHeader, LoopConfig, OperatorInput, TickRecord,
 };
@@ -188,22 +188,22 @@ impl<V: Vehicle + VehicleClock + 'static> Pilot for LoopPilot<V> {
         FlightHeader::new(self.control.config(), self.pads.values().cloned())
     }
 
-    fn can_arm(&self) -> Result<(), String> {
+    fn can_arm(&self) -> Result<(), ArmRefused> {
         let mode = self.control.mode();
         if mode.is_active() {
-            return Err(format!("already armed (mode {mode})"));
+            return Err(ArmRefused::Active(mode));
         }
         let Some(last) = &self.last else {
-            return Err("vehicle not ready: the loop has not ticked yet".into());
+            return Err(ArmRefused::NotTicked);
         };
         if !last.vehicle.link {
-            return Err("vehicle not ready: the link to the aircraft is down".into());
+            return Err(ArmRefused::LinkDown);
         }
         if last.sensor.is_none() {
-            return Err("vehicle not ready: no telemetry received yet".into());
+            return Err(ArmRefused::NoTelemetry);
         }
         if last.vehicle.on_ground {
-            return Err("vehicle not ready: the aircraft is on the ground".into());
+            return Err(ArmRefused::OnGround);
         }
         Ok(())
     }

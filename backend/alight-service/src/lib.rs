@@ -41,6 +41,6 @@ pub mod tls;
 pub mod transport;
 
 pub use error::ServiceError;
-pub use pilot::{OperatorActions, Pilot, TickOutput};
+pub use pilot::{ArmRefused, OperatorActions, Pilot, TickOutput};
 pub use server::{serve, start, Running, StartOptions};
 pub use settings::{LoopOptions, ServiceSettings};

@@ -32,6 +32,26 @@ pub struct PadSummary {
 /// the landing stays aborted (`abort_reason` of `/api/status`) and the flight log.
 pub use alight_autopilot::AbortReason;
 
+/// Why arming was refused (the body of the HTTP 409 and the `reason` of the operator event).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum ArmRefused {
+    #[error("already armed (mode {0})")]
+    Active(Mode),
+    /// An arm request earlier in the same tick was accepted.
+    #[error("already armed")]
+    ArmPending,
+    #[error("an abort is pending")]
+    AbortPending,
+    #[error("vehicle not ready: the loop has not ticked yet")]
+    NotTicked,
+    #[error("vehicle not ready: the link to the aircraft is down")]
+    LinkDown,
+    #[error("vehicle not ready: no telemetry received yet")]
+    NoTelemetry,
+    #[error("vehicle not ready: the aircraft is on the ground")]
+    OnGround,
+}
+
 /// The operator's requests gathered for one tick.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct OperatorActions {
@@ -77,7 +97,7 @@ pub trait Pilot: Send + 'static {
     /// Every pad the operator can select.
     fn pads(&self) -> Vec<PadSummary>;
     /// `Ok` when arming now would start a landing; otherwise the reason (HTTP 409).
-    fn can_arm(&self) -> Result<(), String>;
+    fn can_arm(&self) -> Result<(), ArmRefused>;
     /// The first line of a flight log started now: the camera, the policy's parameters and
     /// every pad (what `alight replay` needs besides the ticks).
     fn flight_header(&self) -> FlightHeader;

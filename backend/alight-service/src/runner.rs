@@ -8,7 +8,7 @@
 //! On stop it calls [`Pilot::shutdown`] (safe abort) and publishes that last state.
 
 use crate::metrics::Metrics;
-use crate::pilot::{AbortReason, OperatorActions, Pilot, TickOutput, VideoFrame};
+use crate::pilot::{AbortReason, ArmRefused, OperatorActions, Pilot, TickOutput, VideoFrame};
 use crate::recorder::Recorder;
 use crate::settings::LoopOptions;
 use alight_core::Mode;
@@ -43,7 +43,7 @@ pub struct Status {
 pub enum OperatorRequest {
     /// Start a landing; the reply says whether the loop accepted it (else the 409 reason).
     Arm {
-        reply: oneshot::Sender<Result<(), String>>,
+        reply: oneshot::Sender<Result<(), ArmRefused>>,
     },
     /// End autonomy at the next tick.
     Abort { reason: AbortReason },
@@ -207,9 +207,9 @@ impl<P: Pilot> LoopState<P> {
             match req {
                 OperatorRequest::Arm { reply } => {
                     let verdict = if actions.arm {
-                        Err("already armed".to_string())
+                        Err(ArmRefused::ArmPending)
                     } else if actions.abort.is_some() {
-                        Err("an abort is pending".to_string())
+                        Err(ArmRefused::AbortPending)
                     } else {
                         self.pilot.can_arm()
                     };
@@ -218,7 +218,7 @@ impl<P: Pilot> LoopState<P> {
                         "kind": "operator",
                         "action": "arm",
                         "accepted": verdict.is_ok(),
-                        "reason": verdict.as_ref().err(),
+                        "reason": verdict.as_ref().err().map(ToString::to_string),
                     }));
                     // The HTTP side may have given up waiting; the verdict stands either way.
                     let _ = reply.send(verdict);

@@ -155,7 +155,7 @@ pub async fn arm(State(state): State<AppState>) -> Response {
             detail: "armed: the landing starts with static_search at the next tick".into(),
         })
         .into_response(),
-        Ok(Ok(Err(reason))) => ApiError::conflict(reason).into_response(),
+        Ok(Ok(Err(refused))) => ApiError::conflict(refused.to_string()).into_response(),
         Ok(Err(_)) | Err(_) => {
             ApiError::unavailable("the control loop did not answer").into_response()
         }
