@@ -83,6 +83,7 @@ $('token-form').addEventListener('submit', (ev) => {
   showMessage(getToken() ? 'Token saved for this browser session.' : 'Token cleared.', 'ok');
   live.restart();
   loadPads();
+  loadPolicy();
   startVideo();
 });
 showTokenState();
@@ -140,6 +141,25 @@ armDialog.addEventListener('close', async () => {
     showMessage(rejection('Arm', e));
   }
 });
+
+// ---- policy -----------------------------------------------------------------------------
+
+let policyLoaded = false;
+
+/**
+ * Labels the diagram's timed transitions from the policy the service runs (fixed while it
+ * runs: loaded once, or again after a token is saved if reads needed one).
+ */
+async function loadPolicy() {
+  if (policyLoaded) return;
+  try {
+    const policy = await request('GET', '/api/policy');
+    diagram.setTimeouts(policy.timeouts_s);
+    policyLoaded = true;
+  } catch (e) {
+    showMessage(rejection('Loading the policy', e));
+  }
+}
 
 // ---- pads -------------------------------------------------------------------------------
 
@@ -501,6 +521,7 @@ if (document.readyState === 'complete') startVideo();
 else window.addEventListener('load', startVideo, { once: true });
 live.start();
 loadPads();
+loadPolicy();
 request('GET', '/api/status')
   .then((s) => {
     // The feed may have delivered a newer one already.

@@ -44,9 +44,14 @@ const GROUPS = {
   any: { box: null, label: '', members: MODES.map((m) => m.id) },
 };
 
+/** The text of a timed transition's label until the running policy's timeouts arrive. */
+const PENDING = '… s';
+
 /**
  * Transitions, in SPEC section 5's order of evaluation. `from` / `to` are states or
- * `group:NAME`; `pts` the polyline; `label` text at [x, y] with an anchor.
+ * `group:NAME`; `pts` the polyline; `label` text at [x, y] with an anchor. A timed transition
+ * names its `timeout` (a key of `timeouts_s` in `GET /api/policy`): its label is that time,
+ * from the policy the service runs (`StateDiagram.setTimeouts`).
  */
 export const EDGES = [
   {
@@ -62,32 +67,43 @@ export const EDGES = [
     from: 'static_search',
     to: 'search_down',
     pts: [[370, 50], [420, 50]],
-    label: ['2 s', 395, 43],
+    label: [PENDING, 395, 43],
+    timeout: 'static_search',
   },
   {
     from: 'search_down',
     to: 'search_up',
     pts: [[560, 44], [610, 44]],
-    label: ['10 s', 585, 37],
+    label: [PENDING, 585, 37],
+    timeout: 'search_down',
   },
   {
     from: 'search_up',
     to: 'search_down',
     pts: [[610, 58], [560, 58]],
-    label: ['9.5 s', 585, 77],
+    label: [PENDING, 585, 77],
+    timeout: 'search_up',
   },
   {
     from: 'zoom_out_1',
     to: 'static_search',
     pts: [[60, 300], [8, 300], [8, 6], [290, 6], [290, 30]],
-    label: ['5 s', 34, 293],
+    label: [PENDING, 34, 293],
+    timeout: 'zoom_out_1',
   },
-  { from: 'zoom_out_2', to: 'ascent', pts: [[790, 400], [740, 400]], label: ['5 s', 765, 393] },
+  {
+    from: 'zoom_out_2',
+    to: 'ascent',
+    pts: [[790, 400], [740, 400]],
+    label: [PENDING, 765, 393],
+    timeout: 'zoom_out_2',
+  },
   {
     from: 'ascent',
     to: 'static_search',
     pts: [[670, 420], [670, 454], [8, 454], [8, 6], [290, 6], [290, 30]],
-    label: ['5 s', 676, 447, 'start'],
+    label: [PENDING, 676, 447, 'start'],
+    timeout: 'ascent',
   },
   {
     from: 'group:tracking',
@@ -234,6 +250,8 @@ export class StateDiagram {
     }
 
     this.edges = new Map();
+    /** @type {Map<string, SVGElement>} a timed transition's label by its timeout's key */
+    this.timed = new Map();
     for (const e of EDGES) {
       const d = e.pts.map(([x, y], i) => `${i ? 'L' : 'M'}${x},${y}`).join(' ');
       const path = el('path', {
@@ -247,7 +265,10 @@ export class StateDiagram {
       const [text, lx, ly, anchor = 'middle', rotate = 0] = e.label;
       const attrs = { x: lx, y: ly, class: 'edge-label', 'text-anchor': anchor };
       if (rotate) attrs.transform = `rotate(${rotate} ${lx} ${ly})`;
-      this.svg.append(el('text', attrs, text));
+      if (e.timeout) attrs['data-timeout'] = e.timeout;
+      const label = el('text', attrs, text);
+      this.svg.append(label);
+      if (e.timeout) this.timed.set(e.timeout, label);
       if (e.note) {
         const [nt, nx, ny, na, style = 'bold'] = e.note;
         const cls = style === 'bold' ? 'edge-label note' : 'edge-label';
@@ -276,6 +297,17 @@ export class StateDiagram {
     }
     container.replaceChildren(this.svg);
     this.current = null;
+  }
+
+  /**
+   * Labels the timed transitions with the running policy's timeouts.
+   * @param {Record<string, number>} timeouts seconds by key (`timeouts_s` of `GET /api/policy`)
+   */
+  setTimeouts(timeouts) {
+    for (const [key, label] of this.timed) {
+      const s = timeouts[key];
+      label.textContent = typeof s === 'number' ? `${Number(s.toFixed(2))} s` : PENDING;
+    }
   }
 
   /** Highlights `mode`; when it differs from the previous one, draws the edge taken bold. */

@@ -84,6 +84,9 @@ pub async fn start<P: Pilot>(
             source,
         })?;
     let pads = Arc::new(pilot.pads());
+    let policy = Arc::new(api::handlers::PolicySummary::of(
+        &pilot.flight_header().policy,
+    ));
     let (loop_thread, handles) =
         runner::spawn(pilot, options.loop_options, recorder, metrics.clone()).map_err(
             |source| ServiceError::Thread {
@@ -102,6 +105,7 @@ pub async fn start<P: Pilot>(
             settings.reads_need_token,
         ),
         pads,
+        policy,
         flights_dir,
         flight_index: Arc::default(),
         metrics: metrics.clone(),

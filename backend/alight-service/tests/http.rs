@@ -675,3 +675,25 @@ async fn psdk_without_the_feature_says_how_to_build_it() {
         "{text}"
     );
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_policy_route_serves_the_running_policys_timeouts() {
+    let s = service().await;
+    let r = s.http.get(s.url("/api/policy")).send().await.unwrap();
+    assert_eq!(r.status(), 200);
+    assert_security_headers(&r);
+    let body: serde_json::Value = r.json().await.unwrap();
+    let t = common::config().policy.timeouts;
+    let expected = serde_json::json!({
+        "timeouts_s": {
+            "static_search": t.static_search.as_secs_f64(),
+            "search_down": t.search_down.as_secs_f64(),
+            "search_up": t.search_up.as_secs_f64(),
+            "zoom_out_1": t.zoom_out_1.as_secs_f64(),
+            "zoom_out_2": t.zoom_out_2.as_secs_f64(),
+            "ascent": t.ascent.as_secs_f64(),
+        }
+    });
+    assert_eq!(body, expected);
+    s.running.stop().await.unwrap();
+}

@@ -27,6 +27,9 @@ struct Service {
     running: Running,
     /// The pad in the simulated world.
     pad: String,
+    /// The diagram's label of each timed transition, by timeout, from the policy the service
+    /// runs (`"9.5 s"`).
+    timeout_labels: serde_json::Map<String, Value>,
     _data: tempfile::TempDir,
 }
 
@@ -60,6 +63,18 @@ async fn start_service_with(
             .await
             .expect("simulator set-up thread")
             .expect("simulated pilot");
+    let t = config.policy.timeouts;
+    let timeout_labels: serde_json::Map<String, Value> = [
+        ("static_search", t.static_search),
+        ("search_down", t.search_down),
+        ("search_up", t.search_up),
+        ("zoom_out_1", t.zoom_out_1),
+        ("zoom_out_2", t.zoom_out_2),
+        ("ascent", t.ascent),
+    ]
+    .into_iter()
+    .map(|(k, d)| (k.to_string(), Value::from(format!("{} s", d.as_secs_f64()))))
+    .collect();
     let data = tempfile::tempdir().expect("data directory");
     let mut settings = launch::settings(&config, Some(listen));
     settings.token = Some(TOKEN.to_string());
@@ -76,6 +91,7 @@ async fn start_service_with(
     Service {
         running,
         pad,
+        timeout_labels,
         _data: data,
     }
 }
@@ -357,6 +373,16 @@ async fn land(b: &mut Browser, service: &Service) -> Result<Seen, HarnessError> 
     b.wait_js("no recorder fault", RECORDER_FAULT_HIDDEN, SHORT)
         .await?;
     b.screenshot("logged-in").await?;
+    // The state diagram's timed transitions read the running policy's timeouts.
+    let script = format!(
+        "const want = {want}; const got = Object.fromEntries([...document.querySelectorAll(\
+         '#diagram text[data-timeout]')].map((t) => [t.dataset.timeout, t.textContent])); \
+         return {{ ok: Object.keys(got).length === 6 && \
+         Object.keys(want).every((k) => got[k] === want[k]), seen: got }};",
+        want = Value::Object(service.timeout_labels.clone())
+    );
+    b.wait_js("the diagram's timeouts from the policy", &script, SHORT)
+        .await?;
 
     // Select another pad, then the one in the simulated world: the status follows each time.
     let other = if service.pad == "visual" {

@@ -5,6 +5,7 @@ use super::{AppState, MAX_BODY_BYTES};
 use crate::pilot::{AbortReason, PadSummary};
 use crate::recorder::{self, FlightSummary};
 use crate::runner::OperatorRequest;
+use alight_core::PolicyParams;
 use axum::body::{Body, Bytes};
 use axum::extract::{Path, State};
 use axum::http::{header, HeaderMap, StatusCode};
@@ -71,6 +72,53 @@ fn selected_pad(state: &AppState) -> String {
         .and_then(|p| p.as_str())
         .unwrap_or_default()
         .to_string()
+}
+
+/// The state timeouts of the policy the loop runs (SPEC §5 rule 2), seconds: the dashboard's
+/// state diagram labels its timed transitions with them.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct StateTimeouts {
+    /// Static Search -> Search Down.
+    pub static_search: f64,
+    /// Search Down -> Search Up.
+    pub search_down: f64,
+    /// Search Up -> Search Down.
+    pub search_up: f64,
+    /// Zoom Out 1 -> Static Search.
+    pub zoom_out_1: f64,
+    /// Zoom Out 2 -> Ascent.
+    pub zoom_out_2: f64,
+    /// Ascent -> Static Search.
+    pub ascent: f64,
+}
+
+/// `GET /api/policy`: what the dashboard shows of the running policy.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct PolicySummary {
+    pub timeouts_s: StateTimeouts,
+}
+
+impl PolicySummary {
+    pub fn of(params: &PolicyParams) -> PolicySummary {
+        let t = &params.timeouts;
+        PolicySummary {
+            timeouts_s: StateTimeouts {
+                static_search: t.static_search.as_secs_f64(),
+                search_down: t.search_down.as_secs_f64(),
+                search_up: t.search_up.as_secs_f64(),
+                zoom_out_1: t.zoom_out_1.as_secs_f64(),
+                zoom_out_2: t.zoom_out_2.as_secs_f64(),
+                ascent: t.ascent.as_secs_f64(),
+            },
+        }
+    }
+}
+
+/// The running policy (fixed at start-up: a pad selected later changes none of it).
+#[utoipa::path(get, path = "/api/policy", tag = "policy",
+    responses((status = 200, body = PolicySummary)))]
+pub async fn policy(State(state): State<AppState>) -> Json<PolicySummary> {
+    Json(PolicySummary::clone(&state.policy))
 }
 
 /// The pads the operator can select.

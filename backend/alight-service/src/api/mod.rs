@@ -7,7 +7,7 @@
 
 pub mod auth;
 pub mod error;
-mod handlers;
+pub(crate) mod handlers;
 pub mod live;
 pub mod openapi;
 pub mod video;
@@ -39,6 +39,8 @@ pub struct AppState {
     pub auth: Auth,
     /// The pads the operator can choose from (fixed at start-up).
     pub pads: Arc<Vec<PadSummary>>,
+    /// The policy the loop runs (fixed at start-up).
+    pub policy: Arc<handlers::PolicySummary>,
     pub flights_dir: PathBuf,
     /// What `GET /api/flights` has counted of the logs in `flights_dir`.
     pub flight_index: Arc<crate::recorder::FlightIndex>,
@@ -58,6 +60,7 @@ pub fn router(state: AppState, static_dir: Option<PathBuf>) -> Router {
     let reads = Router::new()
         .route("/api/status", get(handlers::status))
         .route("/api/pads", get(handlers::pads))
+        .route("/api/policy", get(handlers::policy))
         .route("/api/flights", get(handlers::flights))
         .route("/api/flights/{id}", get(handlers::flight))
         .route("/api/video.mjpeg", get(video::stream))
