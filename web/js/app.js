@@ -1,7 +1,7 @@
 // The live view: wires the feed, the readouts, the diagram, the chart and the operator
 // controls together. Entry point of index.html.
 
-import { adoptTokenFromUrl, ApiError, getToken, request, setToken, withToken } from './api.js';
+import { adoptTokenFromUrl, getToken, request, withToken } from './api.js';
 import { drawCommandChart, renderLegend } from './chart.js';
 import { StateDiagram } from './diagram.js';
 import { ConnState, LiveConnection, STALE_AFTER_MS } from './live.js';
@@ -17,17 +17,14 @@ import {
   sampleOf,
 } from './records.js';
 import { padsOf, splitTags } from './status.js';
+import { byId, rejection, showMessage, wirePage } from './page.js';
 
 /** The chart's window (the last 60 s). */
 const CHART_WINDOW_S = 60;
 /** Events kept in the log. */
 const MAX_EVENTS = 200;
 
-const $ = (id) => {
-  const e = document.getElementById(id);
-  if (!e) throw new Error(`index.html lacks #${id}`);
-  return e;
-};
+const $ = byId;
 
 adoptTokenFromUrl();
 
@@ -42,51 +39,14 @@ const state = {
 
 const diagram = new StateDiagram($('diagram'));
 
-// ---- messages ---------------------------------------------------------------------------
+// ---- messages and token -----------------------------------------------------------------
 
-let messageTimer = null;
-
-/** Shows a message under the top bar; errors stay until dismissed, notices fade. */
-function showMessage(text, kind = 'error') {
-  const box = $('message');
-  $('message-text').textContent = text;
-  box.className = `message ${kind}`;
-  box.dataset.kind = kind;
-  box.hidden = false;
-  if (messageTimer !== null) clearTimeout(messageTimer);
-  messageTimer = kind === 'error' ? null : setTimeout(() => (box.hidden = true), 4000);
-}
-
-function rejection(what, e) {
-  if (e instanceof ApiError) {
-    const who = e.status === 0 ? 'could not reach the service' : `rejected (${e.status} ${e.error})`;
-    return `${what} ${who}${e.detail ? ': ' + e.detail : ''}`;
-  }
-  return `${what} failed: ${e instanceof Error ? e.message : String(e)}`;
-}
-
-$('message-close').addEventListener('click', () => ($('message').hidden = true));
-
-// ---- token ------------------------------------------------------------------------------
-
-function showTokenState() {
-  $('token-state').textContent = getToken() ? 'set' : 'none';
-  $('token-state').classList.toggle('ok', !!getToken());
-}
-
-$('token-form').addEventListener('submit', (ev) => {
-  ev.preventDefault();
-  const input = /** @type {HTMLInputElement} */ ($('token-input'));
-  setToken(input.value);
-  input.value = '';
-  showTokenState();
-  showMessage(getToken() ? 'Token saved for this browser session.' : 'Token cleared.', 'ok');
+wirePage(() => {
   live.restart();
   loadPads();
   loadPolicy();
   startVideo();
 });
-showTokenState();
 
 // ---- commands ---------------------------------------------------------------------------
 

@@ -1,7 +1,7 @@
 // The flights page: lists the recorder's logs, plots one over time from its JSON lines (in the
 // browser) and offers the file for download. Entry point of flights.html.
 
-import { adoptTokenFromUrl, ApiError, getToken, request, requestText, setToken } from './api.js';
+import { adoptTokenFromUrl, request, requestText } from './api.js';
 import { drawCommandChart, renderLegend } from './chart.js';
 import { modeInfo } from './modes.js';
 import {
@@ -14,43 +14,13 @@ import {
   parseJsonLines,
   sampleOf,
 } from './records.js';
+import { byId, rejection, showMessage, wirePage } from './page.js';
 
-const $ = (id) => {
-  const e = document.getElementById(id);
-  if (!e) throw new Error(`flights.html lacks #${id}`);
-  return e;
-};
+const $ = byId;
 
 adoptTokenFromUrl();
 
-function showMessage(text, kind = 'error') {
-  $('message-text').textContent = text;
-  $('message').className = `message ${kind}`;
-  $('message').hidden = false;
-}
-$('message-close').addEventListener('click', () => ($('message').hidden = true));
-
-function rejection(what, e) {
-  if (e instanceof ApiError) {
-    const who = e.status === 0 ? 'could not reach the service' : `rejected (${e.status} ${e.error})`;
-    return `${what} ${who}${e.detail ? ': ' + e.detail : ''}`;
-  }
-  return `${what} failed: ${e instanceof Error ? e.message : String(e)}`;
-}
-
-function showTokenState() {
-  $('token-state').textContent = getToken() ? 'set' : 'none';
-  $('token-state').classList.toggle('ok', !!getToken());
-}
-$('token-form').addEventListener('submit', (ev) => {
-  ev.preventDefault();
-  const input = /** @type {HTMLInputElement} */ ($('token-input'));
-  setToken(input.value);
-  input.value = '';
-  showTokenState();
-  loadList();
-});
-showTokenState();
+wirePage(loadList);
 
 /**
  * One entry of GET /api/flights (`FlightSummary` in /api/openapi.json).
