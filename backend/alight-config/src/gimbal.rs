@@ -10,13 +10,12 @@ use std::path::Path;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GimbalLimits {
-    /// Lowest pitch, degrees (H20T: -120).
+    /// Lowest and highest pitch, degrees (H20T: [`alight_core::GimbalRange::H20T`]).
     pub pitch_min_deg: f64,
-    /// Highest pitch, degrees (H20T: +30).
     pub pitch_max_deg: f64,
-    /// Most negative (anticlockwise) yaw relative to the aircraft, degrees (H20T: -320).
+    /// Most negative (anticlockwise) and most positive (clockwise) yaw relative to the
+    /// aircraft, degrees.
     pub yaw_min_deg: f64,
-    /// Most positive (clockwise) yaw relative to the aircraft, degrees (H20T: +320).
     pub yaw_max_deg: f64,
     /// Highest commanded angular rate on any axis, deg/s (H20T: 180).
     pub max_rate_dps: f64,

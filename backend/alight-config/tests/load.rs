@@ -3,7 +3,7 @@
 
 use alight_config::{Config, ConfigError, ErrorKind, GimbalLimits};
 use alight_core::camera::{Calibration, ZoomCalibration};
-use alight_core::{CameraRig, DetectorSettings, PolicyParams, Sensor};
+use alight_core::{CameraRig, DetectorSettings, GimbalRange, PolicyParams, Sensor};
 use alight_core::{Inversion, PadLayout, TagFamily};
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -87,10 +87,10 @@ fn shipped_config_loads_and_equals_spec_defaults() {
     assert_eq!(
         config.gimbal,
         GimbalLimits {
-            pitch_min_deg: -120.0,
-            pitch_max_deg: 30.0,
-            yaw_min_deg: -320.0,
-            yaw_max_deg: 320.0,
+            pitch_min_deg: GimbalRange::H20T.pitch_min_deg,
+            pitch_max_deg: GimbalRange::H20T.pitch_max_deg,
+            yaw_min_deg: GimbalRange::H20T.yaw_min_deg,
+            yaw_max_deg: GimbalRange::H20T.yaw_max_deg,
             max_rate_dps: 180.0,
         }
     );

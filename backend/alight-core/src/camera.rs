@@ -227,6 +227,27 @@ impl SensorModel {
     }
 }
 
+/// A gimbal's controllable range in DJI's convention (pitch -90 = straight down; yaw relative
+/// to the aircraft, positive clockwise), degrees.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GimbalRange {
+    pub pitch_min_deg: f64,
+    pub pitch_max_deg: f64,
+    pub yaw_min_deg: f64,
+    pub yaw_max_deg: f64,
+}
+
+impl GimbalRange {
+    /// The Zenmuse H20T's (SPEC §2): pitch -120..+30, yaw +-320. The service reads its gimbal
+    /// from `config/cameras/h20t.toml`, whose shipped range equals this (alight-config's tests).
+    pub const H20T: GimbalRange = GimbalRange {
+        pitch_min_deg: -120.0,
+        pitch_max_deg: 30.0,
+        yaw_min_deg: -320.0,
+        yaw_max_deg: 320.0,
+    };
+}
+
 /// The three sensors of the gimbal camera.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CameraRig {
@@ -238,8 +259,9 @@ pub struct CameraRig {
 
 impl CameraRig {
     /// The Zenmuse H20T's three sensors as SPEC §2 gives them (sources in the camera file's
-    /// comments): the reference hardware for tests, the demo and the simulator's defaults. The service reads `config/cameras/h20t.toml`,
-    /// whose shipped values equal these (checked by alight-config's tests).
+    /// comments): the reference hardware for tests, the demo and the simulator's defaults. The
+    /// service reads `config/cameras/h20t.toml`, whose shipped values equal these (checked by
+    /// alight-config's tests); its gimbal is [`GimbalRange::H20T`].
     pub fn h20t() -> CameraRig {
         CameraRig {
             name: "Zenmuse H20T".into(),

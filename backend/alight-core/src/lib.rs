@@ -32,7 +32,7 @@ pub mod pad;
 pub mod pointmass;
 pub mod policy;
 
-pub use camera::{CameraRig, FocalLength, Sensor, SensorModel};
+pub use camera::{CameraRig, FocalLength, GimbalRange, Sensor, SensorModel};
 pub use command::{Command, GimbalCommand, StreamSwitch, Velocity, ZoomAction};
 pub use detector::DetectorSettings;
 pub use geometry::{GimbalAngles, OffsetAngles};

@@ -23,7 +23,7 @@
 //! level frame is x forward, y right, z down (as [`crate::geometry::ray_level_frame`]).
 
 use crate::angle::wrap_deg;
-use crate::camera::{CameraRig, Sensor};
+use crate::camera::{CameraRig, GimbalRange, Sensor};
 use crate::command::{Command, GimbalCommand, ZoomAction};
 use crate::geometry::{direction_deg, pixel_area_fraction, pixel_of_offset, GimbalAngles};
 use crate::geometry::{shoelace_area, OffsetAngles};
@@ -97,8 +97,11 @@ impl Default for PointMassWorld {
             yaw_lag_s: 0.2,
             gimbal_speed_dps: 90.0,
             gimbal_angle_dps: 120.0,
-            pitch_limits_deg: (-120.0, 30.0),
-            yaw_limit_deg: 320.0,
+            pitch_limits_deg: (
+                GimbalRange::H20T.pitch_min_deg,
+                GimbalRange::H20T.pitch_max_deg,
+            ),
+            yaw_limit_deg: GimbalRange::H20T.yaw_max_deg,
             zoom_rate_per_s: 2.0,
             detection_rate_hz: 7.0,
             detection_latency: Duration::from_millis(100),

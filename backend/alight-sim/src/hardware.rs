@@ -9,19 +9,17 @@
 //! `[truth.*]` tables against this rig, and only the simulator reads the result.
 
 use crate::error::SimError;
-use alight_core::{CameraRig, Sensor};
+use alight_core::{CameraRig, GimbalRange, Sensor};
 use std::time::Duration;
 
 /// Gimbal limits and response (DJI convention for pitch: -90 = straight down).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GimbalSpec {
-    /// Lowest pitch, degrees (H20T: -120).
+    /// Lowest and highest pitch, degrees (H20T: [`GimbalRange::H20T`]).
     pub pitch_min_deg: f64,
-    /// Highest pitch, degrees (H20T: +30).
     pub pitch_max_deg: f64,
-    /// Most anticlockwise yaw relative to the aircraft, degrees (H20T: -320).
+    /// Most anticlockwise and most clockwise yaw relative to the aircraft, degrees.
     pub yaw_min_deg: f64,
-    /// Most clockwise yaw relative to the aircraft, degrees (H20T: +320).
     pub yaw_max_deg: f64,
     /// Largest rotation rate on each axis, deg/s.
     pub max_rate_dps: f64,
@@ -111,13 +109,14 @@ impl Hardware {
     /// [`Hardware::from_camera_file`]).
     pub fn h20t() -> Hardware {
         let rig = CameraRig::h20t();
+        let range = GimbalRange::H20T;
         Hardware {
             rig,
             gimbal: GimbalSpec {
-                pitch_min_deg: -120.0,
-                pitch_max_deg: 30.0,
-                yaw_min_deg: -320.0,
-                yaw_max_deg: 320.0,
+                pitch_min_deg: range.pitch_min_deg,
+                pitch_max_deg: range.pitch_max_deg,
+                yaw_min_deg: range.yaw_min_deg,
+                yaw_max_deg: range.yaw_max_deg,
                 max_rate_dps: 120.0,
                 angle_time_constant: Duration::from_millis(150),
                 speed_time_constant: Duration::from_millis(80),

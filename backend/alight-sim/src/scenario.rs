@@ -7,7 +7,7 @@
 
 use crate::aircraft::{GimbalTruth, LandingTruth, RawGimbalTruth, RawLandingTruth};
 use alight_config::{ConfigError, ErrorKind};
-use alight_core::Sensor;
+use alight_core::{GimbalRange, Sensor};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -635,15 +635,15 @@ impl RawScenario {
             gimbal_pitch_deg: c.range(
                 "start.gimbal_pitch_deg",
                 s.gimbal_pitch_deg,
-                -120.0,
-                30.0,
+                GimbalRange::H20T.pitch_min_deg,
+                GimbalRange::H20T.pitch_max_deg,
                 "deg",
             )?,
             gimbal_yaw_deg: c.range(
                 "start.gimbal_yaw_deg",
                 s.gimbal_yaw_deg,
-                -320.0,
-                320.0,
+                GimbalRange::H20T.yaw_min_deg,
+                GimbalRange::H20T.yaw_max_deg,
                 "deg",
             )?,
         };
