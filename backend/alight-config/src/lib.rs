@@ -29,7 +29,7 @@
 //! - `check`: the range checks and their wording.
 
 pub mod camera;
-mod check;
+pub mod check;
 pub mod error;
 pub mod gimbal;
 pub mod pad;
@@ -38,6 +38,7 @@ pub mod secret;
 pub mod service;
 
 pub use camera::CameraTiming;
+pub use check::Checker;
 pub use error::{load_toml, parse_toml, ConfigError, ErrorKind};
 pub use gimbal::GimbalLimits;
 pub use service::{

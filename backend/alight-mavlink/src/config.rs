@@ -5,7 +5,7 @@
 use crate::link::Endpoint;
 use crate::modes::Autopilot;
 use crate::video::VideoConfig;
-use alight_config::{ConfigError, ErrorKind};
+use alight_config::{Checker, ConfigError, ErrorKind};
 use alight_core::Sensor;
 use serde::Deserialize;
 use std::path::Path;
@@ -215,16 +215,9 @@ fn seconds(
     lo: f64,
     hi: f64,
 ) -> Result<Duration, ConfigError> {
-    let v = value.unwrap_or(default);
-    if v.is_finite() && v >= lo && v <= hi {
-        Ok(Duration::from_secs_f64(v))
-    } else {
-        Err(out_of_range(
-            file,
-            key,
-            format!("must be in [{lo}, {hi}] seconds, got {v}"),
-        ))
-    }
+    Checker::new(file)
+        .range(key, value.unwrap_or(default), lo, hi, "s")
+        .map(Duration::from_secs_f64)
 }
 
 fn nonzero(file: &Path, key: &str, value: Option<u8>, default: u8) -> Result<u8, ConfigError> {

@@ -6,7 +6,7 @@
 //! `ALIGHT_PSDK_APP_KEY`, `ALIGHT_PSDK_APP_LICENSE`, `ALIGHT_PSDK_DEVELOPER_ACCOUNT`. They are
 //! never committed: the repository holds only `config/psdk.example.toml`.
 
-use alight_config::{ConfigError, ErrorKind};
+use alight_config::{Checker, ConfigError, ErrorKind};
 use alight_core::Sensor;
 use serde::Deserialize;
 use std::path::Path;
@@ -337,18 +337,6 @@ fn out_of_range(file: &Path, key: &str, reason: String) -> ConfigError {
     ConfigError::new(ErrorKind::OutOfRange, file, key, reason)
 }
 
-fn in_range(file: &Path, key: &str, v: f64, lo: f64, hi: f64) -> Result<f64, ConfigError> {
-    if v.is_finite() && v > lo && v <= hi {
-        Ok(v)
-    } else {
-        Err(out_of_range(
-            file,
-            key,
-            format!("must be in ({lo}, {hi}], got {v}"),
-        ))
-    }
-}
-
 impl RawPsdkConfig {
     /// Validates; `env` looks up an environment variable (credentials override the file).
     pub fn validate(
@@ -468,19 +456,19 @@ impl RawPsdkConfig {
             mount_position,
             initial_sensor: cam.initial_sensor.unwrap_or(Sensor::Zoom),
             zoom_speed: cam.zoom_speed.unwrap_or(ZoomSpeed::Normal),
-            speed_command_s: in_range(
-                file,
+            speed_command_s: Checker::new(file).above(
                 "camera.speed_command_s",
                 cam.speed_command_s.unwrap_or(0.05),
                 0.02,
                 0.2,
+                "s",
             )?,
-            relative_angle_s: in_range(
-                file,
+            relative_angle_s: Checker::new(file).above(
                 "camera.relative_angle_s",
                 cam.relative_angle_s.unwrap_or(0.5),
                 0.05,
                 5.0,
+                "s",
             )?,
             initial_zoom: {
                 let z = cam.initial_zoom.unwrap_or(2.0);
@@ -518,19 +506,19 @@ impl RawPsdkConfig {
         let link = LinkConfig {
             connection,
             telemetry_timeout: Duration::from_millis(timeout_ms),
-            landing_confirm_min_m: in_range(
-                file,
+            landing_confirm_min_m: Checker::new(file).above(
                 "link.landing_confirm_min_m",
                 link.landing_confirm_min_m.unwrap_or(0.65),
                 0.2,
                 2.0,
+                "m",
             )?,
-            landing_confirm_max_m: in_range(
-                file,
+            landing_confirm_max_m: Checker::new(file).above(
                 "link.landing_confirm_max_m",
                 link.landing_confirm_max_m.unwrap_or(0.75),
                 0.2,
                 2.0,
+                "m",
             )?,
         };
         if link.landing_confirm_min_m >= link.landing_confirm_max_m {

@@ -19,8 +19,9 @@
 //! perfect stabilisation, a landing that drifts only with 2 % of the gusts); `realistic` takes
 //! the values in `config/scenarios/README.md`, where each one's source is given.
 
-use crate::scenario::{Check, Conditions};
+use crate::scenario::Conditions;
 use crate::world::standard_normal;
+use alight_config::Checker;
 use alight_config::ConfigError;
 use alight_core::GimbalAngles;
 use nalgebra::Matrix3;
@@ -159,7 +160,7 @@ impl RawGimbalTruth {
     ) -> Result<GimbalTruth, ConfigError> {
         let d = GimbalTruth::of(conditions);
         let f = |key: &str, v: Option<f64>, default: f64, lo, hi, unit| {
-            Check { file }.range(&format!("gimbal.{key}"), v.unwrap_or(default), lo, hi, unit)
+            Checker::new(file).range(&format!("gimbal.{key}"), v.unwrap_or(default), lo, hi, unit)
         };
         Ok(GimbalTruth {
             pitch_bias_deg: f(
@@ -223,7 +224,7 @@ impl RawLandingTruth {
     ) -> Result<LandingTruth, ConfigError> {
         let d = LandingTruth::of(conditions);
         let f = |key: &str, v: Option<f64>, default: f64, lo, hi, unit| {
-            Check { file }.range(
+            Checker::new(file).range(
                 &format!("landing.{key}"),
                 v.unwrap_or(default),
                 lo,

@@ -16,7 +16,7 @@
 //! gives (centre, drawing yaw, surface height and slope) is what the renderer draws, the ground
 //! the aircraft touches and the pad the touchdown is scored against.
 
-use crate::scenario::Check;
+use alight_config::Checker;
 use alight_config::ConfigError;
 use serde::Deserialize;
 use std::f64::consts::TAU;
@@ -158,7 +158,7 @@ impl MotionSpec {
 }
 
 impl RawPadMotion {
-    pub(crate) fn validate(&self, c: &Check) -> Result<MotionSpec, ConfigError> {
+    pub(crate) fn validate(&self, c: &Checker) -> Result<MotionSpec, ConfigError> {
         let k = |key: &str| format!("pad.motion.{key}");
         let speed_mps = c.range(&k("speed_mps"), self.speed_mps, 0.0, 15.0, "m/s")?;
         let course_deg = c.range(&k("course_deg"), self.course_deg, -360.0, 360.0, "deg")?;
@@ -166,7 +166,7 @@ impl RawPadMotion {
         // A key that the kind does not read is a mistake in the file, not a no-op.
         let only = |key: &str, set: bool, kinds: &[MotionKind], name: &str| {
             if set && !kinds.contains(&kind) {
-                Err(c.err(k(key), format!("applies to kind = {name} only")))
+                Err(c.out_of_range(k(key), format!("applies to kind = {name} only")))
             } else {
                 Ok(())
             }
@@ -198,10 +198,10 @@ impl RawPadMotion {
         ] {
             only(key, v.is_some(), &[Boat], "\"boat\"")?;
         }
-        let period = |c: &Check| -> Result<Duration, ConfigError> {
+        let period = |c: &Checker| -> Result<Duration, ConfigError> {
             let s = self
                 .period_s
-                .ok_or_else(|| c.err(k("period_s"), "required for this kind"))?;
+                .ok_or_else(|| c.out_of_range(k("period_s"), "required for this kind"))?;
             c.range(&k("period_s"), s, 2.0, 600.0, "s")
                 .map(Duration::from_secs_f64)
         };
@@ -215,8 +215,9 @@ impl RawPadMotion {
                 course_deg,
                 turn_rate_dps: c.range(
                     &k("turn_rate_dps"),
-                    self.turn_rate_dps
-                        .ok_or_else(|| c.err(k("turn_rate_dps"), "required for kind = \"turn\""))?,
+                    self.turn_rate_dps.ok_or_else(|| {
+                        c.out_of_range(k("turn_rate_dps"), "required for kind = \"turn\"")
+                    })?,
                     -30.0,
                     30.0,
                     "deg/s",
@@ -462,9 +463,7 @@ mod tests {
 
     fn parse(text: &str) -> Result<MotionSpec, ConfigError> {
         let raw: RawPadMotion = toml::from_str(text).unwrap();
-        raw.validate(&Check {
-            file: Path::new("s.toml"),
-        })
+        raw.validate(&Checker::new(Path::new("s.toml")))
     }
 
     #[test]

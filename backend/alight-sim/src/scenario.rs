@@ -6,10 +6,10 @@
 //! reason. The format is documented in `config/scenarios/README.md`.
 
 use crate::aircraft::{GimbalTruth, LandingTruth, RawGimbalTruth, RawLandingTruth};
-use alight_config::{ConfigError, ErrorKind};
+use alight_config::{Checker, ConfigError};
 use alight_core::{GimbalRange, Sensor};
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Duration;
 
 /// Raw `[start]`: where the drone is relative to the pad.
@@ -487,12 +487,12 @@ impl Scenario {
 /// The decoys in range, at most [`MAX_DECOYS`], none overlapping the pad or another decoy
 /// (their centres at least the sum of their half diagonals apart).
 fn validate_decoys(
-    c: &Check,
+    c: &Checker,
     raw: &[RawDecoy],
     pad: &PadPlacement,
 ) -> Result<Vec<Decoy>, ConfigError> {
     if raw.len() > MAX_DECOYS {
-        return Err(c.err(
+        return Err(c.out_of_range(
             "decoys",
             format!("{} decoys, at most {MAX_DECOYS}", raw.len()),
         ));
@@ -518,7 +518,7 @@ fn validate_decoys(
                 >= half_diagonal(decoy.side_m) + half_diagonal(side_m)
         };
         if !clear(0.0, 0.0, pad.side_m) {
-            return Err(c.err(
+            return Err(c.out_of_range(
                 format!("{at}.north_m"),
                 "the decoy overlaps the pad: its centre must be at least the sum of their half diagonals from the pad's",
             ));
@@ -527,7 +527,7 @@ fn validate_decoys(
             .iter()
             .position(|o| !clear(o.north_m, o.east_m, o.side_m))
         {
-            return Err(c.err(
+            return Err(c.out_of_range(
                 format!("{at}.north_m"),
                 format!("the decoy overlaps decoys[{k}]"),
             ));
@@ -537,69 +537,28 @@ fn validate_decoys(
     Ok(decoys)
 }
 
-/// Range checks that name the file, the key and the reason (shared by the scenario's tables).
-pub(crate) struct Check<'a> {
-    pub(crate) file: &'a Path,
+/// `value` seconds in `[0, 86400]`.
+fn seconds(c: &Checker, key: &str, value: f64) -> Result<Duration, ConfigError> {
+    c.range(key, value, 0.0, 86_400.0, "s")
+        .map(Duration::from_secs_f64)
 }
 
-impl Check<'_> {
-    pub(crate) fn err(&self, key: impl Into<String>, reason: impl Into<String>) -> ConfigError {
-        ConfigError::new(ErrorKind::OutOfRange, PathBuf::from(self.file), key, reason)
+/// `[from_s, to_s]` at `at`: both [`seconds`], `to_s` after `from_s`.
+fn interval(
+    c: &Checker,
+    at: &str,
+    from_s: f64,
+    to_s: f64,
+) -> Result<(Duration, Duration), ConfigError> {
+    let from = seconds(c, &format!("{at}.from_s"), from_s)?;
+    let to = seconds(c, &format!("{at}.to_s"), to_s)?;
+    if to <= from {
+        return Err(c.out_of_range(
+            format!("{at}.to_s"),
+            format!("{to_s} s is not after from_s {from_s} s"),
+        ));
     }
-
-    /// `value` finite and within `[lo, hi]`.
-    pub(crate) fn range(
-        &self,
-        key: &str,
-        value: f64,
-        lo: f64,
-        hi: f64,
-        unit: &str,
-    ) -> Result<f64, ConfigError> {
-        if value.is_finite() && value >= lo && value <= hi {
-            Ok(value)
-        } else {
-            Err(self.err(key, format!("{value} {unit} is outside [{lo}, {hi}]")))
-        }
-    }
-
-    /// `value` finite and within `(lo, hi]`.
-    pub(crate) fn above(
-        &self,
-        key: &str,
-        value: f64,
-        lo: f64,
-        hi: f64,
-        unit: &str,
-    ) -> Result<f64, ConfigError> {
-        if value.is_finite() && value > lo && value <= hi {
-            Ok(value)
-        } else {
-            Err(self.err(key, format!("{value} {unit} is outside ({lo}, {hi}]")))
-        }
-    }
-
-    fn seconds(&self, key: &str, value: f64) -> Result<Duration, ConfigError> {
-        self.range(key, value, 0.0, 86_400.0, "s")
-            .map(Duration::from_secs_f64)
-    }
-
-    fn interval(
-        &self,
-        at: &str,
-        from_s: f64,
-        to_s: f64,
-    ) -> Result<(Duration, Duration), ConfigError> {
-        let from = self.seconds(&format!("{at}.from_s"), from_s)?;
-        let to = self.seconds(&format!("{at}.to_s"), to_s)?;
-        if to <= from {
-            return Err(self.err(
-                format!("{at}.to_s"),
-                format!("{to_s} s is not after from_s {from_s} s"),
-            ));
-        }
-        Ok((from, to))
-    }
+    Ok((from, to))
 }
 
 impl RawScenario {
@@ -615,9 +574,9 @@ impl RawScenario {
         conditions: Option<Conditions>,
     ) -> Result<Scenario, ConfigError> {
         let conditions = conditions.unwrap_or(self.conditions);
-        let c = Check { file };
+        let c = Checker::new(file);
         if self.name.trim().is_empty() {
-            return Err(c.err("name", "must not be empty"));
+            return Err(c.out_of_range("name", "must not be empty"));
         }
         let time_limit = Duration::from_secs_f64(c.above(
             "time_limit_s",
@@ -649,7 +608,7 @@ impl RawScenario {
         };
         let p = &self.pad;
         if p.id.trim().is_empty() {
-            return Err(c.err("pad.id", "must name a pad from config/pads"));
+            return Err(c.out_of_range("pad.id", "must name a pad from config/pads"));
         }
         let pad = PadPlacement {
             id: p.id.clone(),
@@ -724,7 +683,7 @@ impl RawScenario {
             let at = format!("faults[{i}]");
             let fault = match *f {
                 RawFault::PadHidden { from_s, to_s } => {
-                    let (from, to) = c.interval(&at, from_s, to_s)?;
+                    let (from, to) = interval(&c, &at, from_s, to_s)?;
                     Fault::PadHidden { from, to }
                 }
                 RawFault::PadMoved {
@@ -733,7 +692,7 @@ impl RawScenario {
                     east_m,
                     yaw_deg,
                 } => Fault::PadMoved {
-                    at: c.seconds(&format!("{at}.at_s"), at_s)?,
+                    at: seconds(&c, &format!("{at}.at_s"), at_s)?,
                     north_m: c.range(&format!("{at}.north_m"), north_m, -1000.0, 1000.0, "m")?,
                     east_m: c.range(&format!("{at}.east_m"), east_m, -1000.0, 1000.0, "m")?,
                     yaw_deg: c.range(&format!("{at}.yaw_deg"), yaw_deg, -360.0, 360.0, "deg")?,
@@ -743,7 +702,7 @@ impl RawScenario {
                     to_s,
                     probability,
                 } => {
-                    let (from, to) = c.interval(&at, from_s, to_s)?;
+                    let (from, to) = interval(&c, &at, from_s, to_s)?;
                     Fault::FrameDrop {
                         from,
                         to,
@@ -757,11 +716,11 @@ impl RawScenario {
                     }
                 }
                 RawFault::GimbalStuck { from_s, to_s } => {
-                    let (from, to) = c.interval(&at, from_s, to_s)?;
+                    let (from, to) = interval(&c, &at, from_s, to_s)?;
                     Fault::GimbalStuck { from, to }
                 }
                 RawFault::TelemetryDropout { from_s, to_s } => {
-                    let (from, to) = c.interval(&at, from_s, to_s)?;
+                    let (from, to) = interval(&c, &at, from_s, to_s)?;
                     Fault::TelemetryDropout { from, to }
                 }
                 RawFault::StickOverride {
@@ -772,7 +731,7 @@ impl RawScenario {
                     yaw,
                     throttle,
                 } => {
-                    let (from, to) = c.interval(&at, from_s, to_s)?;
+                    let (from, to) = interval(&c, &at, from_s, to_s)?;
                     let stick = |k: &str, v: f64| c.range(&format!("{at}.{k}"), v, -1.0, 1.0, "");
                     Fault::StickOverride {
                         from,
@@ -817,6 +776,8 @@ impl RawScenario {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use alight_config::ErrorKind;
+    use std::path::PathBuf;
 
     const MINIMAL: &str = r#"
 name = "t"
