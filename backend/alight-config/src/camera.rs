@@ -269,7 +269,7 @@ impl RawSensor {
                 (FocalLength::Fixed { .. }, None) => 1.0,
                 (FocalLength::Fixed { .. }, Some(_)) => {
                     return Err(c.out_of_range(
-                        &k("zoom"),
+                        k("zoom"),
                         format!(
                             "the {sensor} sensor has a fixed lens; a zoom factor does not apply"
                         ),
@@ -305,7 +305,7 @@ impl RawSensor {
                 .find(|o: &&ZoomCalibration| (o.zoom - zoom).abs() < ZOOM_EPS)
             {
                 return Err(c.out_of_range(
-                    &k("zoom"),
+                    k("zoom"),
                     format!("a second calibration at zoom factor {}", twin.zoom),
                 ));
             }

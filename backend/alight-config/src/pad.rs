@@ -83,7 +83,7 @@ impl RawPad {
             let family = TagFamily::from_name(&raw.family).ok_or_else(|| {
                 let known: Vec<&str> = TagFamily::ALL.iter().map(|f| f.name()).collect();
                 c.out_of_range(
-                    &key("family"),
+                    key("family"),
                     format!(
                         "unknown tag family `{}`; known: {}",
                         raw.family,
@@ -98,7 +98,7 @@ impl RawPad {
             let reach = raw.offset[0].abs().max(raw.offset[1].abs()) + raw.scale / 2.0;
             if reach > 0.5 + INSIDE_EPS {
                 return Err(c.out_of_range(
-                    &format!("tags[{i}]"),
+                    format!("tags[{i}]"),
                     format!(
                         "the tag reaches {reach} from the pad centre, outside the pad's 0.5 \
                          (scale {}, offset [{}, {}])",
@@ -111,7 +111,7 @@ impl RawPad {
                 .position(|t| t.family == family && t.id == raw.id)
             {
                 return Err(c.out_of_range(
-                    &key("id"),
+                    key("id"),
                     format!("{family} id {} is already used by tags[{j}]", raw.id),
                 ));
             }
