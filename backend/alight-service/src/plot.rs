@@ -10,6 +10,7 @@
 use alight_core::Mode;
 use plotters::prelude::*;
 use plotters::style::{register_font, FontStyle};
+use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -78,6 +79,55 @@ pub fn read_flight(path: &Path) -> Result<Vec<Sample>, PlotError> {
     })
 }
 
+/// What a plot reads of a flight log's line: the first line may be the flight's header
+/// (`alight_autopilot::FlightHeader`, the one line with a `version`); every other is a tick.
+#[derive(Deserialize)]
+struct HeaderProbe {
+    version: Option<serde_json::Value>,
+}
+
+/// What a plot reads of one tick's line (the record's fields it draws; the rest is ignored).
+#[derive(Deserialize)]
+struct TickLine {
+    time_s: f64,
+    #[serde(deserialize_with = "named_mode")]
+    mode: Mode,
+    command: CommandLine,
+    #[serde(default)]
+    events: Vec<EventLine>,
+}
+
+/// A mode, its error naming the field (serde's names the value only).
+fn named_mode<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Mode, D::Error> {
+    Mode::deserialize(d).map_err(|e| serde::de::Error::custom(format!("`mode`: {e}")))
+}
+
+#[derive(Deserialize)]
+struct CommandLine {
+    forward: f64,
+    right: f64,
+    up: f64,
+    yaw: f64,
+}
+
+/// An event by its `kind` (and an operator event's `action`).
+#[derive(Deserialize)]
+struct EventLine {
+    kind: String,
+    action: Option<String>,
+}
+
+impl EventLine {
+    /// The event line's label; mode changes are drawn as the background instead.
+    fn label(self) -> Option<String> {
+        match (self.kind.as_str(), self.action) {
+            ("mode_changed", _) => None,
+            ("operator", Some(action)) => Some(format!("operator {action}")),
+            _ => Some(self.kind),
+        }
+    }
+}
+
 /// Parse JSON lines; errors carry the 1-based line number.
 pub fn parse_flight(text: &str) -> Result<Vec<Sample>, (usize, String)> {
     let mut out = Vec::new();
@@ -86,44 +136,25 @@ pub fn parse_flight(text: &str) -> Result<Vec<Sample>, (usize, String)> {
             continue;
         }
         let err = |reason: String| (i + 1, reason);
-        let v: serde_json::Value =
-            serde_json::from_str(line).map_err(|e| err(format!("not JSON: {e}")))?;
-        if out.is_empty() && v.get("version").is_some() {
-            // The flight's header (`alight_autopilot::FlightHeader`): not a tick.
-            continue;
+        if out.is_empty() {
+            let probe: HeaderProbe =
+                serde_json::from_str(line).map_err(|e| err(format!("not a JSON object: {e}")))?;
+            if probe.version.is_some() {
+                continue;
+            }
         }
-        let time_s = v["time_s"]
-            .as_f64()
-            .ok_or_else(|| err("no numeric `time_s`".into()))?;
-        let mode: Mode = serde_json::from_value(v["mode"].clone())
-            .map_err(|e| err(format!("bad `mode`: {e}")))?;
-        let c = &v["command"];
-        let mut command = [0.0; 4];
-        for (slot, key) in command.iter_mut().zip(["forward", "right", "up", "yaw"]) {
-            *slot = c[key]
-                .as_f64()
-                .ok_or_else(|| err(format!("no numeric `command.{key}`")))?;
-        }
-        let events = v["events"]
-            .as_array()
-            .map(|a| {
-                a.iter()
-                    .filter_map(|e| {
-                        let kind = e["kind"].as_str()?;
-                        let name = match (kind, e["action"].as_str()) {
-                            ("operator", Some(action)) => format!("operator {action}"),
-                            _ => kind.to_string(),
-                        };
-                        (kind != "mode_changed").then_some(name)
-                    })
-                    .collect()
-            })
-            .unwrap_or_default();
+        let tick: TickLine =
+            serde_json::from_str(line).map_err(|e| err(format!("not a tick record: {e}")))?;
+        let c = tick.command;
         out.push(Sample {
-            time_s,
-            mode,
-            command,
-            events,
+            time_s: tick.time_s,
+            mode: tick.mode,
+            command: [c.forward, c.right, c.up, c.yaw],
+            events: tick
+                .events
+                .into_iter()
+                .filter_map(EventLine::label)
+                .collect(),
         });
     }
     Ok(out)
