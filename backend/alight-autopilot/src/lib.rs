@@ -29,7 +29,7 @@ pub use detection::{to_pad_detection, Detected, DetectionError, FrameMeta};
 pub use pacing::{DetectionPacer, DetectionWorker, PadDetector, WorkerError};
 pub use record::{
     AbortReason, Angles, CommandRecord, DetectionRecord, EstimateRecord, Fault, LoopEvent,
-    PolicyStep, TickRecord,
+    PolicyStep, TickRecord, VehicleRecord,
 };
 pub use replay::{
     read_log, replay, FlightHeader, ReplayError, ReplayReport, ReplayTick, FLIGHT_LOG_VERSION,

@@ -174,7 +174,7 @@ fn measure(
             return Err(BenchError::Service(format!(
                 "no command computed from a detection within {} s of arming (mode {})",
                 FIRST_COMMAND_LIMIT.as_secs(),
-                running.handles().status.borrow().mode
+                running.handles().status.borrow().record.mode
             )));
         }
         std::thread::sleep(Duration::from_millis(50));
@@ -238,7 +238,7 @@ fn measure(
         service_latency_p50_no_load_ms: quantile(&quiet.latency_ms, 0.5),
         service_latency_p99_no_load_ms: quantile(&quiet.latency_ms, 0.99),
         service_latency_samples_no_load: quiet.latency_ms.len(),
-        service_mode_at_end: running.handles().status.borrow().mode,
+        service_mode_at_end: running.handles().status.borrow().record.mode,
     })
 }
 

@@ -279,7 +279,7 @@ fn measure(
     let sim_end = Duration::from_secs_f64(opts.sim_seconds);
     let result: Result<(), BenchError> = load_rt.block_on(async {
         loop {
-            let now = Duration::from_secs_f64(status.borrow().time_s);
+            let now = Duration::from_secs_f64(status.borrow().record.time_s);
             let flown = lock(log).landings.len();
             if now >= sim_end || opts.max_landings.is_some_and(|n| flown >= n) {
                 return Ok(());
@@ -291,14 +291,14 @@ fn measure(
             loop {
                 tokio::time::sleep(Duration::from_millis(50)).await;
                 let st = status.borrow().clone();
-                let now = Duration::from_secs_f64(st.time_s);
+                let now = Duration::from_secs_f64(st.record.time_s);
                 if lock(log).ended() {
                     break;
                 }
-                if now > armed_at + LANDING_LIMIT && st.armed {
+                if now > armed_at + LANDING_LIMIT && st.record.armed {
                     post(addr, &auth, &host, "/api/abort").await?;
                 }
-                if !st.armed && st.mode == Mode::Aborted {
+                if !st.record.armed && st.record.mode == Mode::Aborted {
                     lock(log).finish(now, Mode::Aborted, None);
                     break;
                 }
@@ -330,7 +330,7 @@ fn measure(
         .get(landings.len() / 2)
         .map_or(rss_after, |l| l.rss_kb);
     let c = &counters;
-    let sim_s = status.borrow().time_s;
+    let sim_s = status.borrow().record.time_s;
     Ok(Soak {
         sim_s,
         wall_s: started.elapsed().as_secs_f64(),
@@ -617,14 +617,14 @@ impl Pilot for Relaunching {
         let took = t0.elapsed();
         let cpu = thread_cpu_time().saturating_sub(cpu0);
         let mut log = lock(&self.log);
-        if out.armed {
+        if out.record.armed {
             if log.armed_s.is_nan() {
                 log.armed_s = now.as_secs_f64();
             }
             log.tick_us.push(took.as_secs_f64() * 1e6);
             log.tick_cpu_us.push(cpu.as_secs_f64() * 1e6);
         }
-        if out.mode == Mode::Landed && self.landed_at.is_none() {
+        if out.record.mode == Mode::Landed && self.landed_at.is_none() {
             self.landed_at = Some(now);
             let error = self.inner.vehicle_mut().touchdown().map(|t| t.error_m);
             log.finish(now, Mode::Landed, error);

@@ -139,29 +139,13 @@ impl<V: Vehicle + VehicleClock + 'static> LoopPilot<V> {
                 detections,
             })
         });
-        let events = record
-            .events
-            .iter()
-            .map(|e| {
-                serde_json::to_value(e).unwrap_or_else(
-                    |e| serde_json::json!({"kind": "unserializable", "error": e.to_string()}),
-                )
-            })
-            .collect();
-        let value = serde_json::to_value(&record)
-            .unwrap_or_else(|e| serde_json::json!({ "error": e.to_string() }));
-        let out = TickOutput {
-            time_s: record.time_s,
-            mode: record.mode,
-            armed: record.armed,
-            record: value,
-            events,
+        self.last = Some(record.clone());
+        TickOutput {
+            record,
             frame: video,
             detection_time: None,
             frame_to_command: None,
-        };
-        self.last = Some(record);
-        out
+        }
     }
 }
 
@@ -502,8 +486,8 @@ mod tests {
             now += period;
             let out = pilot.tick(now, std::mem::take(&mut operator));
             if let Some(latency) = out.frame_to_command {
-                assert!(out.armed);
-                assert!(out.record["detection"].is_object(), "{}", out.record);
+                assert!(out.record.armed);
+                assert!(out.record.detection.is_some(), "{:?}", out.record);
                 assert!(latency > Duration::ZERO && latency <= started.elapsed());
                 return;
             }

@@ -25,6 +25,7 @@
 
 pub mod api;
 pub mod error;
+pub mod event;
 pub mod flight;
 pub mod jpeg;
 pub mod launch;

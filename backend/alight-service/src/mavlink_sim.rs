@@ -164,15 +164,15 @@ pub fn fly(
         if let Some(d) = out.frame_to_command {
             frame_to_command.push(d);
         }
-        if modes.last().map(|m| m.1) != Some(out.mode) {
-            modes.push((out.time_s, out.mode));
+        if modes.last().map(|m| m.1) != Some(out.record.mode) {
+            modes.push((out.record.time_s, out.record.mode));
         }
         let touched = autopilot.sim().touchdown().is_some();
-        if matches!(out.mode, Mode::Landed | Mode::Aborted)
-            || (touched && out.mode != Mode::Commit)
+        if matches!(out.record.mode, Mode::Landed | Mode::Aborted)
+            || (touched && out.record.mode != Mode::Commit)
             || now >= scenario.time_limit
         {
-            break (out.mode, now);
+            break (out.record.mode, now);
         }
     };
     let touchdown = autopilot.sim().touchdown();

@@ -5,7 +5,7 @@
 //! gathered since the last tick, and publishes what comes back. The implementation for the real
 //! loop (`alight-autopilot`'s `ControlLoop` over a `Vehicle`) lives in [`crate::flight`].
 
-use alight_autopilot::FlightHeader;
+use alight_autopilot::{FlightHeader, TickRecord};
 use alight_core::{Mode, Sensor};
 use alight_vehicle::Frame;
 use serde::{Deserialize, Serialize};
@@ -52,6 +52,13 @@ pub enum ArmRefused {
     OnGround,
 }
 
+/// As its text (the operator event's `reason`).
+impl Serialize for ArmRefused {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
 /// The operator's requests gathered for one tick.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct OperatorActions {
@@ -74,15 +81,9 @@ pub struct VideoFrame {
 /// What one tick produced.
 #[derive(Debug, Clone)]
 pub struct TickOutput {
-    /// The loop's clock, seconds.
-    pub time_s: f64,
-    pub mode: Mode,
-    pub armed: bool,
-    /// The tick's record: the body of `/api/status` and of each flight log line.
-    pub record: serde_json::Value,
-    /// What happened this tick, each a JSON object with a `kind` (mode changes, faults, safety
-    /// and operator actions as the loop saw them).
-    pub events: Vec<serde_json::Value>,
+    /// The tick's record: the body of `/api/status` and of each flight log line (its `events`:
+    /// mode changes, faults, safety and operator actions as the loop saw them).
+    pub record: TickRecord,
     /// A frame that arrived this tick, for the video view.
     pub frame: Option<Arc<VideoFrame>>,
     /// Time the detector spent on a result that arrived this tick.

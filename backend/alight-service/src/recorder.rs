@@ -11,9 +11,10 @@
 //! no older log is left and the floor is still not met, the current flight's lines are dropped
 //! (and counted) until space comes back; the landing goes on.
 
+use crate::event::Event;
 use crate::metrics::Metrics;
 use crate::settings::RecorderConfig;
-use alight_autopilot::{AbortReason, FlightHeader};
+use alight_autopilot::{AbortReason, FlightHeader, TickRecord};
 use serde::Serialize;
 use std::collections::HashMap;
 use std::fs::File;
@@ -36,25 +37,24 @@ pub const CHECK_EVERY_LINES: u64 = 200;
 #[derive(Debug, Clone)]
 pub struct LogLine {
     pub tick: u64,
-    pub record: Arc<serde_json::Value>,
-    pub events: Vec<Arc<serde_json::Value>>,
+    pub record: Arc<TickRecord>,
+    pub events: Vec<Event>,
 }
 
 impl LogLine {
     /// The JSON object written as one line.
-    pub fn to_json(&self) -> serde_json::Value {
-        let events: Vec<serde_json::Value> = self.events.iter().map(|e| (**e).clone()).collect();
-        let mut line = match self.record.as_ref() {
-            serde_json::Value::Object(m) => m.clone(),
+    pub fn to_json(&self) -> Result<serde_json::Value, serde_json::Error> {
+        let mut line = match serde_json::to_value(self.record.as_ref())? {
+            serde_json::Value::Object(m) => m,
             other => {
                 let mut m = serde_json::Map::new();
-                m.insert("record".into(), other.clone());
+                m.insert("record".into(), other);
                 m
             }
         };
         line.insert("tick".into(), self.tick.into());
-        line.insert("events".into(), events.into());
-        serde_json::Value::Object(line)
+        line.insert("events".into(), serde_json::to_value(&self.events)?);
+        Ok(serde_json::Value::Object(line))
     }
 }
 
@@ -160,11 +160,11 @@ impl Recorder {
     /// `header()`'s), ends it (after writing this line) when it becomes false. Never blocks.
     pub fn tick(
         &mut self,
-        armed: bool,
-        record: Arc<serde_json::Value>,
-        events: Vec<Arc<serde_json::Value>>,
+        record: Arc<TickRecord>,
+        events: Vec<Event>,
         header: impl FnOnce() -> FlightHeader,
     ) {
+        let armed = record.armed;
         if self.current.is_none() {
             if !armed {
                 return;
@@ -291,7 +291,7 @@ impl Writer {
                     let header = c.header.take();
                     let written = header
                         .map_or(Ok(()), |h| write_line(w, &*h))
-                        .and_then(|()| write_line(w, &line.to_json()))
+                        .and_then(|()| write_line(w, &line.to_json()?))
                         .and_then(|()| w.flush());
                     match written {
                         Ok(()) => self.report(None),
@@ -1015,19 +1015,37 @@ mod tests {
     #[test]
     fn the_recorder_keeps_its_budget_at_the_start_and_while_a_flight_grows() {
         let dir = tempfile::tempdir().expect("temp dir");
+        // Sizes in lines of this flight (the longest) and its header.
+        let line = |i| {
+            let l = LogLine {
+                tick: i,
+                record: record(true, i),
+                events: vec![],
+            };
+            serde_json::to_string(&l.to_json().unwrap()).unwrap().len() as u64 + 1
+        };
+        let l = line(3 * CHECK_EVERY_LINES);
+        let header_bytes = serde_json::to_string(&header()).unwrap().len() as u64 + 1;
         let old = ["flight-20200101T000000Z", "flight-20200102T000000Z"];
+        let old_lines = 3 * CHECK_EVERY_LINES;
         for id in old {
-            std::fs::write(dir.path().join(format!("{id}.jsonl")), vec![b'x'; 40_000]).unwrap();
+            let bytes = vec![b'x'; (old_lines * l) as usize];
+            std::fs::write(dir.path().join(format!("{id}.jsonl")), bytes).unwrap();
         }
         let metrics = Arc::new(Metrics::default());
-        // Both old logs fit at the start (80 000 of 85 000); the flight's own lines push them
-        // over, and the oldest goes at a check.
-        let mut rec =
-            Recorder::start(dir.path().to_path_buf(), budget(85_000, 0), metrics.clone()).unwrap();
+        // Both old logs fit at the start (1200 lines of 1300); the flight's own lines push them
+        // over at the first check (1400), and the oldest goes; the rest of the flight fits.
+        let max_total_bytes = (2 * old_lines + CHECK_EVERY_LINES / 2) * l + header_bytes;
+        let mut rec = Recorder::start(
+            dir.path().to_path_buf(),
+            budget(max_total_bytes, 0),
+            metrics.clone(),
+        )
+        .unwrap();
         for i in 0..(3 * CHECK_EVERY_LINES) {
-            rec.tick(true, value(i), vec![], header);
+            rec.tick(record(true, i), vec![], header);
         }
-        rec.tick(false, value(0), vec![], header);
+        rec.tick(record(false, 0), vec![], header);
         rec.close();
         let ids: Vec<String> = list_flights(dir.path())
             .unwrap()
@@ -1049,8 +1067,8 @@ mod tests {
         // start.
         let mut rec =
             Recorder::start(dir.path().to_path_buf(), budget(1_000, 0), metrics.clone()).unwrap();
-        rec.tick(true, value(0), vec![], header);
-        rec.tick(false, value(1), vec![], header);
+        rec.tick(record(true, 0), vec![], header);
+        rec.tick(record(false, 1), vec![], header);
         rec.close();
         let left = list_flights(dir.path()).unwrap();
         assert_eq!(left.len(), 1, "{left:?}");
@@ -1087,8 +1105,47 @@ mod tests {
         FlightHeader::new(&cfg, [])
     }
 
-    fn value(i: u64) -> Arc<serde_json::Value> {
-        Arc::new(serde_json::json!({ "i": i, "events": [{ "kind": "loop" }] }))
+    /// Tick `i`'s record: its clock is `i` seconds; its own event is a lost link.
+    fn record(armed: bool, i: u64) -> Arc<TickRecord> {
+        use alight_autopilot::{CommandRecord, LoopEvent, PolicyStep, VehicleRecord};
+        use alight_core::{Command, Mode, Observation};
+        let mode = if armed { Mode::Approach } else { Mode::Idle };
+        Arc::new(TickRecord {
+            time_s: i as f64,
+            mode,
+            armed,
+            pad: "visual".into(),
+            sensor: None,
+            zoom: 2.0,
+            angles: None,
+            detection: None,
+            estimate: None,
+            estimate_update: None,
+            command: CommandRecord {
+                forward: 0.0,
+                right: 0.0,
+                up: 0.0,
+                yaw: 0.0,
+                gimbal: None,
+                zoom: None,
+                stream: None,
+                land: false,
+            },
+            vehicle: VehicleRecord {
+                on_ground: false,
+                authority: armed,
+                link: true,
+            },
+            events: vec![LoopEvent::LinkLost],
+            abort_reason: None,
+            faults: Vec::new(),
+            policy: PolicyStep {
+                now: std::time::Duration::from_secs(i),
+                restarted: false,
+                observation: Observation::default(),
+                command: Command::hover(mode),
+            },
+        })
     }
 
     #[test]
@@ -1106,20 +1163,27 @@ mod tests {
         }
     }
 
+    fn select_pad_99() -> Event {
+        use crate::event::{OperatorAction, ServiceEvent};
+        Event::Service(ServiceEvent::Operator(OperatorAction::SelectPad {
+            id: "p99".into(),
+        }))
+    }
+
     #[test]
     fn one_file_per_armed_flight_with_every_tick() {
         let dir = tempfile::tempdir().expect("temp dir");
         let metrics = Arc::new(Metrics::default());
         let mut rec = Recorder::start(dir.path().to_path_buf(), NO_LIMIT, metrics.clone()).unwrap();
         // Idle ticks are not recorded.
-        rec.tick(false, value(0), vec![], header);
+        rec.tick(record(false, 0), vec![], header);
         assert!(rec.current_flight().is_none());
         for i in 1..=10 {
-            rec.tick(true, value(i), vec![], header);
+            rec.tick(record(true, i), vec![], header);
         }
-        rec.tick(false, value(11), vec![value(99)], header);
+        rec.tick(record(false, 11), vec![select_pad_99()], header);
         assert!(rec.current_flight().is_none());
-        rec.tick(false, value(12), vec![], header);
+        rec.tick(record(false, 12), vec![], header);
         rec.close();
         let flights = list_flights(dir.path()).unwrap();
         assert_eq!(flights.len(), 1);
@@ -1136,10 +1200,11 @@ mod tests {
         for (n, l) in lines[1..].iter().enumerate() {
             assert_eq!(l["tick"], n as u64);
         }
-        assert_eq!(lines[4]["i"], 4, "the record's own fields are kept");
+        assert_eq!(lines[4]["time_s"], 4.0, "the record's own fields are kept");
         assert_eq!(
-            lines[11]["events"][0]["i"], 99,
-            "events are the tick's events"
+            lines[11]["events"],
+            serde_json::json!([{"kind": "operator", "action": "select_pad", "id": "p99"}]),
+            "events are every event of the tick as the runner gave them"
         );
         assert_eq!(metrics.recorder_dropped.load(Ordering::Relaxed), 0);
     }

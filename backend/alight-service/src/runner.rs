@@ -7,11 +7,12 @@
 //! through a `watch` slot, and the tick to the [`Recorder`]'s bounded channel with `try_send`.
 //! On stop it calls [`Pilot::shutdown`] (safe abort) and publishes that last state.
 
+use crate::event::{Event, OperatorAction, ServiceEvent};
 use crate::metrics::Metrics;
 use crate::pilot::{AbortReason, ArmRefused, OperatorActions, Pilot, TickOutput, VideoFrame};
 use crate::recorder::Recorder;
 use crate::settings::LoopOptions;
-use alight_core::Mode;
+use alight_autopilot::TickRecord;
 use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -25,17 +26,23 @@ pub const EVENT_BUFFER: usize = 256;
 pub const OPERATOR_QUEUE: usize = 64;
 
 /// The newest tick as the HTTP side sees it.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone)]
 pub struct Status {
     /// Ticks since the runner started.
     pub tick: u64,
-    pub time_s: f64,
-    pub mode: Mode,
-    pub armed: bool,
     /// The flight being recorded, if any.
     pub flight: Option<String>,
     /// The loop's tick record (body of `/api/status`).
-    pub record: Arc<serde_json::Value>,
+    pub record: Arc<TickRecord>,
+}
+
+/// The live feed's message for one event of a tick.
+#[derive(Serialize)]
+struct EventMessage<'a> {
+    #[serde(rename = "type")]
+    kind: &'static str,
+    time_s: f64,
+    event: &'a Event,
 }
 
 /// A request from the operator to the loop.
@@ -111,9 +118,6 @@ pub fn spawn<P: Pilot>(
     let first = pilot.tick(start.elapsed(), OperatorActions::default());
     let first_status = Arc::new(Status {
         tick: 0,
-        time_s: first.time_s,
-        mode: first.mode,
-        armed: first.armed,
         flight: None,
         record: Arc::new(first.record),
     });
@@ -188,8 +192,7 @@ impl<P: Pilot> LoopState<P> {
             let loop_now = start.elapsed().mul_f64(scale);
             if stop.load(Ordering::SeqCst) {
                 let out = self.pilot.shutdown(loop_now);
-                let ev = serde_json::json!({ "kind": "shutdown" });
-                self.publish(out, vec![ev]);
+                self.publish(out, vec![ServiceEvent::Shutdown]);
                 break;
             }
             let (actions, op_events) = self.drain_operator();
@@ -200,7 +203,7 @@ impl<P: Pilot> LoopState<P> {
         }
     }
 
-    fn drain_operator(&mut self) -> (OperatorActions, Vec<serde_json::Value>) {
+    fn drain_operator(&mut self) -> (OperatorActions, Vec<ServiceEvent>) {
         let mut actions = OperatorActions::default();
         let mut events = Vec::new();
         while let Ok(req) = self.op_rx.try_recv() {
@@ -214,11 +217,9 @@ impl<P: Pilot> LoopState<P> {
                         self.pilot.can_arm()
                     };
                     actions.arm = verdict.is_ok();
-                    events.push(serde_json::json!({
-                        "kind": "operator",
-                        "action": "arm",
-                        "accepted": verdict.is_ok(),
-                        "reason": verdict.as_ref().err().map(ToString::to_string),
+                    events.push(ServiceEvent::Operator(OperatorAction::Arm {
+                        accepted: verdict.is_ok(),
+                        reason: verdict.err(),
                     }));
                     // The HTTP side may have given up waiting; the verdict stands either way.
                     let _ = reply.send(verdict);
@@ -226,13 +227,11 @@ impl<P: Pilot> LoopState<P> {
                 OperatorRequest::Abort { reason } => {
                     actions.abort = Some(reason);
                     actions.arm = false;
-                    events.push(serde_json::json!({
-                        "kind": "operator", "action": "abort", "reason": reason,
-                    }));
+                    events.push(ServiceEvent::Operator(OperatorAction::Abort { reason }));
                 }
                 OperatorRequest::SelectPad { id } => {
-                    events.push(serde_json::json!({
-                        "kind": "operator", "action": "select_pad", "id": id,
+                    events.push(ServiceEvent::Operator(OperatorAction::SelectPad {
+                        id: id.clone(),
                     }));
                     actions.select_pad = Some(id);
                 }
@@ -241,27 +240,30 @@ impl<P: Pilot> LoopState<P> {
         (actions, events)
     }
 
-    fn publish(&mut self, out: TickOutput, operator_events: Vec<serde_json::Value>) {
+    fn publish(&mut self, out: TickOutput, service_events: Vec<ServiceEvent>) {
         self.tick += 1;
-        let events: Vec<Arc<serde_json::Value>> = operator_events
-            .into_iter()
-            .chain(out.events)
-            .map(Arc::new)
-            .collect();
-        for e in &events {
-            let msg = serde_json::json!({ "type": "event", "time_s": out.time_s, "event": e });
-            // No receivers is fine: nobody is watching.
-            let _ = self.events_tx.send(Arc::from(msg.to_string()));
-        }
         let record = Arc::new(out.record);
+        let events: Vec<Event> = service_events
+            .into_iter()
+            .map(Event::Service)
+            .chain(record.events.iter().cloned().map(Event::Loop))
+            .collect();
+        for event in &events {
+            let msg = EventMessage {
+                kind: "event",
+                time_s: record.time_s,
+                event,
+            };
+            if let Ok(text) = serde_json::to_string(&msg) {
+                // No receivers is fine: nobody is watching.
+                let _ = self.events_tx.send(Arc::from(text));
+            }
+        }
         let pilot = &self.pilot;
         self.recorder
-            .tick(out.armed, record.clone(), events, || pilot.flight_header());
+            .tick(record.clone(), events, || pilot.flight_header());
         self.status_tx.send_replace(Arc::new(Status {
             tick: self.tick,
-            time_s: out.time_s,
-            mode: out.mode,
-            armed: out.armed,
             flight: self.recorder.current_flight().map(str::to_string),
             record,
         }));

@@ -133,7 +133,7 @@ impl Service {
             Ok(s) => s,
             Err(_) => panic!(
                 "{what} not reached within {limit:?}; mode {}",
-                self.status().mode
+                self.status().record.mode
             ),
         }
     }

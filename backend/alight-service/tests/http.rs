@@ -21,9 +21,9 @@ async fn service() -> Service {
 /// Nothing a refused request does may change the loop's state.
 fn assert_untouched(s: &Service) {
     let status = s.status();
-    assert_eq!(status.mode, Mode::Idle);
-    assert!(!status.armed);
-    assert_eq!(status.record["pad"], "active-ir");
+    assert_eq!(status.record.mode, Mode::Idle);
+    assert!(!status.record.armed);
+    assert_eq!(status.record.pad, "active-ir");
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -453,10 +453,14 @@ async fn pads_list_and_select() {
     assert_eq!(r.status(), 200);
     let st = s
         .wait_for("pad visual", Duration::from_secs(20), |st| {
-            st.record["pad"] == "visual"
+            st.record.pad == "visual"
         })
         .await;
-    assert_eq!(st.mode, Mode::Idle, "selecting while idle does not arm");
+    assert_eq!(
+        st.record.mode,
+        Mode::Idle,
+        "selecting while idle does not arm"
+    );
     let body: serde_json::Value = s.get_json("/api/pads").await;
     assert_eq!(body["selected"], "visual");
     assert_eq!(body["pads"][2]["selected"], true);

@@ -49,7 +49,7 @@ async fn land(clients: usize) -> (f64, f64, Vec<serde_json::Value>) {
     }
     arm(&s).await;
     // A second arm while armed is refused with a reason.
-    s.wait_for("armed", Duration::from_secs(30), |st| st.armed)
+    s.wait_for("armed", Duration::from_secs(30), |st| st.record.armed)
         .await;
     let r = s.post("/api/arm").await;
     assert_eq!(r.status(), 409);
@@ -59,9 +59,9 @@ async fn land(clients: usize) -> (f64, f64, Vec<serde_json::Value>) {
         "{e}"
     );
     let landed = s
-        .wait_for("landed", LANDING_LIMIT, |st| st.mode == Mode::Landed)
+        .wait_for("landed", LANDING_LIMIT, |st| st.record.mode == Mode::Landed)
         .await;
-    assert!(!landed.armed);
+    assert!(!landed.record.armed);
     let m = &s.running.handles().metrics;
     let p50 = m.tick.quantile_upper_bound_s(0.5).unwrap_or(f64::NAN);
     let p99 = m.tick.quantile_upper_bound_s(0.99).unwrap_or(f64::NAN);
@@ -122,17 +122,19 @@ async fn abort_during_approach_hovers_at_the_next_tick() {
     let _one = LANDINGS.lock().await;
     let s = start(SCENARIO, SPEED, |_| {}).await;
     arm(&s).await;
-    s.wait_for("approach", LANDING_LIMIT, |st| st.mode == Mode::Approach)
-        .await;
+    s.wait_for("approach", LANDING_LIMIT, |st| {
+        st.record.mode == Mode::Approach
+    })
+    .await;
     let r = s.post("/api/abort").await;
     assert_eq!(r.status(), 202);
     let st = s
         .wait_for("aborted", Duration::from_secs(30), |st| {
-            st.mode == Mode::Aborted
+            st.record.mode == Mode::Aborted
         })
         .await;
-    assert!(!st.armed);
-    assert_eq!(st.record["vehicle"]["authority"], false);
+    assert!(!st.record.armed);
+    assert!(!st.record.vehicle.authority);
     // Abort is accepted in every state, Aborted included.
     assert_eq!(s.post("/api/abort").await.status(), 202);
     s.running.stop().await.unwrap();
@@ -180,15 +182,17 @@ async fn an_unwritable_log_directory_is_reported_and_the_landing_goes_on() {
         "{exposition}"
     );
     arm(&s).await;
-    s.wait_for("approach", LANDING_LIMIT, |st| st.mode == Mode::Approach)
-        .await;
+    s.wait_for("approach", LANDING_LIMIT, |st| {
+        st.record.mode == Mode::Approach
+    })
+    .await;
     assert_eq!(s.post("/api/abort").await.status(), 202);
     let st = s
         .wait_for("aborted", Duration::from_secs(30), |st| {
-            st.mode == Mode::Aborted
+            st.record.mode == Mode::Aborted
         })
         .await;
-    assert_eq!(st.record["vehicle"]["authority"], false);
+    assert!(!st.record.vehicle.authority);
     assert!(s.get_json("/api/status").await["recorder_fault"].is_string());
     let m = s.running.handles().metrics.clone();
     s.running.stop().await.unwrap();
@@ -204,7 +208,7 @@ async fn selecting_a_pad_during_a_landing_restarts_from_static_search() {
     let s = start(SCENARIO, SPEED, |_| {}).await;
     arm(&s).await;
     s.wait_for("aim", LANDING_LIMIT, |st| {
-        matches!(st.mode, Mode::AimDrone | Mode::Approach)
+        matches!(st.record.mode, Mode::AimDrone | Mode::Approach)
     })
     .await;
     let r = s
@@ -222,15 +226,15 @@ async fn selecting_a_pad_during_a_landing_restarts_from_static_search() {
         "{body}"
     );
     s.wait_for("pad visual", Duration::from_secs(30), |st| {
-        st.record["pad"] == "visual"
+        st.record.pad == "visual"
     })
     .await;
     // The visual pad is not in this world: the landing searches, it does not fly on.
     let st = s.status();
-    assert!(st.armed);
+    assert!(st.record.armed);
     assert_eq!(s.post("/api/abort").await.status(), 202);
     s.wait_for("aborted", Duration::from_secs(30), |st| {
-        st.mode == Mode::Aborted
+        st.record.mode == Mode::Aborted
     })
     .await;
     s.running.stop().await.unwrap();
@@ -258,27 +262,27 @@ async fn losing_the_last_dashboard_aborts_only_when_configured() {
             .unwrap();
         let (ws, _) = tokio_tungstenite::connect_async(req).await.expect("ws");
         arm(&s).await;
-        s.wait_for("armed", Duration::from_secs(30), |st| st.armed)
+        s.wait_for("armed", Duration::from_secs(30), |st| st.record.armed)
             .await;
         drop(ws);
         if hover {
             let st = s
                 .wait_for("aborted", Duration::from_secs(30), |st| {
-                    st.mode == Mode::Aborted
+                    st.record.mode == Mode::Aborted
                 })
                 .await;
-            assert!(!st.armed);
+            assert!(!st.record.armed);
         } else {
             // The landing goes on: still armed a second of loop time after the server saw the
             // client leave.
             s.wait_for_clients(0, Duration::from_secs(30)).await;
-            let t0 = s.status().time_s;
+            let t0 = s.status().record.time_s;
             let st = s
                 .wait_for("a second later", Duration::from_secs(60), |st| {
-                    st.time_s > t0 + 1.0
+                    st.record.time_s > t0 + 1.0
                 })
                 .await;
-            assert!(st.armed, "mode {}", st.mode);
+            assert!(st.record.armed, "mode {}", st.record.mode);
         }
         s.running.stop().await.unwrap();
         let lines = common::flight_lines(s.data.path());

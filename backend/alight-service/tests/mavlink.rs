@@ -101,7 +101,7 @@ async fn ended_in_a_hover(
     st: &alight_service::runner::Status,
     what: &str,
 ) -> (Vec<serde_json::Value>, usize) {
-    assert_eq!(st.record["vehicle"]["authority"], false);
+    assert!(!st.record.vehicle.authority);
     wait_for_hover(&f.autopilot, what).await;
     f.s.running.stop().await.unwrap();
     let lines = common::flight_lines(f.s.data.path());
@@ -119,14 +119,14 @@ async fn ended_in_a_hover(
 async fn landed_on_the_pad(f: &Flight) {
     let landed =
         f.s.wait_for("landed", LANDING_LIMIT, |st| {
-            matches!(st.mode, Mode::Landed | Mode::Aborted)
+            matches!(st.record.mode, Mode::Landed | Mode::Aborted)
         })
         .await;
     assert_eq!(
-        landed.mode,
+        landed.record.mode,
         Mode::Landed,
         "the landing ended in {}",
-        landed.mode
+        landed.record.mode
     );
     let touchdown = f
         .autopilot
@@ -203,10 +203,14 @@ async fn the_pilot_taking_the_aircraft_during_the_approach_ends_the_landing() {
     .await;
     let st =
         f.s.wait_for("aborted", LANDING_LIMIT, |st| {
-            matches!(st.mode, Mode::Aborted | Mode::Landed)
+            matches!(st.record.mode, Mode::Aborted | Mode::Landed)
         })
         .await;
-    assert_eq!(st.mode, Mode::Aborted, "the pilot's sticks did not end it");
+    assert_eq!(
+        st.record.mode,
+        Mode::Aborted,
+        "the pilot's sticks did not end it"
+    );
     ended_in_a_hover(f, &st, "after the pilot took the aircraft").await;
 }
 
@@ -216,14 +220,16 @@ async fn the_pilot_taking_the_aircraft_during_the_approach_ends_the_landing() {
 async fn an_abort_during_the_approach_hovers() {
     let _one = LANDINGS.lock().await;
     let f = fly(Vec::new()).await;
-    f.s.wait_for("approach", LANDING_LIMIT, |st| st.mode == Mode::Approach)
-        .await;
+    f.s.wait_for("approach", LANDING_LIMIT, |st| {
+        st.record.mode == Mode::Approach
+    })
+    .await;
     let r = f.s.post("/api/abort").await;
     assert_eq!(r.status(), 202);
     let st =
-        f.s.wait_for("aborted", SHORT, |st| st.mode == Mode::Aborted)
+        f.s.wait_for("aborted", SHORT, |st| st.record.mode == Mode::Aborted)
             .await;
-    assert!(!st.armed);
+    assert!(!st.record.armed);
     let (lines, i) = ended_in_a_hover(f, &st, "after the abort").await;
     assert_eq!(lines[i - 1]["mode"], "approach");
 }

@@ -224,9 +224,9 @@ async fn a_viewer_watches_but_cannot_command() {
         );
     }
     let status = s.status();
-    assert_eq!(status.mode, Mode::Idle);
-    assert!(!status.armed);
-    assert_eq!(status.record["pad"], "active-ir");
+    assert_eq!(status.record.mode, Mode::Idle);
+    assert!(!status.record.armed);
+    assert_eq!(status.record.pad, "active-ir");
     // A viewer's refusals are not wrong tokens: nothing counted against the address.
     assert_eq!(metric(&s, c, VIEWER, "alight_auth_failures_total").await, 0);
     drop(ws);
@@ -255,15 +255,15 @@ async fn only_the_operators_screen_keeps_a_landing_going() {
     s.wait_for_clients(2, Duration::from_secs(30)).await;
     let r = s.post("/api/arm").await;
     assert!(r.status().is_success(), "{}", r.status());
-    s.wait_for("armed", Duration::from_secs(30), |st| st.armed)
+    s.wait_for("armed", Duration::from_secs(30), |st| st.record.armed)
         .await;
     drop(operator);
     let st = s
         .wait_for("aborted", Duration::from_secs(30), |st| {
-            st.mode == Mode::Aborted
+            st.record.mode == Mode::Aborted
         })
         .await;
-    assert!(!st.armed);
+    assert!(!st.record.armed);
     drop(viewer);
     s.running.stop().await.unwrap();
 }
@@ -315,7 +315,7 @@ async fn wrong_tokens_are_limited_per_address_but_abort_always_works() {
         r.status()
     );
     s.wait_for("aborted", Duration::from_secs(30), |st| {
-        st.mode == Mode::Aborted
+        st.record.mode == Mode::Aborted
     })
     .await;
     // Open reads carry no check and stay open; the metrics count what happened.

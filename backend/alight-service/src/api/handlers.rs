@@ -66,12 +66,7 @@ pub async fn status(State(state): State<AppState>) -> Response {
 
 fn selected_pad(state: &AppState) -> String {
     let status = state.handles.status.borrow().clone();
-    status
-        .record
-        .get("pad")
-        .and_then(|p| p.as_str())
-        .unwrap_or_default()
-        .to_string()
+    status.record.pad.clone()
 }
 
 /// The state timeouts of the policy the loop runs (SPEC §5 rule 2), seconds: the dashboard's
@@ -163,7 +158,7 @@ pub async fn select_pad(State(state): State<AppState>, headers: HeaderMap, body:
         e.valid_ids = Some(state.pads.iter().map(|p| p.id.clone()).collect());
         return e.into_response();
     }
-    let armed = state.handles.status.borrow().armed;
+    let armed = state.handles.status.borrow().record.armed;
     let id = req.id.clone();
     if let Err(e) = send(&state, OperatorRequest::SelectPad { id }).await {
         return e.into_response();
@@ -307,7 +302,7 @@ pub async fn healthz(State(state): State<AppState>) -> Response {
     let body = Health {
         ok: running,
         tick: status.tick,
-        mode: status.mode.to_string(),
+        mode: status.record.mode.to_string(),
     };
     let code = if running {
         StatusCode::OK

@@ -11,11 +11,13 @@ use super::{ApiError, AppState};
 use crate::metrics::Metrics;
 use crate::pilot::AbortReason;
 use crate::runner::{OperatorRequest, Status};
+use alight_autopilot::TickRecord;
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
 use axum::extract::{FromRequestParts, Request, State};
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Response};
 use futures_util::{SinkExt, StreamExt};
+use serde::Serialize;
 use std::sync::atomic::Ordering;
 use std::sync::Arc;
 use std::time::Duration;
@@ -26,22 +28,39 @@ const SEND_TIMEOUT: Duration = Duration::from_secs(5);
 
 /// The serialized status message: `data` is the body of `GET /api/status`.
 pub fn status_message(status: &Status, metrics: &Metrics) -> Arc<str> {
-    let msg = serde_json::json!({ "type": "status", "data": status_body(status, metrics) });
-    Arc::from(msg.to_string())
+    #[derive(Serialize)]
+    struct StatusMessage<'a> {
+        #[serde(rename = "type")]
+        kind: &'static str,
+        data: StatusBody<'a>,
+    }
+    let msg = StatusMessage {
+        kind: "status",
+        data: status_body(status, metrics),
+    };
+    match serde_json::to_string(&msg) {
+        Ok(text) => Arc::from(text),
+        Err(e) => {
+            tracing::warn!("status message not serialized: {e}");
+            Arc::from(r#"{"type":"status","data":null}"#)
+        }
+    }
 }
 
 /// What `GET /api/status` and the live feed's status messages carry: the loop's tick record,
 /// and `recorder_fault`, why flight logs are not being written (`null` while they are).
-pub fn status_body(
-    status: &Status,
-    metrics: &Metrics,
-) -> serde_json::Map<String, serde_json::Value> {
-    let mut body = match status.record.as_ref() {
-        serde_json::Value::Object(m) => m.clone(),
-        _ => serde_json::Map::new(),
-    };
-    body.insert("recorder_fault".into(), metrics.recorder_fault().into());
-    body
+#[derive(Debug, Serialize)]
+pub struct StatusBody<'a> {
+    #[serde(flatten)]
+    pub record: &'a TickRecord,
+    pub recorder_fault: Option<String>,
+}
+
+pub fn status_body<'a>(status: &'a Status, metrics: &Metrics) -> StatusBody<'a> {
+    StatusBody {
+        record: &status.record,
+        recorder_fault: metrics.recorder_fault(),
+    }
 }
 
 /// The WebSocket handshake (RFC 6455 section 4.1) on this route, one header per line, as the
@@ -157,7 +176,7 @@ impl Drop for ClientGuard {
         if left == 0
             && self.state.hover_on_client_loss
             && !shutting_down
-            && self.state.handles.status.borrow().armed
+            && self.state.handles.status.borrow().record.armed
         {
             tracing::warn!("last dashboard connection lost during a landing: aborting");
             let req = OperatorRequest::Abort {
