@@ -16,7 +16,7 @@ import {
   num,
   sampleOf,
 } from './records.js';
-import { padsOf, splitTags } from './status.js';
+import { padTags, padsOf } from './status.js';
 import { byId, rejection, showMessage, wirePage } from './page.js';
 
 /** The chart's window (the last 60 s). */
@@ -189,22 +189,19 @@ function renderDetection(s) {
     return;
   }
   box.classList.add('seen');
-  const { selected, foreign } = splitTags(s);
   const line = (cls, label, tags) => {
     const p = document.createElement('div');
     p.className = cls;
     const strong = document.createElement('strong');
     strong.textContent = label;
-    const text = tags === null ? 'not reported' : tags.length ? tags.join(', ') : 'none';
-    p.append(strong, document.createTextNode(text));
+    p.append(strong, document.createTextNode(tags.length ? tags.join(', ') : 'none'));
     return p;
   };
   const center = Array.isArray(d.center) ? d.center.map((c) => fmt(c, 0)).join(', ') : '\u2014';
   const where = document.createElement('div');
   where.textContent = `centre (${center}) px`;
   box.replaceChildren(
-    line('tags-selected', 'pad tags: ', selected),
-    line('tags-foreign', 'foreign tags (ignored): ', foreign),
+    line('tags-selected', 'pad tags: ', padTags(s)),
     where,
   );
   const age = num(d.age_ms);

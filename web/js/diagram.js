@@ -44,6 +44,12 @@ const GROUPS = {
   any: { box: null, label: '', members: MODES.map((m) => m.id) },
 };
 
+/**
+ * The running policy's state timeouts, seconds (`StateTimeouts` in /api/openapi.json).
+ * @typedef {{ static_search: number, search_down: number, search_up: number,
+ *   zoom_out_1: number, zoom_out_2: number, ascent: number }} StateTimeouts
+ */
+
 /** The text of a timed transition's label until the running policy's timeouts arrive. */
 const PENDING = '… s';
 
@@ -301,7 +307,7 @@ export class StateDiagram {
 
   /**
    * Labels the timed transitions with the running policy's timeouts.
-   * @param {Record<string, number>} timeouts seconds by key (`timeouts_s` of `GET /api/policy`)
+   * @param {StateTimeouts} timeouts `timeouts_s` of `GET /api/policy`
    */
   setTimeouts(timeouts) {
     for (const [key, label] of this.timed) {

@@ -1,52 +1,35 @@
 // Reading the parts of the service's answers whose shape the live view interprets: the pad
-// list and the detection's tags (selected pad versus foreign).
+// list and the detection's tags. Each reads exactly the server's shape (the Rust types named).
 
 /**
- * The pads from GET /api/pads: `[{id, label}]` and the selected id if the answer names one.
- * Accepts a list of ids, a list of objects with `id`, or `{pads: [...], selected}`.
+ * One pad of GET /api/pads (`PadSummary` in /api/openapi.json).
+ * @typedef {{ id: string, name: string, sensor: string, tags: string[], selected: boolean }}
+ *   PadSummary
+ */
+
+/**
+ * The pads from GET /api/pads (`PadList`: `{selected, pads}`), each with the label the
+ * selector shows, and the selected id.
+ * @param {{ selected: string, pads: PadSummary[] }} body
+ * @returns {{ pads: { id: string, label: string }[], selected: string | null }}
  */
 export function padsOf(body) {
-  const list = Array.isArray(body) ? body : Array.isArray(body?.pads) ? body.pads : [];
-  const pads = [];
-  for (const p of list) {
-    if (typeof p === 'string') pads.push({ id: p, label: p });
-    else if (p && typeof p === 'object' && typeof p.id === 'string') {
-      const extra = [p.name, p.kind, p.sensor].filter((x) => typeof x === 'string' && x !== p.id);
-      pads.push({ id: p.id, label: extra.length ? `${p.id} (${extra.join(', ')})` : p.id });
-    }
-  }
-  const selected =
-    typeof body?.selected === 'string'
-      ? body.selected
-      : (list.find((p) => p && typeof p === 'object' && p.selected === true)?.id ?? null);
+  const list = Array.isArray(body?.pads) ? body.pads : [];
+  const pads = list.map((p) => ({
+    id: p.id,
+    label: p.name && p.name !== p.id ? `${p.id} (${p.name}, ${p.sensor})` : `${p.id} (${p.sensor})`,
+  }));
+  const selected = typeof body?.selected === 'string' ? body.selected : null;
   return { pads, selected };
 }
 
-function tagName(t) {
-  if (typeof t === 'number' || typeof t === 'string') return String(t);
-  if (t && typeof t === 'object') {
-    const id = t.id ?? t.tag_id ?? '?';
-    return t.family ? `${t.family}:${id}` : String(id);
-  }
-  return '?';
-}
-
 /**
- * The tags in view split into the selected pad's and foreign ones. `foreign` is null when the
- * service does not report foreign tags (the loop's record lists only the pad's tags); a tag
- * object marked `foreign: true` or `selected: false` counts as foreign.
- * @returns {{selected: string[], foreign: string[] | null}}
+ * The selected pad's tags in the current detection (`DetectionRecord.tags` of the tick
+ * record: `{family, id}` each), as `family:id`; none when the pad is not in view.
+ * @param {{ detection?: { tags: { family: string, id: number }[] } | null }} status
+ * @returns {string[]}
  */
-export function splitTags(status) {
-  const d = status?.detection ?? {};
-  const selected = [];
-  const marked = [];
-  for (const t of Array.isArray(d.tags) ? d.tags : []) {
-    const isForeign =
-      t && typeof t === 'object' && (t.foreign === true || t.selected === false);
-    (isForeign ? marked : selected).push(tagName(t));
-  }
-  const extra = d.foreign_tags ?? status?.foreign_tags;
-  if (Array.isArray(extra)) return { selected, foreign: marked.concat(extra.map(tagName)) };
-  return { selected, foreign: marked.length ? marked : null };
+export function padTags(status) {
+  const tags = status?.detection?.tags;
+  return Array.isArray(tags) ? tags.map((t) => `${t.family}:${t.id}`) : [];
 }

@@ -701,3 +701,82 @@ async fn the_policy_route_serves_the_running_policys_timeouts() {
     assert_eq!(body, expected);
     s.running.stop().await.unwrap();
 }
+
+/// The dashboard's typedefs of the server's answers, by schema name: each `@typedef {{ ... }}
+/// Name` whose comment says "(`Name` in /api/openapi.json)", with its property names.
+fn dashboard_typedefs() -> Vec<(String, String, std::collections::BTreeSet<String>)> {
+    let dir = common::repo().join("web/js");
+    let mut found = Vec::new();
+    for entry in std::fs::read_dir(&dir).expect("web/js") {
+        let path = entry.expect("entry").path();
+        if path.extension().is_none_or(|e| e != "js") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).expect("a script");
+        let file = path.file_name().unwrap().to_string_lossy().to_string();
+        for comment in text.split("/**").skip(1) {
+            let comment = comment.split("*/").next().unwrap_or_default();
+            let Some(at) = comment.find("@typedef {{") else {
+                continue;
+            };
+            let body = &comment[at + "@typedef {{".len()..];
+            let Some(end) = body.find("}}") else { continue };
+            let name = body[end + 2..]
+                .split_whitespace()
+                .find(|w| *w != "*")
+                .unwrap_or_default();
+            if !comment.contains(&format!("(`{name}` in /api/openapi.json)")) {
+                continue;
+            }
+            // Top-level `key: type` pairs, the comment's leading `*` removed.
+            let fields: String = body[..end].replace("\n *", " ");
+            let (mut depth, mut keys, mut part) =
+                (0i32, std::collections::BTreeSet::new(), String::new());
+            for ch in fields.chars().chain([',']) {
+                match ch {
+                    '{' | '[' | '(' | '<' => depth += 1,
+                    '}' | ']' | ')' | '>' => depth -= 1,
+                    ',' if depth == 0 => {
+                        if let Some((key, _)) = part.split_once(':') {
+                            keys.insert(key.trim().trim_end_matches('?').to_string());
+                        }
+                        part.clear();
+                        continue;
+                    }
+                    _ => {}
+                }
+                part.push(ch);
+            }
+            found.push((file.clone(), name.to_string(), keys));
+        }
+    }
+    found
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_dashboards_typedefs_are_the_openapi_schemas() {
+    let s = service().await;
+    let doc: serde_json::Value = s.get_json("/api/openapi.json").await;
+    let typedefs = dashboard_typedefs();
+    let names: Vec<&str> = typedefs.iter().map(|t| t.1.as_str()).collect();
+    for expected in ["FlightSummary", "PadSummary", "StateTimeouts"] {
+        assert!(
+            names.contains(&expected),
+            "no typedef of {expected}: {names:?}"
+        );
+    }
+    for (file, name, keys) in &typedefs {
+        let schema = &doc["components"]["schemas"][name];
+        let properties: std::collections::BTreeSet<String> = schema["properties"]
+            .as_object()
+            .unwrap_or_else(|| panic!("{file}: no schema {name} in the document"))
+            .keys()
+            .cloned()
+            .collect();
+        assert_eq!(
+            keys, &properties,
+            "{file}: typedef {name} against the schema"
+        );
+    }
+    s.running.stop().await.unwrap();
+}
