@@ -39,11 +39,10 @@ api-fuzz: deps
 fmt:
 	$(CARGO) fmt --all
 
-# The workspace, then the on-drone build's feature set (deploy/FLYING.md, less the SDK):
-# no kornia peer.
+# The workspace with default features: the on-drone build's set (deploy/FLYING.md) less the
+# SDK. The opt-in kornia peer: `cargo clippy -p alight --features kornia-peer`.
 clippy:
 	$(CARGO) clippy --workspace --all-targets -- -D warnings
-	$(CARGO) clippy -p alight --no-default-features --all-targets -- -D warnings
 
 bench:
 	$(CARGO) bench --workspace

@@ -117,6 +117,12 @@ fn landing(r: &Report, f: &mut Formatter<'_>) -> fmt::Result {
         r.kornia.threads,
         r.kornia.kornia_corner_diff_px
     )?;
+    #[cfg(not(feature = "kornia-peer"))]
+    writeln!(
+        f,
+        "kornia-apriltag peer: not built (`cargo run --release --features kornia-peer -- bench` \
+         adds it)"
+    )?;
     Ok(())
 }
 
@@ -289,9 +295,6 @@ mod tests {
         assert!(line("service latency frame -> command:")
             .contains("p50 62.5 ms, p99 - ms under load (70 samples)"));
         assert!(text.ends_with("ended in descent\n"), "{text}");
-        assert_eq!(
-            lines.len(),
-            11 + size_bins().len() + usize::from(cfg!(feature = "kornia-peer"))
-        );
+        assert_eq!(lines.len(), 12 + size_bins().len());
     }
 }
