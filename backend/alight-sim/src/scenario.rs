@@ -561,6 +561,197 @@ fn interval(
     Ok((from, to))
 }
 
+impl RawStart {
+    /// The start pose, the gimbal within the H20T's range.
+    fn validate(&self, c: &Checker) -> Result<Start, ConfigError> {
+        Ok(Start {
+            distance_m: c.range("start.distance_m", self.distance_m, 0.0, 5000.0, "m")?,
+            altitude_m: c.above("start.altitude_m", self.altitude_m, 0.0, 500.0, "m")?,
+            bearing_deg: c.range("start.bearing_deg", self.bearing_deg, -360.0, 360.0, "deg")?,
+            heading_deg: c.range("start.heading_deg", self.heading_deg, -360.0, 360.0, "deg")?,
+            gimbal_pitch_deg: c.range(
+                "start.gimbal_pitch_deg",
+                self.gimbal_pitch_deg,
+                GimbalRange::H20T.pitch_min_deg,
+                GimbalRange::H20T.pitch_max_deg,
+                "deg",
+            )?,
+            gimbal_yaw_deg: c.range(
+                "start.gimbal_yaw_deg",
+                self.gimbal_yaw_deg,
+                GimbalRange::H20T.yaw_min_deg,
+                GimbalRange::H20T.yaw_max_deg,
+                "deg",
+            )?,
+        })
+    }
+}
+
+impl RawPad {
+    /// Where the pad is and how it moves.
+    fn validate(&self, c: &Checker) -> Result<PadPlacement, ConfigError> {
+        if self.id.trim().is_empty() {
+            return Err(c.out_of_range("pad.id", "must name a pad from config/pads"));
+        }
+        Ok(PadPlacement {
+            id: self.id.clone(),
+            side_m: c.above("pad.side_m", self.side_m, 0.0, 100.0, "m")?,
+            yaw_deg: c.range("pad.yaw_deg", self.yaw_deg, -360.0, 360.0, "deg")?,
+            height_m: c.range("pad.height_m", self.height_m, -200.0, 200.0, "m")?,
+            ir: self.ir,
+            motion: self.motion.as_ref().map(|m| m.validate(c)).transpose()?,
+        })
+    }
+}
+
+impl RawWind {
+    fn validate(&self, c: &Checker) -> Result<WindSpec, ConfigError> {
+        Ok(WindSpec {
+            mean_mps: c.range("wind.mean_mps", self.mean_mps, 0.0, 15.0, "m/s")?,
+            direction_deg: c.range(
+                "wind.direction_deg",
+                self.direction_deg,
+                -360.0,
+                360.0,
+                "deg",
+            )?,
+            gust_max_mps: c.range("wind.gust_max_mps", self.gust_max_mps, 0.0, 5.0, "m/s")?,
+        })
+    }
+}
+
+impl RawTerrain {
+    fn validate(&self, c: &Checker) -> Result<TerrainSpec, ConfigError> {
+        Ok(match *self {
+            RawTerrain::Flat => TerrainSpec::Flat,
+            RawTerrain::Rough {
+                amplitude_m,
+                wavelength_m,
+            } => TerrainSpec::Rough {
+                amplitude_m: c.range("terrain.amplitude_m", amplitude_m, 0.0, 200.0, "m")?,
+                wavelength_m: c.range("terrain.wavelength_m", wavelength_m, 5.0, 5000.0, "m")?,
+            },
+        })
+    }
+}
+
+impl RawDrone {
+    fn validate(&self, c: &Checker) -> Result<DroneSpec, ConfigError> {
+        Ok(DroneSpec {
+            skid_width_m: c.above("drone.skid_width_m", self.skid_width_m, 0.0, 5.0, "m")?,
+            skid_length_m: c.above("drone.skid_length_m", self.skid_length_m, 0.0, 5.0, "m")?,
+            velocity_time_constant: Duration::from_secs_f64(c.above(
+                "drone.velocity_time_constant_s",
+                self.velocity_time_constant_s,
+                0.0,
+                5.0,
+                "s",
+            )?),
+            wind_rejection: c.range("drone.wind_rejection", self.wind_rejection, 0.0, 1.0, "")?,
+            heat_radius_m: c.range("drone.heat_radius_m", self.heat_radius_m, 0.0, 3.0, "m")?,
+            reflection_spread_deg: c.above(
+                "drone.reflection_spread_deg",
+                self.reflection_spread_deg,
+                0.0,
+                30.0,
+                "deg",
+            )?,
+        })
+    }
+}
+
+impl RawRender {
+    fn validate(&self, c: &Checker) -> Result<RenderSpec, ConfigError> {
+        Ok(RenderSpec {
+            blur_sigma_px: c.range("render.blur_sigma_px", self.blur_sigma_px, 0.0, 10.0, "px")?,
+            noise_sigma: c.range(
+                "render.noise_sigma",
+                self.noise_sigma,
+                0.0,
+                50.0,
+                "gray levels",
+            )?,
+            max_range_m: c.range(
+                "render.max_range_m",
+                self.max_range_m.unwrap_or(2000.0),
+                50.0,
+                20_000.0,
+                "m",
+            )?,
+        })
+    }
+}
+
+impl RawFault {
+    /// The fault at `at` (`faults[i]`).
+    fn validate(&self, c: &Checker, at: &str) -> Result<Fault, ConfigError> {
+        Ok(match *self {
+            RawFault::PadHidden { from_s, to_s } => {
+                let (from, to) = interval(c, at, from_s, to_s)?;
+                Fault::PadHidden { from, to }
+            }
+            RawFault::PadMoved {
+                at_s,
+                north_m,
+                east_m,
+                yaw_deg,
+            } => Fault::PadMoved {
+                at: seconds(c, &format!("{at}.at_s"), at_s)?,
+                north_m: c.range(&format!("{at}.north_m"), north_m, -1000.0, 1000.0, "m")?,
+                east_m: c.range(&format!("{at}.east_m"), east_m, -1000.0, 1000.0, "m")?,
+                yaw_deg: c.range(&format!("{at}.yaw_deg"), yaw_deg, -360.0, 360.0, "deg")?,
+            },
+            RawFault::FrameDrop {
+                from_s,
+                to_s,
+                probability,
+            } => {
+                let (from, to) = interval(c, at, from_s, to_s)?;
+                Fault::FrameDrop {
+                    from,
+                    to,
+                    probability: c.range(
+                        &format!("{at}.probability"),
+                        probability,
+                        0.0,
+                        1.0,
+                        "",
+                    )?,
+                }
+            }
+            RawFault::GimbalStuck { from_s, to_s } => {
+                let (from, to) = interval(c, at, from_s, to_s)?;
+                Fault::GimbalStuck { from, to }
+            }
+            RawFault::TelemetryDropout { from_s, to_s } => {
+                let (from, to) = interval(c, at, from_s, to_s)?;
+                Fault::TelemetryDropout { from, to }
+            }
+            RawFault::StickOverride {
+                from_s,
+                to_s,
+                pitch,
+                roll,
+                yaw,
+                throttle,
+            } => {
+                let (from, to) = interval(c, at, from_s, to_s)?;
+                let stick = |k: &str, v: f64| c.range(&format!("{at}.{k}"), v, -1.0, 1.0, "");
+                Fault::StickOverride {
+                    from,
+                    to,
+                    sticks: alight_vehicle::Sticks {
+                        pitch: stick("pitch", pitch)?,
+                        roll: stick("roll", roll)?,
+                        yaw: stick("yaw", yaw)?,
+                        throttle: stick("throttle", throttle)?,
+                    },
+                }
+            }
+        })
+    }
+}
+
 impl RawScenario {
     /// Check ranges and build the validated scenario.
     pub fn validate(self, file: &Path) -> Result<Scenario, ConfigError> {
@@ -585,168 +776,20 @@ impl RawScenario {
             7200.0,
             "s",
         )?);
-        let s = &self.start;
-        let start = Start {
-            distance_m: c.range("start.distance_m", s.distance_m, 0.0, 5000.0, "m")?,
-            altitude_m: c.above("start.altitude_m", s.altitude_m, 0.0, 500.0, "m")?,
-            bearing_deg: c.range("start.bearing_deg", s.bearing_deg, -360.0, 360.0, "deg")?,
-            heading_deg: c.range("start.heading_deg", s.heading_deg, -360.0, 360.0, "deg")?,
-            gimbal_pitch_deg: c.range(
-                "start.gimbal_pitch_deg",
-                s.gimbal_pitch_deg,
-                GimbalRange::H20T.pitch_min_deg,
-                GimbalRange::H20T.pitch_max_deg,
-                "deg",
-            )?,
-            gimbal_yaw_deg: c.range(
-                "start.gimbal_yaw_deg",
-                s.gimbal_yaw_deg,
-                GimbalRange::H20T.yaw_min_deg,
-                GimbalRange::H20T.yaw_max_deg,
-                "deg",
-            )?,
-        };
-        let p = &self.pad;
-        if p.id.trim().is_empty() {
-            return Err(c.out_of_range("pad.id", "must name a pad from config/pads"));
-        }
-        let pad = PadPlacement {
-            id: p.id.clone(),
-            side_m: c.above("pad.side_m", p.side_m, 0.0, 100.0, "m")?,
-            yaw_deg: c.range("pad.yaw_deg", p.yaw_deg, -360.0, 360.0, "deg")?,
-            height_m: c.range("pad.height_m", p.height_m, -200.0, 200.0, "m")?,
-            ir: p.ir,
-            motion: p.motion.as_ref().map(|m| m.validate(&c)).transpose()?,
-        };
+        let start = self.start.validate(&c)?;
+        let pad = self.pad.validate(&c)?;
         let zoom = c.range("camera.zoom", self.camera.zoom, 1.0, 200.0, "")?;
-        let w = &self.wind;
-        let wind = WindSpec {
-            mean_mps: c.range("wind.mean_mps", w.mean_mps, 0.0, 15.0, "m/s")?,
-            direction_deg: c.range("wind.direction_deg", w.direction_deg, -360.0, 360.0, "deg")?,
-            gust_max_mps: c.range("wind.gust_max_mps", w.gust_max_mps, 0.0, 5.0, "m/s")?,
-        };
-        let terrain = match self.terrain {
-            RawTerrain::Flat => TerrainSpec::Flat,
-            RawTerrain::Rough {
-                amplitude_m,
-                wavelength_m,
-            } => TerrainSpec::Rough {
-                amplitude_m: c.range("terrain.amplitude_m", amplitude_m, 0.0, 200.0, "m")?,
-                wavelength_m: c.range("terrain.wavelength_m", wavelength_m, 5.0, 5000.0, "m")?,
-            },
-        };
-        let d = &self.drone;
-        let drone = DroneSpec {
-            skid_width_m: c.above("drone.skid_width_m", d.skid_width_m, 0.0, 5.0, "m")?,
-            skid_length_m: c.above("drone.skid_length_m", d.skid_length_m, 0.0, 5.0, "m")?,
-            velocity_time_constant: Duration::from_secs_f64(c.above(
-                "drone.velocity_time_constant_s",
-                d.velocity_time_constant_s,
-                0.0,
-                5.0,
-                "s",
-            )?),
-            wind_rejection: c.range("drone.wind_rejection", d.wind_rejection, 0.0, 1.0, "")?,
-            heat_radius_m: c.range("drone.heat_radius_m", d.heat_radius_m, 0.0, 3.0, "m")?,
-            reflection_spread_deg: c.above(
-                "drone.reflection_spread_deg",
-                d.reflection_spread_deg,
-                0.0,
-                30.0,
-                "deg",
-            )?,
-        };
-        let r = &self.render;
-        let render = RenderSpec {
-            blur_sigma_px: c.range("render.blur_sigma_px", r.blur_sigma_px, 0.0, 10.0, "px")?,
-            noise_sigma: c.range(
-                "render.noise_sigma",
-                r.noise_sigma,
-                0.0,
-                50.0,
-                "gray levels",
-            )?,
-            max_range_m: c.range(
-                "render.max_range_m",
-                r.max_range_m.unwrap_or(2000.0),
-                50.0,
-                20_000.0,
-                "m",
-            )?,
-        };
+        let wind = self.wind.validate(&c)?;
+        let terrain = self.terrain.validate(&c)?;
+        let drone = self.drone.validate(&c)?;
+        let render = self.render.validate(&c)?;
         let liveview = self.liveview.validate(file, conditions)?;
         let cpu = self.cpu.validate(file, conditions)?;
         let truth = self.truth.validate_in(file, conditions)?;
         let effects = self.effects.validate_in(file, conditions)?;
-        let mut faults = Vec::with_capacity(self.faults.len());
-        for (i, f) in self.faults.iter().enumerate() {
-            let at = format!("faults[{i}]");
-            let fault = match *f {
-                RawFault::PadHidden { from_s, to_s } => {
-                    let (from, to) = interval(&c, &at, from_s, to_s)?;
-                    Fault::PadHidden { from, to }
-                }
-                RawFault::PadMoved {
-                    at_s,
-                    north_m,
-                    east_m,
-                    yaw_deg,
-                } => Fault::PadMoved {
-                    at: seconds(&c, &format!("{at}.at_s"), at_s)?,
-                    north_m: c.range(&format!("{at}.north_m"), north_m, -1000.0, 1000.0, "m")?,
-                    east_m: c.range(&format!("{at}.east_m"), east_m, -1000.0, 1000.0, "m")?,
-                    yaw_deg: c.range(&format!("{at}.yaw_deg"), yaw_deg, -360.0, 360.0, "deg")?,
-                },
-                RawFault::FrameDrop {
-                    from_s,
-                    to_s,
-                    probability,
-                } => {
-                    let (from, to) = interval(&c, &at, from_s, to_s)?;
-                    Fault::FrameDrop {
-                        from,
-                        to,
-                        probability: c.range(
-                            &format!("{at}.probability"),
-                            probability,
-                            0.0,
-                            1.0,
-                            "",
-                        )?,
-                    }
-                }
-                RawFault::GimbalStuck { from_s, to_s } => {
-                    let (from, to) = interval(&c, &at, from_s, to_s)?;
-                    Fault::GimbalStuck { from, to }
-                }
-                RawFault::TelemetryDropout { from_s, to_s } => {
-                    let (from, to) = interval(&c, &at, from_s, to_s)?;
-                    Fault::TelemetryDropout { from, to }
-                }
-                RawFault::StickOverride {
-                    from_s,
-                    to_s,
-                    pitch,
-                    roll,
-                    yaw,
-                    throttle,
-                } => {
-                    let (from, to) = interval(&c, &at, from_s, to_s)?;
-                    let stick = |k: &str, v: f64| c.range(&format!("{at}.{k}"), v, -1.0, 1.0, "");
-                    Fault::StickOverride {
-                        from,
-                        to,
-                        sticks: alight_vehicle::Sticks {
-                            pitch: stick("pitch", pitch)?,
-                            roll: stick("roll", roll)?,
-                            yaw: stick("yaw", yaw)?,
-                            throttle: stick("throttle", throttle)?,
-                        },
-                    }
-                }
-            };
-            faults.push(fault);
-        }
+        let faults = (self.faults.iter().enumerate())
+            .map(|(i, f)| f.validate(&c, &format!("faults[{i}]")))
+            .collect::<Result<Vec<_>, _>>()?;
         let decoys = validate_decoys(&c, &self.decoys, &pad)?;
         Ok(Scenario {
             name: self.name,
