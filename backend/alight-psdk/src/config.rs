@@ -344,12 +344,38 @@ impl RawPsdkConfig {
         file: &Path,
         env: impl Fn(&str) -> Option<String>,
     ) -> Result<PsdkConfig, ConfigError> {
+        let c = Checker::new(file);
+        let app = self.app.validate(file, env)?;
+        let uart = self.uart.validate(&c)?;
+        let network = self.network.map(|n| n.validate(&c)).transpose()?;
+        let camera = validate_camera(&c, self.camera)?;
+        let (link, usb_bulk) = validate_link(&c, self.link, network.is_some(), self.usb_bulk)?;
+        let remote_id = self.remote_id.validate(&c)?;
+        Ok(PsdkConfig {
+            app,
+            uart,
+            network,
+            usb_bulk,
+            camera,
+            link,
+            remote_id,
+        })
+    }
+}
+
+impl RawApp {
+    /// The developer app's credentials, each from its environment variable or else the file.
+    fn validate(
+        self,
+        file: &Path,
+        env: impl Fn(&str) -> Option<String>,
+    ) -> Result<AppCredentials, ConfigError> {
         let from_file = |key: &str| match key {
-            "name" => self.app.name.clone(),
-            "id" => self.app.id.clone(),
-            "key" => self.app.key.clone(),
-            "license" => self.app.license.clone(),
-            _ => self.app.developer_account.clone(),
+            "name" => self.name.clone(),
+            "id" => self.id.clone(),
+            "key" => self.key.clone(),
+            "license" => self.license.clone(),
+            _ => self.developer_account.clone(),
         };
         // Field capacities of T_DjiUserInfo, including the terminating NUL.
         let capacity = |key: &str| match key {
@@ -386,196 +412,189 @@ impl RawPsdkConfig {
         let [name, id, key, license, developer_account]: [String; 5] = values
             .try_into()
             .map_err(|_| out_of_range(file, "app", "internal: credential count".to_string()))?;
+        Ok(AppCredentials {
+            name,
+            id,
+            key,
+            license,
+            developer_account,
+        })
+    }
+}
 
-        if self.uart.device.trim().is_empty() {
-            return Err(out_of_range(
-                file,
-                "uart.device",
-                "must name a serial device".into(),
-            ));
+impl RawUart {
+    fn validate(self, c: &Checker) -> Result<UartConfig, ConfigError> {
+        if self.device.trim().is_empty() {
+            return Err(c.out_of_range("uart.device", "must name a serial device"));
         }
-        if !BAUD_RATES.contains(&self.uart.baud_rate) {
-            return Err(out_of_range(
-                file,
+        if !BAUD_RATES.contains(&self.baud_rate) {
+            return Err(c.out_of_range(
                 "uart.baud_rate",
-                format!("must be one of {BAUD_RATES:?}, got {}", self.uart.baud_rate),
+                format!("must be one of {BAUD_RATES:?}, got {}", self.baud_rate),
             ));
         }
-        let usb_vid_pid = match (self.uart.usb_vid, self.uart.usb_pid) {
+        let usb_vid_pid = match (self.usb_vid, self.usb_pid) {
             (Some(v), Some(p)) => Some((v, p)),
             (None, None) => None,
-            _ => {
-                return Err(out_of_range(
-                    file,
-                    "uart.usb_pid",
-                    "usb_vid and usb_pid go together".into(),
-                ))
-            }
+            _ => return Err(c.out_of_range("uart.usb_pid", "usb_vid and usb_pid go together")),
         };
-        let network = match self.network {
-            None => None,
-            Some(n) => {
-                let ok = !n.interface.is_empty()
-                    && n.interface.len() < 16
-                    && n.interface
-                        .bytes()
-                        .all(|b| b.is_ascii_alphanumeric() || b"-_.".contains(&b));
-                if !ok {
-                    return Err(out_of_range(
-                        file,
-                        "network.interface",
-                        format!("must be a Linux interface name, got {:?}", n.interface),
-                    ));
-                }
-                Some(NetworkConfig {
-                    interface: n.interface,
-                    configure_address: n.configure_address,
-                    usb_vid: n.usb_vid,
-                    usb_pid: n.usb_pid,
-                })
-            }
-        };
+        Ok(UartConfig {
+            device: self.device,
+            baud_rate: self.baud_rate,
+            usb_vid_pid,
+        })
+    }
+}
 
-        let cam = self.camera.unwrap_or(RawCamera {
-            mount_position: None,
-            initial_sensor: None,
-            zoom_speed: None,
-            speed_command_s: None,
-            relative_angle_s: None,
-            initial_zoom: None,
-        });
-        let mount_position = cam.mount_position.unwrap_or(1);
-        if !(1..=3).contains(&mount_position) {
-            return Err(out_of_range(
-                file,
-                "camera.mount_position",
-                format!("must be 1, 2 or 3, got {mount_position}"),
+impl RawNetwork {
+    fn validate(self, c: &Checker) -> Result<NetworkConfig, ConfigError> {
+        let ok = !self.interface.is_empty()
+            && self.interface.len() < 16
+            && self
+                .interface
+                .bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b"-_.".contains(&b));
+        if !ok {
+            return Err(c.out_of_range(
+                "network.interface",
+                format!("must be a Linux interface name, got {:?}", self.interface),
             ));
         }
-        let camera = CameraConfig {
-            mount_position,
-            initial_sensor: cam.initial_sensor.unwrap_or(Sensor::Zoom),
-            zoom_speed: cam.zoom_speed.unwrap_or(ZoomSpeed::Normal),
-            speed_command_s: Checker::new(file).above(
-                "camera.speed_command_s",
-                cam.speed_command_s.unwrap_or(0.05),
-                0.02,
-                0.2,
-                "s",
-            )?,
-            relative_angle_s: Checker::new(file).above(
-                "camera.relative_angle_s",
-                cam.relative_angle_s.unwrap_or(0.5),
-                0.05,
-                5.0,
-                "s",
-            )?,
-            initial_zoom: {
-                let z = cam.initial_zoom.unwrap_or(2.0);
-                if !(z.is_finite() && (2.0..=23.0).contains(&z)) {
-                    return Err(out_of_range(
-                        file,
-                        "camera.initial_zoom",
-                        format!("must be in [2, 23], got {z}"),
-                    ));
-                }
-                z
-            },
-        };
+        Ok(NetworkConfig {
+            interface: self.interface,
+            configure_address: self.configure_address,
+            usb_vid: self.usb_vid,
+            usb_pid: self.usb_pid,
+        })
+    }
+}
 
-        let link = self.link.unwrap_or(RawLink {
-            connection: None,
-            telemetry_timeout_ms: None,
-            landing_confirm_min_m: None,
-            landing_confirm_max_m: None,
-        });
-        let connection = link.connection.unwrap_or(if network.is_some() {
-            Connection::UartAndNetwork
-        } else {
-            Connection::UartOnly
-        });
-        let usb_bulk = validate_link(file, connection, network.is_some(), self.usb_bulk)?;
-        let timeout_ms = link.telemetry_timeout_ms.unwrap_or(500);
-        if !(100..=5000).contains(&timeout_ms) {
-            return Err(out_of_range(
-                file,
-                "link.telemetry_timeout_ms",
-                format!("must be in [100, 5000], got {timeout_ms}"),
-            ));
-        }
-        let link = LinkConfig {
-            connection,
-            telemetry_timeout: Duration::from_millis(timeout_ms),
-            landing_confirm_min_m: Checker::new(file).above(
-                "link.landing_confirm_min_m",
-                link.landing_confirm_min_m.unwrap_or(0.65),
-                0.2,
-                2.0,
-                "m",
-            )?,
-            landing_confirm_max_m: Checker::new(file).above(
-                "link.landing_confirm_max_m",
-                link.landing_confirm_max_m.unwrap_or(0.75),
-                0.2,
-                2.0,
-                "m",
-            )?,
-        };
-        if link.landing_confirm_min_m >= link.landing_confirm_max_m {
-            return Err(out_of_range(
-                file,
-                "link.landing_confirm_max_m",
-                format!(
-                    "must be above link.landing_confirm_min_m ({}), got {}",
-                    link.landing_confirm_min_m, link.landing_confirm_max_m
-                ),
-            ));
-        }
+/// The `[camera]` table (every key has a default).
+fn validate_camera(c: &Checker, camera: Option<RawCamera>) -> Result<CameraConfig, ConfigError> {
+    let cam = camera.unwrap_or(RawCamera {
+        mount_position: None,
+        initial_sensor: None,
+        zoom_speed: None,
+        speed_command_s: None,
+        relative_angle_s: None,
+        initial_zoom: None,
+    });
+    let mount_position = cam.mount_position.unwrap_or(1);
+    if !(1..=3).contains(&mount_position) {
+        return Err(c.out_of_range(
+            "camera.mount_position",
+            format!("must be 1, 2 or 3, got {mount_position}"),
+        ));
+    }
+    Ok(CameraConfig {
+        mount_position,
+        initial_sensor: cam.initial_sensor.unwrap_or(Sensor::Zoom),
+        zoom_speed: cam.zoom_speed.unwrap_or(ZoomSpeed::Normal),
+        speed_command_s: c.above(
+            "camera.speed_command_s",
+            cam.speed_command_s.unwrap_or(0.05),
+            0.02,
+            0.2,
+            "s",
+        )?,
+        relative_angle_s: c.above(
+            "camera.relative_angle_s",
+            cam.relative_angle_s.unwrap_or(0.5),
+            0.05,
+            5.0,
+            "s",
+        )?,
+        initial_zoom: c.range(
+            "camera.initial_zoom",
+            cam.initial_zoom.unwrap_or(2.0),
+            2.0,
+            23.0,
+            "",
+        )?,
+    })
+}
 
-        let latitude_deg = self.remote_id.latitude_deg.unwrap_or(0.0);
-        let longitude_deg = self.remote_id.longitude_deg.unwrap_or(0.0);
-        if !(latitude_deg.is_finite() && latitude_deg.abs() <= 90.0) {
-            return Err(out_of_range(
-                file,
+/// The `[link]` table and the USB bulk channels it needs; `network`: a `[network]` table is
+/// configured.
+fn validate_link(
+    c: &Checker,
+    link: Option<RawLink>,
+    network: bool,
+    usb_bulk: Option<RawUsbBulk>,
+) -> Result<(LinkConfig, Option<UsbBulkConfig>), ConfigError> {
+    let link = link.unwrap_or(RawLink {
+        connection: None,
+        telemetry_timeout_ms: None,
+        landing_confirm_min_m: None,
+        landing_confirm_max_m: None,
+    });
+    let connection = link.connection.unwrap_or(if network {
+        Connection::UartAndNetwork
+    } else {
+        Connection::UartOnly
+    });
+    let usb_bulk = validate_usb_bulk(c.file(), connection, network, usb_bulk)?;
+    let timeout_ms = link.telemetry_timeout_ms.unwrap_or(500);
+    if !(100..=5000).contains(&timeout_ms) {
+        return Err(c.out_of_range(
+            "link.telemetry_timeout_ms",
+            format!("must be in [100, 5000], got {timeout_ms}"),
+        ));
+    }
+    let link = LinkConfig {
+        connection,
+        telemetry_timeout: Duration::from_millis(timeout_ms),
+        landing_confirm_min_m: c.above(
+            "link.landing_confirm_min_m",
+            link.landing_confirm_min_m.unwrap_or(0.65),
+            0.2,
+            2.0,
+            "m",
+        )?,
+        landing_confirm_max_m: c.above(
+            "link.landing_confirm_max_m",
+            link.landing_confirm_max_m.unwrap_or(0.75),
+            0.2,
+            2.0,
+            "m",
+        )?,
+    };
+    if link.landing_confirm_min_m >= link.landing_confirm_max_m {
+        return Err(c.out_of_range(
+            "link.landing_confirm_max_m",
+            format!(
+                "must be above link.landing_confirm_min_m ({}), got {}",
+                link.landing_confirm_min_m, link.landing_confirm_max_m
+            ),
+        ));
+    }
+    Ok((link, usb_bulk))
+}
+
+impl RawRemoteId {
+    fn validate(self, c: &Checker) -> Result<RemoteId, ConfigError> {
+        Ok(RemoteId {
+            latitude_deg: c.range(
                 "remote_id.latitude_deg",
-                format!("must be in [-90, 90], got {latitude_deg}"),
-            ));
-        }
-        if !(longitude_deg.is_finite() && longitude_deg.abs() <= 180.0) {
-            return Err(out_of_range(
-                file,
+                self.latitude_deg.unwrap_or(0.0),
+                -90.0,
+                90.0,
+                "deg",
+            )?,
+            longitude_deg: c.range(
                 "remote_id.longitude_deg",
-                format!("must be in [-180, 180], got {longitude_deg}"),
-            ));
-        }
-        Ok(PsdkConfig {
-            app: AppCredentials {
-                name,
-                id,
-                key,
-                license,
-                developer_account,
-            },
-            uart: UartConfig {
-                device: self.uart.device,
-                baud_rate: self.uart.baud_rate,
-                usb_vid_pid,
-            },
-            network,
-            usb_bulk,
-            camera,
-            link,
-            remote_id: RemoteId {
-                latitude_deg,
-                longitude_deg,
-                altitude_m: self.remote_id.altitude_m.unwrap_or(0),
-            },
+                self.longitude_deg.unwrap_or(0.0),
+                -180.0,
+                180.0,
+                "deg",
+            )?,
+            altitude_m: self.altitude_m.unwrap_or(0),
         })
     }
 }
 
 /// Checks that the tables match `link.connection` and validates `[usb_bulk]`.
-fn validate_link(
+fn validate_usb_bulk(
     file: &Path,
     connection: Connection,
     has_network: bool,
