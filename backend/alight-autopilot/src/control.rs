@@ -256,23 +256,8 @@ impl ControlLoop {
 
         let restarted = operator.select_pad.is_some();
         if let Some(pad) = operator.select_pad {
-            log.events
-                .push(LoopEvent::PadSelected { id: pad.id.clone() });
-            self.cfg.pad = pad;
-            self.current = None;
-            self.examined_until = None;
-            self.estimator.reset();
-            if self.landing_started {
-                // The flight controller is landing on the old pad: stop it before the search
-                // for the new one starts.
-                self.cancel_landing(vehicle, &mut log);
-            }
-            // A fresh policy for the new pad (whether it mirrors the drone's heat is the
-            // pad's); an active landing restarts from Static Search, armed again this tick.
-            self.policy = Policy::for_pad(self.cfg.policy, &self.cfg.camera, &self.cfg.pad);
-            if self.mode.is_active() {
-                arm = true;
-            }
+            // An active landing restarts from Static Search, armed again this tick.
+            arm |= self.select_pad(vehicle, pad, &mut log);
         }
 
         self.read_vehicle(vehicle, &mut log, &mut abort_reason);
@@ -287,47 +272,7 @@ impl ControlLoop {
             self.newest_frame_at = Some(self.newest_frame_at.map_or(t, |old| old.max(t)));
         }
 
-        // Safety monitors, while armed.
-        let mut conditions = Vec::new();
-        if self.mode.is_active() {
-            let limit = self.cfg.staleness_limit;
-            let telemetry_fresh = self
-                .telemetry
-                .as_ref()
-                .is_some_and(|t| now.saturating_sub(t.time) <= limit);
-            if !telemetry_fresh {
-                conditions.push(Fault::TelemetryStale);
-            }
-            let frame_reference = match (self.newest_frame_at, self.armed_at) {
-                (Some(f), Some(a)) => Some(f.max(a)),
-                (f, a) => f.or(a),
-            };
-            if frame_reference.is_none_or(|t| now.saturating_sub(t) > limit) {
-                conditions.push(Fault::FramesStale);
-            }
-            if let Some(t) = &self.telemetry {
-                let deflection = t.sticks.max_deflection();
-                if deflection > self.cfg.pilot_override_fraction {
-                    log.events.push(LoopEvent::PilotOverride { deflection });
-                    abort_reason = Some(AbortReason::PilotOverride);
-                }
-            }
-        }
-        if !self.link {
-            conditions.push(Fault::LinkLost);
-        }
-        for c in &conditions {
-            if !self.conditions.contains(c) {
-                log.events.push(LoopEvent::FaultRaised { fault: c.clone() });
-            }
-        }
-        for c in &self.conditions {
-            if !conditions.contains(c) {
-                log.events
-                    .push(LoopEvent::FaultCleared { fault: c.clone() });
-            }
-        }
-        self.conditions = conditions;
+        self.monitor(now, &mut log, &mut abort_reason);
         let hold = !self.conditions.is_empty() || self.hold_next;
 
         // Read once a tick: the policy's detection and the tick's record both show it.
@@ -827,6 +772,76 @@ impl ControlLoop {
         }
         self.landing_started = false;
         self.confirmation_pending = false;
+    }
+
+    /// Follow `pad` from now on: a fresh policy (whether it mirrors the drone's heat is the
+    /// pad's), the old pad's detections and estimate forgotten, a landing the flight
+    /// controller had started on the old pad cancelled. True when a landing was active.
+    fn select_pad(&mut self, vehicle: &mut dyn Vehicle, pad: PadLayout, log: &mut TickLog) -> bool {
+        log.events
+            .push(LoopEvent::PadSelected { id: pad.id.clone() });
+        self.cfg.pad = pad;
+        self.current = None;
+        self.examined_until = None;
+        self.estimator.reset();
+        if self.landing_started {
+            // The flight controller is landing on the old pad: stop it before the search for
+            // the new one starts.
+            self.cancel_landing(vehicle, log);
+        }
+        self.policy = Policy::for_pad(self.cfg.policy, &self.cfg.camera, &self.cfg.pad);
+        self.mode.is_active()
+    }
+
+    /// The safety monitors: while armed, stale telemetry or frames hold the aircraft and a
+    /// stick past the override threshold aborts; a lost link holds in any mode. Raises and
+    /// clears the conditions as events.
+    fn monitor(
+        &mut self,
+        now: Duration,
+        log: &mut TickLog,
+        abort_reason: &mut Option<AbortReason>,
+    ) {
+        let mut conditions = Vec::new();
+        if self.mode.is_active() {
+            let limit = self.cfg.staleness_limit;
+            let telemetry_fresh = self
+                .telemetry
+                .as_ref()
+                .is_some_and(|t| now.saturating_sub(t.time) <= limit);
+            if !telemetry_fresh {
+                conditions.push(Fault::TelemetryStale);
+            }
+            let frame_reference = match (self.newest_frame_at, self.armed_at) {
+                (Some(f), Some(a)) => Some(f.max(a)),
+                (f, a) => f.or(a),
+            };
+            if frame_reference.is_none_or(|t| now.saturating_sub(t) > limit) {
+                conditions.push(Fault::FramesStale);
+            }
+            if let Some(t) = &self.telemetry {
+                let deflection = t.sticks.max_deflection();
+                if deflection > self.cfg.pilot_override_fraction {
+                    log.events.push(LoopEvent::PilotOverride { deflection });
+                    *abort_reason = Some(AbortReason::PilotOverride);
+                }
+            }
+        }
+        if !self.link {
+            conditions.push(Fault::LinkLost);
+        }
+        for c in &conditions {
+            if !self.conditions.contains(c) {
+                log.events.push(LoopEvent::FaultRaised { fault: c.clone() });
+            }
+        }
+        for c in &self.conditions {
+            if !conditions.contains(c) {
+                log.events
+                    .push(LoopEvent::FaultCleared { fault: c.clone() });
+            }
+        }
+        self.conditions = conditions;
     }
 
     fn record(
