@@ -17,8 +17,6 @@
 //!   their capture and the aircraft's motion since.
 //! - [`mode`]: the state names and their wire names (SPEC §5).
 //! - [`policy`]: the search / aim / approach / align / descend / commit state machine.
-//! - [`pointmass`]: a closed-loop demo world without images (point-mass drone, ideal gimbal,
-//!   zoom and direction sensor) that flies the policy.
 
 pub mod angle;
 pub mod camera;
@@ -29,7 +27,6 @@ pub mod geometry;
 pub mod mode;
 pub mod observation;
 pub mod pad;
-pub mod pointmass;
 pub mod policy;
 
 pub use camera::{CameraRig, FocalLength, GimbalRange, Sensor, SensorModel};

@@ -35,6 +35,8 @@
 //!   defocus, exposure, shadow, glare, IR fixed pattern and noise).
 //! - [`mavlink_fc`]: the simulator behind a MAVLink endpoint on loopback UDP, as an ArduCopter
 //!   flight controller (for alight's MAVLink backend, through real sockets).
+//! - [`pointmass`]: `alight demo`'s world without images (point-mass drone, ideal gimbal, zoom
+//!   and direction sensor) that flies the policy: its logic and gains, nothing of the camera.
 //! - [`Sim`] (this file): the whole aircraft, the `Vehicle` implementation, truth, touchdown.
 
 pub mod aircraft;
@@ -50,6 +52,7 @@ pub mod mavlink_fc;
 pub mod motion;
 pub mod optics;
 pub mod payload;
+pub mod pointmass;
 pub mod pose;
 pub mod render;
 pub mod scenario;

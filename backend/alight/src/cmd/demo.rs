@@ -1,8 +1,8 @@
 //! `alight demo`: fly the landing policy in the point-mass world (no images, no hardware) and
 //! print each mode change and the landing error.
 
-use alight_core::pointmass::{self, PointMassStart};
 use alight_core::{CameraRig, GimbalAngles, PolicyParams, Sensor};
+use alight_sim::pointmass::{self, PointMassStart};
 use std::process::ExitCode;
 use std::time::Duration;
 

@@ -1,8 +1,8 @@
 //! Closed-loop scenarios: the policy flies the point-mass world (no images) from SPEC §7's
 //! longest start and from nearby starts, and lands on the pad.
 
-use alight_core::pointmass::{self, PointMassOutcome, PointMassStart};
 use alight_core::{CameraRig, GimbalAngles, Mode, PolicyParams, Sensor};
+use alight_sim::pointmass::{self, PointMassOutcome, PointMassStart};
 use std::time::Duration;
 
 fn fly(start: PointMassStart) -> PointMassOutcome {

@@ -12,7 +12,7 @@
 //! - zoom: continuous at a fixed rate within the sensor's range; stream switches take
 //!   [`PointMassWorld::stream_switch_delay`] without frames;
 //! - direction sensor: at [`PointMassWorld::detection_rate_hz`] it projects the pad's corners
-//!   through the streaming sensor's pinhole model ([`crate::geometry`]) and reports a
+//!   through the streaming sensor's pinhole model ([`alight_core::geometry`]) and reports a
 //!   [`PadDetection`] with exact `phi_u`, `theta_v`, `phi`, `theta`, `S_p` and the image-plane
 //!   angle of the pad's x axis as `psi` (meaningful with the gimbal down, as on the real
 //!   system), but only while the whole pad is in the frame and at least
@@ -20,16 +20,16 @@
 //!   after capture.
 //!
 //! Frames: world north-east-down with the pad centre at the origin on the ground; the drone's
-//! level frame is x forward, y right, z down (as [`crate::geometry::ray_level_frame`]).
+//! level frame is x forward, y right, z down (as [`alight_core::geometry::ray_level_frame`]).
 
-use crate::angle::wrap_deg;
-use crate::camera::{CameraRig, GimbalRange, Sensor};
-use crate::command::{Command, GimbalCommand, ZoomAction};
-use crate::geometry::{direction_deg, pixel_area_fraction, pixel_of_offset, GimbalAngles};
-use crate::geometry::{shoelace_area, OffsetAngles};
-use crate::mode::Mode;
-use crate::observation::{Observation, PadDetection};
-use crate::policy::{Policy, PolicyParams};
+use alight_core::angle::wrap_deg;
+use alight_core::camera::{CameraRig, GimbalRange, Sensor};
+use alight_core::command::{Command, GimbalCommand, ZoomAction};
+use alight_core::geometry::{direction_deg, pixel_area_fraction, pixel_of_offset, GimbalAngles};
+use alight_core::geometry::{shoelace_area, OffsetAngles};
+use alight_core::mode::Mode;
+use alight_core::observation::{Observation, PadDetection};
+use alight_core::policy::{Policy, PolicyParams};
 use nalgebra::Vector3;
 use std::fmt;
 use std::time::Duration;
@@ -594,7 +594,7 @@ impl<'a> Sim<'a> {
     }
 }
 
-/// Inverse of [`crate::geometry::ray_level_frame`]: the offset angles at which a level-frame ray
+/// Inverse of [`alight_core::geometry::ray_level_frame`]: the offset angles at which a level-frame ray
 /// appears in a camera with pointing `gimbal`, or none when it points behind the camera.
 pub fn offset_of_ray(gimbal: GimbalAngles, ray: &Vector3<f64>) -> Option<OffsetAngles> {
     let (sp, cp) = gimbal.phi_g_deg.to_radians().sin_cos();
@@ -615,8 +615,8 @@ pub fn offset_of_ray(gimbal: GimbalAngles, ray: &Vector3<f64>) -> Option<OffsetA
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::camera::tests::h20t;
-    use crate::geometry::ray_level_frame;
+
+    use alight_core::geometry::ray_level_frame;
 
     #[test]
     fn offset_of_ray_inverts_ray_level_frame() {
@@ -656,7 +656,7 @@ mod tests {
 
     #[test]
     fn sensor_reports_exact_angles_area_and_psi() {
-        let rig = h20t();
+        let rig = CameraRig::h20t();
         let mut st = start();
         st.distance_m = 1.0;
         st.pad_bearing_deg = 90.0; // 1 m to the right
@@ -682,7 +682,7 @@ mod tests {
 
     #[test]
     fn sensor_misses_pads_outside_the_frame_or_too_small() {
-        let rig = h20t();
+        let rig = CameraRig::h20t();
         let mut st = start();
         st.distance_m = 20.0; // 63 deg from nadir: outside the wide lens looking down
         assert!(Sim::new(&PointMassWorld::default(), &st, &rig)
@@ -701,7 +701,7 @@ mod tests {
 
     #[test]
     fn bad_starts_are_typed_errors() {
-        let rig = h20t();
+        let rig = CameraRig::h20t();
         let params = PolicyParams::default();
         let dt = Duration::from_millis(50);
         let limit = Duration::from_secs(1);
