@@ -533,7 +533,7 @@ fn validate_link(
     } else {
         Connection::UartOnly
     });
-    let usb_bulk = validate_usb_bulk(c.file(), connection, network, usb_bulk)?;
+    let usb_bulk = validate_usb_bulk(c, connection, network, usb_bulk)?;
     let timeout_ms = link.telemetry_timeout_ms.unwrap_or(500);
     if !(100..=5000).contains(&timeout_ms) {
         return Err(c.out_of_range(
@@ -593,17 +593,62 @@ impl RawRemoteId {
     }
 }
 
-/// Checks that the tables match `link.connection` and validates `[usb_bulk]`.
+/// Checks that the tables match `link.connection` and validates `[usb_bulk]` (DJI's Raspberry
+/// Pi sample when the connection needs it and the table is absent).
 fn validate_usb_bulk(
-    file: &Path,
+    c: &Checker,
     connection: Connection,
     has_network: bool,
     usb_bulk: Option<RawUsbBulk>,
 ) -> Result<Option<UsbBulkConfig>, ConfigError> {
+    check_tables(c, connection, has_network, usb_bulk.is_some())?;
+    let Some(raw) = usb_bulk else {
+        return Ok((connection == Connection::UartAndUsbBulk).then(UsbBulkConfig::dji_sample));
+    };
+    let (usb_vid, usb_pid) = match (raw.usb_vid, raw.usb_pid) {
+        (Some(v), Some(p)) => (v, p),
+        (None, None) => (USB_BULK_DEFAULT_VID, USB_BULK_DEFAULT_PID),
+        _ => {
+            return Err(c.out_of_range("usb_bulk.usb_pid", "usb_vid and usb_pid go together"));
+        }
+    };
+    let channels = match raw.channel {
+        None => UsbBulkConfig::dji_sample().channels,
+        Some(raw_channels) => {
+            if raw_channels.is_empty() || raw_channels.len() > USB_BULK_MAX_CHANNELS {
+                return Err(c.out_of_range(
+                    "usb_bulk.channel",
+                    format!(
+                        "must list 1 to {USB_BULK_MAX_CHANNELS} channels, got {}",
+                        raw_channels.len()
+                    ),
+                ));
+            }
+            let mut channels: Vec<UsbBulkChannel> = Vec::with_capacity(raw_channels.len());
+            for (i, raw_channel) in raw_channels.into_iter().enumerate() {
+                let channel = validate_channel(c, i, raw_channel, &channels)?;
+                channels.push(channel);
+            }
+            channels
+        }
+    };
+    Ok(Some(UsbBulkConfig {
+        usb_vid,
+        usb_pid,
+        channels,
+    }))
+}
+
+/// `[network]` and `[usb_bulk]` are present exactly when `connection` uses them (`[usb_bulk]`
+/// may be left out: it defaults to DJI's sample).
+fn check_tables(
+    c: &Checker,
+    connection: Connection,
+    has_network: bool,
+    has_usb_bulk: bool,
+) -> Result<(), ConfigError> {
     let wrong_table = |table: &str| {
-        ConfigError::new(
-            ErrorKind::OutOfRange,
-            file,
+        c.out_of_range(
             table,
             format!(
                 "[{table}] is not used with link.connection = \"{}\": remove it or change \
@@ -614,135 +659,93 @@ fn validate_usb_bulk(
     };
     match connection {
         Connection::UartOnly | Connection::UartAndUsbBulk if has_network => {
-            return Err(wrong_table("network"))
+            Err(wrong_table("network"))
         }
-        Connection::UartAndNetwork if !has_network => {
-            return Err(ConfigError::new(
-                ErrorKind::MissingKey,
-                file,
-                "network",
-                "link.connection = \"uart_and_network\" needs a [network] table".to_string(),
-            ))
+        Connection::UartAndNetwork if !has_network => Err(ConfigError::new(
+            ErrorKind::MissingKey,
+            c.file(),
+            "network",
+            "link.connection = \"uart_and_network\" needs a [network] table",
+        )),
+        _ if has_usb_bulk && connection != Connection::UartAndUsbBulk => {
+            Err(wrong_table("usb_bulk"))
         }
-        _ => {}
+        _ => Ok(()),
     }
-    let Some(raw) = usb_bulk else {
-        return Ok((connection == Connection::UartAndUsbBulk).then(UsbBulkConfig::dji_sample));
-    };
-    if connection != Connection::UartAndUsbBulk {
-        return Err(wrong_table("usb_bulk"));
+}
+
+/// `usb_bulk.channel[i]`: a valid interface, endpoint pair and pair of endpoint files, none
+/// of them used by an `earlier` channel.
+fn validate_channel(
+    c: &Checker,
+    i: usize,
+    raw: RawUsbBulkChannel,
+    earlier: &[UsbBulkChannel],
+) -> Result<UsbBulkChannel, ConfigError> {
+    let key = |k: &str| format!("usb_bulk.channel[{i}].{k}");
+    if raw.interface > 0xFF {
+        return Err(c.out_of_range(
+            key("interface"),
+            format!(
+                "must be a bInterfaceNumber in [0, 255], got {}",
+                raw.interface
+            ),
+        ));
     }
-    let usb_vid_pid = match (raw.usb_vid, raw.usb_pid) {
-        (Some(v), Some(p)) => (v, p),
-        (None, None) => (USB_BULK_DEFAULT_VID, USB_BULK_DEFAULT_PID),
-        _ => {
-            return Err(out_of_range(
-                file,
-                "usb_bulk.usb_pid",
-                "usb_vid and usb_pid go together".into(),
-            ))
+    if !(0x81..=0x8F).contains(&raw.endpoint_in) {
+        return Err(c.out_of_range(
+            key("endpoint_in"),
+            format!(
+                "must be an IN endpoint address in [0x81, 0x8F], got 0x{:X}",
+                raw.endpoint_in
+            ),
+        ));
+    }
+    if !(0x01..=0x0F).contains(&raw.endpoint_out) {
+        return Err(c.out_of_range(
+            key("endpoint_out"),
+            format!(
+                "must be an OUT endpoint address in [0x01, 0x0F], got 0x{:X}",
+                raw.endpoint_out
+            ),
+        ));
+    }
+    for (k, path) in [("in_file", &raw.in_file), ("out_file", &raw.out_file)] {
+        if !path.starts_with('/') || path.contains('\0') {
+            return Err(c.out_of_range(key(k), format!("must be an absolute path, got {path:?}")));
         }
-    };
-    let channels = match raw.channel {
-        None => UsbBulkConfig::dji_sample().channels,
-        Some(raw_channels) => {
-            if raw_channels.is_empty() || raw_channels.len() > USB_BULK_MAX_CHANNELS {
-                return Err(out_of_range(
-                    file,
-                    "usb_bulk.channel",
-                    format!(
-                        "must list 1 to {USB_BULK_MAX_CHANNELS} channels, got {}",
-                        raw_channels.len()
-                    ),
-                ));
-            }
-            let mut channels: Vec<UsbBulkChannel> = Vec::with_capacity(raw_channels.len());
-            for (i, c) in raw_channels.into_iter().enumerate() {
-                let key = |k: &str| format!("usb_bulk.channel[{i}].{k}");
-                if c.interface > 0xFF {
-                    return Err(out_of_range(
-                        file,
-                        &key("interface"),
-                        format!(
-                            "must be a bInterfaceNumber in [0, 255], got {}",
-                            c.interface
-                        ),
-                    ));
-                }
-                if !(0x81..=0x8F).contains(&c.endpoint_in) {
-                    return Err(out_of_range(
-                        file,
-                        &key("endpoint_in"),
-                        format!(
-                            "must be an IN endpoint address in [0x81, 0x8F], got 0x{:X}",
-                            c.endpoint_in
-                        ),
-                    ));
-                }
-                if !(0x01..=0x0F).contains(&c.endpoint_out) {
-                    return Err(out_of_range(
-                        file,
-                        &key("endpoint_out"),
-                        format!(
-                            "must be an OUT endpoint address in [0x01, 0x0F], got 0x{:X}",
-                            c.endpoint_out
-                        ),
-                    ));
-                }
-                for (k, path) in [("in_file", &c.in_file), ("out_file", &c.out_file)] {
-                    if !path.starts_with('/') || path.contains('\0') {
-                        return Err(out_of_range(
-                            file,
-                            &key(k),
-                            format!("must be an absolute path, got {path:?}"),
-                        ));
-                    }
-                }
-                if c.in_file == c.out_file {
-                    return Err(out_of_range(
-                        file,
-                        &key("out_file"),
-                        "the IN and OUT endpoints are different files".into(),
-                    ));
-                }
-                let clash = channels.iter().find_map(|o| {
-                    if o.interface == c.interface {
-                        Some("interface")
-                    } else if o.endpoint_in == c.endpoint_in {
-                        Some("endpoint_in")
-                    } else if o.endpoint_out == c.endpoint_out {
-                        Some("endpoint_out")
-                    } else if [&o.in_file, &o.out_file].contains(&&c.in_file) {
-                        Some("in_file")
-                    } else if [&o.in_file, &o.out_file].contains(&&c.out_file) {
-                        Some("out_file")
-                    } else {
-                        None
-                    }
-                });
-                if let Some(k) = clash {
-                    return Err(out_of_range(
-                        file,
-                        &key(k),
-                        "already used by an earlier channel".into(),
-                    ));
-                }
-                channels.push(UsbBulkChannel {
-                    interface: c.interface,
-                    endpoint_in: c.endpoint_in,
-                    endpoint_out: c.endpoint_out,
-                    in_file: c.in_file,
-                    out_file: c.out_file,
-                });
-            }
-            channels
+    }
+    if raw.in_file == raw.out_file {
+        return Err(c.out_of_range(
+            key("out_file"),
+            "the IN and OUT endpoints are different files",
+        ));
+    }
+    let clash = earlier.iter().find_map(|o| {
+        if o.interface == raw.interface {
+            Some("interface")
+        } else if o.endpoint_in == raw.endpoint_in {
+            Some("endpoint_in")
+        } else if o.endpoint_out == raw.endpoint_out {
+            Some("endpoint_out")
+        } else if [&o.in_file, &o.out_file].contains(&&raw.in_file) {
+            Some("in_file")
+        } else if [&o.in_file, &o.out_file].contains(&&raw.out_file) {
+            Some("out_file")
+        } else {
+            None
         }
-    };
-    Ok(Some(UsbBulkConfig {
-        usb_vid: usb_vid_pid.0,
-        usb_pid: usb_vid_pid.1,
-        channels,
-    }))
+    });
+    if let Some(k) = clash {
+        return Err(c.out_of_range(key(k), "already used by an earlier channel"));
+    }
+    Ok(UsbBulkChannel {
+        interface: raw.interface,
+        endpoint_in: raw.endpoint_in,
+        endpoint_out: raw.endpoint_out,
+        in_file: raw.in_file,
+        out_file: raw.out_file,
+    })
 }
 
 /// `DJI_HAL_USB_BULK_NUM_MAX` of `dji_platform.h`.
