@@ -18,7 +18,9 @@ use crate::{percentile, BenchError};
 use alight_config::Config;
 use alight_core::Mode;
 use alight_service::pilot::PadSummary;
-use alight_service::{flight, launch, server, OperatorActions, Pilot, Running, TickOutput};
+use alight_service::{
+    server, OperatorActions, Pilot, Running, ServiceSettings, StartOptions, TickOutput,
+};
 use http_body_util::{BodyExt, Empty};
 use hyper::body::Bytes;
 use hyper::header::{HeaderValue, AUTHORIZATION, HOST};
@@ -116,20 +118,22 @@ pub fn service_load(opts: &ServiceLoadOptions) -> Result<ServiceLoad, BenchError
     let config = Config::load(&opts.config).map_err(|e| BenchError::Config(e.to_string()))?;
     let scenario = alight_sim::Scenario::load(&opts.scenario)
         .map_err(|e| BenchError::Scenario(e.to_string()))?;
-    // The service's runtime as `alight serve` builds it (launch::run_blocking).
+    // The service's runtime as `alight serve` builds it (`alight_onboard::launch::run_blocking`).
     let service_rt = runtime("alight-http")?;
     // The load generator's own threads, as an outside client would be.
     let load_rt = runtime("alight-load")?;
     let data = tempfile::tempdir().map_err(|e| service_error("temporary flight directory", e))?;
     let samples = Arc::new(Mutex::new(Samples::default()));
-    let pilot = flight::sim_pilot(&config, &scenario).map_err(|e| service_error("pilot", e))?;
+    let pilot =
+        alight_onboard::sim_pilot(&config, &scenario).map_err(|e| service_error("pilot", e))?;
     let pilot = Observed {
         inner: pilot,
         samples: Arc::clone(&samples),
     };
-    let mut settings = launch::settings(&config, Some(SocketAddr::from(([127, 0, 0, 1], 0))));
+    let mut settings =
+        ServiceSettings::from_config(&config, Some(SocketAddr::from(([127, 0, 0, 1], 0))));
     settings.data_dir = data.path().to_path_buf();
-    let options = launch::start_options(&config, 1.0);
+    let options = StartOptions::from_config(&config, 1.0);
     let running = service_rt
         .block_on(server::start(pilot, &settings, options))
         .map_err(|e| service_error("start", e))?;

@@ -20,7 +20,9 @@ use alight_config::Config;
 use alight_core::Mode;
 use alight_service::flight::LoopPilot;
 use alight_service::pilot::PadSummary;
-use alight_service::{flight, launch, server, OperatorActions, Pilot, Running, TickOutput};
+use alight_service::{
+    server, OperatorActions, Pilot, Running, ServiceSettings, StartOptions, TickOutput,
+};
 use alight_sim::Sim;
 use futures_util::StreamExt;
 use http_body_util::{BodyExt, Empty};
@@ -156,7 +158,7 @@ pub fn soak(opts: &SoakOptions) -> Result<Soak, BenchError> {
     let data = tempfile::tempdir().map_err(|e| service_error("temporary flight directory", e))?;
     let log = Arc::new(Mutex::new(LandingLog::default()));
     let period = config.service.control_period();
-    let pilot = flight::sim_pilot(&config, &scenario)
+    let pilot = alight_onboard::sim_pilot(&config, &scenario)
         .map_err(|e| service_error("pilot", e))?
         .with_detection_wait(period.div_f64(2.0 * opts.time_scale.max(1.0)));
     let pilot = Relaunching {
@@ -165,9 +167,10 @@ pub fn soak(opts: &SoakOptions) -> Result<Soak, BenchError> {
         landed_at: None,
         landings: 0,
     };
-    let mut settings = launch::settings(&config, Some(SocketAddr::from(([127, 0, 0, 1], 0))));
+    let mut settings =
+        ServiceSettings::from_config(&config, Some(SocketAddr::from(([127, 0, 0, 1], 0))));
     settings.data_dir = data.path().to_path_buf();
-    let mut options = launch::start_options(&config, opts.time_scale);
+    let mut options = StartOptions::from_config(&config, opts.time_scale);
     options.notify = None;
     let running = service_rt
         .block_on(server::start(pilot, &settings, options))

@@ -459,6 +459,11 @@ fn heartbeat_loop(sender: &Sender, shared: &Shared) {
     }
 }
 
+/// The autopilot keeps its own time: telemetry is stamped by the clock given to `connect`.
+impl alight_vehicle::VehicleClock for MavlinkVehicle {
+    fn advance(&mut self, _dt: Duration) {}
+}
+
 impl Vehicle for MavlinkVehicle {
     fn telemetry(&mut self) -> Result<Telemetry, VehicleError> {
         let inner = self.shared.lock();

@@ -146,6 +146,12 @@ mod disabled {
         }
     }
 
+    impl alight_vehicle::VehicleClock for PsdkVehicle {
+        fn advance(&mut self, _: std::time::Duration) {
+            match *self {}
+        }
+    }
+
     impl Vehicle for PsdkVehicle {
         fn telemetry(&mut self) -> Result<Telemetry, VehicleError> {
             match *self {}

@@ -732,6 +732,11 @@ impl Drop for PsdkVehicle {
     }
 }
 
+/// The aircraft keeps its own time: its telemetry is stamped by the clock given to `connect`.
+impl alight_vehicle::VehicleClock for PsdkVehicle {
+    fn advance(&mut self, _dt: Duration) {}
+}
+
 impl Vehicle for PsdkVehicle {
     fn telemetry(&mut self) -> Result<Telemetry, VehicleError> {
         // Called every tick: the loop is alive, so a gimbal speed rotation may go on.

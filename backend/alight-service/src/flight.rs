@@ -1,9 +1,11 @@
 //! The [`Pilot`] for the real landing loop: `alight-autopilot`'s [`ControlLoop`] flying a
 //! [`Vehicle`], with detection on a real-time [`DetectionWorker`] thread.
 //!
-//! Each tick: advance a simulated vehicle's clock to `now` (a real aircraft keeps its own), take
-//! the newest frame, hand it to the detector's single-slot mailbox and to the video slot, take
-//! the newest detector result, and run one [`ControlLoop::tick`] with the operator's requests.
+//! The vehicle is any [`Vehicle`] (`alight-onboard` wires the simulator, the DJI Payload SDK and
+//! MAVLink to it). Each tick: advance a simulated vehicle's clock to `now` (a real aircraft keeps
+//! its own, [`VehicleClock`]), take the newest frame, hand it to the detector's single-slot
+//! mailbox and to the video slot, take the newest detector result, and run one
+//! [`ControlLoop::tick`] with the operator's requests.
 //!
 //! Frame-to-command latency ([`TickOutput::frame_to_command`]): from the instant the vehicle
 //! handed a frame over (its submission to the detector, right after `latest_frame` returned it)
@@ -20,34 +22,10 @@ use alight_autopilot::{
 use alight_config::Config;
 use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
 use alight_core::{DetectorSettings, PadLayout, Sensor};
-use alight_sim::{Hardware, Scenario, Sim};
-use alight_vehicle::{Frame, Telemetry, Vehicle, VehicleError, VehicleEvent};
+use alight_vehicle::{Frame, Telemetry, Vehicle, VehicleClock, VehicleError, VehicleEvent};
 use std::collections::{BTreeMap, VecDeque};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-
-/// A vehicle whose clock the runner drives (the simulator, lock-step) or that keeps its own
-/// (a real aircraft: nothing to do).
-pub trait VehicleClock {
-    /// Let `dt` of the vehicle's time pass.
-    fn advance(&mut self, dt: Duration);
-}
-
-impl VehicleClock for Sim {
-    fn advance(&mut self, dt: Duration) {
-        Sim::advance(self, dt);
-    }
-}
-
-/// The aircraft keeps its own time: its telemetry is stamped by the clock given to `connect`.
-impl VehicleClock for alight_psdk::PsdkVehicle {
-    fn advance(&mut self, _dt: Duration) {}
-}
-
-/// As the Payload SDK's: stamped by the clock given to `connect`.
-impl VehicleClock for alight_mavlink::MavlinkVehicle {
-    fn advance(&mut self, _dt: Duration) {}
-}
 
 /// Frames whose submission time is kept to measure detection time.
 const SUBMITTED_KEPT: usize = 16;
@@ -337,77 +315,9 @@ impl<V: Vehicle> Vehicle for SendStamp<'_, V> {
     }
 }
 
-/// The simulated drone flying `scenario`, with the loop following the scenario's pad (the pad
-/// that is in the simulated world) and every configured pad selectable.
-pub fn sim_pilot(config: &Config, scenario: &Scenario) -> Result<LoopPilot<Sim>, ServiceError> {
-    let pad = config
-        .pads
-        .get(&scenario.pad.id)
-        .cloned()
-        .ok_or_else(|| ServiceError::unknown_pad(&scenario.pad.id, config.pads.keys()))?;
-    let hardware = Hardware::from_camera_file(&alight_config::camera::CameraFile {
-        rig: config.camera.clone(),
-        timing: config.camera_timing,
-        gimbal: config.gimbal,
-    });
-    let sim = Sim::new(scenario, hardware, pad.clone())
-        .map_err(|e| ServiceError::setup("the simulator", e))?;
-    LoopPilot::from_config(sim, config, pad)
-}
-
-/// The landing loop over the real aircraft: connect through the DJI Payload SDK with the
-/// settings in `psdk_file`, stamping telemetry and frames with the loop's clock (`epoch`).
-pub fn psdk_pilot(
-    config: &Config,
-    psdk_file: &std::path::Path,
-    epoch: Instant,
-) -> Result<LoopPilot<alight_psdk::PsdkVehicle>, ServiceError> {
-    use alight_psdk::PsdkError;
-    // Refuse before reading the SDK settings or opening the UART when this build cannot fly.
-    if !cfg!(feature = "psdk") {
-        return Err(ServiceError::VehicleNotInBuild(
-            PsdkError::NotBuilt.to_string(),
-        ));
-    }
-    let pad = config
-        .selected()
-        .cloned()
-        .ok_or_else(|| ServiceError::unknown_pad(&config.selected_pad, config.pads.keys()))?;
-    let psdk = alight_psdk::config::load(psdk_file)
-        .map_err(|e| ServiceError::setup("the Payload SDK settings", e))?;
-    let clock: alight_psdk::Clock = Arc::new(move || epoch.elapsed());
-    let vehicle = alight_psdk::connect(psdk, clock).map_err(|e| match e {
-        PsdkError::NotBuilt | PsdkError::NotLinked => {
-            ServiceError::VehicleNotInBuild(e.to_string())
-        }
-        other => ServiceError::setup("the Payload SDK", other),
-    })?;
-    LoopPilot::from_config(vehicle, config, pad)
-}
-
-/// The MAVLink autopilot's pilot: `mavlink.toml` read, the link open, the first heartbeat in.
-pub fn mavlink_pilot(
-    config: &Config,
-    mavlink_file: &std::path::Path,
-    epoch: Instant,
-) -> Result<LoopPilot<alight_mavlink::MavlinkVehicle>, ServiceError> {
-    let pad = config
-        .selected()
-        .cloned()
-        .ok_or_else(|| ServiceError::unknown_pad(&config.selected_pad, config.pads.keys()))?;
-    let settings = alight_mavlink::config::load(mavlink_file)
-        .map_err(|e| ServiceError::setup("the MAVLink settings", e))?;
-    let clock: alight_mavlink::Clock = Arc::new(move || epoch.elapsed());
-    let vehicle = alight_mavlink::MavlinkVehicle::connect(settings, clock)
-        .map_err(|e| ServiceError::setup("the MAVLink link", e))?;
-    LoopPilot::from_config(vehicle, config, pad)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::pilot::OperatorActions;
-    use std::path::PathBuf;
 
     fn detected(arrived_at: Option<Instant>) -> Detected {
         Detected {
@@ -442,56 +352,5 @@ mod tests {
         assert_eq!(frame_to_command(None, true, Some(sent)), None);
         let lock_step = detected(None);
         assert_eq!(frame_to_command(Some(&lock_step), true, Some(sent)), None);
-    }
-
-    #[test]
-    fn a_scenario_pad_missing_from_the_configuration_is_a_typed_error_naming_the_pads() {
-        let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
-        let config = Config::load(&root.join("config/alight.toml")).expect("configuration");
-        let mut scenario =
-            Scenario::load(&root.join("config/scenarios/active-ir-15m.toml")).expect("scenario");
-        scenario.pad.id = "heliport".into();
-        match sim_pilot(&config, &scenario) {
-            Err(ServiceError::UnknownPad { id, known }) => {
-                assert_eq!(id, "heliport");
-                assert_eq!(known, "active-ir, passive-ir, visual");
-            }
-            Err(other) => panic!("another error: {other}"),
-            Ok(_) => panic!("a pilot for a pad that is not configured"),
-        }
-    }
-
-    /// The real pilot over the simulator: the arrival stamped by the detection worker reaches
-    /// the output of the tick that sends the first command computed from that frame.
-    #[test]
-    fn the_simulated_pilot_reports_frame_to_command_once_flying_on_detections() {
-        let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
-        let config = Config::load(&root.join("config/alight.toml")).expect("configuration");
-        let scenario =
-            Scenario::load(&root.join("config/scenarios/active-ir-15m.toml")).expect("scenario");
-        let mut pilot = sim_pilot(&config, &scenario).expect("pilot");
-        let period = config.service.control_period();
-        let started = Instant::now();
-        let mut now = Duration::ZERO;
-        let first = pilot.tick(now, OperatorActions::default());
-        assert_eq!(first.frame_to_command, None, "not armed");
-        let arm = OperatorActions {
-            arm: true,
-            ..OperatorActions::default()
-        };
-        let mut operator = arm;
-        // Bounded by ticks of wall time (a slow machine only takes longer), never by speed.
-        for _ in 0..2400 {
-            std::thread::sleep(period);
-            now += period;
-            let out = pilot.tick(now, std::mem::take(&mut operator));
-            if let Some(latency) = out.frame_to_command {
-                assert!(out.record.armed);
-                assert!(out.record.detection.is_some(), "{:?}", out.record);
-                assert!(latency > Duration::ZERO && latency <= started.elapsed());
-                return;
-            }
-        }
-        panic!("no command computed from a detection in 2400 ticks");
     }
 }

@@ -8,12 +8,10 @@
 //! - [`settings`]: [`ServiceSettings`], [`LoopOptions`], the token rules.
 //! - [`pilot`]: the [`Pilot`] seam between the runner and the landing loop; operator actions,
 //!   video frames, tick output.
-//! - [`flight`]: the [`Pilot`] over `alight-autopilot`'s control loop and a vehicle (the
-//!   simulator by default), detection on its own thread.
+//! - [`flight`]: the [`Pilot`] over `alight-autopilot`'s control loop and any vehicle,
+//!   detection on its own thread. The concrete vehicles (the simulator, the DJI Payload SDK,
+//!   MAVLink) and `alight serve` as a library call are `alight-onboard`'s.
 //! - [`jpeg`]: the video view's annotation and JPEG encoding (OpenCV).
-//! - [`launch`]: `alight serve` as a library call ([`launch::run`], [`launch::VehicleKind`]).
-//! - [`mavlink_sim`]: a scenario flown through the MAVLink path (the simulated ArduCopter on
-//!   loopback UDP, alight's MAVLink backend, the loop on the scaled wall clock).
 //! - [`runner`]: the loop thread: pacing, operator requests, publishing.
 //! - [`recorder`]: one JSON-lines flight log per armed flight, written off the loop thread.
 //! - [`metrics`]: lock-free Prometheus metrics.
@@ -28,8 +26,6 @@ pub mod error;
 pub mod event;
 pub mod flight;
 pub mod jpeg;
-pub mod launch;
-pub mod mavlink_sim;
 pub mod metrics;
 pub mod notify;
 pub mod pilot;
@@ -43,5 +39,5 @@ pub mod transport;
 
 pub use error::ServiceError;
 pub use pilot::{ArmRefused, OperatorActions, Pilot, TickOutput};
-pub use server::{serve, start, Running, StartOptions};
+pub use server::{serve, shutdown_signal, start, Running, StartOptions};
 pub use settings::{LoopOptions, ServiceSettings};

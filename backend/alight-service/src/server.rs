@@ -41,6 +41,33 @@ pub struct StartOptions {
     pub transport: TransportOptions,
 }
 
+impl StartOptions {
+    /// Start-up options from the validated configuration: the control period, the dashboard at
+    /// `<root>/web` when it exists, the OpenCV video encoder, systemd's socket when there is
+    /// one.
+    pub fn from_config(config: &alight_config::Config, time_scale: f64) -> Self {
+        let web = config.root.join("web");
+        StartOptions {
+            loop_options: LoopOptions {
+                period: config.service.control_period(),
+                time_scale,
+                epoch: None,
+            },
+            static_dir: web.join("index.html").is_file().then_some(web),
+            video_encoder: Some(Arc::new(crate::jpeg::encode)),
+            // `Config::load_with_env` has read and checked ALIGHT_TOKEN.
+            env_token: config
+                .service
+                .api
+                .token
+                .clone()
+                .filter(|_| config.service.api.token_from_environment),
+            notify: Notifier::from_env().map(Arc::new),
+            transport: TransportOptions::default(),
+        }
+    }
+}
+
 /// A running service.
 pub struct Running {
     addr: SocketAddr,
@@ -249,6 +276,22 @@ pub async fn serve<P: Pilot>(
     let running = start(pilot, settings, options).await?;
     println!("{}", login_banner(&running.url(), running.token()));
     running.run_until(shutdown).await
+}
+
+/// Ctrl-C or SIGTERM.
+pub async fn shutdown_signal() {
+    let terminate = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    tokio::select! {
+        _ = tokio::signal::ctrl_c() => {}
+        () = terminate => {}
+    }
 }
 
 /// What `alight serve` prints: the URL and how to log in.

@@ -36,6 +36,26 @@ pub struct ServiceSettings {
     pub hover_on_client_loss: bool,
 }
 
+impl ServiceSettings {
+    /// The service settings from the validated configuration; `listen` overrides `api.listen`.
+    pub fn from_config(config: &alight_config::Config, listen: Option<SocketAddr>) -> Self {
+        let api = &config.service.api;
+        ServiceSettings {
+            listen: listen.unwrap_or(api.listen),
+            // A token from ALIGHT_TOKEN goes in as such (`StartOptions::from_config`), so that
+            // `serve` says where it came from.
+            token: api.token.clone().filter(|_| !api.token_from_environment),
+            viewer_token: api.viewer_token.clone(),
+            tls: api.tls.clone(),
+            allow_plain_http: api.allow_plain_http,
+            reads_need_token: api.read_only_needs_auth,
+            data_dir: config.service.data_dir.clone(),
+            recorder: config.service.recorder,
+            hover_on_client_loss: api.hover_on_client_loss,
+        }
+    }
+}
+
 /// Options of the loop runner.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LoopOptions {
@@ -162,6 +182,42 @@ fn random_token() -> Result<String, ServiceError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::server::StartOptions;
+    use alight_config::Config;
+    use std::path::Path;
+
+    fn shipped(token_from_env: Option<&str>) -> Config {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/alight.toml");
+        Config::load_with_token(&path, token_from_env.map(str::to_string)).expect("shipped config")
+    }
+
+    fn source(config: &Config) -> (String, TokenSource) {
+        let s = ServiceSettings::from_config(config, None);
+        let o = StartOptions::from_config(config, 1.0);
+        let t = resolve_token(s.listen, s.token.as_deref(), o.env_token.as_deref())
+            .expect("token resolves");
+        (t.token, t.source)
+    }
+
+    #[test]
+    fn serve_says_where_its_token_came_from() {
+        let from_env = "an-operator-token-from-the-environment";
+        assert_eq!(
+            source(&shipped(Some(from_env))),
+            (from_env.to_string(), TokenSource::Environment)
+        );
+        let mut config = shipped(None);
+        config.service.api.token = Some("an-operator-token-from-the-file".into());
+        assert_eq!(
+            source(&config),
+            (
+                "an-operator-token-from-the-file".into(),
+                TokenSource::Config
+            )
+        );
+        config.service.api.token = None;
+        assert_eq!(source(&config).1, TokenSource::Generated);
+    }
 
     fn addr(s: &str) -> SocketAddr {
         s.parse().expect("test address")

@@ -8,7 +8,7 @@ use alight_service::flight::LoopPilot;
 use alight_service::pilot::Pilot;
 use alight_service::server::StartOptions;
 use alight_service::settings::ServiceSettings;
-use alight_service::{flight, launch, server, Running};
+use alight_service::{server, Running};
 use alight_sim::Sim;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -212,13 +212,13 @@ pub async fn start_with<P: Pilot>(
 ) -> Service {
     let config = config();
     let scenario = alight_sim::Scenario::load(&repo().join(scenario)).expect("scenario");
-    let pilot = wrap(flight::sim_pilot(&config, &scenario).expect("simulated pilot"));
+    let pilot = wrap(alight_onboard::sim_pilot(&config, &scenario).expect("simulated pilot"));
     let data = tempfile::tempdir().expect("temp dir");
-    let mut settings = launch::settings(&config, Some("127.0.0.1:0".parse().unwrap()));
+    let mut settings = ServiceSettings::from_config(&config, Some("127.0.0.1:0".parse().unwrap()));
     settings.data_dir = data.path().to_path_buf();
     settings.token = Some(TOKEN.into());
     tweak(&mut settings);
-    let mut start_options = launch::start_options(&config, speed);
+    let mut start_options = StartOptions::from_config(&config, speed);
     start_options.env_token = None;
     start_options.notify = None;
     options(&mut start_options);

@@ -135,11 +135,13 @@ async fn refuses_a_public_address_without_a_strong_token() {
     let config = common::config();
     let scenario = alight_sim::Scenario::load(&common::repo().join(SCENARIO)).unwrap();
     for token in [None, Some("short-token")] {
-        let pilot = alight_service::flight::sim_pilot(&config, &scenario).unwrap();
-        let mut settings =
-            alight_service::launch::settings(&config, Some("0.0.0.0:0".parse().unwrap()));
+        let pilot = alight_onboard::sim_pilot(&config, &scenario).unwrap();
+        let mut settings = alight_service::ServiceSettings::from_config(
+            &config,
+            Some("0.0.0.0:0".parse().unwrap()),
+        );
         settings.token = token.map(str::to_string);
-        let options = alight_service::launch::start_options(&config, 1.0);
+        let options = alight_service::StartOptions::from_config(&config, 1.0);
         match alight_service::start(pilot, &settings, options).await {
             Err(alight_service::ServiceError::InsecureListen { .. }) => {}
             Err(e) => panic!("wrong error {e}"),
@@ -638,8 +640,8 @@ async fn the_pad_schema_admits_only_the_configured_pad_ids() {
 }
 
 /// `alight serve --vehicle KIND` with the shipped configuration: the start-up error.
-async fn serve_error(kind: alight_service::launch::VehicleKind) -> alight_service::ServiceError {
-    alight_service::launch::run(
+async fn serve_error(kind: alight_onboard::launch::VehicleKind) -> alight_service::ServiceError {
+    alight_onboard::launch::run(
         &common::config(),
         kind,
         None,
@@ -653,7 +655,7 @@ async fn serve_error(kind: alight_service::launch::VehicleKind) -> alight_servic
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn mavlink_without_its_settings_names_the_file() {
-    let text = serve_error(alight_service::launch::VehicleKind::Mavlink)
+    let text = serve_error(alight_onboard::launch::VehicleKind::Mavlink)
         .await
         .to_string();
     assert!(
@@ -664,7 +666,7 @@ async fn mavlink_without_its_settings_names_the_file() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn psdk_without_the_feature_says_how_to_build_it() {
-    let err = serve_error(alight_service::launch::VehicleKind::Psdk).await;
+    let err = serve_error(alight_onboard::launch::VehicleKind::Psdk).await;
     let text = err.to_string();
     assert!(matches!(
         err,

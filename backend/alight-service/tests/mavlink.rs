@@ -8,8 +8,8 @@
 mod common;
 
 use alight_core::Mode;
-use alight_service::mavlink_sim::{self, MavlinkWorld};
-use alight_service::{launch, server};
+use alight_onboard::mavlink_sim::{self, MavlinkWorld};
+use alight_service::{server, ServiceSettings, StartOptions};
 use alight_sim::mavlink_fc::SimAutopilot;
 use alight_sim::scenario::{Fault, Scenario};
 use common::{command_is_zero, has_event, Service, LANDINGS, SCENARIO, TOKEN};
@@ -47,10 +47,10 @@ async fn fly(faults: Vec<Fault>) -> Flight {
     } = world;
 
     let data = tempfile::tempdir().expect("temp dir");
-    let mut settings = launch::settings(&config, Some("127.0.0.1:0".parse().unwrap()));
+    let mut settings = ServiceSettings::from_config(&config, Some("127.0.0.1:0".parse().unwrap()));
     settings.data_dir = data.path().to_path_buf();
     settings.token = Some(TOKEN.into());
-    let mut options = launch::start_options(&config, SCALE);
+    let mut options = StartOptions::from_config(&config, SCALE);
     options.loop_options.epoch = Some(epoch);
     options.env_token = None;
     options.notify = None;

@@ -147,16 +147,18 @@ async fn plain_http_off_loopback_only_when_allowed_and_the_key_must_be_private()
     let certs = tempfile::tempdir().unwrap();
     let (files, _) = pair(certs.path());
     let public = |tweak: &dyn Fn(&mut alight_service::settings::ServiceSettings)| {
-        let mut settings =
-            alight_service::launch::settings(&config, Some("0.0.0.0:0".parse().unwrap()));
+        let mut settings = alight_service::ServiceSettings::from_config(
+            &config,
+            Some("0.0.0.0:0".parse().unwrap()),
+        );
         settings.token = Some(TOKEN.into());
         settings.data_dir = certs.path().join("flights");
         tweak(&mut settings);
         settings
     };
     let start = |settings: alight_service::settings::ServiceSettings| {
-        let pilot = alight_service::flight::sim_pilot(&config, &scenario).unwrap();
-        let mut options = alight_service::launch::start_options(&config, 1.0);
+        let pilot = alight_onboard::sim_pilot(&config, &scenario).unwrap();
+        let mut options = alight_service::StartOptions::from_config(&config, 1.0);
         options.env_token = None;
         options.notify = None;
         async move { alight_service::start(pilot, &settings, options).await }

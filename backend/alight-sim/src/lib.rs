@@ -70,8 +70,8 @@ use alight_core::{
     GimbalAngles, GimbalCommand, OffsetAngles, PadLayout, Sensor, Velocity, ZoomAction,
 };
 use alight_vehicle::{
-    FlightStatus, Frame, FrameStamp, PixelFormat, Sticks, Telemetry, Vehicle, VehicleError,
-    VehicleEvent,
+    FlightStatus, Frame, FrameStamp, PixelFormat, Sticks, Telemetry, Vehicle, VehicleClock,
+    VehicleError, VehicleEvent,
 };
 use drone::Drone;
 use faults::FaultSchedule;
@@ -1035,6 +1035,13 @@ pub fn footprint_touches_pad(
         }
     }
     true
+}
+
+/// The world's time passes when the loop flying it says so (lock-step).
+impl VehicleClock for Sim {
+    fn advance(&mut self, dt: Duration) {
+        Sim::advance(self, dt);
+    }
 }
 
 impl Vehicle for Sim {

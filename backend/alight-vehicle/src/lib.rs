@@ -9,6 +9,7 @@
 //!
 //! # Layout
 //! - [`Vehicle`]: the trait; one owner (the control loop's thread) calls it.
+//! - [`VehicleClock`]: whether the loop drives the vehicle's time (a simulated world) or not.
 //! - [`Telemetry`], [`FlightStatus`], [`Sticks`]: what the aircraft reports.
 //! - [`Frame`], [`PixelFormat`]: decoded camera frames with capture time and sensor.
 //! - [`VehicleEvent`], [`VehicleError`]: asynchronous events and typed errors.
@@ -255,6 +256,14 @@ pub trait Vehicle: Send {
     fn landing_target(&mut self, _target: &LandingTarget) -> Result<(), VehicleError> {
         Ok(())
     }
+}
+
+/// Whose clock a vehicle's time runs on. A simulated world's advances when the loop that flies
+/// it says so (lock-step: each tick lets one period pass); a real aircraft keeps its own time,
+/// its telemetry and frames stamped by the clock it was connected with, and has nothing to do.
+pub trait VehicleClock {
+    /// Let `dt` of the vehicle's time pass.
+    fn advance(&mut self, dt: Duration);
 }
 
 #[cfg(test)]

@@ -5,7 +5,7 @@
 //! Screenshots of every step go to `target/browser-screenshots/`.
 
 use alight_browser_tests::{Browser, Chromedriver, HarnessError, ESCAPE};
-use alight_service::{launch, Running, ServiceSettings};
+use alight_service::{Running, ServiceSettings, StartOptions};
 use serde_json::Value;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
@@ -58,11 +58,10 @@ async fn start_service_with(
     .expect("the browser tests' scenario");
     let pad = scenario.pad.id.clone();
     let cfg = config.clone();
-    let pilot =
-        tokio::task::spawn_blocking(move || alight_service::flight::sim_pilot(&cfg, &scenario))
-            .await
-            .expect("simulator set-up thread")
-            .expect("simulated pilot");
+    let pilot = tokio::task::spawn_blocking(move || alight_onboard::sim_pilot(&cfg, &scenario))
+        .await
+        .expect("simulator set-up thread")
+        .expect("simulated pilot");
     let t = config.policy.timeouts;
     let timeout_labels: serde_json::Map<String, Value> = [
         ("static_search", t.static_search),
@@ -76,13 +75,13 @@ async fn start_service_with(
     .map(|(k, d)| (k.to_string(), Value::from(format!("{} s", d.as_secs_f64()))))
     .collect();
     let data = tempfile::tempdir().expect("data directory");
-    let mut settings = launch::settings(&config, Some(listen));
+    let mut settings = ServiceSettings::from_config(&config, Some(listen));
     settings.token = Some(TOKEN.to_string());
     settings.data_dir = data.path().to_path_buf();
     settings.reads_need_token = false;
     settings.hover_on_client_loss = false;
     tweak(&mut settings);
-    let mut options = launch::start_options(&config, TIME_SCALE);
+    let mut options = StartOptions::from_config(&config, TIME_SCALE);
     options.static_dir = Some(root.join("web"));
     options.env_token = None;
     let running = alight_service::start(pilot, &settings, options)

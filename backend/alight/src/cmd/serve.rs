@@ -1,6 +1,6 @@
 //! `alight serve`: the landing loop at 20 Hz on its own thread and the operator API.
 
-use alight_service::launch::{self, VehicleKind};
+use alight_onboard::launch::{self, VehicleKind};
 use alight_service::ServiceError;
 use std::net::SocketAddr;
 use std::path::PathBuf;

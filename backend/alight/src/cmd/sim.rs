@@ -257,7 +257,7 @@ fn mavlink_runs(args: &Args, path: &Path, config: &Config) -> Result<(), Failure
     for k in 0..args.runs {
         let seed = first.wrapping_add(k);
         let flight =
-            alight_service::mavlink_sim::fly(config, &scenario.with_seed(seed), args.time_scale)
+            alight_onboard::mavlink_sim::fly(config, &scenario.with_seed(seed), args.time_scale)
                 .map_err(|e| Failure::Run(e.to_string()))?;
         latencies.extend(flight.frame_to_command.iter().copied());
         let td = flight.touchdown;

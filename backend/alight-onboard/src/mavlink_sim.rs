@@ -4,15 +4,14 @@
 //! does on a real aircraft. `alight sim SCENARIO --vehicle mavlink` and the service's MAVLink
 //! landing test fly it.
 
-use crate::error::ServiceError;
-use crate::flight::LoopPilot;
-use crate::pilot::{OperatorActions, Pilot};
 use alight_config::Config;
 use alight_core::{Mode, Sensor};
 use alight_mavlink::config::RawMavlinkConfig;
 use alight_mavlink::MavlinkVehicle;
+use alight_service::flight::LoopPilot;
+use alight_service::{OperatorActions, Pilot, ServiceError};
 use alight_sim::mavlink_fc::SimAutopilot;
-use alight_sim::{liveview, Hardware, Scenario, Sim, Touchdown};
+use alight_sim::{liveview, Scenario, Touchdown};
 use std::net::UdpSocket;
 use std::path::Path;
 use std::sync::Arc;
@@ -51,20 +50,9 @@ pub fn world(
     scenario: &Scenario,
     time_scale: f64,
 ) -> Result<MavlinkWorld, ServiceError> {
-    let pad = config
-        .pads
-        .get(&scenario.pad.id)
-        .cloned()
-        .ok_or_else(|| ServiceError::unknown_pad(&scenario.pad.id, config.pads.keys()))?;
-    let hardware = Hardware::from_camera_file(&alight_config::camera::CameraFile {
-        rig: config.camera.clone(),
-        timing: config.camera_timing,
-        gimbal: config.gimbal,
-    });
-    let zoom_range = hardware.rig.zoom.zoom_range();
     let scenario = &streamed(scenario);
-    let sim = Sim::new(scenario, hardware, pad.clone())
-        .map_err(|e| ServiceError::setup("the simulator", e))?;
+    let (sim, pad) = crate::pilots::simulator(config, scenario)?;
+    let zoom_range = sim.hardware().rig.zoom.zoom_range();
     let epoch = Instant::now();
     let clock: alight_mavlink::Clock = Arc::new(move || epoch.elapsed().mul_f64(time_scale));
     let video_port = UdpSocket::bind("127.0.0.1:0")

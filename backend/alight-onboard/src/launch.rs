@@ -1,14 +1,13 @@
 //! `alight serve` as a library call: the configuration and the command line in, a running
 //! service until shutdown.
 
-use crate::error::ServiceError;
-use crate::server::{self, StartOptions};
-use crate::settings::{LoopOptions, ServiceSettings};
+use crate::pilots;
 use alight_config::Config;
+use alight_service::server::{self, StartOptions};
+use alight_service::{Pilot, ServiceError, ServiceSettings};
 use std::future::Future;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 /// Which aircraft to fly.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -32,48 +31,6 @@ impl VehicleKind {
 /// 15 m out and 15 m up (about a minute to land).
 pub const DEFAULT_SCENARIO: &str = "config/scenarios/active-ir-15m.toml";
 
-/// The service settings from the validated configuration; `listen` overrides `api.listen`.
-pub fn settings(config: &Config, listen: Option<SocketAddr>) -> ServiceSettings {
-    let api = &config.service.api;
-    ServiceSettings {
-        listen: listen.unwrap_or(api.listen),
-        // A token from ALIGHT_TOKEN goes in as such (`start_options`), so that `serve` says
-        // where it came from.
-        token: api.token.clone().filter(|_| !api.token_from_environment),
-        viewer_token: api.viewer_token.clone(),
-        tls: api.tls.clone(),
-        allow_plain_http: api.allow_plain_http,
-        reads_need_token: api.read_only_needs_auth,
-        data_dir: config.service.data_dir.clone(),
-        recorder: config.service.recorder,
-        hover_on_client_loss: api.hover_on_client_loss,
-    }
-}
-
-/// Start-up options from the configuration: the control period, the dashboard at `<root>/web`
-/// when it exists, the OpenCV video encoder.
-pub fn start_options(config: &Config, time_scale: f64) -> StartOptions {
-    let web = config.root.join("web");
-    StartOptions {
-        loop_options: LoopOptions {
-            period: config.service.control_period(),
-            time_scale,
-            epoch: None,
-        },
-        static_dir: web.join("index.html").is_file().then_some(web),
-        video_encoder: Some(Arc::new(crate::jpeg::encode)),
-        // `Config::load_with_env` has read and checked ALIGHT_TOKEN.
-        env_token: config
-            .service
-            .api
-            .token
-            .clone()
-            .filter(|_| config.service.api.token_from_environment),
-        notify: crate::notify::Notifier::from_env().map(Arc::new),
-        transport: crate::transport::TransportOptions::default(),
-    }
-}
-
 /// Fly `vehicle` and serve the API until `shutdown`. `scenario` (simulator only) is resolved
 /// against the configuration's root when relative.
 pub async fn run(
@@ -88,14 +45,14 @@ pub async fn run(
         VehicleKind::Psdk => {
             let cfg = config.clone();
             serve_aircraft(config, listen, shutdown, move |epoch| {
-                crate::flight::psdk_pilot(&cfg, &psdk_config_path(&cfg), epoch)
+                pilots::psdk_pilot(&cfg, &psdk_config_path(&cfg), epoch)
             })
             .await
         }
         VehicleKind::Mavlink => {
             let cfg = config.clone();
             serve_aircraft(config, listen, shutdown, move |epoch| {
-                crate::flight::mavlink_pilot(&cfg, &mavlink_config_path(&cfg), epoch)
+                pilots::mavlink_pilot(&cfg, &mavlink_config_path(&cfg), epoch)
             })
             .await
         }
@@ -105,24 +62,18 @@ pub async fn run(
                 .map_err(|e| ServiceError::setup("the scenario", e))?;
             // Building the simulator renders the pad texture: keep it off the async workers.
             let cfg = config.clone();
-            let pilot =
-                tokio::task::spawn_blocking(move || crate::flight::sim_pilot(&cfg, &scenario))
-                    .await
-                    .map_err(|e| ServiceError::setup("the vehicle's set-up task", e))??;
+            let pilot = tokio::task::spawn_blocking(move || pilots::sim_pilot(&cfg, &scenario))
+                .await
+                .map_err(|e| ServiceError::setup("the vehicle's set-up task", e))??;
             // The loop ticks every period / time_scale of wall time: wait as much less.
             let wait = config
                 .service
                 .control_period()
                 .div_f64(2.0 * time_scale.max(1.0));
             let pilot = pilot.with_detection_wait(wait);
-            let settings = settings(config, listen);
-            server::serve(
-                pilot,
-                &settings,
-                start_options(config, time_scale),
-                shutdown,
-            )
-            .await
+            let settings = ServiceSettings::from_config(config, listen);
+            let options = StartOptions::from_config(config, time_scale);
+            server::serve(pilot, &settings, options, shutdown).await
         }
     }
 }
@@ -130,7 +81,7 @@ pub async fn run(
 /// A real aircraft: `connect` (seconds: the UART, the first heartbeat) runs off the async
 /// workers, with one epoch for the loop's clock and the vehicle's timestamps, so telemetry and
 /// frame ages are measured on one clock; the loop runs in real time.
-async fn serve_aircraft<P: crate::pilot::Pilot>(
+async fn serve_aircraft<P: Pilot>(
     config: &Config,
     listen: Option<SocketAddr>,
     shutdown: impl Future<Output = ()>,
@@ -140,9 +91,10 @@ async fn serve_aircraft<P: crate::pilot::Pilot>(
     let pilot = tokio::task::spawn_blocking(move || connect(epoch))
         .await
         .map_err(|e| ServiceError::setup("the vehicle's set-up task", e))??;
-    let mut options = start_options(config, 1.0);
+    let mut options = StartOptions::from_config(config, 1.0);
     options.loop_options.epoch = Some(epoch);
-    server::serve(pilot, &settings(config, listen), options, shutdown).await
+    let settings = ServiceSettings::from_config(config, listen);
+    server::serve(pilot, &settings, options, shutdown).await
 }
 
 /// The Payload SDK's settings: `psdk.toml` beside the service configuration (on the drone,
@@ -198,61 +150,6 @@ pub fn run_blocking(
         scenario,
         listen,
         time_scale,
-        shutdown_signal(),
+        server::shutdown_signal(),
     ))
-}
-
-/// Ctrl-C or SIGTERM.
-pub async fn shutdown_signal() {
-    let terminate = async {
-        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(mut s) => {
-                s.recv().await;
-            }
-            Err(_) => std::future::pending::<()>().await,
-        }
-    };
-    tokio::select! {
-        _ = tokio::signal::ctrl_c() => {}
-        () = terminate => {}
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::settings::{resolve_token, TokenSource};
-
-    fn shipped(token_from_env: Option<&str>) -> Config {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/alight.toml");
-        Config::load_with_token(&path, token_from_env.map(str::to_string)).expect("shipped config")
-    }
-
-    fn source(config: &Config) -> (String, TokenSource) {
-        let s = settings(config, None);
-        let o = start_options(config, 1.0);
-        let t = resolve_token(s.listen, s.token.as_deref(), o.env_token.as_deref())
-            .expect("token resolves");
-        (t.token, t.source)
-    }
-
-    #[test]
-    fn serve_says_where_its_token_came_from() {
-        let from_env = "an-operator-token-from-the-environment";
-        assert_eq!(
-            source(&shipped(Some(from_env))),
-            (from_env.to_string(), TokenSource::Environment)
-        );
-        let mut config = shipped(None);
-        config.service.api.token = Some("an-operator-token-from-the-file".into());
-        assert_eq!(
-            source(&config),
-            (
-                "an-operator-token-from-the-file".into(),
-                TokenSource::Config
-            )
-        );
-        config.service.api.token = None;
-        assert_eq!(source(&config).1, TokenSource::Generated);
-    }
 }
