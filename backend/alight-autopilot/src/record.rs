@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use std::time::Duration;
 
 /// One control tick.
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TickRecord {
     /// The loop's clock, seconds.
@@ -48,9 +49,11 @@ pub struct TickRecord {
 }
 
 /// One step of the policy: its input and its output, exactly as the loop handed them over.
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PolicyStep {
     /// The loop's clock at the tick (`time_s` to the nanosecond).
+    #[cfg_attr(feature = "schema", schema(value_type = alight_core::schema::Duration))]
     pub now: Duration,
     /// The loop built a fresh policy for the selected pad before this step (a pad was
     /// selected this tick).
@@ -61,6 +64,7 @@ pub struct PolicyStep {
 
 /// SPEC §3's angles of one detection, degrees. `phi_g` and `theta_g` are the gimbal's at the
 /// frame's capture.
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Angles {
     pub phi: f64,
@@ -73,6 +77,7 @@ pub struct Angles {
 }
 
 /// The pad estimator's state as the policy reads it.
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EstimateRecord {
     /// Uncertainty of the pad's direction now, degrees (1 sigma).
@@ -90,6 +95,7 @@ pub struct EstimateRecord {
 }
 
 /// A tag seen as part of the selected pad.
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct TagRecord {
     pub family: TagFamily,
@@ -97,6 +103,7 @@ pub struct TagRecord {
 }
 
 /// The current detection of the selected pad.
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DetectionRecord {
     pub tags: Vec<TagRecord>,
@@ -113,6 +120,7 @@ pub struct DetectionRecord {
 
 /// The commands sent this tick. Velocity is what the aircraft was told (zero when nothing was
 /// sent or the loop held position); gimbal, zoom and stream are `None` when nothing was sent.
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CommandRecord {
     /// m/s.
@@ -150,6 +158,7 @@ impl CommandRecord {
 }
 
 /// The vehicle's state as the loop sees it.
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct VehicleRecord {
     pub on_ground: bool,
@@ -160,6 +169,7 @@ pub struct VehicleRecord {
 }
 
 /// Something that happened in a tick.
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", tag = "kind")]
 pub enum LoopEvent {
@@ -204,6 +214,7 @@ pub enum LoopEvent {
 }
 
 /// Why autonomy was ended by an abort.
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum AbortReason {
@@ -221,6 +232,7 @@ pub enum AbortReason {
 }
 
 /// A condition that makes the loop hold position, or a vehicle call that failed.
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", tag = "kind")]
 pub enum Fault {

@@ -14,6 +14,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Which of the gimbal camera's sensors is streaming.
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
 #[serde(rename_all = "snake_case")]
 pub enum Sensor {

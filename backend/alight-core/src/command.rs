@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 
 /// Body-frame velocity command (DJI joystick mode): forward, right, up in m/s and yaw rate in
 /// deg/s, clockwise positive.
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Velocity {
     pub forward_mps: f64,
@@ -24,6 +25,7 @@ impl Velocity {
 }
 
 /// Gimbal command. Pan positive clockwise, tilt positive toward the horizon.
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", tag = "kind")]
 pub enum GimbalCommand {
@@ -38,6 +40,7 @@ pub enum GimbalCommand {
 }
 
 /// Optical zoom action for the zoom sensor.
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ZoomAction {
@@ -52,12 +55,14 @@ pub enum ZoomAction {
 }
 
 /// A request to switch the streaming sensor.
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct StreamSwitch {
     pub to: Sensor,
 }
 
 /// The policy's output for one tick.
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Command {
     /// The mode after this tick's transition.

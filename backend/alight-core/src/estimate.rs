@@ -110,6 +110,7 @@ pub struct RayObservation {
 }
 
 /// What the estimator did with a detection.
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", tag = "kind")]
 pub enum EstimateUpdate {

@@ -22,6 +22,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 /// The gimbal's pointing relative to the aircraft: `phi_g` and `theta_g` of SPEC §3.
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct GimbalAngles {
     /// Yaw relative to the aircraft heading, degrees, positive clockwise (`phi_g`).
@@ -52,6 +53,7 @@ impl GimbalAngles {
 }
 
 /// The pad's angular offset from the image centre, degrees.
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct OffsetAngles {
     pub phi_u_deg: f64,

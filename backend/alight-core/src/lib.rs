@@ -28,6 +28,8 @@ pub mod mode;
 pub mod observation;
 pub mod pad;
 pub mod policy;
+#[cfg(feature = "schema")]
+pub mod schema;
 
 pub use camera::{CameraRig, FocalLength, GimbalRange, Sensor, SensorModel};
 pub use command::{Command, GimbalCommand, StreamSwitch, Velocity, ZoomAction};

@@ -10,9 +10,11 @@ use std::time::Duration;
 
 /// The selected pad as seen in one frame, with every angle the policy needs already computed
 /// (with the gimbal angles and zoom at the frame's capture time).
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PadDetection {
     /// When the frame was captured, on the loop's clock.
+    #[cfg_attr(feature = "schema", schema(value_type = crate::schema::Duration))]
     pub captured_at: Duration,
     pub sensor: Sensor,
     /// Zoom factor at capture (1 for wide and IR).
@@ -52,6 +54,7 @@ pub struct PadDetection {
 
 /// The pad's own velocity over the ground, m/s, along the heading of now (see
 /// `estimate::PadVelocity`).
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct GroundVelocity {
     pub forward_mps: f64,
@@ -68,6 +71,7 @@ pub struct GroundVelocity {
 /// Where the pad is on the ground relative to the point below the aircraft, m, along the
 /// heading of now: what the pad estimator makes of the aircraft's motion since it last saw the
 /// pad (see `estimate::GroundPosition`).
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct GroundOffset {
     pub forward_m: f64,
@@ -109,6 +113,7 @@ impl PadDetection {
 
 /// Everything the policy reads in one tick. Built by the loop from the vehicle's telemetry, the
 /// detector's output and the operator's requests.
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Observation {
     /// The latest detection of the selected pad (however old), or none.
@@ -116,6 +121,7 @@ pub struct Observation {
     /// The capture time of the newest frame the detector has examined for the selected pad,
     /// whether it found the pad or not. The pad is lost when frames captured this long after
     /// the detection did not show it; none: every frame up to now counts as examined.
+    #[cfg_attr(feature = "schema", schema(value_type = Option<crate::schema::Duration>))]
     pub examined_until: Option<Duration>,
     /// Current gimbal angles.
     pub gimbal: GimbalAngles,

@@ -11,6 +11,7 @@ use crate::camera::Sensor;
 use serde::{Deserialize, Serialize};
 
 /// The tag families shipped with libapriltag 3.
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum TagFamily {
     #[serde(rename = "tag36h11")]

@@ -170,6 +170,7 @@ pub enum VehicleEvent {
 
 /// A call of the [`Vehicle`] trait, by name: which one failed ([`VehicleEvent::CommandFailed`],
 /// the loop's vehicle fault).
+#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum VehicleCall {

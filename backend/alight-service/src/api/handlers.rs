@@ -58,7 +58,7 @@ pub struct Health {
 /// The latest tick record: mode, armed, pad, sensor, zoom, angles, detection, command, vehicle;
 /// and `recorder_fault`, why flight logs are not being written (`null` while they are).
 #[utoipa::path(get, path = "/api/status", tag = "status",
-    responses((status = 200, description = "The latest control tick's record, and `recorder_fault`", body = Object)))]
+    responses((status = 200, description = "The latest control tick's record, and `recorder_fault`", body = super::live::StatusBody)))]
 pub async fn status(State(state): State<AppState>) -> Response {
     let status = state.handles.status.borrow().clone();
     Json(super::live::status_body(&status, &state.metrics)).into_response()

@@ -49,7 +49,7 @@ pub fn status_message(status: &Status, metrics: &Metrics) -> Arc<str> {
 
 /// What `GET /api/status` and the live feed's status messages carry: the loop's tick record,
 /// and `recorder_fault`, why flight logs are not being written (`null` while they are).
-#[derive(Debug, Serialize)]
+#[derive(Debug, Serialize, utoipa::ToSchema)]
 pub struct StatusBody<'a> {
     #[serde(flatten)]
     pub record: &'a TickRecord,

@@ -86,3 +86,76 @@ fn document(pads: &[PadSummary]) -> utoipa::openapi::OpenApi {
     }
     doc
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every `$ref` under `value`, as the component name it points at.
+    fn refs(value: &serde_json::Value, out: &mut Vec<String>) {
+        match value {
+            serde_json::Value::Object(map) => {
+                for (key, v) in map {
+                    match (key.as_str(), v.as_str()) {
+                        ("$ref", Some(r)) => out.push(r.to_string()),
+                        _ => refs(v, out),
+                    }
+                }
+            }
+            serde_json::Value::Array(items) => items.iter().for_each(|v| refs(v, out)),
+            _ => {}
+        }
+    }
+
+    fn doc() -> serde_json::Value {
+        serde_json::to_value(document(&[])).expect("the document serializes")
+    }
+
+    #[test]
+    fn every_reference_names_a_schema_of_the_document() {
+        let doc = doc();
+        let mut found = Vec::new();
+        refs(&doc, &mut found);
+        assert!(found.len() > 20, "few references: {found:?}");
+        for r in found {
+            let name = r
+                .strip_prefix("#/components/schemas/")
+                .unwrap_or_else(|| panic!("not a schema reference: {r}"));
+            assert!(
+                doc["components"]["schemas"][name].is_object(),
+                "{r} is not in the document"
+            );
+        }
+    }
+
+    #[test]
+    fn the_status_is_the_tick_record_and_the_recorder_fault() {
+        let doc = doc();
+        let status = &doc["paths"]["/api/status"]["get"]["responses"]["200"]["content"]
+            ["application/json"]["schema"];
+        assert_eq!(
+            status["$ref"], "#/components/schemas/StatusBody",
+            "{status}"
+        );
+        let body = serde_json::to_string(&doc["components"]["schemas"]["StatusBody"]).unwrap();
+        assert!(body.contains("#/components/schemas/TickRecord"), "{body}");
+        assert!(body.contains("recorder_fault"), "{body}");
+        let record = &doc["components"]["schemas"]["TickRecord"];
+        let mut required: Vec<&str> = record["required"]
+            .as_array()
+            .expect("required fields")
+            .iter()
+            .filter_map(|v| v.as_str())
+            .collect();
+        required.sort_unstable();
+        // The fields that are always there (the options may be null).
+        for field in [
+            "command", "events", "faults", "mode", "pad", "policy", "time_s", "vehicle",
+        ] {
+            assert!(
+                required.contains(&field),
+                "{field} not required: {required:?}"
+            );
+        }
+    }
+}
