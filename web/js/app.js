@@ -26,6 +26,12 @@ const MAX_EVENTS = 200;
 
 const $ = byId;
 
+/**
+ * GET /api/status and each live status message (`StatusBody` in the OpenAPI document): the
+ * tick record and why flight logs are not being written (`null` while they are).
+ * @typedef {import('./records.js').TickRecord & { recorder_fault: ?string }} StatusBody
+ */
+
 adoptTokenFromUrl();
 
 const state = {
@@ -167,18 +173,20 @@ function deg(v) {
   return num(v) === null ? '\u2014' : `${fmt(v, 1)}\u00b0`;
 }
 
+/** A command part in words: a name as it is, a `kind`-tagged object as its kind and fields. */
 function describe(v) {
   if (v == null) return '\u2014';
   if (typeof v === 'object') {
-    const kind = v.kind ?? v.type;
+    const kind = v.kind;
     const rest = Object.entries(v)
-      .filter(([k]) => k !== 'kind' && k !== 'type')
+      .filter(([k]) => k !== 'kind')
       .map(([k, x]) => `${k} ${typeof x === 'number' ? fmt(x, 1) : JSON.stringify(x)}`);
     return [kind, ...rest].filter(Boolean).join(' ') || JSON.stringify(v);
   }
   return String(v);
 }
 
+/** @param {StatusBody} s */
 function renderDetection(s) {
   const box = $('detection');
   const d = s.detection;
@@ -209,6 +217,7 @@ function renderDetection(s) {
   box.classList.toggle('old', age !== null && age > STALE_AFTER_MS);
 }
 
+/** @param {StatusBody} s */
 function renderCommand(s) {
   const c = s.command;
   if (!c) {
@@ -228,8 +237,11 @@ function renderCommand(s) {
   setText('command', parts.join(' \u00b7 '));
 }
 
-/** The pad estimator's estimate: direction uncertainty, height above the pad, where the pad
- * lies along the heading, and whether it moves (the record's `estimate`). */
+/**
+ * The pad estimator's estimate: direction uncertainty, height above the pad, where the pad
+ * lies along the heading, and whether it moves (the record's `estimate`).
+ * @param {StatusBody} s
+ */
 function renderEstimate(s) {
   const e = s.estimate;
   if (!e) {
@@ -257,13 +269,14 @@ function renderEstimate(s) {
   setText('estimate', parts.join(' \u00b7 '));
 }
 
+/** `VehicleRecord.link` in words (unknown before the first record). */
 function linkText(link) {
   if (link === true) return 'ok';
   if (link === false) return 'lost';
-  if (link == null) return '?';
-  return describe(link);
+  return '?';
 }
 
+/** @param {StatusBody} s */
 function renderVehicle(s) {
   const v = s.vehicle ?? {};
   const link = linkText(v.link);
@@ -273,11 +286,12 @@ function renderVehicle(s) {
   );
   const badge = $('link-badge');
   badge.textContent = `link ${link}`;
-  const good = v.link === true || link === 'ok' || link === 'connected' || link === 'up';
+  const good = v.link === true;
   badge.classList.toggle('ok', good);
   badge.classList.toggle('bad', !good);
 }
 
+/** @param {StatusBody} s */
 function renderFaults(s) {
   const box = $('faults');
   const faults = Array.isArray(s.faults) ? s.faults : [];
@@ -289,6 +303,7 @@ function renderFaults(s) {
   rec.textContent = why ? `NOT RECORDING: ${why}` : '';
 }
 
+/** @param {StatusBody} s */
 function renderStatus(s) {
   const mode = typeof s.mode === 'string' ? s.mode : 'unknown';
   const info = modeInfo(mode);

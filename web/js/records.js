@@ -2,6 +2,60 @@
 // /api/live and the lines of a flight log) into what the pages draw. Every field is read
 // defensively: a missing field shows as a dash, never as an exception.
 
+/**
+ * One control tick (`TickRecord` in /api/openapi.json): each line of a flight log after the
+ * header, and with `recorder_fault` the body of GET /api/status and of each live status message.
+ * `estimate_update`, `events`, `faults` and `policy` are tagged by `kind` (see the schema).
+ * @typedef {{ time_s: number, mode: string, armed: boolean, pad: string, sensor: ?string,
+ *   zoom: number, angles: ?Angles, detection: ?DetectionRecord, estimate: ?EstimateRecord,
+ *   estimate_update: ?{ kind: string }, command: CommandRecord, vehicle: VehicleRecord,
+ *   events: { kind: string }[], abort_reason: ?string, faults: { kind: string }[],
+ *   policy: object }} TickRecord
+ */
+
+/**
+ * SPEC section 3's angles of the current detection, degrees (`Angles` in /api/openapi.json).
+ * @typedef {{ phi: number, theta: number, psi: number, phi_g: number, theta_g: number,
+ *   phi_u: number, theta_v: number }} Angles
+ */
+
+/**
+ * The current detection of the selected pad (`DetectionRecord` in /api/openapi.json).
+ * @typedef {{ tags: { family: string, id: number }[], center: number[], corners: number[][],
+ *   area_fraction: number, age_ms: number }} DetectionRecord
+ */
+
+/**
+ * The pad estimator's estimate (`EstimateRecord` in /api/openapi.json).
+ * @typedef {{ sigma_deg: number, height_m: ?number, ground: ?GroundOffset,
+ *   pad_velocity: ?GroundVelocity }} EstimateRecord
+ */
+
+/**
+ * Where the pad lies from the aircraft along the heading, m
+ * (`GroundOffset` in /api/openapi.json).
+ * @typedef {{ forward_m: number, right_m: number, sigma_m: number }} GroundOffset
+ */
+
+/**
+ * The pad's velocity over the ground along the heading, m/s
+ * (`GroundVelocity` in /api/openapi.json).
+ * @typedef {{ forward_mps: number, right_mps: number, sigma_mps: number, moving: boolean,
+ *   relative_speed_mps: number }} GroundVelocity
+ */
+
+/**
+ * What was sent to the vehicle this tick (`CommandRecord` in /api/openapi.json); `gimbal` is
+ * tagged by `kind`, `zoom` and `stream` are names.
+ * @typedef {{ forward: number, right: number, up: number, yaw: number, gimbal: ?object,
+ *   zoom: ?string, stream: ?string, land: boolean }} CommandRecord
+ */
+
+/**
+ * The vehicle's state as the loop sees it (`VehicleRecord` in /api/openapi.json).
+ * @typedef {{ on_ground: boolean, authority: boolean, link: boolean }} VehicleRecord
+ */
+
 /** A finite number or null. */
 export function num(v) {
   return typeof v === 'number' && Number.isFinite(v) ? v : null;

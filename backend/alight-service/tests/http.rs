@@ -761,7 +761,15 @@ async fn the_dashboards_typedefs_are_the_openapi_schemas() {
     let doc: serde_json::Value = s.get_json("/api/openapi.json").await;
     let typedefs = dashboard_typedefs();
     let names: Vec<&str> = typedefs.iter().map(|t| t.1.as_str()).collect();
-    for expected in ["FlightSummary", "PadSummary", "StateTimeouts"] {
+    for expected in [
+        "FlightSummary",
+        "PadSummary",
+        "StateTimeouts",
+        "TickRecord",
+        "DetectionRecord",
+        "CommandRecord",
+        "VehicleRecord",
+    ] {
         assert!(
             names.contains(&expected),
             "no typedef of {expected}: {names:?}"
