@@ -4,6 +4,7 @@
 //! does on a real aircraft. `alight sim SCENARIO --vehicle mavlink` and the service's MAVLink
 //! landing test fly it.
 
+use alight_autopilot::{FlightHeader, TickRecord};
 use alight_config::Config;
 use alight_core::{Mode, Sensor};
 use alight_mavlink::config::RawMavlinkConfig;
@@ -11,8 +12,9 @@ use alight_mavlink::MavlinkVehicle;
 use alight_service::flight::LoopPilot;
 use alight_service::{OperatorActions, Pilot, ServiceError};
 use alight_sim::mavlink_fc::SimAutopilot;
-use alight_sim::{liveview, Scenario, Touchdown};
+use alight_sim::{liveview, Scenario, Touchdown, Truth};
 use std::net::UdpSocket;
+use std::ops::ControlFlow;
 use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -115,12 +117,25 @@ pub struct MavlinkFlight {
     pub frame_to_command: Vec<Duration>,
 }
 
+/// What [`fly`] shows its observer: the flight's header before the first tick, then each tick's
+/// record with the world's truth at it (what a lock-step run's `--log` holds).
+#[derive(Debug)]
+pub enum Flown<'a> {
+    Started(&'a FlightHeader),
+    Ticked {
+        record: &'a TickRecord,
+        truth: &'a Truth,
+    },
+}
+
 /// Arms at once and ticks at the control rate on the scaled wall clock until Landed, Aborted,
-/// a touchdown outside them, or `time_limit` of world time.
+/// a touchdown outside them, or `time_limit` of world time. `observe` sees the header and every
+/// tick; `Break` ends the flight there, as the time limit would.
 pub fn fly(
     config: &Config,
     scenario: &Scenario,
     time_scale: f64,
+    mut observe: impl FnMut(Flown<'_>) -> ControlFlow<()>,
 ) -> Result<MavlinkFlight, ServiceError> {
     let wall = Instant::now();
     let MavlinkWorld {
@@ -134,6 +149,7 @@ pub fn fly(
     let mut modes: Vec<(f64, Mode)> = Vec::new();
     let mut frame_to_command = Vec::new();
     let mut armed = false;
+    let mut stopped = observe(Flown::Started(&pilot.flight_header())).is_break();
     let (mode, now) = loop {
         let t = Instant::now();
         if t < due {
@@ -155,10 +171,20 @@ pub fn fly(
         if modes.last().map(|m| m.1) != Some(out.record.mode) {
             modes.push((out.record.time_s, out.record.mode));
         }
-        let touched = autopilot.sim().touchdown().is_some();
+        let (touched, truth) = {
+            let sim = autopilot.sim();
+            (sim.touchdown().is_some(), sim.truth())
+        };
+        stopped = stopped
+            || observe(Flown::Ticked {
+                record: &out.record,
+                truth: &truth,
+            })
+            .is_break();
         if matches!(out.record.mode, Mode::Landed | Mode::Aborted)
             || (touched && out.record.mode != Mode::Commit)
             || now >= scenario.time_limit
+            || stopped
         {
             break (out.record.mode, now);
         }

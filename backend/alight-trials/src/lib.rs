@@ -16,6 +16,6 @@ pub mod summary;
 pub mod table;
 
 pub use parallel::{run_jobs, Shard};
-pub use run::{run_scenario, run_watched, run_with, Setup, Tick, TrialError, Watch};
+pub use run::{run_scenario, run_watched, run_with, RunLog, Setup, Tick, TrialError, Watch};
 pub use summary::{summarize, Outcome, RunResult, Summary};
 pub use table::{run_table, Batch, PadType, Table, TableRow, TableRun};

@@ -105,13 +105,15 @@ struct LogLine<'a> {
     truth: &'a Truth,
 }
 
-struct Log {
+/// A run's `--log` file, `DIR/SCENARIO-seedN.jsonl`: a [`FlightHeader`] line, then one line per
+/// tick (the record and the world's truth), as `alight replay` and `alight plot` read them.
+pub struct RunLog {
     path: PathBuf,
     out: BufWriter<File>,
 }
 
-impl Log {
-    fn create(dir: &Path, scenario: &str, seed: u64) -> Result<Log, TrialError> {
+impl RunLog {
+    pub fn create(dir: &Path, scenario: &str, seed: u64) -> Result<RunLog, TrialError> {
         let path = dir.join(format!("{scenario}-seed{seed}.jsonl"));
         let err = |source| TrialError::Log {
             path: path.clone(),
@@ -119,18 +121,18 @@ impl Log {
         };
         std::fs::create_dir_all(dir).map_err(err)?;
         let file = File::create(&path).map_err(err)?;
-        Ok(Log {
+        Ok(RunLog {
             out: BufWriter::new(file),
             path,
         })
     }
 
     /// The log's first line: what `alight replay` needs besides the ticks.
-    fn header(&mut self, header: &FlightHeader) -> Result<(), TrialError> {
+    pub fn header(&mut self, header: &FlightHeader) -> Result<(), TrialError> {
         self.line(header)
     }
 
-    fn write(&mut self, record: &TickRecord, truth: &Truth) -> Result<(), TrialError> {
+    pub fn write(&mut self, record: &TickRecord, truth: &Truth) -> Result<(), TrialError> {
         self.line(&LogLine { record, truth })
     }
 
@@ -144,7 +146,7 @@ impl Log {
             })
     }
 
-    fn finish(mut self) -> Result<(), TrialError> {
+    pub fn finish(mut self) -> Result<(), TrialError> {
         self.out.flush().map_err(|source| TrialError::Log {
             path: self.path.clone(),
             source,
@@ -300,7 +302,7 @@ pub fn run_watched(
     let dt = Duration::from_secs_f64(1.0 / setup.control_rate_hz);
     let mut log = match log_dir {
         Some(dir) => {
-            let mut log = Log::create(dir, &scenario.name, seed)?;
+            let mut log = RunLog::create(dir, &scenario.name, seed)?;
             log.header(&FlightHeader::new(control.config(), [pad.clone()]))?;
             Some(log)
         }

@@ -88,3 +88,58 @@ fn shards_merged_and_parallel_runs_equal_one_sequential_batch() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("a shard is missing"), "{err}");
 }
+
+/// `--vehicle mavlink --log`: the flight through the MAVLink path (the simulated ArduCopter on
+/// loopback UDP, the loop on the wall clock) writes the lock-step runs' log: a header, then one
+/// line per tick with the world's truth, which `alight replay` reproduces exactly, ending in the
+/// mode the run reports.
+#[test]
+fn a_flight_through_mavlink_writes_a_log_that_replays() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let scenario = dir.path().join("short.toml");
+    // 12 s of searching for, aiming at and approaching the IR pad (world time; 6 s at 2x).
+    std::fs::write(
+        &scenario,
+        "name = \"short\"\nseed = 3\ntime_limit_s = 12\n\
+         [start]\ndistance_m = 10\naltitude_m = 15\nbearing_deg = 20\nheading_deg = 0\n\
+         gimbal_pitch_deg = -60\n[pad]\nid = \"active-ir\"\nside_m = 1.0\nir = \"heated\"\n\
+         [camera]\nsensor = \"ir\"\n",
+    )
+    .expect("write");
+    let logs = dir.path().join("logs");
+    let (s, l) = (scenario.to_str().unwrap(), logs.to_str().unwrap());
+    let out = alight(&[
+        "sim",
+        s,
+        "--vehicle",
+        "mavlink",
+        "--time-scale",
+        "2",
+        "--log",
+        l,
+        "--json",
+    ]);
+    let out: serde_json::Value = serde_json::from_str(out.trim()).expect("json");
+    let run = &out["runs"][0];
+    let text = std::fs::read_to_string(logs.join("short-seed3.jsonl")).expect("the log");
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("a JSON line"))
+        .collect();
+    assert_eq!(lines[0]["version"], alight_autopilot::FLIGHT_LOG_VERSION);
+    let ticks = &lines[1..];
+    // The loop ticks at 20 Hz of world time, however late a loaded machine makes some ticks.
+    assert!(ticks.len() > 50, "{} ticks", ticks.len());
+    assert!(
+        ticks.iter().all(|t| t["truth"].is_object()),
+        "truth on every tick"
+    );
+    let last_mode = run["modes"]
+        .as_array()
+        .and_then(|m| m.last())
+        .map(|m| &m[1]);
+    assert_eq!(last_mode, Some(&ticks[ticks.len() - 1]["mode"]), "{run}");
+    let (header, replayable) = alight_autopilot::read_log(&text).expect("replayable");
+    let replay = alight_autopilot::replay(&header, header.policy, &replayable).expect("replay");
+    assert_eq!((replay.ticks, replay.differing_ticks), (ticks.len(), 0));
+}

@@ -17,6 +17,7 @@
 
 use alight_config::Config;
 use alight_core::Mode;
+use alight_onboard::mavlink_sim::Flown;
 use alight_sim::{Conditions, Scenario};
 use alight_trials::parallel::{default_workers, run_jobs};
 use alight_trials::table::{render_text, table, Table, TableBases};
@@ -25,6 +26,7 @@ use alight_trials::{
     TrialError,
 };
 use serde::{Deserialize, Serialize};
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -245,9 +247,9 @@ fn mavlink_runs(args: &Args, path: &Path, config: &Config) -> Result<(), Failure
             args.time_scale
         )));
     }
-    if args.shard.is_some() || args.log.is_some() {
+    if args.shard.is_some() {
         return Err(Failure::Input(
-            "--vehicle mavlink flies whole batches without --log".into(),
+            "--vehicle mavlink flies whole batches (no --shard)".into(),
         ));
     }
     let scenario = load(path, args.conditions)?;
@@ -256,9 +258,41 @@ fn mavlink_runs(args: &Args, path: &Path, config: &Config) -> Result<(), Failure
     let mut latencies = Vec::new();
     for k in 0..args.runs {
         let seed = first.wrapping_add(k);
-        let flight =
-            alight_onboard::mavlink_sim::fly(config, &scenario.with_seed(seed), args.time_scale)
-                .map_err(|e| Failure::Run(e.to_string()))?;
+        let mut log = match &args.log {
+            Some(dir) => Some(alight_trials::RunLog::create(dir, &scenario.name, seed)?),
+            None => None,
+        };
+        // The first write that fails ends the flight; its error is the run's.
+        let mut log_error = None;
+        let observe = |flown: Flown<'_>| {
+            let Some(log) = log.as_mut() else {
+                return ControlFlow::Continue(());
+            };
+            let written = match flown {
+                Flown::Started(header) => log.header(header),
+                Flown::Ticked { record, truth } => log.write(record, truth),
+            };
+            match written {
+                Ok(()) => ControlFlow::Continue(()),
+                Err(e) => {
+                    log_error = Some(e);
+                    ControlFlow::Break(())
+                }
+            }
+        };
+        let flight = alight_onboard::mavlink_sim::fly(
+            config,
+            &scenario.with_seed(seed),
+            args.time_scale,
+            observe,
+        )
+        .map_err(|e| Failure::Run(e.to_string()))?;
+        if let Some(e) = log_error {
+            return Err(e.into());
+        }
+        if let Some(log) = log {
+            log.finish()?;
+        }
         latencies.extend(flight.frame_to_command.iter().copied());
         let td = flight.touchdown;
         // The flight ends at the tick of a touchdown outside Commit, or at Landed: its last
