@@ -45,14 +45,14 @@ pub async fn run(
         VehicleKind::Psdk => {
             let cfg = config.clone();
             serve_aircraft(config, listen, shutdown, move |epoch| {
-                pilots::psdk_pilot(&cfg, &psdk_config_path(&cfg), epoch)
+                pilots::psdk_pilot(&cfg, &vehicle_config_path(&cfg, "psdk.toml"), epoch)
             })
             .await
         }
         VehicleKind::Mavlink => {
             let cfg = config.clone();
             serve_aircraft(config, listen, shutdown, move |epoch| {
-                pilots::mavlink_pilot(&cfg, &mavlink_config_path(&cfg), epoch)
+                pilots::mavlink_pilot(&cfg, &vehicle_config_path(&cfg, "mavlink.toml"), epoch)
             })
             .await
         }
@@ -97,24 +97,12 @@ async fn serve_aircraft<P: Pilot>(
     server::serve(pilot, &settings, options, shutdown).await
 }
 
-/// The Payload SDK's settings: `psdk.toml` beside the service configuration (on the drone,
-/// `/etc/alight/psdk.toml`; the repository holds `config/psdk.example.toml`).
-pub fn psdk_config_path(config: &Config) -> PathBuf {
+/// A vehicle backend's settings file beside the service configuration: `psdk.toml` (the DJI
+/// Payload SDK) or `mavlink.toml` (on the drone, in `/etc/alight/`; the repository holds
+/// `config/psdk.example.toml` and `config/mavlink.example.toml`).
+pub fn vehicle_config_path(config: &Config, file: &str) -> PathBuf {
     let service_file = &config.sources.service;
-    service_file
-        .parent()
-        .unwrap_or(Path::new("."))
-        .join("psdk.toml")
-}
-
-/// The MAVLink settings: `mavlink.toml` beside the service configuration (on the drone,
-/// `/etc/alight/mavlink.toml`; the repository holds `config/mavlink.example.toml`).
-pub fn mavlink_config_path(config: &Config) -> PathBuf {
-    let service_file = &config.sources.service;
-    service_file
-        .parent()
-        .unwrap_or(Path::new("."))
-        .join("mavlink.toml")
+    service_file.parent().unwrap_or(Path::new(".")).join(file)
 }
 
 /// The scenario file: `scenario` or [`DEFAULT_SCENARIO`], relative to the configuration's root.
