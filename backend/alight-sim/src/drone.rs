@@ -73,6 +73,10 @@ pub struct Drone {
     wind_estimate_ne: [f64; 2],
     pub status: FlightStatus,
     pub landing: Landing,
+    /// Velocity commands flown through a position controller (ArduCopter): gusts drift the
+    /// aircraft only as they drift the landing's position hold. Off: DJI's joystick velocity
+    /// mode, whose velocity loop lets the gust it has not yet adapted to through.
+    pub position_controlled: bool,
     /// When the motors stop (set on touchdown of a confirmed landing).
     motors_stop_at: Option<Duration>,
     /// Set once when the landing reaches the confirmation height; taken by the owner.
@@ -101,6 +105,7 @@ impl Drone {
             wind_estimate_ne: [0.0; 2],
             status: FlightStatus::InAir,
             landing: Landing::Off,
+            position_controlled: false,
             motors_stop_at: None,
             confirmation_requested: false,
             first_contact: None,
@@ -146,6 +151,20 @@ impl Drone {
                 self.landing = Landing::Confirmed;
                 true
             }
+        }
+    }
+
+    /// Disarm: the motors stop at once. Only on the ground (a flight controller refuses to
+    /// disarm in the air without being forced, and nothing here forces it). True when they
+    /// stopped.
+    pub fn disarm(&mut self) -> bool {
+        if self.status == FlightStatus::OnGround {
+            self.status = FlightStatus::Stopped;
+            self.velocity_ned = Vector3::zeros();
+            self.loop_velocity_ned = Vector3::zeros();
+            true
+        } else {
+            false
         }
     }
 
@@ -235,14 +254,15 @@ impl Drone {
         // in its landing's position hold alike; it does not see its own error.
         let wander = self.drift.advance(dt, height);
         self.unseen_ne = self.drift.hold_ne();
-        let push = if self.landing == Landing::Off {
+        let push = if self.landing == Landing::Off && !self.position_controlled {
             let g = self.spec.wind_rejection;
             [
                 (1.0 - g) * wind_ne[0] + g * transient[0] + wander[0],
                 (1.0 - g) * wind_ne[1] + g * transient[1] + wander[1],
             ]
         } else {
-            // The landing's position hold: a share of the gusts drifts it.
+            // A position hold (the landing's, or a position controller flying the velocity
+            // commands): a share of the gusts drifts it.
             let k = self.drift.gust_share();
             [k * transient[0] + wander[0], k * transient[1] + wander[1]]
         };
@@ -384,6 +404,45 @@ mod tests {
         assert!(early > 2.0, "{early}");
         assert!((steady - 0.1).abs() < 0.01, "{steady}");
         assert!(d.position_ned.y > 3.0, "{:?}", d.position_ned);
+    }
+
+    #[test]
+    fn a_position_controller_lets_only_the_holds_share_of_a_gust_through() {
+        // The same sudden 5 m/s wind: ArduCopter's position controller flies the (zero)
+        // velocity command, so the drone drifts as the landing's position hold does (2 % of
+        // the transient in ideal conditions), with no steady leak.
+        let mut d = drone(20.0, 0.0);
+        d.position_controlled = true;
+        let mut t = Duration::ZERO;
+        run(&mut d, 0.5, Velocity::ZERO, [0.0, 5.0], 0.0, &mut t);
+        let early = d.velocity_ned.y;
+        run(&mut d, 20.0, Velocity::ZERO, [0.0, 5.0], 0.0, &mut t);
+        assert!(early > 0.0 && early < 0.1, "{early}");
+        assert!(d.velocity_ned.y.abs() < 1e-3, "{}", d.velocity_ned.y);
+        assert!(d.position_ned.y < 0.15, "{:?}", d.position_ned);
+        // And it still flies what it is told.
+        run(&mut d, 3.0, fwd(2.0), [0.0, 5.0], 0.0, &mut t);
+        assert!(
+            (d.velocity_ned.x - 2.0).abs() < 1e-2,
+            "{:?}",
+            d.velocity_ned
+        );
+    }
+
+    #[test]
+    fn disarm_stops_the_motors_on_the_ground_only() {
+        let mut d = drone(1.0, 0.0);
+        assert!(!d.disarm(), "no disarm in the air");
+        assert_eq!(d.status, FlightStatus::InAir);
+        let mut t = Duration::ZERO;
+        let down = Velocity {
+            up_mps: -1.0,
+            ..Velocity::ZERO
+        };
+        run(&mut d, 3.0, down, [0.0; 2], 0.0, &mut t);
+        assert_eq!(d.status, FlightStatus::OnGround);
+        assert!(d.disarm());
+        assert!(d.motors_stopped());
     }
 
     #[test]

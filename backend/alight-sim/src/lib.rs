@@ -221,6 +221,9 @@ pub struct Sim {
     wind: Wind,
     terrain: Terrain,
     faults: FaultSchedule,
+    /// The link the `telemetry_dropout` fault cuts lies outside: a MAVLink flight controller
+    /// in front of the aircraft silences its own link, and its commands to the aircraft go on.
+    link_outside: bool,
     /// The pad now: where it started, the scripted moves, and its own motion.
     pad: PadPose,
     /// The pad without its own motion: the start and the scripted moves.
@@ -341,6 +344,7 @@ impl Sim {
         let mut sim = Sim {
             wind: Wind::new(scenario.wind, scenario.seed),
             faults: FaultSchedule::new(scenario.faults.clone()),
+            link_outside: false,
             renderer: Renderer::new(pad_texture, scenario.seed)?.with_decoys(
                 scenario
                     .decoys
@@ -435,6 +439,28 @@ impl Sim {
 
     pub fn now(&self) -> Duration {
         self.now
+    }
+
+    /// Whether the flight controller flies velocity commands through a position controller
+    /// (ArduCopter's GUIDED, LOITER and LAND alike), so that gusts drift the aircraft only by
+    /// the share its landing's position hold lets through ([`aircraft::LandingTruth`]), or, as
+    /// DJI's joystick velocity mode does (the default), through its velocity loop alone.
+    pub fn set_position_controlled(&mut self, on: bool) {
+        self.drone.position_controlled = on;
+    }
+
+    /// The link the `telemetry_dropout` fault cuts is outside the aircraft (a MAVLink flight
+    /// controller's link to the companion computer): the fault's `LinkLost` and `LinkRestored`
+    /// events still come, for the flight controller to silence its link by, but the aircraft
+    /// keeps flying, pointing and streaming what it is told.
+    pub fn set_link_outside(&mut self, outside: bool) {
+        self.link_outside = outside;
+    }
+
+    /// A MAVLink autopilot's disarm (ArduCopter's LAND ends with one once its land detector
+    /// has fired): the motors stop, on the ground only. True when they stopped.
+    pub fn disarm(&mut self) -> bool {
+        self.drone.disarm()
     }
 
     pub fn scenario(&self) -> &Scenario {
@@ -986,7 +1012,7 @@ impl Sim {
     }
 
     fn check_link(&self) -> Result<(), VehicleError> {
-        if self.faults.link_down(self.now) {
+        if !self.link_outside && self.faults.link_down(self.now) {
             Err(VehicleError::LinkLost)
         } else {
             Ok(())

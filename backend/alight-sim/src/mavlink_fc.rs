@@ -11,7 +11,17 @@
 //!   and the armed flag;
 //! - velocity targets (SET_POSITION_TARGET_LOCAL_NED, body or local NED frames) fly only in
 //!   GUIDED and are held until GUID_TIMEOUT (3 s) without a new one, then the aircraft stops;
+//!   ArduCopter's position controller flies them (and LOITER, and LAND): the velocity target
+//!   moves a position target, and the drift from it is flown back, so a gust drifts the
+//!   aircraft only as much as a position hold lets it (the world's landing hold:
+//!   [`crate::Sim::set_position_controlled`]), not as much as a bare velocity loop;
 //! - MAV_CMD_NAV_LAND (or LAND mode) lands without asking; a mode change cancels it;
+//! - the land detector: on the ground for [`LAND_DETECTOR_TRIGGER`] is landed
+//!   (EXTENDED_SYS_STATE ON_GROUND), in any mode; landed in GUIDED, velocity targets no longer
+//!   fly (the motors idle on the ground); landed in LAND, the aircraft disarms;
+//! - a gimbal rate (GIMBAL_MANAGER_SET_PITCHYAW with rates) holds until
+//!   [`GIMBAL_RATE_TIMEOUT`] without a new command, then the gimbal stops, as ArduPilot's mount
+//!   times out a MAVLink rate target (a lost link must not leave the camera turning);
 //! - a pilot's stick (the scenario's `pilot_sticks` fault) takes the aircraft: the mode becomes
 //!   LOITER, as a pilot switching mode to fly would leave it;
 //! - a link dropout (`telemetry_dropout`) silences the link both ways;
@@ -43,6 +53,12 @@ use std::time::Duration;
 pub const STEP: Duration = Duration::from_millis(10);
 /// ArduCopter's GUID_TIMEOUT: a velocity target is held this long.
 pub const GUIDED_TIMEOUT: Duration = Duration::from_secs(3);
+/// How long a gimbal rate target lasts without a new command: ArduPilot's mount times MAVLink
+/// targets out (AP_Mount's MAVLink target timeout, 3 s, ArduPilot PRs 30872 and 31817; PX4 stops
+/// a gimbal whose rate stream ends likewise, PX4 PR 23825).
+pub const GIMBAL_RATE_TIMEOUT: Duration = Duration::from_secs(3);
+/// ArduCopter's LAND_DETECTOR_TRIGGER_SEC: on the ground this long, the land detector fires.
+pub const LAND_DETECTOR_TRIGGER: Duration = Duration::from_secs(1);
 
 const SYSTEM: u8 = 1;
 const AUTOPILOT: u8 = 1;
@@ -75,6 +91,9 @@ impl SimAutopilot {
         let socket = UdpSocket::bind("127.0.0.1:0")?;
         socket.set_read_timeout(Some(Duration::from_millis(2)))?;
         let port = socket.local_addr()?.port();
+        let mut sim = sim;
+        sim.set_position_controlled(true);
+        sim.set_link_outside(true);
         let sim = Arc::new(Mutex::new(sim));
         let stop = Arc::new(AtomicBool::new(false));
         let thread = {
@@ -127,6 +146,12 @@ struct FlightController {
     intervals: HashMap<u32, Duration>,
     last_sent: HashMap<u32, Duration>,
     link_down: bool,
+    /// When the gimbal's rate target came (world time), while it turns at one.
+    gimbal_rate_since: Option<Duration>,
+    /// When the skids last touched down (world time), while they stay down.
+    contact_since: Option<Duration>,
+    /// The land detector has fired (ArduCopter's `land_complete`).
+    landed: bool,
     video: Option<(SocketAddr, H264Encoder)>,
     /// The receive buffer (a UDP datagram's largest size).
     datagram: Vec<u8>,
@@ -153,6 +178,9 @@ impl FlightController {
             intervals,
             last_sent: HashMap::new(),
             link_down: false,
+            gimbal_rate_since: None,
+            contact_since: None,
+            landed: false,
             datagram: vec![0; 65_536],
             video: video_to.map(|to| {
                 let spec = H264Spec {
@@ -172,12 +200,22 @@ impl FlightController {
         while s.now() + STEP <= target {
             if self.mode == GUIDED {
                 let v = match self.target {
+                    // Landed: the motors idle on the ground; only a takeoff would lift off.
+                    _ if self.landed => Velocity::ZERO,
                     Some((v, at)) if s.now().saturating_sub(at) <= GUIDED_TIMEOUT => v,
                     _ => Velocity::ZERO,
                 };
                 let _ = s.send_velocity(v);
             }
+            if self
+                .gimbal_rate_since
+                .is_some_and(|at| s.now().saturating_sub(at) > GIMBAL_RATE_TIMEOUT)
+            {
+                self.gimbal_rate_since = None;
+                let _ = s.gimbal(GimbalCommand::Hold);
+            }
             s.advance(STEP);
+            self.detect_landing(s);
             while let Some(event) = s.poll_event() {
                 match event {
                     VehicleEvent::AuthorityLost { .. } => {
@@ -196,11 +234,30 @@ impl FlightController {
         if !self.link_down {
             self.stream(s);
         }
-        if self.video.is_some() {
+        if self.video.is_some() && !self.link_down {
             if let Some(frame) = s.latest_frame() {
                 let rate = s.hardware().camera.frame_rate(frame.sensor);
                 self.send_frame(&frame, rate);
             }
+        }
+    }
+
+    /// The land detector, after each step: on the ground for [`LAND_DETECTOR_TRIGGER`] is
+    /// landed; LAND then disarms.
+    fn detect_landing(&mut self, s: &mut Sim) {
+        match s.flight_status() {
+            FlightStatus::InAir => {
+                self.contact_since = None;
+                self.landed = false;
+            }
+            FlightStatus::OnGround => {
+                let since = *self.contact_since.get_or_insert(s.now());
+                self.landed = self.landed || s.now().saturating_sub(since) >= LAND_DETECTOR_TRIGGER;
+                if self.landed && self.mode == LAND {
+                    s.disarm();
+                }
+            }
+            FlightStatus::Stopped => self.landed = true,
         }
     }
 
@@ -330,7 +387,10 @@ impl FlightController {
                         }
                     }
                 };
-                let _ = lock(sim).gimbal(command);
+                let mut s = lock(sim);
+                self.gimbal_rate_since =
+                    matches!(command, GimbalCommand::Speed { .. }).then(|| s.now());
+                let _ = s.gimbal(command);
             }
             MavMessage::COMMAND_LONG(c) => {
                 let result = self.command(c, sim);
@@ -435,6 +495,7 @@ impl FlightController {
             }
             MavCmd::MAV_CMD_DO_MOUNT_CONTROL => {
                 drop(s);
+                self.gimbal_rate_since = None;
                 let command = self.point(sim, c.param1 as f64, c.param3 as f64);
                 match lock(sim).gimbal(command) {
                     Ok(()) => MavResult::MAV_RESULT_ACCEPTED,
@@ -445,10 +506,13 @@ impl FlightController {
         }
     }
 
-    /// LAND: the flight controller's own landing, no confirmation asked.
+    /// LAND: the flight controller's own landing, no confirmation asked. On the ground it is
+    /// accepted as well, and ends in a disarm once the land detector has fired.
     fn land(&mut self, s: &mut Sim) -> MavResult {
         if s.flight_status() != FlightStatus::InAir {
-            return MavResult::MAV_RESULT_DENIED;
+            self.mode = LAND;
+            self.target = None;
+            return MavResult::MAV_RESULT_ACCEPTED;
         }
         if self.mode != GUIDED {
             let _ = s.obtain_authority();
@@ -573,12 +637,14 @@ impl FlightController {
                 AUTOPILOT,
                 MavMessage::EXTENDED_SYS_STATE(EXTENDED_SYS_STATE_DATA {
                     vtol_state: MavVtolState::MAV_VTOL_STATE_UNDEFINED,
-                    landed_state: match telemetry.flight_status {
-                        FlightStatus::InAir if self.mode == LAND => {
-                            MavLandedState::MAV_LANDED_STATE_LANDING
-                        }
-                        FlightStatus::InAir => MavLandedState::MAV_LANDED_STATE_IN_AIR,
-                        _ => MavLandedState::MAV_LANDED_STATE_ON_GROUND,
+                    // What the land detector says, not the skids: touching down is not yet
+                    // landed.
+                    landed_state: if self.landed {
+                        MavLandedState::MAV_LANDED_STATE_ON_GROUND
+                    } else if self.mode == LAND {
+                        MavLandedState::MAV_LANDED_STATE_LANDING
+                    } else {
+                        MavLandedState::MAV_LANDED_STATE_IN_AIR
                     },
                 }),
             ),
