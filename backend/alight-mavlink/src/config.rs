@@ -45,11 +45,17 @@ pub struct RawPrecland {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Precland {
-    /// alight's own descent, then LAND at the commit (the method, no rangefinder needed).
+    /// alight, to the ground: the commit stays in GUIDED / OFFBOARD and its velocity setpoints
+    /// (the sink and the horizontal corrections) fly on until the autopilot's land detector
+    /// reports the aircraft landed (EXTENDED_SYS_STATE), then LAND, which disarms it there. The
+    /// method with no rangefinder, and corrected all the way down as on DJI's landing.
     Alight,
-    /// alight's descent as well, and LANDING_TARGET (angles, `position_valid = 0`) for each
-    /// detection, so that the autopilot's precision landing (ArduPilot PLND_TYPE = 1 with a
-    /// rangefinder) steers the LAND after the commit.
+    /// The autopilot's LAND at the commit, alight's corrections ending there (the autopilot
+    /// holds the position it had; a drift after it is not corrected).
+    Land,
+    /// The autopilot's LAND at the commit, and LANDING_TARGET (angles, `position_valid = 0`)
+    /// for each detection, so that the autopilot's precision landing (ArduPilot PLND_TYPE = 1
+    /// with a rangefinder) steers it.
     Autopilot,
 }
 

@@ -38,6 +38,8 @@ pub struct Ack {
 pub struct Control {
     /// GUIDED (alight's setpoints) or LAND (the commit).
     pub mode: FlightMode,
+    /// GUIDED through the commit: alight's setpoints fly the aircraft to the ground.
+    pub touchdown: bool,
     /// A heartbeat has shown `mode` since alight chose it.
     pub confirmed: bool,
     pub since: Duration,
@@ -337,6 +339,7 @@ impl LinkState {
         self.pending_guided = false;
         self.control = Some(Control {
             mode,
+            touchdown: false,
             confirmed: self.mode == Some(mode),
             since: now,
         });
@@ -355,6 +358,23 @@ impl LinkState {
     /// The autopilot's own landing flies (alight committed).
     pub fn landing(&self) -> bool {
         self.control.is_some_and(|c| c.mode == FlightMode::Land)
+    }
+
+    /// alight flies the commit to the ground in GUIDED ([`Control::touchdown`]).
+    pub fn touching_down(&self) -> bool {
+        self.control.is_some_and(|c| c.touchdown)
+    }
+
+    /// Marks a commit flown in GUIDED to the ground (or its end: an abort, a cancel).
+    pub fn set_touchdown(&mut self, touchdown: bool) {
+        if let Some(c) = &mut self.control {
+            c.touchdown = touchdown;
+        }
+    }
+
+    /// The autopilot's land detector says landed (EXTENDED_SYS_STATE), the motors still armed.
+    pub fn landed_armed(&self) -> bool {
+        self.armed && self.landed == Some(MavLandedState::MAV_LANDED_STATE_ON_GROUND)
     }
 
     /// The newest acknowledgement of `command` received after `since`.

@@ -134,7 +134,14 @@ pub struct MavlinkVehicle {
     targets: Targets,
     video: Option<VideoStream>,
     threads: Vec<JoinHandle<()>>,
+    /// The gimbal's rate command while it turns at one, and when it was last sent.
+    gimbal_rate: Option<(GimbalCommand, Duration)>,
 }
+
+/// A gimbal rate is sent again this often while it lasts: autopilots time a rate target out
+/// (ArduPilot's mount after 3 s without a command, PX4 too), so that a lost link does not leave
+/// the camera turning, and the loop sends a command only when it changes.
+pub const GIMBAL_RATE_REFRESH: Duration = Duration::from_secs(1);
 
 fn targets(config: &MavlinkConfig) -> Targets {
     Targets {
@@ -207,6 +214,7 @@ impl MavlinkVehicle {
             targets,
             video,
             threads,
+            gimbal_rate: None,
         };
         // The first heartbeat, or the deadline.
         let Some(autopilot) = vehicle
@@ -313,6 +321,31 @@ impl MavlinkVehicle {
 
     fn since_boot(&self) -> Duration {
         (self.clock)()
+    }
+
+    /// Sends the gimbal's rate command again when it is due: every [`GIMBAL_RATE_REFRESH`] as
+    /// a rate (gimbal protocol v2), every call as the mount's angle a lead ahead (the mount
+    /// takes angles only, so a rate sent once would move it by the lead and stop).
+    fn refresh_gimbal_rate(&mut self) {
+        let Some((command, sent)) = self.gimbal_rate else {
+            return;
+        };
+        let every = if self.uses_gimbal_v2() {
+            GIMBAL_RATE_REFRESH
+        } else {
+            Duration::ZERO
+        };
+        if (self.clock)().saturating_sub(sent) >= every {
+            let _ = self.gimbal(command);
+        }
+    }
+
+    fn uses_gimbal_v2(&self) -> bool {
+        match self.config.gimbal_protocol {
+            GimbalProtocol::V2 => true,
+            GimbalProtocol::Mount => false,
+            GimbalProtocol::Auto => self.shared.lock().link.gimbal_v2,
+        }
     }
 }
 
@@ -498,17 +531,23 @@ impl Vehicle for MavlinkVehicle {
     }
 
     fn release_authority(&mut self) -> Result<(), VehicleError> {
-        let landing = {
+        let (landing, landed_in_guided) = {
             let mut inner = self.shared.lock();
             let landing = inner.link.landing();
+            let landed_in_guided = inner.link.touching_down() && inner.link.landed_armed();
             inner.link.let_go();
-            landing
+            (landing, landed_in_guided)
         };
         if landing {
             // The autopilot's landing goes on: it ends on the ground.
             return Ok(());
         }
         self.require_link()?;
+        if landed_in_guided {
+            // Down in GUIDED: LAND disarms a landed aircraft at once (ArduCopter; PX4 disarms
+            // a landed one on its own), where LOITER would idle its motors on the ground.
+            return self.switch_mode(FlightMode::Land).map(|_| ());
+        }
         let _ = self.send(&encode::velocity(
             self.targets,
             Velocity::ZERO,
@@ -533,6 +572,8 @@ impl Vehicle for MavlinkVehicle {
         if !holds {
             return Err(VehicleError::NoAuthority);
         }
+        // Once per control tick, as the setpoints are.
+        self.refresh_gimbal_rate();
         if landing {
             // LAND flies the descent; a setpoint would be ignored, or worse taken for GUIDED.
             return Ok(());
@@ -541,6 +582,8 @@ impl Vehicle for MavlinkVehicle {
     }
 
     fn gimbal(&mut self, command: GimbalCommand) -> Result<(), VehicleError> {
+        // Whatever follows, the rate before this command ends here.
+        self.gimbal_rate = None;
         let (now, v2, known) = {
             let inner = self.shared.lock();
             (
@@ -572,6 +615,9 @@ impl Vehicle for MavlinkVehicle {
                 encode::gimbal_mount(self.targets, command, now, self.config.mount_rate_lead)
             }
         };
+        let turning = matches!(command, GimbalCommand::Speed { pan_dps, tilt_dps }
+            if pan_dps != 0.0 || tilt_dps != 0.0);
+        self.gimbal_rate = turning.then(|| (command, (self.clock)()));
         self.send(&message)
     }
 
@@ -599,6 +645,12 @@ impl Vehicle for MavlinkVehicle {
         self.require_link()?;
         if !self.shared.lock().link.holds_authority() {
             return Err(VehicleError::NoAuthority);
+        }
+        if self.config.precland == Precland::Alight {
+            // The commit flies on in GUIDED: the loop's setpoints take the aircraft down, the
+            // land detector says when it is there, and the release then disarms it.
+            self.shared.lock().link.set_touchdown(true);
+            return Ok(());
         }
         self.send(&encode::land(self.targets))?;
         let now = (self.clock)();
@@ -632,6 +684,14 @@ impl Vehicle for MavlinkVehicle {
 
     fn cancel_landing(&mut self) -> Result<(), VehicleError> {
         self.require_link()?;
+        {
+            let mut inner = self.shared.lock();
+            if inner.link.touching_down() {
+                // Still in GUIDED: the loop's next setpoint (a hover on abort) stops the descent.
+                inner.link.set_touchdown(false);
+                return Ok(());
+            }
+        }
         self.take_guided("the switch back to GUIDED / OFFBOARD")
     }
 }

@@ -255,7 +255,10 @@ fn send_telemetry(peer: &mut Peer) {
 fn every_message_alight_sends_and_reads_agrees_with_pymavlink() {
     let mut peer = Peer::start();
     peer.heartbeat(ARDUPILOT, LOITER);
-    let mut vehicle = MavlinkVehicle::connect(config(peer.port, ""), clock()).expect("connects");
+    // The commit as the autopilot's LAND, so that NAV_LAND is on the wire below.
+    let mut vehicle =
+        MavlinkVehicle::connect(config(peer.port, "[precland]\nmode = \"land\"\n"), clock())
+            .expect("connects");
 
     // alight's heartbeat and its stream requests.
     let hb = peer.expect("HEARTBEAT", |m| m["type"] == "HEARTBEAT");
@@ -500,6 +503,137 @@ fn wait_event_for(
         std::thread::sleep(Duration::from_millis(10));
     }
     false
+}
+
+#[test]
+fn a_commit_in_guided_flies_setpoints_to_the_ground_then_lands_to_disarm() {
+    let mut peer = Peer::start();
+    peer.heartbeat(ARDUPILOT, GUIDED);
+    let mut vehicle = MavlinkVehicle::connect(config(peer.port, ""), clock()).expect("connects");
+    send_telemetry(&mut peer);
+    until_ok("telemetry", || vehicle.telemetry());
+    until_ok("GUIDED", || vehicle.obtain_authority());
+    peer.expect_command(176);
+
+    // The commit (precland = "alight"): no NAV_LAND and no mode change; the setpoints go on.
+    vehicle.start_landing().unwrap();
+    let sink = Velocity {
+        forward_mps: 0.1,
+        right_mps: -0.2,
+        up_mps: -0.5,
+        yaw_rate_dps: 0.0,
+    };
+    vehicle.send_velocity(sink).unwrap();
+    let sp = peer.expect("the commit's setpoint", |m| {
+        assert!(
+            !(m["type"] == "COMMAND_LONG"
+                && [21, 176].contains(&m["fields"]["command"].as_u64().unwrap_or(0))),
+            "the commit changed the mode: {m}"
+        );
+        m["type"] == "SET_POSITION_TARGET_LOCAL_NED" && m["fields"]["vz"].as_f64() == Some(0.5)
+    });
+    fields_equal(&sp, &[("vx", 0.1), ("vy", -0.2), ("vz", 0.5)]);
+
+    // The land detector: ON_GROUND, still armed. alight reads it, then lets go with LAND,
+    // which disarms a landed ArduCopter.
+    peer.send(
+        "EXTENDED_SYS_STATE",
+        1,
+        json!({"vtol_state": 0, "landed_state": 1}),
+    );
+    until_ok("on the ground", || {
+        match vehicle.telemetry()?.flight_status {
+            FlightStatus::OnGround => Ok(()),
+            _ => Err(VehicleError::Timeout("ON_GROUND")),
+        }
+    });
+    vehicle.release_authority().unwrap();
+    let land = peer.expect("LAND on release", |m| {
+        m["type"] == "COMMAND_LONG" && m["fields"]["command"] == 176
+    });
+    fields_equal(&land, &[("param1", 1.0), ("param2", LAND as f32)]);
+    assert!(!vehicle.telemetry().unwrap().authority);
+}
+
+/// Autopilots time a gimbal rate out (a lost link must not leave the camera turning), and the
+/// loop sends a command only when it changes: the backend sends a rate again, once a second,
+/// as long as it lasts, and no more once another command replaced it.
+#[test]
+fn a_gimbal_rate_is_sent_again_while_it_lasts() {
+    let mut peer = Peer::start();
+    peer.heartbeat(ARDUPILOT, GUIDED);
+    let mut vehicle = MavlinkVehicle::connect(config(peer.port, ""), clock()).expect("connects");
+    send_telemetry(&mut peer);
+    until_ok("the gimbal's attitude", || match vehicle.telemetry() {
+        Ok(t) if t.gimbal != GimbalAngles::DOWN => Ok(()),
+        _ => Err(VehicleError::Timeout("gimbal")),
+    });
+    until_ok("GUIDED", || vehicle.obtain_authority());
+    let rate = |m: &Value| {
+        m["type"] == "GIMBAL_MANAGER_SET_PITCHYAW"
+            && m["fields"]["pitch_rate"].as_f64().is_some_and(|r| r < -0.1)
+    };
+    vehicle
+        .gimbal(GimbalCommand::Speed {
+            pan_dps: 0.0,
+            tilt_dps: -10.0,
+        })
+        .unwrap();
+    let first = peer.expect("the rate", rate);
+    let first_at = Instant::now();
+    // Control ticks: the rate goes out again about a second later.
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let again = std::thread::scope(|scope| {
+        scope.spawn(|| {
+            while !stop.load(std::sync::atomic::Ordering::SeqCst) {
+                vehicle.send_velocity(Velocity::ZERO).unwrap();
+                std::thread::sleep(Duration::from_millis(50));
+            }
+        });
+        let again = peer.expect("the rate again", rate);
+        stop.store(true, std::sync::atomic::Ordering::SeqCst);
+        again
+    });
+    assert!(
+        first_at.elapsed() >= Duration::from_millis(900),
+        "sent again after {:?}",
+        first_at.elapsed()
+    );
+    assert_eq!(again["fields"]["pitch_rate"], first["fields"]["pitch_rate"]);
+    // Replaced by a hold: ticks no longer send the rate.
+    vehicle.gimbal(GimbalCommand::Hold).unwrap();
+    peer.expect("the hold", |m| {
+        m["type"] == "GIMBAL_MANAGER_SET_PITCHYAW"
+            && m["fields"]["pitch_rate"].as_f64() == Some(0.0)
+    });
+    let until = Instant::now() + Duration::from_millis(2500);
+    while Instant::now() < until {
+        vehicle.send_velocity(Velocity::ZERO).unwrap();
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    while let Ok(m) = peer.lines.try_recv() {
+        assert!(!rate(&m), "the rate sent after the hold: {m}");
+    }
+}
+
+#[test]
+fn an_abort_during_a_guided_commit_hovers_and_lets_go_to_loiter() {
+    let mut peer = Peer::start();
+    peer.heartbeat(ARDUPILOT, GUIDED);
+    let mut vehicle = MavlinkVehicle::connect(config(peer.port, ""), clock()).expect("connects");
+    send_telemetry(&mut peer);
+    until_ok("telemetry", || vehicle.telemetry());
+    until_ok("GUIDED", || vehicle.obtain_authority());
+    peer.expect_command(176);
+    vehicle.start_landing().unwrap();
+    // In the air: the cancel keeps GUIDED (no mode change), the release goes to LOITER.
+    vehicle.cancel_landing().unwrap();
+    vehicle.send_velocity(Velocity::ZERO).unwrap();
+    vehicle.release_authority().unwrap();
+    let mode = peer.expect("the release's mode", |m| {
+        m["type"] == "COMMAND_LONG" && m["fields"]["command"] == 176
+    });
+    fields_equal(&mode, &[("param1", 1.0), ("param2", LOITER as f32)]);
 }
 
 #[test]

@@ -6,7 +6,7 @@ use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
 use alight_core::PadLayout;
 use alight_mavlink::config::RawMavlinkConfig;
 use alight_mavlink::{Clock, FlightMode, MavlinkConfig, MavlinkVehicle};
-use alight_sim::mavlink_fc::SimAutopilot;
+use alight_sim::mavlink_fc::{SimAutopilot, GIMBAL_RATE_TIMEOUT};
 use alight_sim::{Hardware, Scenario, Sim};
 use alight_vehicle::{FlightStatus, Vehicle, VehicleError};
 use std::collections::BTreeMap;
@@ -45,10 +45,12 @@ sensor = "zoom"
     Sim::new(&s, Hardware::h20t(), pads()[&s.pad.id].clone()).unwrap()
 }
 
-fn config(port: u16) -> MavlinkConfig {
+/// `extra`: more tables of mavlink.toml.
+fn config(port: u16, extra: &str) -> MavlinkConfig {
     let text = format!(
         "[link]\nconnection = \"udpout:127.0.0.1:{port}\"\nheartbeat_timeout_s = 3\n\
-         connect_timeout_s = 30\n[camera]\nzoom = \"continuous\"\nmin_zoom = 2.0\nmax_zoom = 23.0\n"
+         connect_timeout_s = 30\n[camera]\nzoom = \"continuous\"\nmin_zoom = 2.0\nmax_zoom = 23.0\n\
+         {extra}"
     );
     let path = Path::new("mavlink.toml");
     let raw: RawMavlinkConfig = alight_config::parse_toml(&text, path).unwrap();
@@ -71,12 +73,24 @@ fn ok<T>(r: Result<T, VehicleError>) -> Option<T> {
     r.ok()
 }
 
-#[test]
-fn the_simulated_arducopter_flies_what_alight_sends() {
+/// The world's flight controller and alight's backend connected to it.
+fn connected(extra: &str) -> (SimAutopilot, MavlinkVehicle) {
     let epoch = Instant::now();
     let clock: Clock = Arc::new(move || epoch.elapsed().mul_f64(SCALE));
     let fc = SimAutopilot::start(world(), clock.clone(), None).unwrap();
-    let mut vehicle = MavlinkVehicle::connect(config(fc.port()), clock.clone()).expect("connects");
+    let vehicle = MavlinkVehicle::connect(config(fc.port(), extra), clock).expect("connects");
+    (fc, vehicle)
+}
+
+/// The world's aircraft's ground velocity, north and east, m/s.
+fn ground_velocity(fc: &SimAutopilot) -> [f64; 2] {
+    let [vn, ve, _] = fc.sim().truth().velocity_ned_mps;
+    [vn, ve]
+}
+
+#[test]
+fn the_simulated_arducopter_flies_what_alight_sends() {
+    let (fc, mut vehicle) = connected("");
 
     // Telemetry: heading and gimbal as the world has them.
     let t = until("telemetry", || ok(vehicle.telemetry()));
@@ -143,6 +157,27 @@ fn the_simulated_arducopter_flies_what_alight_sends() {
         (fc.sim().truth().gimbal.theta_g_deg.abs() < 2.0).then_some(())
     });
 
+    // A rate turns the gimbal until GIMBAL_RATE_TIMEOUT without a new command, then it stops
+    // (as ArduPilot's mount times a MAVLink rate out): 10 deg/s for 3 s.
+    vehicle
+        .gimbal(GimbalCommand::Speed {
+            pan_dps: 10.0,
+            tilt_dps: 0.0,
+        })
+        .unwrap();
+    let sent = fc.sim().now();
+    let settled = sent + GIMBAL_RATE_TIMEOUT + Duration::from_millis(500);
+    until("past the rate's timeout", || {
+        (fc.sim().now() >= settled).then_some(())
+    });
+    let pan = fc.sim().truth().gimbal.phi_g_deg;
+    assert!((pan - 30.0).abs() < 3.0, "pan {pan}");
+    until("a second later", || {
+        (fc.sim().now() >= settled + Duration::from_secs(1)).then_some(())
+    });
+    let later = fc.sim().truth().gimbal.phi_g_deg;
+    assert!((later - pan).abs() < 0.1, "still turning: {pan} -> {later}");
+
     // Zoom in: CAMERA_SETTINGS brings the new factor back.
     let z0 = vehicle.telemetry().unwrap().zoom;
     vehicle.zoom(ZoomAction::In).unwrap();
@@ -161,12 +196,74 @@ fn the_simulated_arducopter_flies_what_alight_sends() {
         Err(VehicleError::NoAuthority)
     ));
 
-    // The commit: LAND to the ground, no confirmation asked; alight keeps authority through it.
+    // The commit (precland = "alight"): no LAND; alight's setpoints fly on in GUIDED, a
+    // sideways correction included, down to the ground.
     until("GUIDED again", || ok(vehicle.obtain_authority()));
+    vehicle.start_landing().unwrap();
+    let down_and_right = Velocity {
+        forward_mps: 0.0,
+        right_mps: 1.0,
+        up_mps: -3.0,
+        yaw_rate_dps: 0.0,
+    };
+    until("the correction flown during the commit", || {
+        vehicle.send_velocity(down_and_right).ok()?;
+        let [vn, ve] = ground_velocity(&fc);
+        let h = fc.sim().truth().heading_deg.to_radians();
+        let right = -vn * h.sin() + ve * h.cos();
+        ((right - 1.0).abs() < 0.2).then_some(())
+    });
+    assert_eq!(vehicle.flight_mode(), Some(FlightMode::Guided));
+    until("the skids down", || {
+        vehicle.send_velocity(down_and_right).ok()?;
+        (fc.sim().flight_status() != FlightStatus::InAir).then_some(())
+    });
+    let touched = fc.sim().now();
+    // alight reads "on the ground" from the land detector, which takes its second.
+    let landed = until("the land detector", || {
+        vehicle.send_velocity(down_and_right).ok()?;
+        let t = vehicle.telemetry().ok()?;
+        (t.flight_status == FlightStatus::OnGround).then_some(fc.sim().now())
+    });
+    assert!(
+        landed >= touched + Duration::from_millis(900),
+        "landed {landed:?}, touched {touched:?}"
+    );
+    assert!(fc.sim().touchdown().is_some());
+    // Landed in GUIDED, a setpoint no longer lifts it (ArduCopter takes off only on a takeoff
+    // command).
+    let climb = Velocity {
+        up_mps: 1.0,
+        ..Velocity::ZERO
+    };
+    let from = fc.sim().now();
+    until("half a second of climb setpoints", || {
+        vehicle.send_velocity(climb).ok()?;
+        (fc.sim().now() >= from + Duration::from_millis(500)).then_some(())
+    });
+    assert_eq!(fc.sim().flight_status(), FlightStatus::OnGround);
+    // Letting go of a landed aircraft: LAND, which disarms it.
+    vehicle.release_authority().unwrap();
+    until("LAND", || {
+        (vehicle.flight_mode() == Some(FlightMode::Land)).then_some(())
+    });
+    until("disarmed", || {
+        (vehicle.telemetry().ok()?.flight_status == FlightStatus::Stopped).then_some(())
+    });
+    assert_eq!(fc.sim().flight_status(), FlightStatus::Stopped);
+}
+
+#[test]
+fn precland_land_commits_with_the_autopilots_land() {
+    let (fc, mut vehicle) = connected("[precland]\nmode = \"land\"\n");
+    until("telemetry", || ok(vehicle.telemetry()));
+    // The commit: LAND to the ground, no confirmation asked; alight keeps authority through it.
+    until("GUIDED", || ok(vehicle.obtain_authority()));
     vehicle.start_landing().unwrap();
     until("LAND", || {
         (vehicle.flight_mode() == Some(FlightMode::Land)).then_some(())
     });
+    assert!(vehicle.telemetry().unwrap().authority);
     until("on the ground", || {
         (fc.sim().flight_status() != FlightStatus::InAir).then_some(())
     });
@@ -174,4 +271,7 @@ fn the_simulated_arducopter_flies_what_alight_sends() {
         (vehicle.telemetry().ok()?.flight_status != FlightStatus::InAir).then_some(())
     });
     assert!(fc.sim().touchdown().is_some());
+    until("disarmed", || {
+        (vehicle.telemetry().ok()?.flight_status == FlightStatus::Stopped).then_some(())
+    });
 }

@@ -12,6 +12,7 @@ use alight_onboard::mavlink_sim::{self, MavlinkWorld};
 use alight_service::{server, ServiceSettings, StartOptions};
 use alight_sim::mavlink_fc::SimAutopilot;
 use alight_sim::scenario::{Fault, Scenario};
+use alight_vehicle::FlightStatus;
 use common::{command_is_zero, has_event, Service, LANDINGS, SCENARIO, TOKEN};
 use std::time::Duration;
 
@@ -138,6 +139,16 @@ async fn landed_on_the_pad(f: &Flight) {
         touchdown.on_pad,
         "the aircraft touched down off the pad: {touchdown:?}"
     );
+    // Landed in GUIDED (precland = "alight"), alight let go with LAND: the motors stop.
+    let deadline = tokio::time::Instant::now() + SHORT;
+    while f.autopilot.sim().flight_status() != FlightStatus::Stopped {
+        assert!(
+            tokio::time::Instant::now() < deadline,
+            "the aircraft was never disarmed: {:?}",
+            f.autopilot.sim().flight_status()
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
