@@ -405,10 +405,12 @@ impl LinkState {
             return None;
         }
         let attitude_wxyz = self.attitude_wxyz?;
-        let flight_status = match (self.armed, self.landed) {
-            (false, _) => FlightStatus::Stopped,
-            (true, Some(MavLandedState::MAV_LANDED_STATE_ON_GROUND)) => FlightStatus::OnGround,
-            (true, _) => FlightStatus::InAir,
+        let flight_status = if !self.armed {
+            FlightStatus::Stopped
+        } else if self.landed_armed() {
+            FlightStatus::OnGround
+        } else {
+            FlightStatus::InAir
         };
         Some(Telemetry {
             time: self.attitude_at?,

@@ -134,8 +134,9 @@ pub struct MavlinkVehicle {
     targets: Targets,
     video: Option<VideoStream>,
     threads: Vec<JoinHandle<()>>,
-    /// The gimbal's rate command while it turns at one, and when it was last sent.
-    gimbal_rate: Option<(GimbalCommand, Duration)>,
+    /// The gimbal's rate command while it turns at one: the command, when it was last sent,
+    /// and how often it is due again.
+    gimbal_rate: Option<(GimbalCommand, Duration, Duration)>,
 }
 
 /// A gimbal rate is sent again this often while it lasts: autopilots time a rate target out
@@ -323,28 +324,14 @@ impl MavlinkVehicle {
         (self.clock)()
     }
 
-    /// Sends the gimbal's rate command again when it is due: every [`GIMBAL_RATE_REFRESH`] as
-    /// a rate (gimbal protocol v2), every call as the mount's angle a lead ahead (the mount
-    /// takes angles only, so a rate sent once would move it by the lead and stop).
+    /// Sends the gimbal's rate command again when it is due ([`MavlinkVehicle::gimbal`] says
+    /// how often).
     fn refresh_gimbal_rate(&mut self) {
-        let Some((command, sent)) = self.gimbal_rate else {
+        let Some((command, sent, every)) = self.gimbal_rate else {
             return;
-        };
-        let every = if self.uses_gimbal_v2() {
-            GIMBAL_RATE_REFRESH
-        } else {
-            Duration::ZERO
         };
         if (self.clock)().saturating_sub(sent) >= every {
             let _ = self.gimbal(command);
-        }
-    }
-
-    fn uses_gimbal_v2(&self) -> bool {
-        match self.config.gimbal_protocol {
-            GimbalProtocol::V2 => true,
-            GimbalProtocol::Mount => false,
-            GimbalProtocol::Auto => self.shared.lock().link.gimbal_v2,
         }
     }
 }
@@ -607,17 +594,22 @@ impl Vehicle for MavlinkVehicle {
                 )),
             }
         }
-        let message = match (self.config.gimbal_protocol, v2) {
-            (GimbalProtocol::V2, _) | (GimbalProtocol::Auto, true) => {
-                encode::gimbal_v2(self.targets, command, now)
-            }
-            (GimbalProtocol::Mount, _) | (GimbalProtocol::Auto, false) => {
-                encode::gimbal_mount(self.targets, command, now, self.config.mount_rate_lead)
-            }
+        // A rate is sent again while it lasts: every GIMBAL_RATE_REFRESH as a rate (protocol
+        // v2), every control tick as the mount's angle a lead ahead (the mount takes angles
+        // only, so a rate sent once would move it by the lead and stop).
+        let (message, every) = match (self.config.gimbal_protocol, v2) {
+            (GimbalProtocol::V2, _) | (GimbalProtocol::Auto, true) => (
+                encode::gimbal_v2(self.targets, command, now),
+                GIMBAL_RATE_REFRESH,
+            ),
+            (GimbalProtocol::Mount, _) | (GimbalProtocol::Auto, false) => (
+                encode::gimbal_mount(self.targets, command, now, self.config.mount_rate_lead),
+                Duration::ZERO,
+            ),
         };
         let turning = matches!(command, GimbalCommand::Speed { pan_dps, tilt_dps }
             if pan_dps != 0.0 || tilt_dps != 0.0);
-        self.gimbal_rate = turning.then(|| (command, (self.clock)()));
+        self.gimbal_rate = turning.then(|| (command, (self.clock)(), every));
         self.send(&message)
     }
 

@@ -505,15 +505,28 @@ fn wait_event_for(
     false
 }
 
-#[test]
-fn a_commit_in_guided_flies_setpoints_to_the_ground_then_lands_to_disarm() {
+/// An ArduPilot peer in GUIDED, its telemetry (the gimbal's attitude with it) read, and
+/// alight's backend holding authority.
+fn in_guided() -> (Peer, MavlinkVehicle) {
     let mut peer = Peer::start();
     peer.heartbeat(ARDUPILOT, GUIDED);
     let mut vehicle = MavlinkVehicle::connect(config(peer.port, ""), clock()).expect("connects");
     send_telemetry(&mut peer);
-    until_ok("telemetry", || vehicle.telemetry());
+    until_ok(
+        "the telemetry and the gimbal's attitude",
+        || match vehicle.telemetry() {
+            Ok(t) if t.gimbal != GimbalAngles::DOWN => Ok(()),
+            _ => Err(VehicleError::Timeout("telemetry")),
+        },
+    );
     until_ok("GUIDED", || vehicle.obtain_authority());
     peer.expect_command(176);
+    (peer, vehicle)
+}
+
+#[test]
+fn a_commit_in_guided_flies_setpoints_to_the_ground_then_lands_to_disarm() {
+    let (mut peer, mut vehicle) = in_guided();
 
     // The commit (precland = "alight"): no NAV_LAND and no mode change; the setpoints go on.
     vehicle.start_landing().unwrap();
@@ -560,15 +573,7 @@ fn a_commit_in_guided_flies_setpoints_to_the_ground_then_lands_to_disarm() {
 /// as long as it lasts, and no more once another command replaced it.
 #[test]
 fn a_gimbal_rate_is_sent_again_while_it_lasts() {
-    let mut peer = Peer::start();
-    peer.heartbeat(ARDUPILOT, GUIDED);
-    let mut vehicle = MavlinkVehicle::connect(config(peer.port, ""), clock()).expect("connects");
-    send_telemetry(&mut peer);
-    until_ok("the gimbal's attitude", || match vehicle.telemetry() {
-        Ok(t) if t.gimbal != GimbalAngles::DOWN => Ok(()),
-        _ => Err(VehicleError::Timeout("gimbal")),
-    });
-    until_ok("GUIDED", || vehicle.obtain_authority());
+    let (mut peer, mut vehicle) = in_guided();
     let rate = |m: &Value| {
         m["type"] == "GIMBAL_MANAGER_SET_PITCHYAW"
             && m["fields"]["pitch_rate"].as_f64().is_some_and(|r| r < -0.1)
@@ -618,13 +623,7 @@ fn a_gimbal_rate_is_sent_again_while_it_lasts() {
 
 #[test]
 fn an_abort_during_a_guided_commit_hovers_and_lets_go_to_loiter() {
-    let mut peer = Peer::start();
-    peer.heartbeat(ARDUPILOT, GUIDED);
-    let mut vehicle = MavlinkVehicle::connect(config(peer.port, ""), clock()).expect("connects");
-    send_telemetry(&mut peer);
-    until_ok("telemetry", || vehicle.telemetry());
-    until_ok("GUIDED", || vehicle.obtain_authority());
-    peer.expect_command(176);
+    let (mut peer, mut vehicle) = in_guided();
     vehicle.start_landing().unwrap();
     // In the air: the cancel keeps GUIDED (no mode change), the release goes to LOITER.
     vehicle.cancel_landing().unwrap();
