@@ -4,7 +4,7 @@
 
 use crate::link::Endpoint;
 use crate::modes::Autopilot;
-use crate::video::VideoConfig;
+use crate::video::{StreamConfig, VideoConfig};
 use alight_config::{Checker, ConfigError, ErrorKind};
 use alight_core::Sensor;
 use serde::Deserialize;
@@ -32,7 +32,21 @@ pub struct RawMavlinkConfig {
 #[serde(deny_unknown_fields)]
 pub struct RawVideo {
     pub url: String,
+    pub stream_id: Option<u8>,
     pub silence_s: Option<f64>,
+    /// A camera that streams each of its sensors separately: the others' streams.
+    pub wide: Option<RawStream>,
+    pub zoom: Option<RawStream>,
+    pub ir: Option<RawStream>,
+}
+
+/// One more sensor's stream of a multi-sensor camera (`[video.wide]`, `[video.zoom]`,
+/// `[video.ir]`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawStream {
+    pub url: String,
+    pub stream_id: u8,
 }
 
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -192,7 +206,7 @@ pub struct MavlinkConfig {
     pub mount_rate_lead: Duration,
     /// The camera's component (MAV_COMP_ID_CAMERA = 100).
     pub camera_component: u8,
-    /// The sensor the camera streams.
+    /// The sensor the camera streams at start (`video.url`'s).
     pub sensor: Sensor,
     pub zoom: ZoomKind,
     /// The zoom factors at CAMERA_SETTINGS's zoom levels 0 % and 100 %.
@@ -419,18 +433,80 @@ impl RawMavlinkConfig {
             min_zoom,
             max_zoom,
             precland: self.precland.mode.unwrap_or(Precland::Alight),
-            video: match self.video {
-                None => None,
-                Some(v) => {
-                    if v.url.trim().is_empty() || v.url.contains(char::is_whitespace) {
-                        return Err(out_of_range(file, "video.url", format!("must be a URL such as rtsp://192.168.144.25:8554/main.264 or udp://0.0.0.0:5600, got {:?}", v.url)));
-                    }
-                    Some(VideoConfig {
-                        url: v.url,
-                        silence: seconds(file, "video.silence_s", v.silence_s, 3.0, 0.5, 60.0)?,
-                    })
-                }
-            },
+            video: self
+                .video
+                .map(|v| v.validate(file, self.camera.sensor.unwrap_or(Sensor::Zoom)))
+                .transpose()?,
+        })
+    }
+}
+
+/// A stream's id in the camera protocol (VIDEO_STREAM_INFORMATION's `stream_id`).
+fn stream_id(file: &Path, key: &str, id: u8) -> Result<u8, ConfigError> {
+    if id == 0 {
+        return Err(out_of_range(
+            file,
+            key,
+            "must be in [1, 255], got 0 (0 asks for all of the camera's streams)",
+        ));
+    }
+    Ok(id)
+}
+
+impl RawVideo {
+    /// The streams, `camera.sensor`'s (`video.url`) first, each sensor at most once and each
+    /// stream id once.
+    fn validate(self, file: &Path, streamed: Sensor) -> Result<VideoConfig, ConfigError> {
+        let url = |key: &str, url: String| {
+            if url.trim().is_empty() || url.contains(char::is_whitespace) {
+                Err(out_of_range(file, key, format!("must be a URL such as rtsp://192.168.144.25:8554/main.264 or udp://0.0.0.0:5600, got {url:?}")))
+            } else {
+                Ok(url)
+            }
+        };
+        let mut streams = vec![StreamConfig {
+            sensor: streamed,
+            stream_id: stream_id(file, "video.stream_id", self.stream_id.unwrap_or(1))?,
+            url: url("video.url", self.url)?,
+        }];
+        for (sensor, raw) in [
+            (Sensor::Wide, self.wide),
+            (Sensor::Zoom, self.zoom),
+            (Sensor::Ir, self.ir),
+        ] {
+            let Some(raw) = raw else { continue };
+            let table = format!("video.{}", sensor.as_str());
+            if sensor == streamed {
+                return Err(out_of_range(
+                    file,
+                    &table,
+                    format!(
+                        "`camera.sensor` is \"{}\": its stream is `video.url`",
+                        sensor.as_str()
+                    ),
+                ));
+            }
+            let id_key = format!("{table}.stream_id");
+            let stream_id = stream_id(file, &id_key, raw.stream_id)?;
+            if let Some(other) = streams.iter().find(|s| s.stream_id == stream_id) {
+                return Err(out_of_range(
+                    file,
+                    &id_key,
+                    format!(
+                        "stream {stream_id} is already the {} sensor's",
+                        other.sensor.as_str()
+                    ),
+                ));
+            }
+            streams.push(StreamConfig {
+                sensor,
+                stream_id,
+                url: url(&format!("{table}.url"), raw.url)?,
+            });
+        }
+        Ok(VideoConfig {
+            streams,
+            silence: seconds(file, "video.silence_s", self.silence_s, 3.0, 0.5, 60.0)?,
         })
     }
 }
@@ -475,6 +551,32 @@ mod tests {
         );
     }
 
+    /// A camera that streams each sensor separately: `video.url` is `camera.sensor`'s, first.
+    #[test]
+    fn a_stream_per_sensor() {
+        let c = parse(
+            "[link]\nconnection = \"udpin:0.0.0.0:14550\"\n[camera]\nsensor = \"ir\"\nzoom = \"none\"\n\
+             [video]\nurl = \"udp://0.0.0.0:5600\"\nstream_id = 3\n\
+             [video.wide]\nurl = \"rtsp://192.168.144.25:8554/wide\"\nstream_id = 1\n",
+        )
+        .unwrap();
+        let video = c.video.unwrap();
+        let streams: Vec<(Sensor, u8, &str)> = video
+            .streams
+            .iter()
+            .map(|s| (s.sensor, s.stream_id, s.url.as_str()))
+            .collect();
+        assert_eq!(
+            streams,
+            [
+                (Sensor::Ir, 3, "udp://0.0.0.0:5600"),
+                (Sensor::Wide, 1, "rtsp://192.168.144.25:8554/wide")
+            ]
+        );
+        assert_eq!(video.stream(Sensor::Wide).map(|s| s.stream_id), Some(1));
+        assert!(video.stream(Sensor::Zoom).is_none());
+    }
+
     #[test]
     fn errors_name_the_key_and_the_reason() {
         let cases = [
@@ -486,7 +588,34 @@ mod tests {
             ("[link]\nconnection = \"tcp:127.0.0.1:5760\"\n[autopilot]\nkind = \"px4\"\nrelease_mode = \"brake\"\n[camera]\nzoom = \"none\"", "autopilot.release_mode", "no BRAKE"),
             ("[link]\nconnection = \"tcp:127.0.0.1:5760\"\nheartbeat_timeout_s = 0.5\n[camera]\nzoom = \"none\"", "link.heartbeat_timeout_s", "[1.5, 30]"),
         ];
+        let video = "[link]\nconnection = \"tcp:127.0.0.1:5760\"\n[camera]\nzoom = \"none\"\n[video]\nurl = \"udp://0.0.0.0:5600\"\n";
+        let cases = cases
+            .into_iter()
+            .map(|(t, k, r)| (t.to_string(), k, r))
+            .chain([
+                (
+                    format!("{video}[video.zoom]\nurl = \"udp://0.0.0.0:5601\"\nstream_id = 2"),
+                    "video.zoom",
+                    "its stream is `video.url`",
+                ),
+                (
+                    format!("{video}[video.wide]\nurl = \"udp://0.0.0.0:5601\"\nstream_id = 1"),
+                    "video.wide.stream_id",
+                    "already the zoom sensor's",
+                ),
+                (
+                    format!("{video}[video.ir]\nurl = \"udp://0.0.0.0:5601\"\nstream_id = 0"),
+                    "video.ir.stream_id",
+                    "all of the camera's streams",
+                ),
+                (
+                    format!("{video}[video.ir]\nurl = \" \"\nstream_id = 3"),
+                    "video.ir.url",
+                    "must be a URL",
+                ),
+            ]);
         for (text, key, reason) in cases {
+            let text = text.as_str();
             let e = parse(text).unwrap_err();
             assert_eq!(e.key, key, "{text}: {e}");
             assert!(e.reason.contains(reason), "{text}: {e}");

@@ -245,6 +245,22 @@ pub fn zoom(t: Targets, action: ZoomAction) -> Option<MavMessage> {
     ))
 }
 
+/// MAV_CMD_VIDEO_START_STREAMING (`start`) or MAV_CMD_VIDEO_STOP_STREAMING for the camera's
+/// stream `stream_id`.
+pub fn video_streaming(t: Targets, stream_id: u8, start: bool) -> MavMessage {
+    let cmd = if start {
+        MavCmd::MAV_CMD_VIDEO_START_STREAMING
+    } else {
+        MavCmd::MAV_CMD_VIDEO_STOP_STREAMING
+    };
+    command(
+        t.system,
+        t.camera,
+        cmd,
+        [f32::from(stream_id), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

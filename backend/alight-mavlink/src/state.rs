@@ -130,6 +130,16 @@ impl LinkState {
         }
     }
 
+    /// The sensor whose stream alight watches.
+    pub fn sensor(&self) -> alight_core::Sensor {
+        self.sensor
+    }
+
+    /// The stream of `sensor` is the one watched now.
+    pub fn show(&mut self, sensor: alight_core::Sensor) {
+        self.sensor = sensor;
+    }
+
     /// The zoom sensor's factor from the newest CAMERA_SETTINGS (1 before any).
     pub fn zoom_factor(&self) -> f64 {
         self.zoom_factor
@@ -420,7 +430,12 @@ impl LinkState {
             velocity_ned_mps: self.velocity_ned.unwrap_or([0.0; 3]),
             sticks: self.sticks,
             sensor: self.sensor,
-            zoom: self.zoom_factor,
+            // As on DJI: only the zoom sensor zooms; the others count as 1.
+            zoom: if self.sensor == alight_core::Sensor::Zoom {
+                self.zoom_factor
+            } else {
+                1.0
+            },
             authority: self.holds_authority(),
         })
     }

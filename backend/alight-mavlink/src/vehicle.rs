@@ -199,7 +199,7 @@ impl MavlinkVehicle {
             );
         }
         let video = match &config.video {
-            Some(v) => Some(VideoStream::start(v, config.sensor, clock.clone())?),
+            Some(v) => Some(VideoStream::start(&v.streams[0], v.silence, clock.clone())?),
             None => {
                 tracing::warn!(
                     "mavlink.toml has no [video]: no frames, so alight cannot see the pad"
@@ -451,6 +451,7 @@ fn report_ack(ack: &mavlink::common::COMMAND_ACK_DATA, events: &mut Vec<VehicleE
         MavCmd::MAV_CMD_NAV_LAND => VehicleCall::StartLanding,
         MavCmd::MAV_CMD_DO_MOUNT_CONTROL => VehicleCall::Gimbal,
         MavCmd::MAV_CMD_SET_CAMERA_ZOOM => VehicleCall::Zoom,
+        MavCmd::MAV_CMD_VIDEO_START_STREAMING => VehicleCall::SetStream,
         _ => return,
     };
     events.push(VehicleEvent::CommandFailed {
@@ -613,14 +614,41 @@ impl Vehicle for MavlinkVehicle {
         self.send(&message)
     }
 
+    /// A camera that streams each sensor separately (`[video.wide]` and the like): the stream
+    /// shown stops (MAV_CMD_VIDEO_STOP_STREAMING), the other starts
+    /// (MAV_CMD_VIDEO_START_STREAMING) and its URL is opened; the old stream's reader and
+    /// decoder end off the caller's thread. A camera with one stream shows one sensor.
     fn set_stream(&mut self, sensor: Sensor) -> Result<(), VehicleError> {
-        if sensor == self.config.sensor {
-            Ok(())
-        } else {
-            Err(VehicleError::Unsupported(
-                "switching this camera's stream to another sensor",
-            ))
+        let shown = self.shared.lock().link.sensor();
+        if sensor == shown {
+            return Ok(());
         }
+        let unsupported = VehicleError::Unsupported(
+            "switching to a sensor mavlink.toml gives no stream of ([video.wide], [video.zoom], [video.ir])",
+        );
+        let Some(video) = &self.config.video else {
+            return Err(unsupported);
+        };
+        let (Some(from), Some(to)) = (video.stream(shown), video.stream(sensor)) else {
+            return Err(unsupported);
+        };
+        self.require_link()?;
+        self.send(&encode::video_streaming(
+            self.targets,
+            from.stream_id,
+            false,
+        ))?;
+        self.send(&encode::video_streaming(self.targets, to.stream_id, true))?;
+        let stream = VideoStream::start(to, video.silence, self.clock.clone())
+            .map_err(|e| VehicleError::Io(format!("the {} stream: {e}", sensor.as_str())))?;
+        if let Some(old) = self.video.replace(stream) {
+            let _ = std::thread::Builder::new()
+                .name("mavlink-video-end".into())
+                .spawn(move || drop(old));
+        }
+        self.shared.lock().link.show(sensor);
+        tracing::info!(sensor = sensor.as_str(), url = %to.url, "camera stream switched");
+        Ok(())
     }
 
     fn zoom(&mut self, action: ZoomAction) -> Result<(), VehicleError> {

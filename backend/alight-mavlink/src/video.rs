@@ -39,10 +39,28 @@ pub const ANALYZE_DURATION: Duration = Duration::from_millis(500);
 /// The validated `[video]` table.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct VideoConfig {
-    /// What libavformat opens: `rtsp://192.168.144.25:8554/main.264`, `udp://0.0.0.0:5600`.
-    pub url: String,
+    /// The camera's streams: the one of `camera.sensor` first, then, on a camera that streams
+    /// each sensor separately, the others'.
+    pub streams: Vec<StreamConfig>,
     /// No packet for this long: the stream is opened again.
     pub silence: Duration,
+}
+
+impl VideoConfig {
+    /// The stream that shows `sensor`, if the camera has one.
+    pub fn stream(&self, sensor: Sensor) -> Option<&StreamConfig> {
+        self.streams.iter().find(|s| s.sensor == sensor)
+    }
+}
+
+/// One sensor's stream.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct StreamConfig {
+    pub sensor: Sensor,
+    /// Its id in the camera protocol (VIDEO_STREAM_INFORMATION, MAV_CMD_VIDEO_START_STREAMING).
+    pub stream_id: u8,
+    /// What libavformat opens: `rtsp://192.168.144.25:8554/main.264`, `udp://0.0.0.0:5600`.
+    pub url: String,
 }
 
 /// The reader and decoder of one stream.
@@ -64,8 +82,8 @@ impl VideoStream {
     /// Starts the decoder and the reader; returns at once (the stream is opened on the reader's
     /// thread). `clock` stamps arrivals on the loop's clock.
     pub fn start(
-        config: &VideoConfig,
-        sensor: Sensor,
+        stream: &StreamConfig,
+        silence: Duration,
         clock: crate::Clock,
     ) -> Result<VideoStream, VideoError> {
         let pipeline = VideoPipeline::start()?;
@@ -75,10 +93,10 @@ impl VideoStream {
         let stop = Arc::new(AtomicBool::new(false));
         let counts = Arc::new(Counts::default());
         let reader = {
-            let (config, stop, counts) = (config.clone(), stop.clone(), counts.clone());
+            let (stream, stop, counts) = (stream.clone(), stop.clone(), counts.clone());
             std::thread::Builder::new()
                 .name("mavlink-video".into())
-                .spawn(move || read_loop(&config, sensor, &clock, &input, stop, &counts))
+                .spawn(move || read_loop(&stream, silence, &clock, &input, stop, &counts))
                 .map_err(|e| VideoError::Thread(e.to_string()))?
         };
         Ok(VideoStream {
@@ -211,8 +229,8 @@ fn open(url: &CString, watch: &Watch) -> Result<ff::format::context::Input, ff::
 }
 
 fn read_loop(
-    config: &VideoConfig,
-    sensor: Sensor,
+    config: &StreamConfig,
+    silence: Duration,
     clock: &crate::Clock,
     input: &VideoInput,
     stop: Arc<AtomicBool>,
@@ -230,7 +248,7 @@ fn read_loop(
     let watch = Watch {
         stop,
         epoch: Instant::now(),
-        silence: config.silence,
+        silence,
         alive_ms: AtomicU64::new(0),
     };
     let mut logged_failure = false;
@@ -272,7 +290,7 @@ fn read_loop(
                 .then(|| std::slice::from_raw_parts(data, size as usize).to_vec())
         };
         if let Some(extra) = extradata {
-            input.push(clock(), sensor, &extra);
+            input.push(clock(), config.sensor, &extra);
         }
         tracing::info!(url = %config.url, "video stream open");
         logged_failure = false;
@@ -286,8 +304,11 @@ fn read_loop(
                         continue;
                     }
                     watch.touch();
+                    if watch.stopped() {
+                        break;
+                    }
                     if let Some(data) = packet.data() {
-                        input.push(clock(), sensor, data);
+                        input.push(clock(), config.sensor, data);
                         counts.packets.fetch_add(1, Ordering::Relaxed);
                     }
                 }
@@ -319,16 +340,26 @@ mod tests {
         socket.local_addr().unwrap().port()
     }
 
+    /// A UDP stream of `sensor` on the loopback `port`.
+    fn on_port(sensor: Sensor, port: u16) -> StreamConfig {
+        StreamConfig {
+            sensor,
+            stream_id: 1,
+            url: format!("udp://127.0.0.1:{port}"),
+        }
+    }
+
     #[test]
     fn an_h264_stream_over_udp_becomes_frames_stamped_on_arrival() {
         let port = free_port();
-        let config = VideoConfig {
-            url: format!("udp://127.0.0.1:{port}"),
-            silence: Duration::from_secs(3),
-        };
         let epoch = Instant::now();
         let clock: crate::Clock = Arc::new(move || epoch.elapsed());
-        let stream = VideoStream::start(&config, Sensor::Zoom, clock.clone()).unwrap();
+        let stream = VideoStream::start(
+            &on_port(Sensor::Zoom, port),
+            Duration::from_secs(3),
+            clock.clone(),
+        )
+        .unwrap();
         let packets = encode_gdr_stream(320, 240, 30).unwrap();
         let sender = UdpSocket::bind("127.0.0.1:0").unwrap();
         let gimbal = GimbalAngles::from_dji(-30.0, 5.0);
@@ -369,13 +400,9 @@ mod tests {
         use alight_psdk::video::synthetic::joined_mid_stream;
         let port = free_port();
         let silence = Duration::from_secs(3);
-        let config = VideoConfig {
-            url: format!("udp://127.0.0.1:{port}"),
-            silence,
-        };
         let epoch = Instant::now();
         let clock: crate::Clock = Arc::new(move || epoch.elapsed());
-        let stream = VideoStream::start(&config, Sensor::Ir, clock).unwrap();
+        let stream = VideoStream::start(&on_port(Sensor::Ir, port), silence, clock).unwrap();
         let packets = encode_gdr_stream(320, 240, 60).unwrap();
         let tail = joined_mid_stream(&packets).expect("repeated SPS");
         let sender = UdpSocket::bind("127.0.0.1:0").unwrap();
@@ -424,13 +451,13 @@ mod tests {
     #[test]
     fn a_silent_stream_lets_go_on_drop() {
         let port = free_port();
-        let config = VideoConfig {
-            url: format!("udp://127.0.0.1:{port}"),
-            silence: Duration::from_secs(60),
-        };
         let epoch = Instant::now();
-        let stream =
-            VideoStream::start(&config, Sensor::Ir, Arc::new(move || epoch.elapsed())).unwrap();
+        let stream = VideoStream::start(
+            &on_port(Sensor::Ir, port),
+            Duration::from_secs(60),
+            Arc::new(move || epoch.elapsed()),
+        )
+        .unwrap();
         // Dropped while libavformat waits for the first datagram: the interrupt ends the wait.
         let (tx, rx) = std::sync::mpsc::channel();
         std::thread::spawn(move || {

@@ -4,9 +4,10 @@
 
 use alight_core::command::{GimbalCommand, Velocity, ZoomAction};
 use alight_core::PadLayout;
+use alight_core::Sensor;
 use alight_mavlink::config::RawMavlinkConfig;
 use alight_mavlink::{Clock, FlightMode, MavlinkConfig, MavlinkVehicle};
-use alight_sim::mavlink_fc::{SimAutopilot, GIMBAL_RATE_TIMEOUT};
+use alight_sim::mavlink_fc::{CameraStream, SimAutopilot, GIMBAL_RATE_TIMEOUT};
 use alight_sim::{Hardware, Scenario, Sim};
 use alight_vehicle::{FlightStatus, Vehicle, VehicleError};
 use std::collections::BTreeMap;
@@ -77,7 +78,7 @@ fn ok<T>(r: Result<T, VehicleError>) -> Option<T> {
 fn connected(extra: &str) -> (SimAutopilot, MavlinkVehicle) {
     let epoch = Instant::now();
     let clock: Clock = Arc::new(move || epoch.elapsed().mul_f64(SCALE));
-    let fc = SimAutopilot::start(world(), clock.clone(), None).unwrap();
+    let fc = SimAutopilot::start(world(), clock.clone(), Vec::new()).unwrap();
     let vehicle = MavlinkVehicle::connect(config(fc.port(), extra), clock).expect("connects");
     (fc, vehicle)
 }
@@ -274,4 +275,64 @@ fn precland_land_commits_with_the_autopilots_land() {
     until("disarmed", || {
         (vehicle.telemetry().ok()?.flight_status == FlightStatus::Stopped).then_some(())
     });
+}
+
+/// A free loopback UDP port (bound, read, let go).
+fn free_port() -> u16 {
+    let socket = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    socket.local_addr().unwrap().port()
+}
+
+/// A camera with a stream per sensor (the zoom's id 1, the wide's id 2): `set_stream` stops the
+/// one shown and starts the other over MAVLink, the world's camera switches, and the frames that
+/// come are the new sensor's, at zoom 1; and back. A sensor with no stream is refused.
+#[test]
+fn a_camera_with_a_stream_per_sensor_switches_streams() {
+    let (zoom_port, wide_port) = (free_port(), free_port());
+    let epoch = Instant::now();
+    let clock: Clock = Arc::new(move || epoch.elapsed().mul_f64(SCALE));
+    let to = |port: u16| ([127, 0, 0, 1], port).into();
+    let streams = vec![
+        CameraStream {
+            stream_id: 1,
+            sensor: Sensor::Zoom,
+            to: to(zoom_port),
+        },
+        CameraStream {
+            stream_id: 2,
+            sensor: Sensor::Wide,
+            to: to(wide_port),
+        },
+    ];
+    let fc = SimAutopilot::start(world(), clock.clone(), streams).unwrap();
+    let extra = format!(
+        "[video]\nurl = \"udp://127.0.0.1:{zoom_port}\"\nstream_id = 1\n\
+         [video.wide]\nurl = \"udp://127.0.0.1:{wide_port}\"\nstream_id = 2\n"
+    );
+    let mut vehicle = MavlinkVehicle::connect(config(fc.port(), &extra), clock).expect("connects");
+    let frame_of = |vehicle: &mut MavlinkVehicle, sensor: Sensor| {
+        until(
+            &format!("a frame of the {} sensor", sensor.as_str()),
+            || vehicle.latest_frame().filter(|f| f.sensor == sensor),
+        )
+    };
+    let zoom = frame_of(&mut vehicle, Sensor::Zoom);
+    assert!(zoom.zoom >= 2.0, "the zoom sensor's factor {}", zoom.zoom);
+
+    vehicle.set_stream(Sensor::Wide).unwrap();
+    let t = vehicle.telemetry().unwrap();
+    assert_eq!((t.sensor, t.zoom), (Sensor::Wide, 1.0));
+    let wide = frame_of(&mut vehicle, Sensor::Wide);
+    assert_eq!(wide.zoom, 1.0);
+    assert_eq!(fc.sim().truth().sensor, Sensor::Wide, "the world's camera");
+
+    vehicle.set_stream(Sensor::Zoom).unwrap();
+    frame_of(&mut vehicle, Sensor::Zoom);
+    assert_eq!(fc.sim().truth().sensor, Sensor::Zoom, "the world's camera");
+
+    assert!(matches!(
+        vehicle.set_stream(Sensor::Ir),
+        Err(VehicleError::Unsupported(_))
+    ));
+    assert_eq!(vehicle.telemetry().unwrap().sensor, Sensor::Zoom);
 }

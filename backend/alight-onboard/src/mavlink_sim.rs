@@ -11,7 +11,7 @@ use alight_mavlink::config::RawMavlinkConfig;
 use alight_mavlink::MavlinkVehicle;
 use alight_service::flight::LoopPilot;
 use alight_service::{OperatorActions, Pilot, ServiceError};
-use alight_sim::mavlink_fc::SimAutopilot;
+use alight_sim::mavlink_fc::{CameraStream, SimAutopilot};
 use alight_sim::{liveview, Scenario, Touchdown, Truth};
 use std::net::UdpSocket;
 use std::ops::ControlFlow;
@@ -29,20 +29,34 @@ pub struct MavlinkWorld {
     pub time_scale: f64,
 }
 
-/// The `mavlink.toml` of a simulated world: the flight controller's port, the scenario's
-/// streaming sensor (its zoom range from the camera file), the video port.
-fn settings_text(autopilot_port: u16, video_port: u16, sensor: Sensor, zoom: (f64, f64)) -> String {
-    let camera = match sensor {
-        Sensor::Zoom => format!(
-            "sensor = \"zoom\"\nzoom = \"continuous\"\nmin_zoom = {}\nmax_zoom = {}",
-            zoom.0, zoom.1
-        ),
-        other => format!("sensor = \"{}\"\nzoom = \"none\"", other.as_str()),
-    };
-    format!(
+/// The world's camera, an H20T behind a MAVLink camera: a stream per sensor (ids in this
+/// order from 1), one shown at a time.
+const STREAMED: [Sensor; 3] = [Sensor::Wide, Sensor::Zoom, Sensor::Ir];
+
+/// The `mavlink.toml` of a simulated world: the flight controller's port, the camera's zoom
+/// range (the camera file's), the scenario's starting sensor's stream as `video.url` and the
+/// others' as `[video.<sensor>]`.
+fn settings_text(
+    autopilot_port: u16,
+    streams: &[CameraStream],
+    shown: Sensor,
+    zoom: (f64, f64),
+) -> String {
+    let url = |c: &CameraStream| format!("url = \"udp://{}\"\nstream_id = {}\n", c.to, c.stream_id);
+    let mut text = format!(
         "[link]\nconnection = \"udpout:127.0.0.1:{autopilot_port}\"\nconnect_timeout_s = 60\n\
-         [camera]\n{camera}\n[video]\nurl = \"udp://127.0.0.1:{video_port}\"\n"
-    )
+         [camera]\nsensor = \"{}\"\nzoom = \"continuous\"\nmin_zoom = {}\nmax_zoom = {}\n[video]\n",
+        shown.as_str(),
+        zoom.0,
+        zoom.1
+    );
+    if let Some(c) = streams.iter().find(|c| c.sensor == shown) {
+        text.push_str(&url(c));
+    }
+    for c in streams.iter().filter(|c| c.sensor != shown) {
+        text.push_str(&format!("[video.{}]\n{}", c.sensor.as_str(), url(c)));
+    }
+    text
 }
 
 /// Builds the world for `scenario` and connects alight's MAVLink backend to it (blocking: up to
@@ -57,17 +71,21 @@ pub fn world(
     let zoom_range = sim.hardware().rig.zoom.zoom_range();
     let epoch = Instant::now();
     let clock: alight_mavlink::Clock = Arc::new(move || epoch.elapsed().mul_f64(time_scale));
-    let video_port = UdpSocket::bind("127.0.0.1:0")
-        .and_then(|s| s.local_addr())
-        .map_err(|e| ServiceError::setup("a port for the video", e))?
-        .port();
-    let autopilot = SimAutopilot::start(
-        sim,
-        clock.clone(),
-        Some(([127, 0, 0, 1], video_port).into()),
-    )
-    .map_err(|e| ServiceError::setup("the simulated flight controller", e))?;
-    let text = settings_text(autopilot.port(), video_port, scenario.sensor, zoom_range);
+    let mut streams = Vec::new();
+    for (sensor, stream_id) in STREAMED.into_iter().zip(1..) {
+        let port = UdpSocket::bind("127.0.0.1:0")
+            .and_then(|s| s.local_addr())
+            .map_err(|e| ServiceError::setup("a port for the video", e))?
+            .port();
+        streams.push(CameraStream {
+            stream_id,
+            sensor,
+            to: ([127, 0, 0, 1], port).into(),
+        });
+    }
+    let autopilot = SimAutopilot::start(sim, clock.clone(), streams.clone())
+        .map_err(|e| ServiceError::setup("the simulated flight controller", e))?;
+    let text = settings_text(autopilot.port(), &streams, scenario.sensor, zoom_range);
     let path = Path::new("mavlink.toml (simulated)");
     let raw: RawMavlinkConfig = alight_config::parse_toml(&text, path)
         .map_err(|e| ServiceError::setup("the MAVLink settings", e))?;

@@ -28,7 +28,12 @@
 //! - telemetry at the rates MAV_CMD_SET_MESSAGE_INTERVAL asks for;
 //! - the camera's video, when asked for: each frame the world delivers (late, as its
 //!   `[liveview]` says), encoded with libx264 as raw H.264 over UDP in datagrams of at most
-//!   [`VIDEO_DATAGRAM`] bytes, as a camera's stream to `udp://` reaches a companion computer.
+//!   [`VIDEO_DATAGRAM`] bytes, as a camera's stream to `udp://` reaches a companion computer;
+//! - a camera with a stream per sensor ([`CameraStream`]; the H20T's wide, zoom and IR, one
+//!   shown at a time as on DJI): MAV_CMD_VIDEO_START_STREAMING switches the camera to that
+//!   stream's sensor (after the camera's own switch delay) and a fresh encoder sends it to
+//!   that stream's address; MAV_CMD_VIDEO_STOP_STREAMING stops the stream shown; a frame of
+//!   another sensor than the started stream's is not sent.
 //!
 //! The world's clock follows the `clock` given to [`SimAutopilot::start`] (the loop's, so
 //! arrival stamps and the world agree), stepped in [`STEP`]s.
@@ -36,7 +41,7 @@
 use crate::liveview::{H264Encoder, H264Spec};
 use crate::Sim;
 use alight_core::angle::wrap_deg;
-use alight_core::{GimbalCommand, Velocity, ZoomAction};
+use alight_core::{GimbalCommand, Sensor, Velocity, ZoomAction};
 use alight_vehicle::{FlightStatus, Vehicle, VehicleEvent};
 use mavlink::common::*;
 use mavlink::peek_reader::PeekReader;
@@ -73,6 +78,17 @@ const BRAKE: u32 = 17;
 /// The largest video datagram (an Ethernet MTU's worth).
 pub const VIDEO_DATAGRAM: usize = 1400;
 
+/// One of the camera's video streams.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CameraStream {
+    /// Its id in the camera protocol (MAV_CMD_VIDEO_START_STREAMING's first parameter).
+    pub stream_id: u8,
+    /// The sensor it shows.
+    pub sensor: Sensor,
+    /// Where its H.264 goes.
+    pub to: SocketAddr,
+}
+
 /// The clock the world follows.
 pub type Clock = Arc<dyn Fn() -> Duration + Send + Sync>;
 
@@ -86,12 +102,14 @@ pub struct SimAutopilot {
 
 impl SimAutopilot {
     /// Binds 127.0.0.1 on a free port and starts the world; the aircraft starts in LOITER.
-    /// `video_to`: where the camera's H.264 goes (none: no frames are rendered).
-    pub fn start(sim: Sim, clock: Clock, video_to: Option<SocketAddr>) -> io::Result<SimAutopilot> {
+    /// `video`: the camera's streams, the starting sensor's streaming from the start (none: no
+    /// frames are rendered).
+    pub fn start(sim: Sim, clock: Clock, video: Vec<CameraStream>) -> io::Result<SimAutopilot> {
         let socket = UdpSocket::bind("127.0.0.1:0")?;
         socket.set_read_timeout(Some(Duration::from_millis(2)))?;
         let port = socket.local_addr()?.port();
         let mut sim = sim;
+        let shown = sim.truth().sensor;
         sim.set_position_controlled(true);
         sim.set_link_outside(true);
         let sim = Arc::new(Mutex::new(sim));
@@ -101,7 +119,7 @@ impl SimAutopilot {
             std::thread::Builder::new()
                 .name("sim-autopilot".into())
                 .spawn(move || {
-                    let mut fc = FlightController::new(socket, video_to);
+                    let mut fc = FlightController::new(socket, video, shown);
                     while !stop.load(Ordering::SeqCst) {
                         fc.run_once(&sim, &clock);
                     }
@@ -152,9 +170,19 @@ struct FlightController {
     contact_since: Option<Duration>,
     /// The land detector has fired (ArduCopter's `land_complete`).
     landed: bool,
-    video: Option<(SocketAddr, H264Encoder)>,
+    /// The camera's streams, and the one streaming with its encoder.
+    streams: Vec<CameraStream>,
+    streaming: Option<(CameraStream, H264Encoder)>,
     /// The receive buffer (a UDP datagram's largest size).
     datagram: Vec<u8>,
+}
+
+/// The camera's encoder for a stream that starts.
+fn encoder() -> H264Encoder {
+    H264Encoder::new(H264Spec {
+        bitrate_bps: 4_000_000,
+        refresh_frames: 30,
+    })
 }
 
 fn lock(sim: &Mutex<Sim>) -> MutexGuard<'_, Sim> {
@@ -162,7 +190,7 @@ fn lock(sim: &Mutex<Sim>) -> MutexGuard<'_, Sim> {
 }
 
 impl FlightController {
-    fn new(socket: UdpSocket, video_to: Option<SocketAddr>) -> FlightController {
+    fn new(socket: UdpSocket, streams: Vec<CameraStream>, shown: Sensor) -> FlightController {
         let mut intervals = HashMap::new();
         // What ArduCopter streams before anyone asks (its SRx defaults, roughly).
         intervals.insert(HEARTBEAT_DATA::ID, Duration::from_secs(1));
@@ -182,13 +210,11 @@ impl FlightController {
             contact_since: None,
             landed: false,
             datagram: vec![0; 65_536],
-            video: video_to.map(|to| {
-                let spec = H264Spec {
-                    bitrate_bps: 4_000_000,
-                    refresh_frames: 30,
-                };
-                (to, H264Encoder::new(spec))
-            }),
+            streaming: streams
+                .iter()
+                .find(|c| c.sensor == shown)
+                .map(|c| (*c, encoder())),
+            streams,
         }
     }
 
@@ -234,7 +260,7 @@ impl FlightController {
         if !self.link_down {
             self.stream(s);
         }
-        if self.video.is_some() && !self.link_down {
+        if !self.streams.is_empty() && !self.link_down {
             if let Some(frame) = s.latest_frame() {
                 let rate = s.hardware().camera.frame_rate(frame.sensor);
                 self.send_frame(&frame, rate);
@@ -262,9 +288,14 @@ impl FlightController {
     }
 
     fn send_frame(&mut self, frame: &alight_vehicle::Frame, rate_hz: f64) {
-        let Some((to, encoder)) = self.video.as_mut() else {
+        let Some((stream, encoder)) = self.streaming.as_mut() else {
             return;
         };
+        if frame.sensor != stream.sensor {
+            // Taken before the camera's switch to the started stream's sensor.
+            return;
+        }
+        let to = stream.to;
         let Some(plane) = frame.gray_plane() else {
             return;
         };
@@ -284,7 +315,7 @@ impl FlightController {
         match encoder.encode(&gray, frame.width, frame.height, rate_hz) {
             Ok(bytes) => {
                 for chunk in bytes.chunks(VIDEO_DATAGRAM) {
-                    let _ = self.socket.send_to(chunk, *to);
+                    let _ = self.socket.send_to(chunk, to);
                 }
             }
             Err(e) => tracing::warn!(error = %e, "simulated camera: H.264 encoding failed"),
@@ -394,8 +425,14 @@ impl FlightController {
             }
             MavMessage::COMMAND_LONG(c) => {
                 let result = self.command(c, sim);
+                // The camera answers its own commands.
+                let from = if c.target_component == CAMERA {
+                    CAMERA
+                } else {
+                    AUTOPILOT
+                };
                 self.send(
-                    AUTOPILOT,
+                    from,
                     &MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
                         command: c.command,
                         result,
@@ -492,6 +529,29 @@ impl FlightController {
                     Ok(()) => MavResult::MAV_RESULT_ACCEPTED,
                     Err(_) => MavResult::MAV_RESULT_FAILED,
                 }
+            }
+            MavCmd::MAV_CMD_VIDEO_START_STREAMING => {
+                let id = c.param1 as u8;
+                match self.streams.iter().find(|c| c.stream_id == id) {
+                    Some(stream) => {
+                        let _ = s.set_stream(stream.sensor);
+                        self.streaming = Some((*stream, encoder()));
+                        MavResult::MAV_RESULT_ACCEPTED
+                    }
+                    None => MavResult::MAV_RESULT_DENIED,
+                }
+            }
+            MavCmd::MAV_CMD_VIDEO_STOP_STREAMING => {
+                // 0 stops every stream.
+                let id = c.param1 as u8;
+                if self
+                    .streaming
+                    .as_ref()
+                    .is_some_and(|(c, _)| id == 0 || c.stream_id == id)
+                {
+                    self.streaming = None;
+                }
+                MavResult::MAV_RESULT_ACCEPTED
             }
             MavCmd::MAV_CMD_DO_MOUNT_CONTROL => {
                 drop(s);
