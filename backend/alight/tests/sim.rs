@@ -89,23 +89,12 @@ fn shards_merged_and_parallel_runs_equal_one_sequential_batch() {
     assert!(err.contains("a shard is missing"), "{err}");
 }
 
-/// `--vehicle mavlink --log`: the flight through the MAVLink path (the simulated ArduCopter on
-/// loopback UDP, the loop on the wall clock) writes the lock-step runs' log: a header, then one
-/// line per tick with the world's truth, which `alight replay` reproduces exactly, ending in the
-/// mode the run reports.
-#[test]
-fn a_flight_through_mavlink_writes_a_log_that_replays() {
+/// A flight through the MAVLink path at 2x (`alight sim --vehicle mavlink --log`) of the
+/// scenario `text` named `name` at seed `seed`: its run in the JSON, and its log's text.
+fn through_mavlink(name: &str, seed: u64, text: &str) -> (serde_json::Value, String) {
     let dir = tempfile::tempdir().expect("temp dir");
-    let scenario = dir.path().join("short.toml");
-    // 12 s of searching for, aiming at and approaching the IR pad (world time; 6 s at 2x).
-    std::fs::write(
-        &scenario,
-        "name = \"short\"\nseed = 3\ntime_limit_s = 12\n\
-         [start]\ndistance_m = 10\naltitude_m = 15\nbearing_deg = 20\nheading_deg = 0\n\
-         gimbal_pitch_deg = -60\n[pad]\nid = \"active-ir\"\nside_m = 1.0\nir = \"heated\"\n\
-         [camera]\nsensor = \"ir\"\n",
-    )
-    .expect("write");
+    let scenario = dir.path().join(format!("{name}.toml"));
+    std::fs::write(&scenario, text).expect("write");
     let logs = dir.path().join("logs");
     let (s, l) = (scenario.to_str().unwrap(), logs.to_str().unwrap());
     let out = alight(&[
@@ -120,8 +109,26 @@ fn a_flight_through_mavlink_writes_a_log_that_replays() {
         "--json",
     ]);
     let out: serde_json::Value = serde_json::from_str(out.trim()).expect("json");
-    let run = &out["runs"][0];
-    let text = std::fs::read_to_string(logs.join("short-seed3.jsonl")).expect("the log");
+    let log =
+        std::fs::read_to_string(logs.join(format!("{name}-seed{seed}.jsonl"))).expect("the log");
+    (out["runs"][0].clone(), log)
+}
+
+/// `--vehicle mavlink --log`: the flight through the MAVLink path (the simulated ArduCopter on
+/// loopback UDP, the loop on the wall clock) writes the lock-step runs' log: a header, then one
+/// line per tick with the world's truth, which `alight replay` reproduces exactly, ending in the
+/// mode the run reports.
+#[test]
+fn a_flight_through_mavlink_writes_a_log_that_replays() {
+    // 12 s of searching for, aiming at and approaching the IR pad (world time; 6 s at 2x).
+    let (run, text) = through_mavlink(
+        "short",
+        3,
+        "name = \"short\"\nseed = 3\ntime_limit_s = 12\n\
+         [start]\ndistance_m = 10\naltitude_m = 15\nbearing_deg = 20\nheading_deg = 0\n\
+         gimbal_pitch_deg = -60\n[pad]\nid = \"active-ir\"\nside_m = 1.0\nir = \"heated\"\n\
+         [camera]\nsensor = \"ir\"\n",
+    );
     let lines: Vec<serde_json::Value> = text
         .lines()
         .map(|l| serde_json::from_str(l).expect("a JSON line"))
@@ -142,4 +149,41 @@ fn a_flight_through_mavlink_writes_a_log_that_replays() {
     let (header, replayable) = alight_autopilot::read_log(&text).expect("replayable");
     let replay = alight_autopilot::replay(&header, header.policy, &replayable).expect("replay");
     assert_eq!((replay.ticks, replay.differing_ticks), (ticks.len(), 0));
+}
+
+/// A visual landing through the MAVLink path: the simulated camera streams each sensor
+/// separately, and the landing that starts on the zoom sensor switches to the wide stream
+/// (MAV_CMD_VIDEO_STOP/START_STREAMING, the other URL opened) to commit, and lands on the pad.
+#[test]
+fn a_visual_landing_through_mavlink_switches_to_the_wide_stream() {
+    // The visual pad 12 m away and 14 m up, on the zoom sensor at its lowest factor: about 55 s
+    // of world time (28 s at 2x).
+    let (run, text) = through_mavlink(
+        "visual",
+        7,
+        "name = \"visual\"\nseed = 7\ntime_limit_s = 200\n\
+         [start]\ndistance_m = 12\naltitude_m = 14\nbearing_deg = 40\nheading_deg = 40\n\
+         gimbal_pitch_deg = -49.4\n[pad]\nid = \"visual\"\nside_m = 1.0\nyaw_deg = 75\n\
+         [camera]\nsensor = \"zoom\"\nzoom = 2.0\n[wind]\nmean_mps = 2\ngust_max_mps = 1\n",
+    );
+    assert_eq!(run["outcome"], "landed", "{run}");
+    assert_eq!(run["on_pad"], true, "{run}");
+    let ticks: Vec<serde_json::Value> = text
+        .lines()
+        .skip(1)
+        .map(|l| serde_json::from_str(l).expect("a JSON line"))
+        .collect();
+    assert_eq!(ticks[0]["sensor"], "zoom");
+    let commit = ticks
+        .iter()
+        .find(|t| t["mode"] == "commit")
+        .unwrap_or_else(|| panic!("no commit: {run}"));
+    assert_eq!(
+        (&commit["sensor"], &commit["zoom"]),
+        (&serde_json::json!("wide"), &serde_json::json!(1.0))
+    );
+    assert_eq!(
+        commit["truth"]["sensor"], "wide",
+        "the world's camera shows the wide sensor"
+    );
 }

@@ -108,8 +108,9 @@ pub struct Args {
     pub zoom: Option<f64>,
     /// What flies the scenario: `sim`, the simulator in lock-step (default), or `mavlink`, the
     /// simulated ArduCopter on loopback UDP with alight's MAVLink backend on the other end and
-    /// the loop on the wall clock (one scenario; runs one after another).
-    #[arg(long, value_enum, default_value_t = SimVehicle::Sim, conflicts_with_all = ["table", "calibration_views"])]
+    /// the loop on the wall clock (a scenario's runs, or the table's landings, one after
+    /// another).
+    #[arg(long, value_enum, default_value_t = SimVehicle::Sim, conflicts_with_all = ["calibration_views"])]
     pub vehicle: SimVehicle,
     /// --vehicle mavlink: world seconds per wall second, (0, 8].
     #[arg(long, default_value_t = 2.0)]
@@ -225,8 +226,10 @@ fn fly(args: &Args) -> Result<(), Failure> {
             dir,
         );
     }
-    if args.table {
-        return table_runs(args, &setup, batch);
+    match (args.table, args.vehicle) {
+        (true, SimVehicle::Sim) => return table_runs(args, &setup, batch),
+        (true, SimVehicle::Mavlink) => return mavlink_table(args, &config),
+        (false, _) => {}
     }
     match (&args.scenario, args.vehicle) {
         (Some(path), SimVehicle::Sim) if args.sweep.is_some() => {
@@ -241,96 +244,24 @@ fn fly(args: &Args) -> Result<(), Failure> {
 /// `--vehicle mavlink`: each run through the MAVLink path in real time (scaled), scored as the
 /// lock-step runs are; the same JSON. The frame-to-command latency goes to stderr.
 fn mavlink_runs(args: &Args, path: &Path, config: &Config) -> Result<(), Failure> {
-    if !(args.time_scale > 0.0 && args.time_scale <= 8.0) {
-        return Err(Failure::Input(format!(
-            "--time-scale: {} is outside (0, 8]",
-            args.time_scale
-        )));
-    }
-    if args.shard.is_some() {
-        return Err(Failure::Input(
-            "--vehicle mavlink flies whole batches (no --shard)".into(),
-        ));
-    }
+    check_mavlink_args(args)?;
     let scenario = load(path, args.conditions)?;
     let first = args.seed.unwrap_or(scenario.seed);
     let mut runs = Vec::new();
     let mut latencies = Vec::new();
     for k in 0..args.runs {
-        let seed = first.wrapping_add(k);
-        let mut log = match &args.log {
-            Some(dir) => Some(alight_trials::RunLog::create(dir, &scenario.name, seed)?),
-            None => None,
-        };
-        // The first write that fails ends the flight; its error is the run's.
-        let mut log_error = None;
-        let observe = |flown: Flown<'_>| {
-            let Some(log) = log.as_mut() else {
-                return ControlFlow::Continue(());
-            };
-            let written = match flown {
-                Flown::Started(header) => log.header(header),
-                Flown::Ticked { record, truth } => log.write(record, truth),
-            };
-            match written {
-                Ok(()) => ControlFlow::Continue(()),
-                Err(e) => {
-                    log_error = Some(e);
-                    ControlFlow::Break(())
-                }
-            }
-        };
-        let flight = alight_onboard::mavlink_sim::fly(
+        let run = mavlink_run(
+            args,
             config,
-            &scenario.with_seed(seed),
-            args.time_scale,
-            observe,
-        )
-        .map_err(|e| Failure::Run(e.to_string()))?;
-        if let Some(e) = log_error {
-            return Err(e.into());
-        }
-        if let Some(log) = log {
-            log.finish()?;
-        }
-        latencies.extend(flight.frame_to_command.iter().copied());
-        let td = flight.touchdown;
-        // The flight ends at the tick of a touchdown outside Commit, or at Landed: its last
-        // mode is the one the lock-step runs judge the touchdown by.
-        let outcome = match (flight.mode, td) {
-            (mode, Some(td)) if alight_trials::run::crashed(&td, mode) => {
-                alight_trials::Outcome::Crashed
-            }
-            (Mode::Landed, _) => alight_trials::Outcome::Landed,
-            (Mode::Aborted, _) => alight_trials::Outcome::Aborted,
-            _ => alight_trials::Outcome::Timeout,
-        };
-        let run = RunResult {
-            seed,
-            outcome,
-            on_pad: td.is_some_and(|t| t.on_pad),
-            error_m: td.map(|t| t.error_m),
-            sim_s: flight.sim_s,
-            wall_s: flight.wall_s,
-            modes: flight.modes,
-            closing_speed_mps: td.map(|t| t.closing_speed_mps),
-            hard: td.is_some_and(|t| t.hard),
-        };
+            &scenario.with_seed(first.wrapping_add(k)),
+            &mut latencies,
+        )?;
         if !args.json {
             println!("{}", run_line(&run));
         }
         runs.push(run);
     }
-    latencies.sort();
-    let at = |q: f64| latencies.get(((latencies.len() as f64 - 1.0) * q).round() as usize);
-    if let (Some(p50), Some(p99)) = (at(0.5), at(0.99)) {
-        eprintln!(
-            "frame to command through MAVLink: p50 {:.1} ms, p99 {:.1} ms over {} detections",
-            p50.as_secs_f64() * 1e3,
-            p99.as_secs_f64() * 1e3,
-            latencies.len()
-        );
-    }
+    print_latency(latencies);
     let out = ScenarioOutput {
         scenario: scenario.name.clone(),
         conditions: scenario.conditions,
@@ -345,6 +276,104 @@ fn mavlink_runs(args: &Args, path: &Path, config: &Config) -> Result<(), Failure
     } else {
         println!("{}", summary_line(&out));
         Ok(())
+    }
+}
+
+/// `--time-scale` in range and no `--shard`: a MAVLink flight runs on the wall clock, whole.
+fn check_mavlink_args(args: &Args) -> Result<(), Failure> {
+    if !(args.time_scale > 0.0 && args.time_scale <= 8.0) {
+        return Err(Failure::Input(format!(
+            "--time-scale: {} is outside (0, 8]",
+            args.time_scale
+        )));
+    }
+    if args.shard.is_some() {
+        return Err(Failure::Input(
+            "--vehicle mavlink flies whole batches (no --shard)".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// One flight of `scenario` (at its seed) through the MAVLink path, its log written with
+/// `--log`, its frame-to-command latencies added to `latencies`.
+fn mavlink_run(
+    args: &Args,
+    config: &Config,
+    scenario: &Scenario,
+    latencies: &mut Vec<std::time::Duration>,
+) -> Result<RunResult, Failure> {
+    let mut log = match &args.log {
+        Some(dir) => Some(alight_trials::RunLog::create(
+            dir,
+            &scenario.name,
+            scenario.seed,
+        )?),
+        None => None,
+    };
+    // The first write that fails ends the flight; its error is the run's.
+    let mut log_error = None;
+    let observe = |flown: Flown<'_>| {
+        let Some(log) = log.as_mut() else {
+            return ControlFlow::Continue(());
+        };
+        let written = match flown {
+            Flown::Started(header) => log.header(header),
+            Flown::Ticked { record, truth } => log.write(record, truth),
+        };
+        match written {
+            Ok(()) => ControlFlow::Continue(()),
+            Err(e) => {
+                log_error = Some(e);
+                ControlFlow::Break(())
+            }
+        }
+    };
+    let flight = alight_onboard::mavlink_sim::fly(config, scenario, args.time_scale, observe)
+        .map_err(|e| Failure::Run(e.to_string()))?;
+    if let Some(e) = log_error {
+        return Err(e.into());
+    }
+    if let Some(log) = log {
+        log.finish()?;
+    }
+    latencies.extend(flight.frame_to_command.iter().copied());
+    let td = flight.touchdown;
+    // The flight ends at the tick of a touchdown outside Commit, or at Landed: its last
+    // mode is the one the lock-step runs judge the touchdown by.
+    let outcome = match (flight.mode, td) {
+        (mode, Some(td)) if alight_trials::run::crashed(&td, mode) => {
+            alight_trials::Outcome::Crashed
+        }
+        (Mode::Landed, _) => alight_trials::Outcome::Landed,
+        (Mode::Aborted, _) => alight_trials::Outcome::Aborted,
+        _ => alight_trials::Outcome::Timeout,
+    };
+    let run = RunResult {
+        seed: scenario.seed,
+        outcome,
+        on_pad: td.is_some_and(|t| t.on_pad),
+        error_m: td.map(|t| t.error_m),
+        sim_s: flight.sim_s,
+        wall_s: flight.wall_s,
+        modes: flight.modes,
+        closing_speed_mps: td.map(|t| t.closing_speed_mps),
+        hard: td.is_some_and(|t| t.hard),
+    };
+    Ok(run)
+}
+
+/// The frame-to-command latency through MAVLink, to stderr.
+fn print_latency(mut latencies: Vec<std::time::Duration>) {
+    latencies.sort();
+    let at = |q: f64| latencies.get(((latencies.len() as f64 - 1.0) * q).round() as usize);
+    if let (Some(p50), Some(p99)) = (at(0.5), at(0.99)) {
+        eprintln!(
+            "frame to command through MAVLink: p50 {:.1} ms, p99 {:.1} ms over {} detections",
+            p50.as_secs_f64() * 1e3,
+            p99.as_secs_f64() * 1e3,
+            latencies.len()
+        );
     }
 }
 
@@ -582,14 +611,19 @@ fn run_line(r: &RunResult) -> String {
     )
 }
 
-fn table_runs(args: &Args, setup: &Setup, batch: Batch) -> Result<(), Failure> {
+/// The table's three presets under `--conditions`.
+fn table_bases(args: &Args) -> Result<TableBases, Failure> {
     let [visual, active_ir, passive_ir] = TABLE_PRESETS.map(|f| args.scenarios.join(f));
     let conditions = Some(args.conditions.unwrap_or_default());
-    let bases = TableBases {
+    Ok(TableBases {
         visual: load(&visual, conditions)?,
         active_ir: load(&active_ir, conditions)?,
         passive_ir: load(&passive_ir, conditions)?,
-    };
+    })
+}
+
+fn table_runs(args: &Args, setup: &Setup, batch: Batch) -> Result<(), Failure> {
+    let bases = table_bases(args)?;
     let seed = args.seed.unwrap_or(1);
     let json = args.json;
     let landings_total = alight_trials::table::table_scenarios(&bases, seed, args.runs).len();
@@ -602,32 +636,80 @@ fn table_runs(args: &Args, setup: &Setup, batch: Batch) -> Result<(), Failure> {
         args.log.as_deref(),
         |run| {
             if !json {
-                println!(
-                    "{} from {:.0} m up, {:.0} m away: {}",
-                    run.kind.as_str(),
-                    run.altitude_m,
-                    run.distance_m,
-                    run_line(&run.result)
-                );
+                println!("{}", table_line(run));
             }
         },
     )?;
-    let out = TableOutput {
-        conditions: bases.visual.conditions,
-        seed,
-        repeats: args.runs,
-        landings_total,
-        shard: args.shard,
-        runs,
-        table,
-    };
+    print_table(
+        &TableOutput {
+            conditions: bases.visual.conditions,
+            seed,
+            repeats: args.runs,
+            landings_total,
+            shard: args.shard,
+            runs,
+            table,
+        },
+        json,
+    )
+}
+
+fn print_table(out: &TableOutput, json: bool) -> Result<(), Failure> {
     if json {
-        print_json(&out)
+        print_json(out)
     } else {
         println!("conditions: {}", out.conditions);
         print!("{}", render_text(&out.table));
         Ok(())
     }
+}
+
+/// The line printed after each of the table's landings.
+fn table_line(run: &TableRun) -> String {
+    format!(
+        "{} from {:.0} m up, {:.0} m away: {}",
+        run.kind.as_str(),
+        run.altitude_m,
+        run.distance_m,
+        run_line(&run.result)
+    )
+}
+
+/// `--table --vehicle mavlink`: the table's landings one after another through the MAVLink
+/// path (on the wall clock, scaled), scored and printed as the lock-step table is.
+fn mavlink_table(args: &Args, config: &Config) -> Result<(), Failure> {
+    check_mavlink_args(args)?;
+    let bases = table_bases(args)?;
+    let seed = args.seed.unwrap_or(1);
+    let scenarios = alight_trials::table::table_scenarios(&bases, seed, args.runs);
+    let mut runs = Vec::with_capacity(scenarios.len());
+    let mut latencies = Vec::new();
+    for (index, (kind, s)) in scenarios.iter().enumerate() {
+        let run = TableRun {
+            index,
+            kind: *kind,
+            altitude_m: s.start.altitude_m,
+            distance_m: s.start.distance_m,
+            result: mavlink_run(args, config, s, &mut latencies)?,
+        };
+        if !args.json {
+            println!("{}", table_line(&run));
+        }
+        runs.push(run);
+    }
+    print_latency(latencies);
+    print_table(
+        &TableOutput {
+            conditions: bases.visual.conditions,
+            seed,
+            repeats: args.runs,
+            landings_total: scenarios.len(),
+            shard: None,
+            table: table(&runs),
+            runs,
+        },
+        args.json,
+    )
 }
 
 fn merge_files(files: &[PathBuf]) -> Result<(), Failure> {
