@@ -72,6 +72,7 @@ pub struct RawGains {
     pub descent_horizontal_mps_per_deg: f64,
     pub commit_ground_mps_per_m: f64,
     pub ground_mps_per_m: f64,
+    pub max_ground_mps_per_m: f64,
     pub descent_mps: f64,
     pub commit_descent_mps: f64,
     pub ascent_mps: f64,
@@ -225,6 +226,7 @@ impl RawPolicy {
             descent_horizontal_mps_per_deg: r.descent_horizontal_mps_per_deg,
             commit_ground_mps_per_m: r.commit_ground_mps_per_m,
             ground_mps_per_m: r.ground_mps_per_m,
+            max_ground_mps_per_m: r.max_ground_mps_per_m,
             descent_mps: r.descent_mps,
             commit_descent_mps: r.commit_descent_mps,
             ascent_mps: r.ascent_mps,
@@ -267,6 +269,12 @@ impl RawPolicy {
             2.0,
         )?;
         c.at_most("gains.ground_mps_per_m", g.ground_mps_per_m, 2.0)?;
+        c.in_range_closed(
+            "gains.max_ground_mps_per_m",
+            g.max_ground_mps_per_m,
+            g.ground_mps_per_m,
+            2.0,
+        )?;
         c.at_most(
             "gains.search_tilt_dps",
             g.search_tilt_dps,

@@ -584,6 +584,27 @@ fn ground_gains_must_be_positive_and_at_most_two() {
 }
 
 #[test]
+fn the_most_ground_gain_is_between_the_least_and_two() {
+    // The least is ground_mps_per_m (0.5 in the shipped file).
+    for to in ["0.4", "2.5"] {
+        let t = Tree::new();
+        t.edit(
+            "config/policy.toml",
+            "max_ground_mps_per_m = 1.0",
+            &format!("max_ground_mps_per_m = {to}"),
+        );
+        let file = t.path("config/policy.toml");
+        assert_error(
+            &t.load_err(),
+            ErrorKind::OutOfRange,
+            &file,
+            "gains.max_ground_mps_per_m",
+            "[0.5, 2]",
+        );
+    }
+}
+
+#[test]
 fn reflecting_standoff_is_between_zero_and_two_pad_sides() {
     let t = Tree::new();
     t.edit(

@@ -110,6 +110,12 @@ pub struct Gains {
     /// the approach crawls; below the height where the two agree (11 m with 0.10 m/s per deg)
     /// the per-degree gains steer as in SPEC.
     pub ground_mps_per_m: f64,
+    /// The same states and Commit, once the pad estimator knows the height: the most horizontal
+    /// speed per metre of the pad's ground distance, m/s per m (1.0; not in SPEC). Low down a
+    /// degree is a few centimetres, and SPEC's per-degree gain becomes a metric gain the live
+    /// view's latency and the flight controller's velocity lag make ring (2.9 per second 2 m
+    /// up with 0.10 m/s per deg: a limit cycle over a moving pad that never let it commit).
+    pub max_ground_mps_per_m: f64,
     /// Descent: sink rate, m/s (0.5).
     pub descent_mps: f64,
     /// Commit: sink rate, m/s (0.5).
@@ -231,6 +237,7 @@ impl Default for PolicyParams {
                 descent_horizontal_mps_per_deg: 0.10,
                 commit_ground_mps_per_m: 1.0,
                 ground_mps_per_m: 0.5,
+                max_ground_mps_per_m: 1.0,
                 descent_mps: 0.5,
                 commit_descent_mps: 0.5,
                 ascent_mps: 0.5,

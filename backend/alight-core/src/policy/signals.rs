@@ -44,12 +44,9 @@ pub(crate) fn signals(
 ) -> Signals {
     let g = &p.gains;
     let zero = Velocity::ZERO;
-    // Toward where the pad is held, at `per_deg` (raised with the height: [`per_degree`]).
+    // Toward where the pad is held, at `per_deg` (bounded with the height: [`per_degree`]).
     let hold = |d: &PadDetection, per_deg: f64| {
-        toward(
-            held_offset(d, standoff),
-            per_degree(per_deg, g.ground_mps_per_m, d),
-        )
+        toward(held_offset(d, standoff), per_degree(per_deg, g, d))
     };
     let hold_if_lost = |s: Signals| match det {
         Some(_) => s,
@@ -155,7 +152,7 @@ pub(crate) fn signals(
             velocity: Velocity {
                 up_mps: -g.commit_descent_mps,
                 ..match det {
-                    Some(d) => toward(d.offset, g.descent_horizontal_mps_per_deg),
+                    Some(d) => toward(d.offset, per_degree(g.descent_horizontal_mps_per_deg, g, d)),
                     None => dead_reckoned(obs, g),
                 }
             },
@@ -194,12 +191,19 @@ fn toward(offset: OffsetAngles, gain: f64) -> Velocity {
     }
 }
 
-/// m/s per degree of offset: SPEC's `per_deg`, raised once the pad estimator knows the height
-/// `h` to `per_m` per metre of ground (a degree of offset near nadir is `h` times 0.017 m
-/// there), so that the loop does not weaken with height. Lower, the per-degree gain steers as
-/// in SPEC (a metric gain there too was slower to align on the presets).
-fn per_degree(per_deg: f64, per_m: f64, d: &PadDetection) -> f64 {
-    known_height(d).map_or(per_deg, |h| per_deg.max(per_m * h.to_radians()))
+/// m/s per degree of offset: SPEC's `per_deg`, once the pad estimator knows the height `h` (a
+/// degree of offset near nadir is `h` times 0.017 m there) bounded to between
+/// [`Gains::ground_mps_per_m`] and [`Gains::max_ground_mps_per_m`] per metre of ground: raised
+/// high up, so that the loop does not weaken with height, and lowered near the ground, where
+/// the per-degree gain would ring against the live view's latency. Between the heights where
+/// they agree (11 m and 5.7 m with 0.10 m/s per deg) the per-degree gain steers as in SPEC.
+fn per_degree(per_deg: f64, g: &Gains, d: &PadDetection) -> f64 {
+    known_height(d).map_or(per_deg, |h| {
+        let per_deg_of = |per_m: f64| per_m * h.to_radians();
+        per_deg
+            .max(per_deg_of(g.ground_mps_per_m))
+            .min(per_deg_of(g.max_ground_mps_per_m))
+    })
 }
 
 /// The pad estimator's height above the pad, when it has learnt a usable one.

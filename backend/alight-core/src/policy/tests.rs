@@ -2117,12 +2117,16 @@ fn settled(state: State, d: Det, gimbal_down: bool) -> (Mode, Velocity) {
 #[test]
 fn alignment_and_descent_steer_by_metres_once_the_height_is_known() {
     // SPEC's 0.10 m/s per degree is 0.10 m/s per 1.05 m of ground 60 m up (a time constant of
-    // 10 s, which gusts outrun) and 1.15 per second 5 m up. Once the pad estimator knows the
-    // height, the gain is at least ground_mps_per_m per metre; lower, SPEC's gain stays.
+    // 10 s, which gusts outrun) and 2.9 per second 2 m up (which the live view's latency makes
+    // ring). Once the pad estimator knows the height, the gain per metre is kept between
+    // ground_mps_per_m and max_ground_mps_per_m; between them SPEC's gain stays. Commit, while
+    // the pad is in view, steers at Descent's gain with the same bounds.
     let g = PolicyParams::default().gains;
     let per_m = |h: f64| g.ground_mps_per_m * h.to_radians();
+    let max_per_m = |h: f64| g.max_ground_mps_per_m * h.to_radians();
     assert!(per_m(60.0) > 5.0 * g.horizontal_mps_per_deg);
-    assert!(per_m(5.0) < g.horizontal_mps_per_deg);
+    assert!(per_m(8.0) < g.horizontal_mps_per_deg && max_per_m(8.0) > g.horizontal_mps_per_deg);
+    assert!(max_per_m(2.0) < 0.5 * g.horizontal_mps_per_deg);
     // 3 deg ahead on the wide sensor: not aligned (Theta_h 2 deg), inside the descent cone.
     let d = Det::at(10.0)
         .on(Sensor::Wide, 1.0)
@@ -2132,13 +2136,16 @@ fn alignment_and_descent_steer_by_metres_once_the_height_is_known() {
         .area(0.01);
     let ha = State::HorizontalAlignment { since: s(10.0) };
     let descent = State::Descent { since: s(10.0) };
+    let commit = State::Commit { since: s(10.0) };
     for (state, mode, spec_gain) in [
         (ha, Mode::HorizontalAlignment, g.horizontal_mps_per_deg),
         (descent, Mode::Descent, g.descent_horizontal_mps_per_deg),
+        (commit, Mode::Commit, g.descent_horizontal_mps_per_deg),
     ] {
         for (height, gain) in [
             (None, spec_gain),
-            (Some(5.0), spec_gain),
+            (Some(2.0), max_per_m(2.0)),
+            (Some(8.0), spec_gain),
             (Some(60.0), per_m(60.0)),
         ] {
             let d = height.map_or(d, |h| d.at_height(h));
