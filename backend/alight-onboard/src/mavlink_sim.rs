@@ -146,7 +146,10 @@ pub enum Flown<'a> {
     },
 }
 
-/// Arms at once and ticks at the control rate on the scaled wall clock until Landed, Aborted,
+/// Arms once the detector has examined a frame of the camera's stream (as an operator arms with
+/// the live view on the screen; the lock-step runs have frames from their first tick, and a
+/// Static Search begun before the stream opens, about a second in, looks for the pad in half
+/// its frames) and ticks at the control rate on the scaled wall clock until Landed, Aborted,
 /// a touchdown outside them, or `time_limit` of world time. `observe` sees the header and every
 /// tick; `Break` ends the flight there, as the time limit would.
 pub fn fly(
@@ -167,6 +170,7 @@ pub fn fly(
     let mut modes: Vec<(f64, Mode)> = Vec::new();
     let mut frame_to_command = Vec::new();
     let mut armed = false;
+    let mut video_live = false;
     let mut stopped = observe(Flown::Started(&pilot.flight_header())).is_break();
     let (mode, now) = loop {
         let t = Instant::now();
@@ -178,11 +182,12 @@ pub fn fly(
         let out = pilot.tick(
             now,
             OperatorActions {
-                arm: !armed,
+                arm: video_live && !armed,
                 ..OperatorActions::default()
             },
         );
-        armed = true;
+        armed = armed || video_live;
+        video_live = out.record.policy.observation.examined_until.is_some();
         if let Some(d) = out.frame_to_command {
             frame_to_command.push(d);
         }
