@@ -532,7 +532,7 @@ impl FlightController {
             }
             MavCmd::MAV_CMD_VIDEO_START_STREAMING => {
                 let id = c.param1 as u8;
-                match self.streams.iter().find(|c| c.stream_id == id) {
+                match self.streams.iter().find(|stream| stream.stream_id == id) {
                     Some(stream) => {
                         let _ = s.set_stream(stream.sensor);
                         self.streaming = Some((*stream, encoder()));
@@ -547,7 +547,7 @@ impl FlightController {
                 if self
                     .streaming
                     .as_ref()
-                    .is_some_and(|(c, _)| id == 0 || c.stream_id == id)
+                    .is_some_and(|(shown, _)| id == 0 || shown.stream_id == id)
                 {
                     self.streaming = None;
                 }

@@ -349,7 +349,7 @@ fn mavlink_run(
         (Mode::Aborted, _) => alight_trials::Outcome::Aborted,
         _ => alight_trials::Outcome::Timeout,
     };
-    let run = RunResult {
+    Ok(RunResult {
         seed: scenario.seed,
         outcome,
         on_pad: td.is_some_and(|t| t.on_pad),
@@ -359,8 +359,7 @@ fn mavlink_run(
         modes: flight.modes,
         closing_speed_mps: td.map(|t| t.closing_speed_mps),
         hard: td.is_some_and(|t| t.hard),
-    };
-    Ok(run)
+    })
 }
 
 /// The frame-to-command latency through MAVLink, to stderr.
