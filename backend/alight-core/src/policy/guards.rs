@@ -164,17 +164,23 @@ pub fn held_offset(d: &PadDetection, standoff: Option<&Standoff>) -> OffsetAngle
 /// The pad's side is read from its angular size, `sqrt(S_p A_ir)` on the plane one unit
 /// below the level camera (the pad is level and the camera points down, so the pad's image
 /// there has its true shape wherever it lies in the frame): no height or marker size enters.
-/// The pad is held to the right, along the frame's wider axis, and never so far that its far
-/// edge passes [`STANDOFF_PAD_WITHIN`] of the way to the frame's edge (lower than the commit
-/// height the standoff shrinks). Only on the IR sensor: the reflection is the drone's heat.
+/// The pad is held on the frame axis (right, left, ahead or behind) nearest to where it is
+/// seen, and never so far that its far edge passes [`STANDOFF_PAD_WITHIN`] of the way to the
+/// frame's edge on that axis (lower than the commit height the standoff shrinks). Held on the
+/// nearest axis, a pad the approach left short of the standoff is pushed straight out from
+/// nadir, and one that swung round nadir while the aircraft yawed stays on its side: steered
+/// to one fixed side instead, the aircraft flew a chord past nadir and lost the pad under its
+/// own reflection (the MAVLink table's passive-IR landing 9 m up, 4 m away). Only on the IR
+/// sensor: the reflection is the drone's heat.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Standoff {
     sides: f64,
     /// `A_ir`: the IR frame's footprint at unit distance
     /// ([`SensorModel::frame_area_at_unit_distance`](crate::SensorModel::frame_area_at_unit_distance)).
     ir_area: f64,
-    /// The tangent of the IR frame's half horizontal field of view.
+    /// The tangents of the IR frame's half horizontal and half vertical fields of view.
     ir_half_width: f64,
+    ir_half_height: f64,
 }
 
 /// A pad held beside nadir keeps its far edge within this of the way from the frame's centre to
@@ -185,21 +191,41 @@ pub const STANDOFF_PAD_WITHIN: f64 = 0.8;
 impl Standoff {
     /// The standoff of `sides` pad sides on `camera`'s IR sensor; none for 0 (at nadir).
     pub fn derive(camera: &CameraRig, sides: f64) -> Option<Standoff> {
+        let (width_deg, height_deg) = camera.ir.fov_deg(1.0);
+        let half_tan = |fov_deg: f64| (fov_deg / 2.0).to_radians().tan();
         (sides > 0.0).then(|| Standoff {
             sides,
             ir_area: camera.ir.frame_area_at_unit_distance(1.0),
-            ir_half_width: (camera.ir.fov_deg(1.0).0 / 2.0).to_radians().tan(),
+            ir_half_width: half_tan(width_deg),
+            ir_half_height: half_tan(height_deg),
         })
     }
 
-    /// The offset from the camera axis at which `d` is held; none off the IR sensor.
+    /// The offset from the camera axis at which `d` is held; none off the IR sensor. On the
+    /// frame axis nearest to `d`'s offset (the right one for a pad at nadir or a NaN offset).
     pub fn target(&self, d: &PadDetection) -> Option<OffsetAngles> {
         (d.sensor == Sensor::Ir).then(|| {
             let side = (d.area_fraction.max(0.0) * self.ir_area).sqrt();
-            let widest = STANDOFF_PAD_WITHIN * self.ir_half_width - side / 2.0;
-            OffsetAngles {
-                phi_u_deg: (self.sides * side).min(widest).max(0.0).atan().to_degrees(),
-                theta_v_deg: 0.0,
+            let (u, v) = (d.offset.phi_u_deg, d.offset.theta_v_deg);
+            let vertical = v.abs() > u.abs();
+            let half = if vertical {
+                self.ir_half_height
+            } else {
+                self.ir_half_width
+            };
+            let widest = STANDOFF_PAD_WITHIN * half - side / 2.0;
+            let deg = (self.sides * side).min(widest).max(0.0).atan().to_degrees();
+            let signed = |along: f64| if along < 0.0 { -deg } else { deg };
+            if vertical {
+                OffsetAngles {
+                    phi_u_deg: 0.0,
+                    theta_v_deg: signed(v),
+                }
+            } else {
+                OffsetAngles {
+                    phi_u_deg: signed(u),
+                    theta_v_deg: 0.0,
+                }
             }
         })
     }

@@ -72,8 +72,9 @@ pub struct Thresholds {
     /// of centre.
     pub gimbal_down_deg: f64,
     /// A pad that mirrors the drone's heat: Horizontal Alignment and Descent hold it this many
-    /// of its own sides to the right of nadir on IR, clear of the drone's mirrored heat
-    /// ([`super::guards::Standoff`]); 0 holds it at nadir (SPEC §5). Pad sides (0.8).
+    /// of its own sides from nadir on IR, on the frame axis nearest to it, clear of the
+    /// drone's mirrored heat ([`super::guards::Standoff`]); 0 holds it at nadir (SPEC §5). Pad
+    /// sides (0.8).
     pub reflecting_standoff_sides: f64,
     /// A moving pad: Descent commits only while the aircraft's velocity is within this of the
     /// pad's, m/s.

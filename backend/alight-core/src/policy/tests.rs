@@ -1900,11 +1900,11 @@ fn a_reflecting_pad_is_held_beside_nadir_on_ir_and_commit_slides_over_it() {
     let side = 1.0 / 8.0;
     let area = side * side / ir_area;
     let standoff_deg = (sides * side).atan().to_degrees();
-    let on_ir = |phi_u: f64, area: f64| {
+    let on_ir_at = |phi_u: f64, theta_v: f64, area: f64| {
         let o = down(obs(Some(
             Det::at(t0)
-                .offset(phi_u, 0.0)
-                .dir(90.0, phi_u.abs())
+                .offset(phi_u, theta_v)
+                .dir(phi_u.atan2(theta_v).to_degrees(), phi_u.hypot(theta_v))
                 .psi(0.0)
                 .area(area)
                 .on(Sensor::Ir, 1.0),
@@ -1915,6 +1915,7 @@ fn a_reflecting_pad_is_held_beside_nadir_on_ir_and_commit_slides_over_it() {
             ..o
         }
     };
+    let on_ir = |phi_u: f64, area: f64| on_ir_at(phi_u, 0.0, area);
     let reflecting = |state: State| {
         let mut p = Policy::for_pad(params, &camera, &ir_pad(false));
         p.state = state;
@@ -1944,14 +1945,42 @@ fn a_reflecting_pad_is_held_beside_nadir_on_ir_and_commit_slides_over_it() {
     assert_eq!(cmd.mode, Mode::Descent);
     assert!(cmd.velocity.right_mps.abs() < 1e-9, "{cmd:?}");
     assert!(cmd.velocity.up_mps < 0.0, "{cmd:?}");
-    // Drifted across nadir to the other side, past the descent cone around the standoff: it
-    // holds its height and flies back (the pad is left of where it is held).
-    assert!(2.0 * standoff_deg > params.thresholds.descent_cone_deg);
+    // Swung round nadir to the other side (the aircraft yawed over it): held there, on the
+    // axis nearest to it, instead of flown back across nadir under the reflection.
     let mut p = reflecting(State::Descent { since });
     let cmd = p.step(&on_ir(-standoff_deg, area), s(t0));
     assert_eq!(cmd.mode, Mode::Descent);
+    assert!(cmd.velocity.right_mps.abs() < 1e-9, "{cmd:?}");
+    assert!(cmd.velocity.up_mps < 0.0, "{cmd:?}");
+    // Short of the standoff ahead (where Approach hands over, within `Theta_a` of nadir): pushed
+    // straight out ahead, the aircraft backing away, with no sideways chord past nadir; in Yaw
+    // Alignment as well, which holds it as Horizontal Alignment does.
+    let short = on_ir_at(0.1, standoff_deg / 2.0, area);
+    let yaw = State::YawAlignment {
+        since,
+        gimbal_down_at: Some(s(t0 - 1.0)),
+    };
+    for state in [horizontal, yaw] {
+        let cmd = reflecting(state).step(&short, s(t0));
+        assert!(
+            (cmd.velocity.forward_mps - gain * (-standoff_deg / 2.0)).abs() < 0.02,
+            "{state:?}: {cmd:?}"
+        );
+        assert!(
+            cmd.velocity.right_mps.abs() <= gain * 0.1 + 1e-9,
+            "{state:?}: {cmd:?}"
+        );
+    }
+    // Past the descent cone around the standoff on its own side (20 m up, where that still
+    // keeps the pad well inside the frame): it holds its height and flies toward the pad.
+    let high_side = 1.0 / 20.0;
+    let high_standoff_deg = (sides * high_side).atan().to_degrees();
+    let wide_deg = high_standoff_deg + params.thresholds.descent_cone_deg + 0.5;
+    let mut p = reflecting(State::Descent { since });
+    let cmd = p.step(&on_ir(wide_deg, high_side * high_side / ir_area), s(t0));
+    assert_eq!(cmd.mode, Mode::Descent);
     assert_eq!(cmd.velocity.up_mps, 0.0, "{cmd:?}");
-    assert!(cmd.velocity.right_mps < 0.0, "{cmd:?}");
+    assert!(cmd.velocity.right_mps > 0.0, "{cmd:?}");
     // 3 m up the standoff shrinks: the pad's far edge stays within 0.8 of the way to the
     // frame's edge.
     let standoff = Standoff::derive(&camera, sides).unwrap();
