@@ -19,7 +19,7 @@
 //! Vehicle errors never panic: each becomes a [`Fault`] in the tick's record.
 
 use crate::detection::{
-    frame_pixel_deg, model_px_per_frame_px, to_pad_detection, Detected, FrameMeta,
+    frame_pixel_deg, model_px_per_frame_px, pad_side, to_pad_detection, Detected, FrameMeta,
 };
 use crate::history::{Pose, PoseHistory};
 use crate::record::{
@@ -392,6 +392,11 @@ impl ControlLoop {
         let Some((detection, tags)) = to_pad_detection(&self.cfg.camera, &meta, found) else {
             return false;
         };
+        let center_sigma_px = self.cfg.policy.estimator.center_sigma_px;
+        let side = found
+            .pad
+            .as_ref()
+            .and_then(|pad| pad_side(&self.cfg.camera, &meta, pad, center_sigma_px));
         let newer = self
             .current
             .as_ref()
@@ -411,8 +416,8 @@ impl ControlLoop {
                     captured_at: meta.captured_at,
                     ray_ned,
                     odometry_ned_m: p.odometry_ned_m.into(),
-                    sigma_deg: self.cfg.policy.estimator.center_sigma_px
-                        * frame_pixel_deg(&self.cfg.camera, &meta),
+                    sigma_deg: center_sigma_px * frame_pixel_deg(&self.cfg.camera, &meta),
+                    side,
                 });
                 self.estimate_update = Some(update);
                 if let EstimateUpdate::Rejected { .. } = update {

@@ -6,10 +6,13 @@
 //! [`to_pad_detection`] turns the pair into an [`alight_core::PadDetection`].
 
 use crate::record::TagRecord;
-use alight_core::geometry::{direction_deg, offset_angles, undistorted_area_fraction};
+use alight_core::estimate::{SideObservation, MAX_THETA_DEG};
+use alight_core::geometry::{
+    direction_deg, offset_angles, ray_level_frame, shoelace_area, undistorted_area_fraction,
+};
 use alight_core::{CameraRig, GimbalAngles, PadDetection, Sensor};
 use alight_vehicle::{Frame, FrameStamp};
-use alight_vision::{FrameDetections, VisionError};
+use alight_vision::{FrameDetections, PadObservation, VisionError};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -119,6 +122,56 @@ pub fn to_pad_detection(
         pad_velocity: None,
     };
     Some((detection, tags))
+}
+
+/// The least relative error of the pad's measured side ([`pad_side`]): the lens's distortion
+/// across the frame and the video's compression, beyond the corners' pixel error.
+pub const SIDE_MIN_RELATIVE_SIGMA: f64 = 0.01;
+
+/// The pad's side on the plane one unit below the camera, the pad estimator's measurement of
+/// its size ([`SideObservation`]): the rays to its corners, placed with the gimbal at capture
+/// (`meta` as for [`to_pad_detection`]), meet that plane in the pad's own square shrunk by the
+/// height, wherever it lies in the frame and wherever the camera points (the pad is level).
+/// Its error is relative: the detector places the pad through its largest tag, so a tag corner's
+/// `center_sigma_px` over that tag's side, and at least [`SIDE_MIN_RELATIVE_SIGMA`]. `None`
+/// when a corner's ray is within `90 - MAX_THETA_DEG` of the horizon, or no tag is known.
+pub fn pad_side(
+    rig: &CameraRig,
+    meta: &FrameMeta,
+    pad: &PadObservation,
+    center_sigma_px: f64,
+) -> Option<SideObservation> {
+    let model = rig.sensor(meta.sensor);
+    let zoom = model.clamp_zoom(meta.zoom);
+    let [sx, sy] = model_px_per_frame_px(rig, meta);
+    let min_z = MAX_THETA_DEG.to_radians().cos();
+    let mut plane = [[0.0; 2]; 4];
+    for (at, [u, v]) in plane.iter_mut().zip(pad.corners_px) {
+        let ray = ray_level_frame(meta.gimbal, offset_angles(model, zoom, u * sx, v * sy));
+        // NaN is near the horizon too.
+        if ray.z.is_nan() || ray.z <= min_z {
+            return None;
+        }
+        *at = [ray.x / ray.z, ray.y / ray.z];
+    }
+    let side = shoelace_area(&plane).sqrt();
+    let tag_side_px = pad
+        .tags
+        .iter()
+        .map(|t| t.quad_area_px())
+        .fold(0.0, f64::max)
+        .sqrt();
+    if !(side.is_finite() && side > 0.0 && tag_side_px > 0.0) {
+        return None;
+    }
+    let relative =
+        (std::f64::consts::SQRT_2 * center_sigma_px / tag_side_px).max(SIDE_MIN_RELATIVE_SIGMA);
+    Some(SideObservation {
+        side,
+        sigma: relative * side,
+        sensor: meta.sensor,
+        zoom,
+    })
 }
 
 /// The angle one pixel of the detected frame spans at its centre, degrees: the scale of a

@@ -1254,3 +1254,74 @@ fn down_is_sent_again_while_the_gimbal_does_not_read_down_but_not_more_than_once
     let resent = downs(&v) - before;
     assert!((2..=3).contains(&resent), "{resent}");
 }
+
+#[test]
+fn the_pads_side_on_the_level_plane_is_its_side_over_the_height_wherever_the_camera_points() {
+    use alight_core::geometry::{offset_of_ray, pixel_of_offset};
+    let rig = CameraRig::h20t();
+    let model = rig.sensor(Sensor::Wide);
+    // A 1 m pad 10 m below, straight down and 6 m ahead (seen with the gimbal pitched 30 deg
+    // up from nadir, off the frame's centre), turned 20 deg: its corners' rays meet the plane
+    // one unit below in a square of side 0.1 either way.
+    for (ahead_m, gimbal) in [
+        (0.0, GimbalAngles::DOWN),
+        (
+            6.0,
+            GimbalAngles {
+                phi_g_deg: 3.0,
+                theta_g_deg: 30.0,
+            },
+        ),
+    ] {
+        let (s, c) = 20.0_f64.to_radians().sin_cos();
+        let corners = [[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]].map(|[x, y]| {
+            let ray = nalgebra::Vector3::new(ahead_m + c * x - s * y, s * x + c * y, 10.0);
+            let offset = offset_of_ray(gimbal, &ray).expect("in front of the camera");
+            let (u, v) = pixel_of_offset(model, 1.0, offset);
+            [u, v]
+        });
+        let pad = PadObservation {
+            tags: vec![TagDetection {
+                family: TagFamily::Tag36h11,
+                id: 564,
+                hamming: 0,
+                margin: 100.0,
+                center_px: [960.0, 540.0],
+                corners_px: corners,
+                homography: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            }],
+            center_px: [960.0, 540.0],
+            corners_px: corners,
+            area_fraction: 0.01,
+            psi_deg: 0.0,
+        };
+        let meta = FrameMeta {
+            captured_at: Duration::ZERO,
+            stamp: FrameStamp::Capture,
+            sensor: Sensor::Wide,
+            zoom: 1.0,
+            gimbal,
+            width: 1920,
+            height: 1080,
+        };
+        let side = crate::detection::pad_side(&rig, &meta, &pad, 1.0).expect("below the horizon");
+        assert!((side.side - 0.1).abs() < 1e-9, "{ahead_m}: {side:?}");
+        // About 100 px a side: 1.4 % for a pixel's error on each corner.
+        assert!(
+            side.sigma > 0.01 * side.side && side.sigma < 0.03 * side.side,
+            "{side:?}"
+        );
+        // The same frame downscaled to half its size measures the same side.
+        let half = PadObservation {
+            corners_px: corners.map(|[u, v]| [u / 2.0, v / 2.0]),
+            ..pad.clone()
+        };
+        let half_meta = FrameMeta {
+            width: 960,
+            height: 540,
+            ..meta
+        };
+        let again = crate::detection::pad_side(&rig, &half_meta, &half, 1.0).unwrap();
+        assert!((again.side - 0.1).abs() < 1e-9, "{again:?}");
+    }
+}

@@ -42,10 +42,24 @@
 //! has been rejected for `reset_after`, the estimate was the one that was wrong, and it starts
 //! again from the newest detection. Captures older than the filter's are not taken.
 //!
+//! # The pad's size
+//! A sixth state is the pad's side as seen on the same plane, `s = side rho` (the pad's corners'
+//! rays meet the plane in a square of that side wherever the pad lies: the pad is level). Its
+//! motion is `rho`'s, `s' = s / g`, so the way the measured side grows as the aircraft
+//! descends tells the height even with the pad straight below, where the direction does not
+//! change at all; the pad's true size is never needed. Without it a height learnt on the
+//! approach was carried down by the odometry alone, its error a fixed number of metres: 1.9 m
+//! low from 14.5 m, it reached zero 1.9 m above the pad, where the prediction blew up and the
+//! landing steered by it (the MAVLink table's visual landing from 15 m, 0.30 m off). The side
+//! is started again from the next measurement when the sensor or its zoom changes (the
+//! camera's scale error differs between them) and when a measurement lies outside the gate
+//! (the detector placed the pad through another of its tags).
+//!
 //! Rays within `MAX_THETA_DEG` of the horizon are not estimated (the plane is too far along
 //! them): the estimate is dropped, and the loop carries such detections through rotations only.
 
-use nalgebra::{Matrix2, Matrix2x5, Matrix5, Vector2, Vector3, Vector5};
+use crate::camera::Sensor;
+use nalgebra::{Matrix2, Matrix2x6, Matrix6, RowVector6, Vector2, Vector3, Vector6};
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
 
@@ -107,6 +121,28 @@ pub struct RayObservation {
     pub odometry_ned_m: Vector3<f64>,
     /// The direction's error, degrees (1 sigma), before the floor.
     pub sigma_deg: f64,
+    /// The pad's size at capture, when its corners were placed.
+    pub side: Option<SideObservation>,
+}
+
+/// The pad's side on the plane one unit below the camera at a capture (see the module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SideObservation {
+    /// The square root of the area the pad's corners' rays enclose on the plane.
+    pub side: f64,
+    /// Its error (1 sigma).
+    pub sigma: f64,
+    /// The sensor and zoom factor that measured it: a measurement by another is not compared
+    /// with this one's.
+    pub sensor: Sensor,
+    pub zoom: f64,
+}
+
+impl SideObservation {
+    /// Whether `other` was measured through the same lens (sensor and zoom factor).
+    fn same_lens(&self, other: &SideObservation) -> bool {
+        self.sensor == other.sensor && (self.zoom - other.zoom).abs() <= 1e-3 * self.zoom.abs()
+    }
 }
 
 /// What the estimator did with a detection.
@@ -192,9 +228,12 @@ struct State {
     time: Duration,
     /// The aircraft's odometry there.
     odometry: Vector3<f64>,
-    /// `(u, v, rho, a, b)`.
-    x: Vector5<f64>,
-    p: Matrix5<f64>,
+    /// `(u, v, rho, a, b, s)`.
+    x: Vector6<f64>,
+    p: Matrix6<f64>,
+    /// The side measurement `s` was last updated with; none while `s` is not started (`s` and
+    /// its covariance are then zero).
+    side: Option<SideObservation>,
 }
 
 /// The filter (see the module doc). Pure: time and motion are passed in.
@@ -208,6 +247,10 @@ pub struct PadEstimator {
 
 /// `g = 1 - rho d_down` is kept at least this (the aircraft cannot pass below the pad).
 const MIN_GAIN_DENOMINATOR: f64 = 0.1;
+
+/// Relative drift of the pad's measured side the motion does not explain, per second (a
+/// variance rate: 1 % in a second, 3 % in ten).
+const SIDE_DRIFT_PER_S: f64 = 1e-4;
 
 impl PadEstimator {
     pub fn new(params: EstimatorParams) -> PadEstimator {
@@ -246,7 +289,7 @@ impl PadEstimator {
         }
         let predicted =
             self.predicted(&state, obs.captured_at, obs.odometry_ned_m - state.odometry);
-        let h = Matrix2x5::new(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0);
+        let h = Matrix2x6::new(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0);
         let innovation = z - Vector2::new(predicted.x.x, predicted.x.y);
         let s = h * predicted.p * h.transpose() + r;
         let Some(s_inv) = s.try_inverse() else {
@@ -266,22 +309,64 @@ impl PadEstimator {
         }
         self.rejecting_since = None;
         let k = predicted.p * h.transpose() * s_inv;
-        let mut x = predicted.x + k * innovation;
+        let x = predicted.x + k * innovation;
         // Joseph form: stays symmetric and positive.
-        let a = Matrix5::identity() - k * h;
+        let a = Matrix6::identity() - k * h;
         let mut p = a * predicted.p * a.transpose() + k * r * k.transpose();
         p = (p + p.transpose()) * 0.5;
-        if x[2] < 0.0 {
-            // Beyond the horizon is no height: the nearest physical value.
-            x[2] = 0.0;
-        }
-        self.state = Some(State {
+        let mut state = State {
             time: obs.captured_at,
             odometry: obs.odometry_ned_m,
             x,
             p,
-        });
+            side: predicted.side,
+        };
+        if let Some(side) = obs.side {
+            self.take_side(&mut state, side);
+        }
+        if state.x[2] < 0.0 {
+            // Beyond the horizon is no height: the nearest physical value.
+            state.x[2] = 0.0;
+        }
+        self.state = Some(state);
         EstimateUpdate::Accepted
+    }
+
+    /// Update `state` with the pad's measured side, or start `s` from it: when it is not
+    /// started, was measured through another lens, or lies outside the gate.
+    fn take_side(&self, state: &mut State, side: SideObservation) {
+        let r = side.sigma * side.sigma;
+        let restart = |state: &mut State| {
+            for i in 0..6 {
+                state.p[(5, i)] = 0.0;
+                state.p[(i, 5)] = 0.0;
+            }
+            state.x[5] = side.side;
+            state.p[(5, 5)] = r;
+            state.side = Some(side);
+        };
+        if !(side.side.is_finite() && side.side > 0.0 && r.is_finite() && r > 0.0) {
+            return;
+        }
+        if !state.side.is_some_and(|s| s.same_lens(&side)) {
+            restart(state);
+            return;
+        }
+        let innovation = side.side - state.x[5];
+        let s = state.p[(5, 5)] + r;
+        // NaN is outside.
+        let within = innovation.abs() <= self.params.gate_sigma * s.sqrt();
+        if !within {
+            restart(state);
+            return;
+        }
+        let h = RowVector6::new(0.0, 0.0, 0.0, 0.0, 0.0, 1.0);
+        let k = state.p * h.transpose() / s;
+        state.x += k * innovation;
+        let a = Matrix6::identity() - k * h;
+        let p = a * state.p * a.transpose() + k * k.transpose() * r;
+        state.p = (p + p.transpose()) * 0.5;
+        state.side = Some(side);
     }
 
     /// The estimate at `time`, the aircraft's odometry there being `odometry_ned_m`; none before
@@ -322,7 +407,7 @@ impl PadEstimator {
             return None;
         }
         // (a / rho, b / rho) and its Jacobian in (u, v, rho, a, b).
-        let j = Matrix2x5::new(
+        let j = Matrix2x6::new(
             0.0,
             0.0,
             -a / (rho * rho),
@@ -330,9 +415,11 @@ impl PadEstimator {
             0.0,
             0.0,
             0.0,
+            0.0,
             -b / (rho * rho),
             0.0,
             1.0 / rho,
+            0.0,
         );
         let var = (j * state.p * j.transpose()).symmetric_eigenvalues().max();
         Some(PadVelocity {
@@ -356,17 +443,19 @@ impl PadEstimator {
         let dt = time.saturating_sub(state.time).as_secs_f64();
         // ((u + a dt) / rho, (v + b dt) / rho) and its Jacobian in (u, v, rho, a, b).
         let (un, vn) = (u + a * dt, v + b * dt);
-        let j = Matrix2x5::new(
+        let j = Matrix2x6::new(
             1.0 / rho,
             0.0,
             -un / (rho * rho),
             dt / rho,
             0.0,
             0.0,
+            0.0,
             1.0 / rho,
             -vn / (rho * rho),
             0.0,
             dt / rho,
+            0.0,
         );
         let moved = (self.params.velocity_sigma_mps.powi(2)
             + (self.params.pad_accel_sigma_mps2 * dt).powi(2))
@@ -381,19 +470,24 @@ impl PadEstimator {
 
     fn start(&mut self, obs: &RayObservation, z: Vector2<f64>, r: Matrix2<f64>) {
         let rho_sigma = self.params.inverse_height_sigma_per_m;
-        let mut p = Matrix5::zeros();
+        let mut p = Matrix6::zeros();
         p.fixed_view_mut::<2, 2>(0, 0).copy_from(&r);
         p[(2, 2)] = rho_sigma * rho_sigma;
         // `(a, b) = rho w`: the pad's speed at the height's prior uncertainty.
         let rate_sigma = self.params.pad_speed_sigma_mps * rho_sigma;
         p[(3, 3)] = rate_sigma * rate_sigma;
         p[(4, 4)] = rate_sigma * rate_sigma;
-        self.state = Some(State {
+        let mut state = State {
             time: obs.captured_at,
             odometry: obs.odometry_ned_m,
-            x: Vector5::new(z.x, z.y, 0.0, 0.0, 0.0),
+            x: Vector6::new(z.x, z.y, 0.0, 0.0, 0.0, 0.0),
             p,
-        });
+            side: None,
+        };
+        if let Some(side) = obs.side {
+            self.take_side(&mut state, side);
+        }
+        self.state = Some(state);
         self.rejecting_since = None;
     }
 
@@ -407,23 +501,25 @@ impl PadEstimator {
     /// `state` moved to `time` through the aircraft's displacement `d` since its capture.
     fn predicted(&self, state: &State, time: Duration, d: Vector3<f64>) -> State {
         let s = &state.x;
-        let (u, v, rho, a, b) = (s[0], s[1], s[2], s[3], s[4]);
+        let (u, v, rho, a, b, side) = (s[0], s[1], s[2], s[3], s[4], s[5]);
         let dt = time.saturating_sub(state.time).as_secs_f64();
         let g = (1.0 - rho * d.z).max(MIN_GAIN_DENOMINATOR);
-        let x = Vector5::new(
+        let x = Vector6::new(
             (u + a * dt - rho * d.x) / g,
             (v + b * dt - rho * d.y) / g,
             rho / g,
             a / g,
             b / g,
+            side / g,
         );
         #[rustfmt::skip]
-        let f = Matrix5::new(
-            1.0 / g, 0.0, (-d.x + x[0] * d.z) / g, dt / g, 0.0,
-            0.0, 1.0 / g, (-d.y + x[1] * d.z) / g, 0.0, dt / g,
-            0.0, 0.0, 1.0 / (g * g), 0.0, 0.0,
-            0.0, 0.0, x[3] * d.z / g, 1.0 / g, 0.0,
-            0.0, 0.0, x[4] * d.z / g, 0.0, 1.0 / g,
+        let f = Matrix6::new(
+            1.0 / g, 0.0, (-d.x + x[0] * d.z) / g, dt / g, 0.0, 0.0,
+            0.0, 1.0 / g, (-d.y + x[1] * d.z) / g, 0.0, dt / g, 0.0,
+            0.0, 0.0, 1.0 / (g * g), 0.0, 0.0, 0.0,
+            0.0, 0.0, x[3] * d.z / g, 1.0 / g, 0.0, 0.0,
+            0.0, 0.0, x[4] * d.z / g, 0.0, 1.0 / g, 0.0,
+            0.0, 0.0, x[5] * d.z / g, 0.0, 0.0, 1.0 / g,
         );
         let drift =
             self.params.drift_deg_per_sqrt_s.to_radians() * (1.0 + x[0] * x[0] + x[1] * x[1]);
@@ -438,12 +534,24 @@ impl PadEstimator {
                 .inverse_height_sigma_per_m
                 .min(state.p[(2, 2)].max(0.0).sqrt());
         let q_rate = (self.params.pad_accel_sigma_mps2 * rho_for_accel).powi(2) * dt;
-        let q = Matrix5::from_diagonal(&Vector5::new(q_plane, q_plane, q_rho, q_rate, q_rate));
+        // The side moves as `rho` does with the velocity's error, and drifts with what the
+        // model leaves out (the lens's distortion across the frame, a deck's tilt): relatively.
+        let q_side = if state.side.is_some() {
+            ((self.params.velocity_sigma_mps * x[2]).powi(2) + SIDE_DRIFT_PER_S)
+                * (x[5] * x[5])
+                * dt
+        } else {
+            0.0
+        };
+        let q = Matrix6::from_diagonal(&Vector6::new(
+            q_plane, q_plane, q_rho, q_rate, q_rate, q_side,
+        ));
         State {
             time,
             odometry: state.odometry + d,
             x,
             p: f * state.p * f.transpose() + q,
+            side: state.side,
         }
     }
 }
@@ -473,6 +581,7 @@ mod tests {
             ray_ned: ray(aircraft, pad),
             odometry_ned_m: aircraft,
             sigma_deg: 0.05,
+            side: None,
         }
     }
 
@@ -621,6 +730,115 @@ mod tests {
         assert!((g.north_m - 0.6).abs() < 0.05, "{g:?}");
         assert!((g.east_m - 2.0).abs() < 0.05, "{g:?}");
         assert!(g.sigma_m > before.sigma_m, "{g:?} {before:?}");
+    }
+
+    /// A detection of a 1 m pad at `pad` from `aircraft`, with its side measured through
+    /// `zoom` of the wide sensor (1 % error), the side seen `scale` times its true size (a
+    /// lens whose focal length differs from the model's).
+    fn sized(
+        ms: u64,
+        aircraft: Vector3<f64>,
+        pad: Vector3<f64>,
+        zoom: f64,
+        scale: f64,
+    ) -> RayObservation {
+        let height = pad.z - aircraft.z;
+        let side = scale / height;
+        RayObservation {
+            side: Some(SideObservation {
+                side,
+                sigma: 0.01 * side,
+                sensor: Sensor::Wide,
+                zoom,
+            }),
+            ..obs(ms, aircraft, pad)
+        }
+    }
+
+    #[test]
+    fn learns_the_height_from_the_pads_growth_straight_above_it() {
+        // Straight above the pad, descending at 0.5 m/s from 15 m: the direction never changes,
+        // so only the pad's growth tells the height. It is learnt within a few seconds and
+        // followed down to 1 m above the pad, where the direction stays certain.
+        let pad = Vector3::new(0.0, 0.0, 15.0);
+        let at = |t: f64| Vector3::new(0.0, 0.0, 0.5 * t);
+        let mut est = PadEstimator::new(EstimatorParams::default());
+        let mut blind = PadEstimator::new(EstimatorParams::default());
+        for i in 0..=196u32 {
+            let t = f64::from(i) / 7.0;
+            let ms = u64::from(i) * 1000 / 7;
+            assert!(est.update(&sized(ms, at(t), pad, 1.0, 1.0)).taken(), "{t}");
+            assert!(blind.update(&obs(ms, at(t), pad)).taken(), "{t}");
+            if t >= 6.0 {
+                let e = est.estimate(Duration::from_millis(ms), at(t)).unwrap();
+                let truth = 15.0 - 0.5 * t;
+                let h = e.height_m.expect("known from the growth");
+                assert!((h - truth).abs() < 0.1 * truth, "{t}: {h} at {truth}");
+                assert!(e.sigma_deg < 1.0, "{t}: {e:?}");
+            }
+        }
+        // 1.15 m above the pad, 0.3 s after the last capture (a live view's delay): the
+        // direction is right, as uncertain as the velocity's error over that time makes it
+        // (0.03 m at 1 m, under 2 deg), not more.
+        let e = est
+            .estimate(Duration::from_millis(27_700), at(27.7))
+            .unwrap();
+        assert!(
+            e.sigma_deg < 2.5 && angle_deg(&e.ray_ned, &Vector3::z()) < 1.0,
+            "{e:?}"
+        );
+        // Without the pad's size nothing tells the height there.
+        let e = blind
+            .estimate(Duration::from_millis(28_000), at(28.0))
+            .unwrap();
+        assert_eq!(e.height_m, None);
+    }
+
+    #[test]
+    fn a_side_through_another_lens_or_outside_the_gate_starts_the_side_again() {
+        // Learn the height descending over the pad, then the zoom changes (the side seen twice
+        // as large) and later the detector places the pad through a tag that reads it 30 %
+        // small: neither moves the height.
+        let pad = Vector3::new(0.0, 0.0, 15.0);
+        let at = |t: f64| Vector3::new(0.0, 0.0, 0.5 * t);
+        let mut est = PadEstimator::new(EstimatorParams::default());
+        // Detections `from..to` at 7 Hz; the last one's capture, ms.
+        let fly = |est: &mut PadEstimator, from: u32, to: u32, zoom: f64, scale: f64| {
+            let mut ms = 0;
+            for i in from..to {
+                let t = f64::from(i) / 7.0;
+                ms = u64::from(i) * 1000 / 7;
+                assert!(
+                    est.update(&sized(ms, at(t), pad, zoom, scale)).taken(),
+                    "{t}"
+                );
+            }
+            ms
+        };
+        let height = |est: &PadEstimator, ms: u64| {
+            let t = ms as f64 / 1000.0;
+            est.estimate(Duration::from_millis(ms), at(t))
+                .and_then(|e| e.height_m)
+                .expect("known")
+        };
+        let truth = |ms: u64| 15.0 - 0.5 * ms as f64 / 1000.0;
+        let ms = fly(&mut est, 0, 70, 1.0, 1.0);
+        let before = height(&est, ms);
+        assert!((before - truth(ms)).abs() < 0.5, "{before}");
+        let ms = fly(&mut est, 70, 71, 2.0, 2.0);
+        let after = height(&est, ms);
+        assert!((after - truth(ms)).abs() < 0.5, "{before} -> {after}");
+        let ms = fly(&mut est, 71, 72, 2.0, 2.0 * 0.7);
+        let after = height(&est, ms);
+        assert!((after - truth(ms)).abs() < 0.5, "{after}");
+        // And it goes on learning through the new lens.
+        let ms = fly(&mut est, 72, 140, 2.0, 1.4);
+        let h = height(&est, ms);
+        assert!(
+            (h - truth(ms)).abs() < 0.05 * truth(ms),
+            "{h} at {}",
+            truth(ms)
+        );
     }
 
     #[test]
