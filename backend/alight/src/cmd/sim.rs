@@ -249,11 +249,12 @@ fn mavlink_runs(args: &Args, path: &Path, config: &Config) -> Result<(), Failure
     let first = args.seed.unwrap_or(scenario.seed);
     let mut runs = Vec::new();
     let mut latencies = Vec::new();
-    for k in 0..args.runs {
+    let total = usize::try_from(args.runs).unwrap_or(usize::MAX);
+    for k in args.shard.unwrap_or(Shard::ALL).jobs(total) {
         let run = mavlink_run(
             args,
             config,
-            &scenario.with_seed(first.wrapping_add(k)),
+            &scenario.with_seed(first.wrapping_add(k as u64)),
             &mut latencies,
         )?;
         if !args.json {
@@ -267,7 +268,7 @@ fn mavlink_runs(args: &Args, path: &Path, config: &Config) -> Result<(), Failure
         conditions: scenario.conditions,
         first_seed: first,
         runs_total: args.runs,
-        shard: None,
+        shard: args.shard,
         summary: summarize(&runs),
         runs,
     };
@@ -279,18 +280,14 @@ fn mavlink_runs(args: &Args, path: &Path, config: &Config) -> Result<(), Failure
     }
 }
 
-/// `--time-scale` in range and no `--shard`: a MAVLink flight runs on the wall clock, whole.
+/// `--time-scale` in range. (`--shard` selects the landings a MAVLink batch flies, one after
+/// another: a table split over machines, or one landing of it flown again.)
 fn check_mavlink_args(args: &Args) -> Result<(), Failure> {
     if !(args.time_scale > 0.0 && args.time_scale <= 8.0) {
         return Err(Failure::Input(format!(
             "--time-scale: {} is outside (0, 8]",
             args.time_scale
         )));
-    }
-    if args.shard.is_some() {
-        return Err(Failure::Input(
-            "--vehicle mavlink flies whole batches (no --shard)".into(),
-        ));
     }
     Ok(())
 }
@@ -681,9 +678,11 @@ fn mavlink_table(args: &Args, config: &Config) -> Result<(), Failure> {
     let bases = table_bases(args)?;
     let seed = args.seed.unwrap_or(1);
     let scenarios = alight_trials::table::table_scenarios(&bases, seed, args.runs);
-    let mut runs = Vec::with_capacity(scenarios.len());
+    let jobs = args.shard.unwrap_or(Shard::ALL).jobs(scenarios.len());
+    let mut runs = Vec::with_capacity(jobs.len());
     let mut latencies = Vec::new();
-    for (index, (kind, s)) in scenarios.iter().enumerate() {
+    for index in jobs {
+        let (kind, s) = &scenarios[index];
         let run = TableRun {
             index,
             kind: *kind,
@@ -703,7 +702,7 @@ fn mavlink_table(args: &Args, config: &Config) -> Result<(), Failure> {
             seed,
             repeats: args.runs,
             landings_total: scenarios.len(),
-            shard: None,
+            shard: args.shard,
             table: table(&runs),
             runs,
         },
