@@ -392,11 +392,6 @@ impl ControlLoop {
         let Some((detection, tags)) = to_pad_detection(&self.cfg.camera, &meta, found) else {
             return false;
         };
-        let center_sigma_px = self.cfg.policy.estimator.center_sigma_px;
-        let side = found
-            .pad
-            .as_ref()
-            .and_then(|pad| pad_side(&self.cfg.camera, &meta, pad, center_sigma_px));
         let newer = self
             .current
             .as_ref()
@@ -412,12 +407,16 @@ impl ControlLoop {
                     captured_at: meta.captured_at,
                     ray_ned: [ray_ned.x, ray_ned.y, ray_ned.z],
                 });
+                let center_sigma_px = self.cfg.policy.estimator.center_sigma_px;
                 let update = self.estimator.update(&RayObservation {
                     captured_at: meta.captured_at,
                     ray_ned,
                     odometry_ned_m: p.odometry_ned_m.into(),
                     sigma_deg: center_sigma_px * frame_pixel_deg(&self.cfg.camera, &meta),
-                    side,
+                    side: found
+                        .pad
+                        .as_ref()
+                        .and_then(|pad| pad_side(&self.cfg.camera, &meta, pad, center_sigma_px)),
                 });
                 self.estimate_update = Some(update);
                 if let EstimateUpdate::Rejected { .. } = update {

@@ -6,7 +6,7 @@
 //! [`to_pad_detection`] turns the pair into an [`alight_core::PadDetection`].
 
 use crate::record::TagRecord;
-use alight_core::estimate::{SideObservation, MAX_THETA_DEG};
+use alight_core::estimate::{plane_point, SideObservation};
 use alight_core::geometry::{
     direction_deg, offset_angles, ray_level_frame, shoelace_area, undistorted_area_fraction,
 };
@@ -144,15 +144,11 @@ pub fn pad_side(
     let model = rig.sensor(meta.sensor);
     let zoom = model.clamp_zoom(meta.zoom);
     let [sx, sy] = model_px_per_frame_px(rig, meta);
-    let min_z = MAX_THETA_DEG.to_radians().cos();
     let mut plane = [[0.0; 2]; 4];
     for (at, [u, v]) in plane.iter_mut().zip(pad.corners_px) {
         let ray = ray_level_frame(meta.gimbal, offset_angles(model, zoom, u * sx, v * sy));
-        // NaN is near the horizon too.
-        if ray.z.is_nan() || ray.z <= min_z {
-            return None;
-        }
-        *at = [ray.x / ray.z, ray.y / ray.z];
+        let point = plane_point(&ray)?;
+        *at = [point.x, point.y];
     }
     let side = shoelace_area(&plane).sqrt();
     let tag_side_px = pad

@@ -59,7 +59,9 @@
 //! them): the estimate is dropped, and the loop carries such detections through rotations only.
 
 use crate::camera::Sensor;
-use nalgebra::{Matrix2, Matrix2x6, Matrix6, RowVector6, Vector2, Vector3, Vector6};
+use nalgebra::{
+    Matrix1, Matrix2, Matrix2x6, Matrix6, RowVector6, SMatrix, Vector2, Vector3, Vector6,
+};
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
 
@@ -309,16 +311,11 @@ impl PadEstimator {
         }
         self.rejecting_since = None;
         let k = predicted.p * h.transpose() * s_inv;
-        let x = predicted.x + k * innovation;
-        // Joseph form: stays symmetric and positive.
-        let a = Matrix6::identity() - k * h;
-        let mut p = a * predicted.p * a.transpose() + k * r * k.transpose();
-        p = (p + p.transpose()) * 0.5;
         let mut state = State {
             time: obs.captured_at,
             odometry: obs.odometry_ned_m,
-            x,
-            p,
+            x: predicted.x + k * innovation,
+            p: joseph(&predicted.p, &k, &h, &r),
             side: predicted.side,
         };
         if let Some(side) = obs.side {
@@ -363,9 +360,7 @@ impl PadEstimator {
         let h = RowVector6::new(0.0, 0.0, 0.0, 0.0, 0.0, 1.0);
         let k = state.p * h.transpose() / s;
         state.x += k * innovation;
-        let a = Matrix6::identity() - k * h;
-        let p = a * state.p * a.transpose() + k * k.transpose() * r;
-        state.p = (p + p.transpose()) * 0.5;
+        state.p = joseph(&state.p, &k, &h, &Matrix1::new(r));
         state.side = Some(side);
     }
 
@@ -406,7 +401,7 @@ impl PadEstimator {
         if !(rho > 0.0 && rho > state.p[(2, 2)].max(0.0).sqrt()) {
             return None;
         }
-        // (a / rho, b / rho) and its Jacobian in (u, v, rho, a, b).
+        // (a / rho, b / rho) and its Jacobian in (u, v, rho, a, b, s).
         let j = Matrix2x6::new(
             0.0,
             0.0,
@@ -441,7 +436,7 @@ impl PadEstimator {
             return None;
         }
         let dt = time.saturating_sub(state.time).as_secs_f64();
-        // ((u + a dt) / rho, (v + b dt) / rho) and its Jacobian in (u, v, rho, a, b).
+        // ((u + a dt) / rho, (v + b dt) / rho) and its Jacobian in (u, v, rho, a, b, s).
         let (un, vn) = (u + a * dt, v + b * dt);
         let j = Matrix2x6::new(
             1.0 / rho,
@@ -556,9 +551,23 @@ impl PadEstimator {
     }
 }
 
+/// The covariance `p` after a measurement `h` of noise `r` taken with gain `k`, in Joseph form
+/// (stays symmetric and positive whatever the gain's rounding).
+fn joseph<const M: usize>(
+    p: &Matrix6<f64>,
+    k: &SMatrix<f64, 6, M>,
+    h: &SMatrix<f64, M, 6>,
+    r: &SMatrix<f64, M, M>,
+) -> Matrix6<f64> {
+    let a = Matrix6::identity() - k * h;
+    let p = a * p * a.transpose() + k * r * k.transpose();
+    (p + p.transpose()) * 0.5
+}
+
 /// Where a ray meets the plane one unit below: `(x / z, y / z)`; none for rays within
-/// `90 - MAX_THETA_DEG` of the horizon or above it.
-fn plane_point(ray: &Vector3<f64>) -> Option<Vector2<f64>> {
+/// `90 - MAX_THETA_DEG` of the horizon or above it. Any level frame: a turn about the vertical
+/// turns the point with it.
+pub fn plane_point(ray: &Vector3<f64>) -> Option<Vector2<f64>> {
     let n = ray.norm();
     if !(n.is_finite() && n > 0.0) || ray.z / n < MAX_THETA_DEG.to_radians().cos() {
         return None;
