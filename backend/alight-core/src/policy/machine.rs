@@ -6,6 +6,7 @@
 //! 6 pad present. Arm and abort requests are operator transitions handled before the table
 //! (see [`super::Policy::step`]).
 
+use crate::camera::Sensor;
 use crate::command::GimbalCommand;
 use crate::mode::Mode;
 use crate::observation::{Observation, PadDetection};
@@ -159,6 +160,17 @@ impl State {
     }
 }
 
+/// A moving pad was lost through a lens that cannot widen the view (wide, IR): Zoom Out would
+/// only wait, hovering where the pad was, while the pad drives on. The pad was last seen
+/// through the streaming sensor (one last seen on another was lost in the stream's switch,
+/// not by the view), and the estimator was sure it moved. A still pad keeps SPEC's recoveries.
+pub(crate) fn moving_out_of_fixed_lens(obs: &Observation) -> bool {
+    matches!(obs.sensor, Some(Sensor::Wide | Sensor::Ir))
+        && obs.detection.as_ref().is_some_and(|d| {
+            Some(d.sensor) == obs.sensor && d.pad_velocity.is_some_and(|w| w.moving)
+        })
+}
+
 /// Whether `d` was captured with the gimbal down, given when it was first seen down.
 pub(crate) fn psi_measured(gimbal_down_at: Option<Duration>, d: &PadDetection) -> bool {
     gimbal_down_at.is_some_and(|t| d.captured_at >= t)
@@ -278,6 +290,11 @@ pub(crate) fn next(
         {
             Some(State::Ascent { since: now })
         }
+        // A moving pad lost through a lens that cannot widen: climb at once, which widens the
+        // view as zooming out would, and flies with the pad (not in SPEC, whose pad is still).
+        State::HorizontalAlignment { .. } if det.is_none() && moving_out_of_fixed_lens(obs) => {
+            Some(State::Ascent { since: now })
+        }
         State::HorizontalAlignment { .. } => lost(Resume::HorizontalAlignment).or_else(|| {
             det.filter(|d| {
                 horizontally_aligned(d, &obs.gimbal, th, standoff) && zoom.pad_in_frame(d)
@@ -293,7 +310,9 @@ pub(crate) fn next(
             None if reflecting_pad && last_seen_aligned(obs, th, standoff) => {
                 Some(State::Commit { since: now })
             }
-            None if reflecting_pad => Some(State::Ascent { since: now }),
+            None if reflecting_pad || moving_out_of_fixed_lens(obs) => {
+                Some(State::Ascent { since: now })
+            }
             None => Some(State::ZoomOut2 { since: now }),
             Some(d)
                 if horizontally_aligned(d, &obs.gimbal, th, standoff)

@@ -316,7 +316,13 @@ impl Policy {
         let dt = now.saturating_sub(then);
         let follow = signals::slew(
             self.last_follow,
-            signals::follow(&self.state, obs, det),
+            signals::follow(
+                &self.state,
+                obs,
+                det,
+                self.last_follow != Velocity::ZERO,
+                now,
+            ),
             signals::FOLLOW_ACCEL_MPS2,
             dt,
         );

@@ -297,15 +297,27 @@ fn finite_gimbal(cmd: GimbalCommand) -> GimbalCommand {
 /// The pad's own velocity, along the heading of now, for a state that flies with it: every
 /// state that tracks the pad (Aim Camera to Commit) and the recoveries from its loss above it
 /// (Zoom Out, Ascent: the pad drives on while it is looked for), while the pad estimator is
-/// sure the pad moves. The searches hover. Not in SPEC (a pad lies still there).
-pub(crate) fn follow(state: &State, obs: &Observation, det: Option<&PadDetection>) -> Velocity {
+/// sure the pad moves. The searches go on flying with a pad that was being followed
+/// (`following`: the last tick's command followed it) for [`SEARCH_FOLLOW`] after its last
+/// detection: a boat's deck lost under the aircraft is looked for where it went, not where it
+/// was; after that, and for a pad not followed before the search, they hover. Not in SPEC (a
+/// pad lies still there).
+pub(crate) fn follow(
+    state: &State,
+    obs: &Observation,
+    det: Option<&PadDetection>,
+    following: bool,
+    now: Duration,
+) -> Velocity {
     let tracked = match state {
-        State::Idle
-        | State::Landed
-        | State::Aborted
-        | State::StaticSearch { .. }
-        | State::SearchDown { .. }
-        | State::SearchUp { .. } => return Velocity::ZERO,
+        State::Idle | State::Landed | State::Aborted => return Velocity::ZERO,
+        State::StaticSearch { .. } | State::SearchDown { .. } | State::SearchUp { .. } => match obs
+            .detection
+            .as_ref()
+        {
+            Some(d) if following && now.saturating_sub(d.captured_at) <= SEARCH_FOLLOW => Some(d),
+            _ => return Velocity::ZERO,
+        },
         _ => det.or(obs.detection.as_ref()),
     };
     let Some(w) = tracked.and_then(|d| d.pad_velocity) else {
@@ -336,6 +348,11 @@ fn follow_share(w: &GroundVelocity) -> f64 {
     }
     (speed / w.sigma_mps - FOLLOW_FROM_SIGMAS).clamp(0.0, 1.0)
 }
+
+/// How long after a followed pad's last detection the searches still fly with it
+/// ([`follow`]): Zoom Out 1 (5 s), Static Search (2 s) and one sweep down and up (20 s); then
+/// the aircraft hovers, so that a pad gone for good is not chased on a stale velocity.
+pub const SEARCH_FOLLOW: Duration = Duration::from_secs(30);
 
 /// The pad's velocity is flown from this many sigmas of its estimate ([`follow_share`]).
 pub const FOLLOW_FROM_SIGMAS: f64 = 2.0;

@@ -2403,3 +2403,116 @@ fn descent_commits_over_a_moving_pad_only_while_matched_with_it() {
     }
     assert!(v.forward_mps > 2.9, "{v:?}");
 }
+
+#[test]
+fn a_search_after_losing_a_followed_pad_flies_with_it_for_a_while_then_hovers() {
+    // Horizontal Alignment over a pad driving forward at 2 m/s, followed for 2 s.
+    let d = Det::at(10.0)
+        .offset(0.0, 0.0)
+        .dir(0.0, 0.5)
+        .on(Sensor::Wide, 1.0)
+        .moving_at(2.0, 0.0, 0.0);
+    let at = |t: f64| Det { at: t, ..d };
+    let mut p = policy_in(State::HorizontalAlignment { since: s(9.0) });
+    let mut v = Velocity::ZERO;
+    for k in 0..=40 {
+        let t = 10.0 + 0.05 * f64::from(k);
+        v = p.step(&down(obs(Some(at(t)))), s(t)).velocity;
+    }
+    assert!((v.forward_mps - 2.0).abs() < 1e-9, "{v:?}");
+    // Lost for good at 12 s; the recoveries gave up and the searches began. They fly with the
+    // pad's last velocity (the estimator's, along the heading of now) ...
+    let last = down(obs(Some(at(12.0))));
+    p.state = State::StaticSearch { since: s(18.0) };
+    let t_end = 12.0 + signals::SEARCH_FOLLOW.as_secs_f64();
+    let mut t = 18.0;
+    while t < t_end - 0.01 {
+        v = p.step(&last, s(t)).velocity;
+        assert!(
+            (v.forward_mps - 2.0).abs() < 1e-9,
+            "{t}: {v:?} {:?}",
+            p.mode()
+        );
+        t += 0.05;
+    }
+    assert!(p.mode().is_active());
+    // ... until SEARCH_FOLLOW after that detection, then slow down to a hover and stay there.
+    for _ in 0..40 {
+        t += 0.05;
+        v = p.step(&last, s(t)).velocity;
+    }
+    assert_eq!((v.forward_mps, v.right_mps), (0.0, 0.0), "{v:?}");
+    // A search that was not following the pad hovers, whatever the estimator says of it.
+    let mut p = policy_in(State::StaticSearch { since: s(13.5) });
+    for k in 0..40 {
+        let t = 13.5 + 0.05 * f64::from(k);
+        let v = p.step(&last, s(t)).velocity;
+        assert_eq!((v.forward_mps, v.right_mps), (0.0, 0.0), "{t}: {v:?}");
+    }
+}
+
+#[test]
+fn a_moving_pad_lost_through_a_fixed_lens_climbs_at_once() {
+    let t0 = 100.0;
+    let since = s(t0);
+    // Seen last at t0 - 2 (no longer present), above the pad, the gimbal down.
+    let lost = |sensor: Sensor, streaming: Sensor, moving: bool| {
+        let mut d = Det::at(t0 - 2.0).dir(0.0, 1.0).on(sensor, 1.0);
+        if moving {
+            d = d.moving_at(1.0, 0.5, 0.1);
+        }
+        Observation {
+            sensor: Some(streaming),
+            zoom: 1.0,
+            ..down(obs(Some(d)))
+        }
+    };
+    let descent = State::Descent { since };
+    let horizontal = State::HorizontalAlignment { since };
+    // (name, state, observation, expected mode)
+    let cases = [
+        // IR and wide have nothing to zoom out: the moving pad is climbed after.
+        (
+            "IR, moving, descent",
+            descent,
+            lost(Sensor::Ir, Sensor::Ir, true),
+            Mode::Ascent,
+        ),
+        (
+            "IR, moving, horizontal",
+            horizontal,
+            lost(Sensor::Ir, Sensor::Ir, true),
+            Mode::Ascent,
+        ),
+        (
+            "wide, moving, horizontal",
+            horizontal,
+            lost(Sensor::Wide, Sensor::Wide, true),
+            Mode::Ascent,
+        ),
+        // A still pad: SPEC's recoveries.
+        (
+            "IR, still, descent",
+            descent,
+            lost(Sensor::Ir, Sensor::Ir, false),
+            Mode::ZoomOut2,
+        ),
+        (
+            "IR, still, horizontal",
+            horizontal,
+            lost(Sensor::Ir, Sensor::Ir, false),
+            Mode::ZoomOut1,
+        ),
+        // Last seen through the zoom lens, now streaming wide: lost in the switch, SPEC.
+        (
+            "switched to wide, moving, horizontal",
+            horizontal,
+            lost(Sensor::Zoom, Sensor::Wide, true),
+            Mode::ZoomOut1,
+        ),
+    ];
+    for (name, state, o, want) in cases {
+        let mut p = policy_in(state);
+        assert_eq!(p.step(&o, s(t0)).mode, want, "{name}");
+    }
+}
