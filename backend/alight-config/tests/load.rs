@@ -549,7 +549,7 @@ fn estimator_noise_must_be_positive_and_its_gate_not_too_tight() {
             "[0, 30]",
         ),
         (
-            "pad_accel_sigma_mps2 = 0.2",
+            "pad_accel_sigma_mps2 = 0.1",
             "pad_accel_sigma_mps2 = 11.0",
             "estimator.pad_accel_sigma_mps2",
             "[0, 10]",

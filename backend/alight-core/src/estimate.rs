@@ -106,7 +106,7 @@ impl Default for EstimatorParams {
             gate_sigma: 5.0,
             reset_after: Duration::from_secs(2),
             pad_speed_sigma_mps: 3.0,
-            pad_accel_sigma_mps2: 0.2,
+            pad_accel_sigma_mps2: 0.1,
         }
     }
 }
