@@ -283,16 +283,15 @@ pub(crate) fn next(
             det.filter(|d| psi_measured(gimbal_down_at, d) && yaw_aligned(d, th))
                 .map(|_| horizontal)
         }),
-        // A reflecting pad lost above it is under the drone's own reflection: climb (which
-        // blurs the reflection) rather than zoom out.
+        // Climb rather than zoom out: a reflecting pad lost above it is under the drone's own
+        // reflection, which climbing blurs; a moving pad lost through a lens that cannot widen
+        // is climbed after, which widens the view as zooming out would and flies with the pad
+        // (not in SPEC, whose pad is still).
         State::HorizontalAlignment { .. }
-            if det.is_none() && reflecting_pad && last_seen_above_pad(obs, th) =>
+            if det.is_none()
+                && (reflecting_pad && last_seen_above_pad(obs, th)
+                    || moving_out_of_fixed_lens(obs)) =>
         {
-            Some(State::Ascent { since: now })
-        }
-        // A moving pad lost through a lens that cannot widen: climb at once, which widens the
-        // view as zooming out would, and flies with the pad (not in SPEC, whose pad is still).
-        State::HorizontalAlignment { .. } if det.is_none() && moving_out_of_fixed_lens(obs) => {
             Some(State::Ascent { since: now })
         }
         State::HorizontalAlignment { .. } => lost(Resume::HorizontalAlignment).or_else(|| {

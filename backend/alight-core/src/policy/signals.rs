@@ -311,13 +311,10 @@ pub(crate) fn follow(
 ) -> Velocity {
     let tracked = match state {
         State::Idle | State::Landed | State::Aborted => return Velocity::ZERO,
-        State::StaticSearch { .. } | State::SearchDown { .. } | State::SearchUp { .. } => match obs
+        State::StaticSearch { .. } | State::SearchDown { .. } | State::SearchUp { .. } => obs
             .detection
             .as_ref()
-        {
-            Some(d) if following && now.saturating_sub(d.captured_at) <= SEARCH_FOLLOW => Some(d),
-            _ => return Velocity::ZERO,
-        },
+            .filter(|d| following && now.saturating_sub(d.captured_at) <= SEARCH_FOLLOW),
         _ => det.or(obs.detection.as_ref()),
     };
     let Some(w) = tracked.and_then(|d| d.pad_velocity) else {
