@@ -33,8 +33,9 @@ pub(crate) enum State {
     },
     AimCamera {
         since: Duration,
-        /// When the last relative gimbal move was issued: only a detection captured after it
-        /// may issue the next one (a frame from before the move would double the correction).
+        /// When the gimbal was last moved (a relative move issued, or a tracking tick): only a
+        /// frame's own detection captured after it may issue the next relative move (a frame
+        /// from before the move would double the correction).
         moved_at: Option<Duration>,
         /// That move, repeated while waiting for such a detection: the loop sends a command
         /// only when it changes, and a Hold sent now would stop the gimbal short of the move

@@ -294,18 +294,24 @@ impl Policy {
             &self.zoom,
             self.standoff.as_ref(),
         );
-        if let (
-            State::AimCamera {
-                moved_at,
-                last_move,
-                ..
-            },
-            GimbalCommand::RelativeAngle { .. },
-        ) = (&mut self.state, row.gimbal)
+        if let State::AimCamera {
+            moved_at,
+            last_move,
+            ..
+        } = &mut self.state
         {
-            if *last_move != Some(row.gimbal) {
-                *moved_at = Some(now);
-                *last_move = Some(row.gimbal);
+            match row.gimbal {
+                GimbalCommand::RelativeAngle { .. } if *last_move != Some(row.gimbal) => {
+                    *moved_at = Some(now);
+                    *last_move = Some(row.gimbal);
+                }
+                // Tracking moves the gimbal on every tick and is not repeated: a relative move
+                // after it waits for a frame captured after it.
+                GimbalCommand::Speed { .. } => {
+                    *moved_at = Some(now);
+                    *last_move = None;
+                }
+                _ => {}
             }
         }
         let mut row = row;

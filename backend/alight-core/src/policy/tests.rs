@@ -1228,6 +1228,41 @@ fn aim_camera_moves_once_per_frame_captured_after_its_last_move() {
 }
 
 #[test]
+fn aim_camera_tracks_the_estimated_direction_of_now_in_speed_mode() {
+    let mut p = policy_in(State::AimCamera {
+        since: s(10.0),
+        moved_at: None,
+        last_move: None,
+    });
+    let speed = |d: Det| GimbalCommand::Speed {
+        pan_dps: 5.0 * d.phi_u,
+        tilt_dps: 5.0 * d.theta_v,
+    };
+    // The estimate of now tracks on every tick, also from a frame captured before the gimbal
+    // last moved: its offset is already read against the gimbal of now.
+    let first = Det::at(10.0).offset(5.0, -4.0).estimated(1.0);
+    assert_eq!(p.step(&obs(Some(first)), s(10.10)).gimbal, speed(first));
+    let carried = first.offset(4.0, -3.0);
+    assert_eq!(p.step(&obs(Some(carried)), s(10.15)).gimbal, speed(carried));
+    // A frame's own direction after tracking (the estimate dropped): a relative move waits for
+    // a frame captured after the last tracking tick, and the gimbal holds until then (a speed
+    // is not repeated).
+    let own = Det::at(10.05).offset(3.0, -2.0);
+    assert_eq!(
+        p.step(&obs(Some(own)), s(10.20)).gimbal,
+        GimbalCommand::Hold
+    );
+    let fresh = Det::at(10.25).offset(2.0, -1.0);
+    assert_eq!(
+        p.step(&obs(Some(fresh)), s(10.30)).gimbal,
+        GimbalCommand::RelativeAngle {
+            pan_deg: 1.2 * fresh.phi_u,
+            tilt_deg: 1.2 * fresh.theta_v,
+        }
+    );
+}
+
+#[test]
 fn yaw_alignment_ignores_psi_until_the_gimbal_is_down() {
     let mut p = policy_in(State::YawAlignment {
         since: s(10.0),
