@@ -41,6 +41,9 @@ const GROUPS = {
     members: ['aim_camera', 'aim_drone', 'approach', 'yaw_alignment', 'horizontal_alignment'],
   },
   reacquire: { box: [585, 366, 360, 68], label: '', members: ['zoom_out_2', 'ascent'] },
+  // Lost low down and climbed after at once (not in SPEC): a reflecting pad under the drone's
+  // own reflection, or a moving pad through a lens that cannot widen.
+  over_pad: { box: null, label: '', members: ['horizontal_alignment', 'descent'] },
   any: { box: null, label: '', members: MODES.map((m) => m.id) },
 };
 
@@ -122,6 +125,12 @@ export const EDGES = [
     to: 'zoom_out_2',
     pts: [[860, 320], [860, 380]],
     label: ['pad lost', 866, 355, 'start'],
+  },
+  {
+    from: 'group:over_pad',
+    to: 'ascent',
+    pts: [[800, 320], [740, 380]],
+    label: ['lost: climb', 766, 362, 'end'],
   },
   {
     from: 'descent',
