@@ -59,6 +59,10 @@
 //! Camera repeats its last relative move while it waits for a frame captured after it (the loop
 //! sends a command only when it changes): SPEC's Hold there is a speed of zero that stopped the
 //! gimbal short of each move, and a moving pad drove out of the frame while it crept after it.
+//! And while the detection is the pad estimator's estimate for now, Aim Camera tracks it in
+//! speed mode as Aim Drone does instead of moving once per frame: the estimate is already
+//! carried through the live view's latency and the gimbal's motion, and a move that waits for
+//! a frame captured after it lost a car at 5 m/s out of the zoom frame before its second move.
 //!
 //! # Layout
 //! - [`params`]: every threshold, gain, clamp, timeout and zoom band, with units and defaults.
