@@ -180,6 +180,25 @@ fn a_decoy_alone_in_view_while_the_pad_is_hidden_is_never_followed() {
 }
 
 #[test]
+fn a_car_driving_off_at_5_mps_is_kept_in_view_and_landed_on() {
+    // 20 m behind it and 25 m up, on the zoom sensor: the pad's direction turns at about
+    // 9 deg/s, and the first frame arrives 0.85 s after its capture.
+    let mut s = preset("moving-car-realistic.toml");
+    let motion = s.pad.motion.expect("the preset's pad moves");
+    s.pad.motion = Some(motion.with_speed(5.0));
+    let r = fly(&s);
+    assert_landed_on_pad(&r);
+    assert!(!r.hard, "closing at {:?} m/s", r.closing_speed_mps);
+}
+
+#[test]
+fn a_heaving_boat_deck_is_landed_on_without_a_hard_touchdown() {
+    let r = fly(&preset("moving-boat-realistic.toml"));
+    assert_landed_on_pad(&r);
+    assert!(!r.hard, "closing at {:?} m/s", r.closing_speed_mps);
+}
+
+#[test]
 fn pad_10m_above_takeoff_on_rough_terrain_lands() {
     let s = preset("rough-terrain.toml");
     assert!(s.pad.height_m == 10.0 && matches!(s.terrain, TerrainSpec::Rough { .. }));
