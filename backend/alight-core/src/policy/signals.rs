@@ -78,19 +78,21 @@ pub(crate) fn signals(
             last_move,
             ..
         } => {
-            let gimbal = match det.filter(|d| captured_after_move(moved_at, d)) {
+            let gimbal = match det {
                 // The pad estimator's direction of now (latency and the gimbal's own motion
                 // already accounted for): track it in speed mode, as Aim Drone does. Not in
                 // SPEC, whose relative move (below) waits for a frame captured after the last
                 // one: about 1.5 s with the live view's latency and the detector's rate, in
                 // which a car driving off at 5 m/s 30 m away turns 13 deg and leaves the frame
                 // before the second move.
-                _ if det.is_some_and(|d| d.estimate_sigma_deg.is_some()) => track(det, g),
-                Some(d) => finite_gimbal(GimbalCommand::RelativeAngle {
-                    pan_deg: g.aim_camera * d.offset.phi_u_deg,
-                    tilt_deg: g.aim_camera * d.offset.theta_v_deg,
-                }),
-                None => last_move.unwrap_or(GimbalCommand::Hold),
+                Some(d) if d.estimate_sigma_deg.is_some() => track(det, g),
+                Some(d) if captured_after_move(moved_at, d) => {
+                    finite_gimbal(GimbalCommand::RelativeAngle {
+                        pan_deg: g.aim_camera * d.offset.phi_u_deg,
+                        tilt_deg: g.aim_camera * d.offset.theta_v_deg,
+                    })
+                }
+                _ => last_move.unwrap_or(GimbalCommand::Hold),
             };
             Signals::still(gimbal, ZoomPolicy::Auto)
         }
